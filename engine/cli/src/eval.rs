@@ -1,0 +1,137 @@
+//! `handopt eval FILE [--grasp NAME]... [--metric ID]... [--mode M] [--set K=V]...
+//! [--design FILE] [--json]`.
+
+use clap::Args;
+use handopt_core::schema::detect_schema;
+use handopt_core::{Design, Error, Registry};
+use serde_json::{Value, json};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Metrics evaluated when no `--metric` is given.
+pub const DEFAULT_METRICS: &[&str] = &[
+    "dim_e",
+    "dim_null_g",
+    "min_sv_g",
+    "isotropy",
+    "manip_volume",
+    "dist_singular",
+    "uniformity",
+];
+
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// A hand file (TOML) or a linearised-grasp file (JSON).
+    pub file: PathBuf,
+    /// Grasp(s) to evaluate (default: all).
+    #[arg(long)]
+    pub grasp: Vec<String>,
+    /// Metric id(s) (default: the model diagnostics and classic measures).
+    #[arg(long)]
+    pub metric: Vec<String>,
+    /// PGR definition: consistent (default) or syngrasp.
+    #[arg(long)]
+    pub mode: Option<String>,
+    /// Override a metric parameter, KEY=VALUE.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Design file (TOML or JSON table of parameter = value).
+    #[arg(long)]
+    pub design: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(), Error> {
+    let schema = detect_schema(&a.file)?;
+    let loader = registry.hand_loader(&schema)?;
+    let hand = loader(&a.file, &schema)?;
+    let design = match &a.design {
+        Some(p) => Design::load(p)?,
+        None => Design::new(),
+    };
+    let metric_ids: Vec<String> = if a.metric.is_empty() {
+        DEFAULT_METRICS.iter().map(|s| s.to_string()).collect()
+    } else {
+        a.metric.clone()
+    };
+    let metrics = metric_ids
+        .iter()
+        .map(|id| registry.metric(id).map(|e| e.metric.clone()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut sets: Vec<(String, String)> = Vec::new();
+    if let Some(m) = &a.mode {
+        sets.push(("mode".into(), m.clone()));
+    }
+    for s in &a.set {
+        let (k, v) = s
+            .split_once('=')
+            .ok_or_else(|| Error::input("--set", s, "KEY=VALUE"))?;
+        sets.push((k.trim().to_string(), v.trim().to_string()));
+    }
+    for (k, _) in &sets {
+        if !metrics.iter().any(|m| m.keys().contains(&k.as_str())) {
+            return Err(Error::input(
+                "--set",
+                k,
+                format!(
+                    "a parameter read by one of the requested metrics ({}); none of them reads {k:?}",
+                    metric_ids.join(", ")
+                ),
+            ));
+        }
+    }
+    let grasps = if a.grasp.is_empty() {
+        hand.grasps()
+    } else {
+        a.grasp.clone()
+    };
+    let mut results = Vec::new();
+    for gname in &grasps {
+        let grasp = hand.grasp_system(gname, &design)?;
+        let mut params = grasp.params.clone();
+        for (k, v) in &sets {
+            params.set(k, v)?;
+        }
+        params.validate()?;
+        for m in &metrics {
+            let mv = m.evaluate(&grasp, &params)?;
+            if !mv.value.is_finite() {
+                return Err(Error::Failed(format!(
+                    "metric {} gave a non-finite value on grasp {gname}",
+                    m.id()
+                )));
+            }
+            let mut details = mv.details.clone();
+            details.insert("status".into(), Value::String(mv.status.clone()));
+            results.push(json!({"grasp": gname, "metric": m.id(), "value": mv.value, "details": Value::Object(details)}));
+        }
+    }
+    if a.json {
+        let doc = json!({ "results": results });
+        let _ = writeln!(
+            out,
+            "{}",
+            serde_json::to_string_pretty(&doc).expect("serialisable")
+        );
+    } else {
+        let _ = writeln!(out, "{}  ({})", hand.name(), a.file.display());
+        let _ = writeln!(
+            out,
+            "{:<14} {:<14} {:>14}  status",
+            "grasp", "metric", "value"
+        );
+        for r in &results {
+            let _ = writeln!(
+                out,
+                "{:<14} {:<14} {:>14.6e}  {}",
+                r["grasp"].as_str().unwrap_or(""),
+                r["metric"].as_str().unwrap_or(""),
+                r["value"].as_f64().unwrap_or(0.0),
+                r["details"]["status"].as_str().unwrap_or("")
+            );
+        }
+    }
+    Ok(())
+}

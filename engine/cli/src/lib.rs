@@ -1,0 +1,143 @@
+//! # handopt-cli
+//!
+//! The `handopt` command line (DESIGN 7.1). [`run`] takes the arguments and two
+//! writers and returns the exit status (0 success, 2 bad input, 1 failed run),
+//! so tests drive it in-process exactly as a user would.
+//!
+//! | file | role |
+//! |---|---|
+//! | `lib.rs` | argument parsing, dispatch, exit codes |
+//! | `eval.rs` | `handopt eval` |
+//! | `hand.rs` | `handopt hand validate`, `handopt hand show` |
+//! | `picture.rs` | SVG drawing of a grasp (orthographic views) |
+
+#![forbid(unsafe_code)]
+
+mod eval;
+mod hand;
+mod picture;
+
+use clap::{Parser, Subcommand};
+use handopt_core::{Error, Registry};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Every built-in plugin, registered in order.
+pub fn builtin_registry() -> Registry {
+    let mut r = Registry::new();
+    handopt_model::register(&mut r);
+    handopt_metrics::register(&mut r);
+    r
+}
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "handopt",
+    version,
+    about = "Design underactuated tendon-driven hands by grasp quality"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Evaluate grasp-quality metrics of a hand file or a linearised grasp.
+    Eval(eval::EvalArgs),
+    /// Check or draw hand files.
+    Hand {
+        #[command(subcommand)]
+        command: HandCommand,
+    },
+    /// List the registered metrics and file schemas.
+    Metrics,
+}
+
+#[derive(Subcommand, Debug)]
+enum HandCommand {
+    /// Report every problem of a hand file (exit 2 if any).
+    Validate {
+        /// The hand file.
+        file: PathBuf,
+    },
+    /// Draw a grasp: hand, object, contacts and normals in three orthogonal views (SVG).
+    Show {
+        /// The hand file.
+        file: PathBuf,
+        /// The grasp to draw.
+        #[arg(long)]
+        grasp: String,
+        /// Output picture (.svg).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// Run the command line; returns the exit status.
+pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let text = e.render().to_string();
+            if code == 0 {
+                let _ = write!(out, "{text}");
+            } else {
+                let _ = write!(err, "{text}");
+            }
+            return code;
+        }
+    };
+    let registry = builtin_registry();
+    let result = match cli.command {
+        Command::Eval(a) => eval::run(&registry, &a, out),
+        Command::Hand {
+            command: HandCommand::Validate { file },
+        } => hand::validate(&file, out),
+        Command::Hand {
+            command:
+                HandCommand::Show {
+                    file,
+                    grasp,
+                    out: pic,
+                },
+        } => hand::show(&file, &grasp, &pic, out),
+        Command::Metrics => list_metrics(&registry, out),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            let _ = writeln!(err, "error: {e}");
+            if e.is_input() { 2 } else { 1 }
+        }
+    }
+}
+
+fn list_metrics(registry: &Registry, out: &mut dyn Write) -> Result<(), Error> {
+    for (id, entry) in registry.metrics() {
+        let _ = writeln!(
+            out,
+            "{id:<16} {}  [{}]",
+            entry.metric.description(),
+            entry.provenance
+        );
+    }
+    let _ = writeln!(out, "\nfile schemas: {}", registry.schemas().join(", "));
+    Ok(())
+}
+
+/// Write a file atomically: to a temporary sibling, then rename.
+pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<(), Error> {
+    let io = |source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let tmp = path.with_extension(format!(
+        "{}.tmp{}",
+        path.extension().and_then(|e| e.to_str()).unwrap_or(""),
+        std::process::id()
+    ));
+    std::fs::write(&tmp, bytes).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
+}

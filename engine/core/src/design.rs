@@ -1,0 +1,167 @@
+//! Designs, design spaces and objectives.
+//!
+//! A [`Design`] assigns values to named hand parameters (the `[parameters]`
+//! table of a hand file). A [`DesignSpace`] is a typed list of variables whose
+//! bounds it enforces itself, so no optimiser can propose a value outside them.
+
+use crate::Error;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Values of named design variables.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Design(pub BTreeMap<String, f64>);
+
+impl Design {
+    /// An empty design (the hand file's own values).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Set one value.
+    pub fn with(mut self, name: impl Into<String>, value: f64) -> Self {
+        self.0.insert(name.into(), value);
+        self
+    }
+
+    /// Value of a variable, if set.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.0.get(name).copied()
+    }
+
+    /// Read a design file: a TOML or JSON table of `name = value`.
+    pub fn load(path: &std::path::Path) -> Result<Self, Error> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: file.clone(),
+            source,
+        })?;
+        let map: BTreeMap<String, f64> = if path.extension().is_some_and(|e| e == "json") {
+            serde_json::from_str(&text).map_err(|e| {
+                Error::input(
+                    &file,
+                    "",
+                    format!("expected a JSON object of name: number, {e}"),
+                )
+            })?
+        } else {
+            toml::from_str(&text).map_err(|e| {
+                Error::input(&file, "", format!("expected a table of name = number, {e}"))
+            })?
+        };
+        for (k, v) in &map {
+            if !v.is_finite() {
+                return Err(Error::input(&file, k, "a finite number"));
+            }
+        }
+        Ok(Design(map))
+    }
+}
+
+/// One design variable.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Variable {
+    /// lo, lo + step, …, ≤ hi.
+    Integer {
+        /// name
+        name: String,
+        /// lower bound
+        lo: i64,
+        /// upper bound
+        hi: i64,
+        /// step (≥ 1)
+        step: i64,
+    },
+    /// A real in [lo, hi], optionally on a lattice of `step`.
+    Float {
+        /// name
+        name: String,
+        /// lower bound
+        lo: f64,
+        /// upper bound
+        hi: f64,
+        /// optional lattice step
+        step: Option<f64>,
+    },
+    /// One of the listed values.
+    Choice {
+        /// name
+        name: String,
+        /// allowed values
+        values: Vec<f64>,
+    },
+}
+
+impl Variable {
+    /// The variable's name.
+    pub fn name(&self) -> &str {
+        match self {
+            Variable::Integer { name, .. }
+            | Variable::Float { name, .. }
+            | Variable::Choice { name, .. } => name,
+        }
+    }
+
+    /// Clamp and snap a value into the variable's admissible set.
+    pub fn project(&self, x: f64) -> f64 {
+        match self {
+            Variable::Integer { lo, hi, step, .. } => {
+                let k = ((x - *lo as f64) / *step as f64).round().max(0.0);
+                let v = *lo as f64 + k * *step as f64;
+                v.min(*hi as f64 - ((*hi - *lo) % *step) as f64)
+                    .max(*lo as f64)
+            }
+            Variable::Float { lo, hi, step, .. } => {
+                let c = x.clamp(*lo, *hi);
+                match step {
+                    Some(s) if *s > 0.0 => {
+                        let k = ((c - lo) / s).round();
+                        (lo + k * s).min(*hi)
+                    }
+                    _ => c,
+                }
+            }
+            Variable::Choice { values, .. } => values
+                .iter()
+                .copied()
+                .min_by(|a, b| (a - x).abs().total_cmp(&(b - x).abs()))
+                .unwrap_or(x),
+        }
+    }
+
+    /// Whether `x` is exactly admissible.
+    pub fn contains(&self, x: f64) -> bool {
+        (self.project(x) - x).abs() <= 1e-12 * x.abs().max(1.0)
+    }
+}
+
+/// A typed design space.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DesignSpace {
+    /// Variables in order.
+    pub variables: Vec<Variable>,
+}
+
+impl DesignSpace {
+    /// Project a raw vector into the space and name it.
+    pub fn design(&self, x: &[f64]) -> Design {
+        Design(
+            self.variables
+                .iter()
+                .zip(x)
+                .map(|(v, &xi)| (v.name().to_string(), v.project(xi)))
+                .collect(),
+        )
+    }
+}
+
+/// What an optimiser minimises: one or more objective values per design.
+pub trait Objective: Send + Sync {
+    /// Number of objective values returned by [`Objective::evaluate`].
+    fn n_objectives(&self) -> usize {
+        1
+    }
+    /// Evaluate a design.
+    fn evaluate(&self, design: &Design) -> Result<Vec<f64>, Error>;
+}

@@ -1,0 +1,87 @@
+//! Errors: `Err` is for bad input, misuse and I/O. Singular grasps and failed
+//! closures are outcomes (see [`crate::Singularity`]), not errors.
+
+use std::fmt;
+
+/// One problem found in an input: where (file and key path) and what was expected.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Problem {
+    /// File (or pseudo-source such as `--set`).
+    pub file: String,
+    /// Key path inside the file, e.g. `grasps[2].contacts[0].link`.
+    pub key: String,
+    /// What was expected, and what was found.
+    pub message: String,
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.key.is_empty() {
+            write!(f, "{}: {}", self.file, self.message)
+        } else {
+            write!(f, "{}: {}: {}", self.file, self.key, self.message)
+        }
+    }
+}
+
+/// handopt's error type.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// Bad input: every problem found, each naming file, key and expectation.
+    #[error("{}", render(.0))]
+    Input(Vec<Problem>),
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Something unknown was asked for by id (metric, grasp, optimiser ...).
+    #[error("unknown {kind} {id:?}; known: {known}")]
+    Unknown {
+        /// What kind of thing.
+        kind: &'static str,
+        /// The id asked for.
+        id: String,
+        /// The ids that exist.
+        known: String,
+    },
+    /// A computation failed in a way that is not an outcome (a bug or a numerical breakdown).
+    #[error("{0}")]
+    Failed(String),
+}
+
+fn render(problems: &[Problem]) -> String {
+    problems
+        .iter()
+        .map(|p| p.to_string())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+impl Error {
+    /// One input problem.
+    pub fn input(
+        file: impl Into<String>,
+        key: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        Error::Input(vec![Problem {
+            file: file.into(),
+            key: key.into(),
+            message: message.into(),
+        }])
+    }
+
+    /// Whether this is a bad-input error (exit status 2).
+    pub fn is_input(&self) -> bool {
+        matches!(
+            self,
+            Error::Input(_) | Error::Unknown { .. } | Error::Io { .. }
+        )
+    }
+}

@@ -1,0 +1,420 @@
+//! The linearised grasp (DESIGN section 3) and its compliant analysis.
+//!
+//! A [`GraspSystem`] holds, in world coordinates and consistent units:
+//! the grasp matrix `G` (6 × 3nc, `G_i = [I₃; [p_i − o]×]`), the hand Jacobian
+//! `J` (3nc × nq), the contact stiffness `Kc`, the structural joint compliance
+//! `Cq = Kq⁻¹` (zero for rigid joints) and the [`Actuation`].
+//!
+//! The compliance seen at the contacts is
+//! `C = Kc⁻¹ + J (Cq + Ca) Jᵀ`, `K = C⁻¹`, where the actuation compliance is
+//! `Ca = S Kz⁻¹ Sᵀ` (synergy form) or `Ca = K_hand⁻¹`, `K_hand = K_s + R K_t Rᵀ`
+//! (tendon form). Then `G_K^R = K Gᵀ (G K Gᵀ)⁻¹`, an external wrench `δw`
+//! changes the contact forces by `δλ = −G_K^R δw`, and the controllable
+//! internal forces are the range of `(I − G_K^R G) K J T_a`, with
+//! `T_a = S_a` (active synergy columns) or `T_a = K_hand⁻¹ R K_t`.
+//! [`Compliance::e`] is an orthonormal basis of that range.
+
+use crate::linalg::{self, RANK_RTOL};
+use crate::params::MetricParams;
+use nalgebra::{DMatrix, Vector3};
+use serde::Serialize;
+
+/// Relative SVD tolerance for the internal-force basis E.
+pub const E_RTOL: f64 = 1e-8;
+/// G K Gᵀ counts as singular below this reciprocal condition number.
+pub const GKG_RCOND_MIN: f64 = 1e-13;
+
+/// Length unit of the numbers in a grasp. Metrics are unit-consistent; only
+/// the declared unit changes (forces are always N).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LengthUnit {
+    /// metres (hand files are always SI)
+    M,
+    /// millimetres (SynGrasp's unit)
+    Mm,
+}
+
+impl LengthUnit {
+    /// Metres per unit.
+    pub fn metres(self) -> f64 {
+        match self {
+            LengthUnit::M => 1.0,
+            LengthUnit::Mm => 1e-3,
+        }
+    }
+}
+
+/// Contact model of one contact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactKind {
+    /// Point contact with friction: three force components.
+    HardFinger,
+}
+
+/// One contact: point, inward unit normal (pointing into the object), and where it sits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Contact {
+    /// Label for reports (`index_dip@0.5`, `palm`, `c3` ...).
+    pub label: String,
+    /// Contact point (world frame).
+    pub point: Vector3<f64>,
+    /// Inward unit normal (into the object).
+    pub normal: Vector3<f64>,
+    /// Contact model.
+    pub kind: ContactKind,
+}
+
+impl Contact {
+    /// A right-handed tangent basis (t1, t2) with t1 × t2 = n, chosen
+    /// deterministically from the normal.
+    pub fn tangents(&self) -> (Vector3<f64>, Vector3<f64>) {
+        tangent_basis(&self.normal)
+    }
+}
+
+/// Deterministic tangent basis of a unit normal: t1 ⟂ n built from the world
+/// axis least aligned with n, t2 = n × t1.
+pub fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let a = if n.x.abs() <= n.y.abs() && n.x.abs() <= n.z.abs() {
+        Vector3::x()
+    } else if n.y.abs() <= n.z.abs() {
+        Vector3::y()
+    } else {
+        Vector3::z()
+    };
+    let t1 = (a - n * n.dot(&a)).normalize();
+    let t2 = n.cross(&t1);
+    (t1, t2)
+}
+
+/// How the joints are driven (DESIGN 3.2).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Actuation {
+    /// δq_r = S δz, synergy stiffness Kz; `active` lists the actuated columns.
+    Synergy {
+        /// nq × nz synergy matrix.
+        s: DMatrix<f64>,
+        /// nz × nz synergy stiffness.
+        kz: DMatrix<f64>,
+        /// Indices of active (actuated) columns of S.
+        active: Vec<usize>,
+    },
+    /// Tendons (or direct drives) with moment arms R, actuator stiffnesses K_t
+    /// and joint springs K_s: K_hand = K_s + R K_t Rᵀ.
+    Tendon {
+        /// nq × na moment-arm matrix.
+        r: DMatrix<f64>,
+        /// Actuator stiffnesses (na).
+        kt: Vec<f64>,
+        /// Joint spring stiffnesses (nq), ≥ 0.
+        ks: Vec<f64>,
+    },
+}
+
+impl Actuation {
+    /// Number of active inputs.
+    pub fn n_active(&self) -> usize {
+        match self {
+            Actuation::Synergy { active, .. } => active.len(),
+            Actuation::Tendon { r, .. } => r.ncols(),
+        }
+    }
+
+    /// K_hand = K_s + R K_t Rᵀ (tendon form only).
+    pub fn k_hand(&self) -> Option<DMatrix<f64>> {
+        match self {
+            Actuation::Tendon { r, kt, ks } => {
+                let kt_m = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(kt));
+                let ks_m = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(ks));
+                Some(ks_m + r * kt_m * r.transpose())
+            }
+            Actuation::Synergy { .. } => None,
+        }
+    }
+
+    /// Joint-space compliance of the actuation: S Kz⁻¹ Sᵀ or K_hand⁻¹.
+    pub fn compliance(&self) -> Result<DMatrix<f64>, Singularity> {
+        match self {
+            Actuation::Synergy { s, kz, .. } => {
+                let kz_inv = linalg::inverse(kz).ok_or(Singularity::SingularActuation {
+                    reason: "the synergy stiffness Kz is singular".into(),
+                })?;
+                Ok(s * kz_inv * s.transpose())
+            }
+            Actuation::Tendon { .. } => {
+                let kh = self.k_hand().expect("tendon form");
+                linalg::spd_inverse(&kh).ok_or(Singularity::SingularActuation {
+                    reason: "K_hand = K_s + R K_t Rᵀ is singular: some joint has neither a \
+                             spring nor a tendon"
+                        .into(),
+                })
+            }
+        }
+    }
+
+    /// Map from active inputs to free-hand joint displacements:
+    /// S_a (synergy form) or K_hand⁻¹ R K_t (tendon form).
+    pub fn active_map(&self) -> Result<DMatrix<f64>, Singularity> {
+        match self {
+            Actuation::Synergy { s, active, .. } => {
+                let mut m = DMatrix::zeros(s.nrows(), active.len());
+                for (c, &a) in active.iter().enumerate() {
+                    m.set_column(c, &s.column(a));
+                }
+                Ok(m)
+            }
+            Actuation::Tendon { r, kt, .. } => {
+                let kh_inv = self.compliance()?;
+                let kt_m = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(kt));
+                Ok(kh_inv * r * kt_m)
+            }
+        }
+    }
+}
+
+/// The linearised grasp exchanged between hand models and metrics.
+#[derive(Clone, Debug)]
+pub struct GraspSystem {
+    /// Grasp name.
+    pub name: String,
+    /// Contacts in order; force vectors stack [λ₁; λ₂; …].
+    pub contacts: Vec<Contact>,
+    /// Object reference point o.
+    pub object_center: Vector3<f64>,
+    /// Torque scale ρ (object's largest distance from o to its surface).
+    pub torque_scale: f64,
+    /// 6 × 3nc grasp matrix.
+    pub g: DMatrix<f64>,
+    /// 3nc × nq hand Jacobian.
+    pub j: DMatrix<f64>,
+    /// 3nc × 3nc contact stiffness.
+    pub kc: DMatrix<f64>,
+    /// nq × nq structural joint compliance Kq⁻¹ (zero: rigid).
+    pub cq: DMatrix<f64>,
+    /// Joint names (nq), for reports.
+    pub joint_names: Vec<String>,
+    /// Actuation.
+    pub actuation: Actuation,
+    /// Metric parameters given with the grasp.
+    pub params: MetricParams,
+    /// Unit of the lengths in G, J, points.
+    pub length_unit: LengthUnit,
+}
+
+/// Why a grasp cannot be analysed, or a property it lacks. These are answers,
+/// not errors.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum Singularity {
+    /// N(Gᵀ) ≠ 0: the contacts cannot resist every wrench (rank G < 6).
+    Indeterminate {
+        /// rank of G
+        rank_g: usize,
+    },
+    /// N(Jᵀ) ≠ 0: some contact-force combinations load no joint. With compliant
+    /// contacts the fundamental grasp equation stays solvable; reported as a note.
+    Defective {
+        /// dim N(Jᵀ)
+        dim_null_jt: usize,
+    },
+    /// G K Gᵀ is singular (to the reciprocal condition number shown).
+    GkgSingular {
+        /// reciprocal condition number of G K Gᵀ
+        rcond: f64,
+    },
+    /// No controllable internal force: dim E = 0.
+    NoInternalForce,
+    /// The actuation compliance cannot be formed.
+    SingularActuation {
+        /// why
+        reason: String,
+    },
+}
+
+impl Singularity {
+    /// Short status id used in reports (`indeterminate`, `defective`, ...).
+    pub fn status(&self) -> &'static str {
+        match self {
+            Singularity::Indeterminate { .. } => "indeterminate",
+            Singularity::Defective { .. } => "defective",
+            Singularity::GkgSingular { .. } => "gkg_singular",
+            Singularity::NoInternalForce => "no_internal_force",
+            Singularity::SingularActuation { .. } => "singular_actuation",
+        }
+    }
+
+    /// A sentence for people.
+    pub fn reason(&self) -> String {
+        match self {
+            Singularity::Indeterminate { rank_g } => {
+                format!(
+                    "indeterminate grasp: rank G = {rank_g} < 6, the contacts cannot balance every wrench"
+                )
+            }
+            Singularity::Defective { dim_null_jt } => {
+                format!(
+                    "defective grasp: dim N(Jᵀ) = {dim_null_jt}, some contact forces load no joint"
+                )
+            }
+            Singularity::GkgSingular { rcond } => {
+                format!("G K Gᵀ is singular (reciprocal condition {rcond:.3e})")
+            }
+            Singularity::NoInternalForce => "no controllable internal force: dim E = 0".into(),
+            Singularity::SingularActuation { reason } => reason.clone(),
+        }
+    }
+}
+
+/// Result of the compliant analysis of a grasp.
+#[derive(Clone, Debug)]
+pub struct Compliance {
+    /// 3nc × 3nc stiffness K = C⁻¹ (actuation compliance included).
+    pub k: DMatrix<f64>,
+    /// 3nc × 6 G_K^R = K Gᵀ (G K Gᵀ)⁻¹.
+    pub gkr: DMatrix<f64>,
+    /// 3nc × h orthonormal basis of the controllable internal forces.
+    pub e: DMatrix<f64>,
+    /// 3nc × na map δz_a → δλ: (I − G_K^R G) K J T_a.
+    pub p: DMatrix<f64>,
+    /// rank G.
+    pub rank_g: usize,
+    /// dim N(G).
+    pub dim_null_g: usize,
+    /// dim N(Jᵀ).
+    pub dim_null_jt: usize,
+    /// Properties worth reporting that do not stop the analysis
+    /// (defective grasp, no internal force).
+    pub notes: Vec<Singularity>,
+}
+
+impl GraspSystem {
+    /// Number of contacts.
+    pub fn n_contacts(&self) -> usize {
+        self.contacts.len()
+    }
+
+    /// Number of joints.
+    pub fn n_joints(&self) -> usize {
+        self.j.ncols()
+    }
+
+    /// Grasp matrix of a set of contacts about `o`, in the same unit as the points.
+    pub fn grasp_matrix(contacts: &[Contact], o: &Vector3<f64>) -> DMatrix<f64> {
+        let mut g = DMatrix::zeros(6, 3 * contacts.len());
+        for (i, c) in contacts.iter().enumerate() {
+            g.view_mut((0, 3 * i), (3, 3)).fill_with_identity();
+            let sk = linalg::skew(&(c.point - o));
+            g.view_mut((3, 3 * i), (3, 3)).copy_from(&sk);
+        }
+        g
+    }
+
+    /// Isotropic (k_n = k_t) or anisotropic per-contact stiffness in world axes:
+    /// `Kc_i = k_n n nᵀ + k_t (I − n nᵀ)`.
+    pub fn contact_stiffness(contacts: &[Contact], kn: f64, kt: f64) -> DMatrix<f64> {
+        let blocks: Vec<DMatrix<f64>> = contacts
+            .iter()
+            .map(|c| {
+                let nn = c.normal * c.normal.transpose();
+                let b = nn * kn + (nalgebra::Matrix3::identity() - nn) * kt;
+                DMatrix::from_fn(3, 3, |i, j| b[(i, j)])
+            })
+            .collect();
+        linalg::block_diag(&blocks)
+    }
+
+    /// Total joint compliance Cq + Ca.
+    pub fn joint_compliance(&self) -> Result<DMatrix<f64>, Singularity> {
+        Ok(&self.cq + self.actuation.compliance()?)
+    }
+
+    /// Contact stiffness seen through the hand: K = (Kc⁻¹ + J Cj Jᵀ)⁻¹ for a joint
+    /// compliance Cj.
+    pub fn stiffness_with(&self, cj: &DMatrix<f64>) -> Result<DMatrix<f64>, Singularity> {
+        let kc_inv = linalg::spd_inverse(&self.kc).ok_or(Singularity::SingularActuation {
+            reason: "the contact stiffness Kc is not positive definite".into(),
+        })?;
+        let c = kc_inv + &self.j * cj * self.j.transpose();
+        linalg::spd_inverse(&c).ok_or(Singularity::SingularActuation {
+            reason: "the contact compliance C is not positive definite".into(),
+        })
+    }
+
+    /// SynGrasp's K_equiv = (Kc⁻¹ + J Kq⁻¹ Jᵀ)⁻¹, which leaves out the synergy
+    /// compliance (SynGrasp adds it separately through its factor Y). E spans the
+    /// same subspace with either K.
+    pub fn stiffness_rigid_synergies(&self) -> Result<DMatrix<f64>, Singularity> {
+        self.stiffness_with(&self.cq)
+    }
+
+    /// The compliant analysis: K, G_K^R, E. Fails with the reason when the grasp
+    /// is indeterminate or G K Gᵀ is singular.
+    pub fn analyse(&self) -> Result<Compliance, Singularity> {
+        let k = self.stiffness_with(&self.joint_compliance()?)?;
+        let ta = self.actuation.active_map()?;
+        analyse_with(&self.g, &self.j, &k, &ta)
+    }
+}
+
+/// The compliant analysis for given G, J, K and active-input map T_a (also used
+/// on reduced contact sets by PGR).
+pub fn analyse_with(
+    g: &DMatrix<f64>,
+    j: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    ta: &DMatrix<f64>,
+) -> Result<Compliance, Singularity> {
+    let n = g.ncols();
+    let rank_g = linalg::rank(g);
+    let dim_null_jt = n - linalg::rank(&j.transpose()).min(n);
+    if rank_g < 6 {
+        return Err(Singularity::Indeterminate { rank_g });
+    }
+    let gkg = g * k * g.transpose();
+    let rc = linalg::rcond(&gkg);
+    if rc < GKG_RCOND_MIN || !rc.is_finite() {
+        return Err(Singularity::GkgSingular { rcond: rc });
+    }
+    let gkg_inv = linalg::inverse(&gkg).ok_or(Singularity::GkgSingular { rcond: rc })?;
+    let gkr = k * g.transpose() * gkg_inv;
+    let proj = DMatrix::<f64>::identity(n, n) - &gkr * g;
+    let p = proj * k * j * ta;
+    let e = linalg::range_basis(&p, E_RTOL);
+    let mut notes = Vec::new();
+    if dim_null_jt > 0 {
+        notes.push(Singularity::Defective { dim_null_jt });
+    }
+    if e.ncols() == 0 {
+        notes.push(Singularity::NoInternalForce);
+    }
+    let _ = RANK_RTOL;
+    Ok(Compliance {
+        k: k.clone(),
+        gkr,
+        e,
+        p,
+        rank_g,
+        dim_null_g: n - rank_g,
+        dim_null_jt,
+        notes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tangent_basis_is_right_handed() {
+        for n in [
+            Vector3::new(0.0, 0.0, 1.0),
+            Vector3::new(1.0, 2.0, -0.5).normalize(),
+        ] {
+            let (t1, t2) = tangent_basis(&n);
+            assert!(t1.dot(&n).abs() < 1e-15 && t2.dot(&n).abs() < 1e-15);
+            assert!((t1.cross(&t2) - n).norm() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,47 @@
+//! # handopt-core
+//!
+//! The vocabulary of handopt, in one place. Data flows one way:
+//!
+//! ```text
+//! hand file ─► HandModel + Design ─► GraspSystem (one per grasp) ─► QualityMetric
+//!           ─► Objective (composed in Rhai) ─► Optimiser ─► report
+//! ```
+//!
+//! - [`HandModel`] turns a hand description and a [`Design`] into
+//!   [`GraspSystem`]s: the linearised compliant grasp (G, J, Kc, Kq, actuation).
+//! - [`GraspSystem::analyse`] gives K, G_K^R and the internal-force basis E, or
+//!   a [`Singularity`] with its reason; [`fge::solve`] solves the full
+//!   fundamental grasp equation.
+//! - [`QualityMetric`] scores a grasp ([`MetricValue`]: value, status, details).
+//! - [`Optimiser`] proposes designs from a [`DesignSpace`] (ask/tell on batches)
+//!   to minimise an [`Objective`].
+//! - [`Registry`] maps ids to metrics, hand loaders and optimisers.
+//! - [`schema`] holds the file formats; [`Error`] is for bad input and I/O.
+
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+mod design;
+mod error;
+pub mod fge;
+mod grasp;
+pub mod linalg;
+mod params;
+mod registry;
+pub mod schema;
+mod traits;
+
+pub use design::{Design, DesignSpace, Objective, Variable};
+pub use error::{Error, Problem};
+pub use grasp::{
+    Actuation, Compliance, Contact, ContactKind, E_RTOL, GKG_RCOND_MIN, GraspSystem, LengthUnit,
+    Singularity, analyse_with, tangent_basis,
+};
+pub use params::{MetricParams, Mode};
+pub use registry::{HandLoader, MetricEntry, OptimiserFactory, Provenance, Registry};
+pub use traits::{HandModel, MetricValue, Optimiser, QualityMetric};
+
+/// handopt's version, for manifests and plugin checks.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+pub use nalgebra;

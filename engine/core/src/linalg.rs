@@ -1,0 +1,192 @@
+//! Small dense linear-algebra helpers on nalgebra matrices: ranks, bases of
+//! ranges and null spaces, pseudo-inverses and subspace distances, all by SVD
+//! with an explicit relative tolerance.
+
+use nalgebra::{DMatrix, Matrix3, Vector3};
+
+/// Relative tolerance used to decide ranks: a singular value `s` counts when
+/// `s > RANK_RTOL * s_max`. Stated once so every rank decision agrees.
+pub const RANK_RTOL: f64 = 1e-9;
+
+/// Singular values, largest first (empty for an empty matrix).
+pub fn singular_values(a: &DMatrix<f64>) -> Vec<f64> {
+    if a.nrows() == 0 || a.ncols() == 0 {
+        return Vec::new();
+    }
+    let mut s: Vec<f64> = a
+        .clone()
+        .svd(false, false)
+        .singular_values
+        .iter()
+        .copied()
+        .collect();
+    s.sort_by(|x, y| y.total_cmp(x));
+    s
+}
+
+/// Numerical rank with [`RANK_RTOL`].
+pub fn rank(a: &DMatrix<f64>) -> usize {
+    let s = singular_values(a);
+    count_above(&s, RANK_RTOL)
+}
+
+fn count_above(s: &[f64], rtol: f64) -> usize {
+    let smax = s.first().copied().unwrap_or(0.0);
+    if smax <= 0.0 || !smax.is_finite() {
+        return 0;
+    }
+    s.iter().filter(|&&x| x > rtol * smax).count()
+}
+
+/// Orthonormal basis (columns) of the range of `a`, with relative tolerance `rtol`.
+pub fn range_basis(a: &DMatrix<f64>, rtol: f64) -> DMatrix<f64> {
+    let (m, n) = a.shape();
+    if m == 0 || n == 0 {
+        return DMatrix::zeros(m, 0);
+    }
+    // Thin SVD of A (m x n): U is m x min(m,n).
+    let svd = a.clone().svd(true, false);
+    let u = svd.u.expect("svd computed with u");
+    let s = &svd.singular_values;
+    let smax = s.iter().copied().fold(0.0_f64, f64::max);
+    let keep: Vec<usize> = (0..s.len())
+        .filter(|&i| smax > 0.0 && s[i] > rtol * smax)
+        .collect();
+    let mut b = DMatrix::zeros(m, keep.len());
+    for (c, &i) in keep.iter().enumerate() {
+        b.set_column(c, &u.column(i));
+    }
+    b
+}
+
+/// Orthonormal basis (columns) of the null space of `a` (relative tolerance [`RANK_RTOL`]).
+pub fn null_basis(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let (m, n) = a.shape();
+    if n == 0 {
+        return DMatrix::zeros(0, 0);
+    }
+    // Null space of A = orthogonal complement of range(Aᵀ) in R^n.
+    let r = range_basis(&a.transpose(), RANK_RTOL);
+    let _ = m;
+    complement(&r, n)
+}
+
+/// Orthonormal basis of the orthogonal complement of the span of the
+/// orthonormal columns `q` in R^n.
+pub fn complement(q: &DMatrix<f64>, n: usize) -> DMatrix<f64> {
+    let p = DMatrix::<f64>::identity(n, n) - q * q.transpose();
+    range_basis(&p, 1e-6)
+}
+
+/// Moore–Penrose pseudo-inverse with [`RANK_RTOL`].
+pub fn pinv(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let (m, n) = a.shape();
+    if m == 0 || n == 0 {
+        return DMatrix::zeros(n, m);
+    }
+    let svd = a.clone().svd(true, true);
+    let smax = svd.singular_values.iter().copied().fold(0.0_f64, f64::max);
+    let tol = RANK_RTOL * smax;
+    svd.pseudo_inverse(tol)
+        .unwrap_or_else(|_| DMatrix::zeros(n, m))
+}
+
+/// Largest principal-angle sine between the spans of two orthonormal bases:
+/// 0 when the subspaces are equal, 1 when one holds a direction orthogonal to
+/// the other (or the dimensions differ).
+pub fn subspace_distance(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    if a.ncols() != b.ncols() || a.nrows() != b.nrows() {
+        return 1.0;
+    }
+    if a.ncols() == 0 {
+        return 0.0;
+    }
+    let ra = a - b * (b.transpose() * a);
+    let rb = b - a * (a.transpose() * b);
+    let s1 = singular_values(&ra).first().copied().unwrap_or(0.0);
+    let s2 = singular_values(&rb).first().copied().unwrap_or(0.0);
+    s1.max(s2).min(1.0)
+}
+
+/// Cross-product matrix: `skew(r) * f == r × f`.
+pub fn skew(r: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -r.z, r.y, r.z, 0.0, -r.x, -r.y, r.x, 0.0)
+}
+
+/// Inverse of a symmetric positive-definite matrix by Cholesky, `None` when it
+/// is not positive definite.
+pub fn spd_inverse(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let sym = (a + a.transpose()) * 0.5;
+    sym.cholesky().map(|c| c.inverse())
+}
+
+/// General inverse by LU, `None` when singular.
+pub fn inverse(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    a.clone().try_inverse()
+}
+
+/// Reciprocal condition number `s_min / s_max` (0 for an empty or zero matrix).
+pub fn rcond(a: &DMatrix<f64>) -> f64 {
+    let s = singular_values(a);
+    match (s.first(), s.last()) {
+        (Some(&mx), Some(&mn)) if mx > 0.0 => mn / mx,
+        _ => 0.0,
+    }
+}
+
+/// Build a matrix from rows (all rows must have `ncols` entries; checked by callers).
+pub fn from_rows(rows: &[Vec<f64>], ncols: usize) -> DMatrix<f64> {
+    DMatrix::from_fn(rows.len(), ncols, |i, j| rows[i][j])
+}
+
+/// Rows of a matrix, for writing human-readable files.
+pub fn to_rows(a: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..a.nrows())
+        .map(|i| a.row(i).iter().copied().collect())
+        .collect()
+}
+
+/// Block-diagonal matrix of the given square blocks.
+pub fn block_diag(blocks: &[DMatrix<f64>]) -> DMatrix<f64> {
+    let n: usize = blocks.iter().map(|b| b.nrows()).sum();
+    let m: usize = blocks.iter().map(|b| b.ncols()).sum();
+    let mut out = DMatrix::zeros(n, m);
+    let (mut r, mut c) = (0, 0);
+    for b in blocks {
+        out.view_mut((r, c), b.shape()).copy_from(b);
+        r += b.nrows();
+        c += b.ncols();
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn null_and_range_are_complementary() {
+        let a = DMatrix::from_row_slice(2, 4, &[1.0, 2.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0]);
+        let n = null_basis(&a);
+        assert_eq!(n.ncols(), 2);
+        assert!((&a * &n).norm() < 1e-12);
+        assert_eq!(rank(&a), 2);
+    }
+
+    #[test]
+    fn subspace_distance_ignores_basis_choice() {
+        let a = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let b = DMatrix::from_row_slice(3, 2, &[s, s, s, -s, 0.0, 0.0]);
+        assert!(subspace_distance(&a, &b) < 1e-12);
+        let c = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+        assert!((subspace_distance(&a, &c) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn skew_is_cross_product() {
+        let r = Vector3::new(1.0, -2.0, 0.5);
+        let f = Vector3::new(0.3, 0.1, -4.0);
+        assert!((skew(&r) * f - r.cross(&f)).norm() < 1e-15);
+    }
+}

@@ -1,0 +1,140 @@
+//! One registry mapping ids to factories. Built-in plugins fill it with an
+//! explicit `register(&mut Registry)` call each; loaded plugins add to it.
+
+use crate::Error;
+use crate::traits::{HandModel, Optimiser, QualityMetric};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+
+/// Where a registered entry came from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Provenance {
+    /// Compiled into handopt, from the named crate.
+    BuiltIn(&'static str),
+    /// Loaded from a dynamic library.
+    Library {
+        /// Path of the library.
+        path: String,
+        /// SDK version the plugin was built with.
+        sdk: String,
+    },
+}
+
+impl std::fmt::Display for Provenance {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Provenance::BuiltIn(c) => write!(f, "built-in ({c})"),
+            Provenance::Library { path, sdk } => write!(f, "{path} (SDK {sdk})"),
+        }
+    }
+}
+
+/// Loads a hand model from a file of one schema.
+pub type HandLoader = fn(&Path, &str) -> Result<Box<dyn HandModel>, Error>;
+/// Makes an optimiser from its JSON configuration.
+pub type OptimiserFactory = fn(&serde_json::Value) -> Result<Box<dyn Optimiser>, Error>;
+
+/// A registered metric.
+#[derive(Clone)]
+pub struct MetricEntry {
+    /// The metric.
+    pub metric: Arc<dyn QualityMetric>,
+    /// Where it came from.
+    pub provenance: Provenance,
+}
+
+/// The one registry.
+#[derive(Default, Clone)]
+pub struct Registry {
+    metrics: BTreeMap<String, MetricEntry>,
+    hand_loaders: BTreeMap<String, HandLoader>,
+    optimisers: BTreeMap<String, OptimiserFactory>,
+}
+
+impl Registry {
+    /// An empty registry.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Register a metric under its id. A later registration of the same id is refused.
+    pub fn add_metric(
+        &mut self,
+        metric: Arc<dyn QualityMetric>,
+        provenance: Provenance,
+    ) -> Result<(), Error> {
+        let id = metric.id().to_string();
+        if let Some(old) = self.metrics.get(&id) {
+            return Err(Error::Failed(format!(
+                "metric id {id:?} from {provenance} is already registered by {}",
+                old.provenance
+            )));
+        }
+        self.metrics.insert(id, MetricEntry { metric, provenance });
+        Ok(())
+    }
+
+    /// Register a hand loader for a file schema (`handopt-hand/1`, ...).
+    pub fn add_hand_loader(&mut self, schema: &str, loader: HandLoader) {
+        self.hand_loaders.insert(schema.to_string(), loader);
+    }
+
+    /// Register an optimiser factory.
+    pub fn add_optimiser(&mut self, name: &str, factory: OptimiserFactory) {
+        self.optimisers.insert(name.to_string(), factory);
+    }
+
+    /// A metric by id.
+    pub fn metric(&self, id: &str) -> Result<&MetricEntry, Error> {
+        self.metrics.get(id).ok_or_else(|| Error::Unknown {
+            kind: "metric",
+            id: id.into(),
+            known: self.metrics.keys().cloned().collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    /// All metrics, by id.
+    pub fn metrics(&self) -> impl Iterator<Item = (&String, &MetricEntry)> {
+        self.metrics.iter()
+    }
+
+    /// The loader for a schema.
+    pub fn hand_loader(&self, schema: &str) -> Result<HandLoader, Error> {
+        self.hand_loaders
+            .get(schema)
+            .copied()
+            .ok_or_else(|| Error::Unknown {
+                kind: "file schema",
+                id: schema.into(),
+                known: self
+                    .hand_loaders
+                    .keys()
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
+    }
+
+    /// Schemas with a loader.
+    pub fn schemas(&self) -> Vec<String> {
+        self.hand_loaders.keys().cloned().collect()
+    }
+
+    /// An optimiser factory by name.
+    pub fn optimiser(&self, name: &str) -> Result<OptimiserFactory, Error> {
+        self.optimisers
+            .get(name)
+            .copied()
+            .ok_or_else(|| Error::Unknown {
+                kind: "optimiser",
+                id: name.into(),
+                known: self
+                    .optimisers
+                    .keys()
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
+    }
+}

@@ -1,0 +1,931 @@
+//! The file formats: hand files (`handopt-hand/1`, TOML), linearised grasps
+//! (`handopt-linear-grasp/1`, JSON) and contact sets (`handopt-contacts/1`, JSON).
+//!
+//! Spec structs are kept separate from the internal model; unknown keys are
+//! rejected and [`HandSpec::validate`] reports every problem with its key path.
+//! The schema and units are documented in `hands/README.md`.
+
+use crate::error::{Error, Problem};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Schema id of hand files.
+pub const HAND_SCHEMA: &str = "handopt-hand/1";
+/// Schema id of linearised-grasp files.
+pub const LINEAR_SCHEMA: &str = "handopt-linear-grasp/1";
+/// Schema id of contact-set files.
+pub const CONTACTS_SCHEMA: &str = "handopt-contacts/1";
+
+/// A number, or the name of an entry of the hand's `[parameters]` table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Num {
+    /// A literal.
+    Value(f64),
+    /// A parameter name.
+    Param(String),
+}
+
+/// A hand file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandSpec {
+    /// Must be [`HAND_SCHEMA`].
+    pub schema: String,
+    /// Hand name.
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Where the numbers come from.
+    #[serde(default)]
+    pub source: String,
+    /// Named design parameters (values in the unit their name states).
+    #[serde(default)]
+    pub parameters: BTreeMap<String, f64>,
+    /// Defaults for every grasp.
+    #[serde(default)]
+    pub defaults: GraspParamsSpec,
+    /// Fingers in joint order.
+    pub fingers: Vec<FingerSpec>,
+    /// Synergy-form actuation (exclusive with tendons/actuators).
+    pub synergies: Option<SynergySpec>,
+    /// Tendons (form b).
+    #[serde(default)]
+    pub tendons: Vec<TendonSpec>,
+    /// Direct joint drives (form b), e.g. a thumb-rotation motor.
+    #[serde(default)]
+    pub actuators: Vec<ActuatorSpec>,
+    /// Palm outline for pictures (world, m), optional.
+    #[serde(default)]
+    pub palm_outline_m: Vec<[f64; 3]>,
+    /// Grasps.
+    #[serde(default)]
+    pub grasps: Vec<GraspSpec>,
+}
+
+/// A finger: a base pose and a serial chain of revolute DH joints.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FingerSpec {
+    /// Finger name.
+    pub name: String,
+    /// 4 × 4 homogeneous base transform, rows, translation in m.
+    pub base_m: Vec<Vec<f64>>,
+    /// Joints from the base out.
+    pub joints: Vec<JointSpec>,
+}
+
+/// One revolute joint, standard DH row `[α, a, θ-offset, d]`
+/// (transform Rz(θ + q)·Tz(d)·Tx(a)·Rx(α), SynGrasp's convention).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointSpec {
+    /// Joint name, unique in the hand.
+    pub name: String,
+    /// DH α (rad).
+    pub alpha_rad: f64,
+    /// DH a: the link length (m).
+    pub a_m: f64,
+    /// DH θ offset added to q (rad).
+    #[serde(default)]
+    pub theta_offset_rad: f64,
+    /// DH d (m).
+    #[serde(default)]
+    pub d_m: f64,
+    /// Lower joint limit (rad).
+    pub lower_rad: f64,
+    /// Upper joint limit (rad).
+    pub upper_rad: f64,
+    /// Structural joint stiffness Kq in series (N·m/rad); absent: rigid.
+    pub stiffness_nm_per_rad: Option<Num>,
+    /// Torsional spring (tendon form), N·m/rad, ≥ 0.
+    pub spring_nm_per_rad: Option<Num>,
+    /// Spring pre-load angle θ0 (rad).
+    pub preload_rad: Option<Num>,
+    /// Phalanx radius (m): contacts on this link sit this far from its axis.
+    #[serde(default)]
+    pub link_radius_m: f64,
+}
+
+/// Synergy-form actuation.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SynergySpec {
+    /// nq × nz matrix S (rad per synergy unit), rows.
+    pub matrix: Vec<Vec<f64>>,
+    /// nz × nz synergy stiffness Kz (N·m per synergy unit²), rows.
+    pub stiffness: Vec<Vec<f64>>,
+    /// Active columns (0-based); default all.
+    pub active: Option<Vec<usize>>,
+}
+
+/// A tendon over one or more joints.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TendonSpec {
+    /// Tendon name.
+    pub name: String,
+    /// Actuator + tendon stiffness k_a (N/m).
+    pub stiffness_n_per_m: Num,
+    /// Pulley radius (m) at each joint it crosses, by joint name.
+    pub radii_m: BTreeMap<String, Num>,
+}
+
+/// A direct joint drive.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorSpec {
+    /// Actuator name.
+    pub name: String,
+    /// Driven joint.
+    pub joint: String,
+    /// Servo stiffness (N·m/rad).
+    pub stiffness_nm_per_rad: Num,
+}
+
+/// Grasp parameters; absent keys fall back to the hand's `[defaults]`, then
+/// to SynGrasp's values.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspParamsSpec {
+    /// Friction coefficient.
+    pub mu: Option<f64>,
+    /// Minimum normal force (N).
+    pub fmin_n: Option<f64>,
+    /// Maximum force magnitude (N).
+    pub fmax_n: Option<f64>,
+    /// Barrier switch ε.
+    pub epsilon: Option<f64>,
+    /// External wrench [N, N, N, N·m, N·m, N·m].
+    pub w: Option<[f64; 6]>,
+    /// Contact normal stiffness (N/m).
+    pub contact_normal_n_per_m: Option<f64>,
+    /// Contact tangential stiffness (N/m).
+    pub contact_tangential_n_per_m: Option<f64>,
+    /// PGR contact stiffness in syngrasp mode (N/m).
+    pub pgr_ks_n_per_m: Option<f64>,
+    /// How far (m) a contact may be from the object surface.
+    pub contact_tolerance_m: Option<f64>,
+}
+
+/// One grasp: posture, object and contacts.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspSpec {
+    /// Grasp name.
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Joint angles: an array of nq, or a table naming every joint.
+    pub posture_rad: Posture,
+    /// The object.
+    pub object: ObjectSpec,
+    /// The contacts.
+    pub contacts: Vec<ContactSpec>,
+    /// Parameter overrides.
+    #[serde(default)]
+    pub params: GraspParamsSpec,
+}
+
+/// Joint angles.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Posture {
+    /// All joints in order.
+    List(Vec<f64>),
+    /// By joint name (every joint must be named).
+    Named(BTreeMap<String, f64>),
+}
+
+/// The grasped object.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ObjectSpec {
+    /// SynGrasp's automatic object: centre = centroid of the contact points,
+    /// normals point from each contact to the centre.
+    Auto,
+    /// A sphere.
+    Sphere {
+        /// centre (m)
+        center_m: [f64; 3],
+        /// radius (m)
+        radius_m: f64,
+    },
+    /// A finite cylinder.
+    Cylinder {
+        /// centre (m)
+        center_m: [f64; 3],
+        /// axis direction (normalised on load)
+        axis: [f64; 3],
+        /// radius (m)
+        radius_m: f64,
+        /// length (m)
+        length_m: f64,
+    },
+    /// A box.
+    Box {
+        /// centre (m)
+        center_m: [f64; 3],
+        /// half extents along its axes (m)
+        half_extents_m: [f64; 3],
+        /// its x and y axes (z = x × y); default the world axes
+        axes: Option<[[f64; 3]; 2]>,
+    },
+}
+
+/// One contact: on a link (named by the joint that moves it) or on the palm.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    /// The joint whose link carries the contact (the link after that joint).
+    pub link: Option<String>,
+    /// Position along the link, 0 (joint) to 1 (next joint).
+    pub at: Option<f64>,
+    /// Offset from the link axis toward the object (m); default the link radius
+    /// (0 for an auto object).
+    pub offset_m: Option<f64>,
+    /// A palm contact at this point (m, world).
+    pub palm_point_m: Option<[f64; 3]>,
+    /// Explicit inward normal (normalised on load); default from the object.
+    pub normal: Option<[f64; 3]>,
+}
+
+fn problem(file: &str, key: impl Into<String>, message: impl Into<String>) -> Problem {
+    Problem {
+        file: file.into(),
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+/// Turn a toml/serde error into a problem with its key path and line.
+fn toml_problem(file: &str, text: &str, e: &toml::de::Error) -> Problem {
+    let (line, col) = e
+        .span()
+        .map(|s| {
+            let before = &text[..s.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            (line, col)
+        })
+        .unwrap_or((0, 0));
+    let msg = e.message().to_string();
+    if line > 0 {
+        problem(file, format!("line {line}, column {col}"), msg)
+    } else {
+        problem(file, "", msg)
+    }
+}
+
+/// Read a file's text, mapping I/O errors.
+pub fn read_text(path: &Path) -> Result<String, Error> {
+    std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// Which schema a file declares (`schema` key of a TOML or JSON file).
+pub fn detect_schema(path: &Path) -> Result<String, Error> {
+    let file = path.display().to_string();
+    let text = read_text(path)?;
+    let is_json = text.trim_start().starts_with('{');
+    let schema = if is_json {
+        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
+            Error::input(
+                &file,
+                format!("line {}", e.line()),
+                format!("not valid JSON: {e}"),
+            )
+        })?;
+        v.get("schema").and_then(|s| s.as_str()).map(str::to_string)
+    } else {
+        let v: toml::Table = toml::from_str(&text)
+            .map_err(|e| Error::Input(vec![toml_problem(&file, &text, &e)]))?;
+        v.get("schema").and_then(|s| s.as_str()).map(str::to_string)
+    };
+    schema.ok_or_else(|| {
+        Error::input(
+            &file,
+            "schema",
+            format!(
+                "a schema key: \"{HAND_SCHEMA}\", \"{LINEAR_SCHEMA}\" or \"{CONTACTS_SCHEMA}\""
+            ),
+        )
+    })
+}
+
+impl HandSpec {
+    /// Parse and validate a hand file. Every problem is reported at once.
+    pub fn load(path: &Path) -> Result<Self, Error> {
+        let file = path.display().to_string();
+        let text = read_text(path)?;
+        Self::parse(&file, &text)
+    }
+
+    /// Parse and validate hand-file text (`file` names it in messages).
+    pub fn parse(file: &str, text: &str) -> Result<Self, Error> {
+        let spec: HandSpec =
+            toml::from_str(text).map_err(|e| Error::Input(vec![toml_problem(file, text, &e)]))?;
+        let problems = spec.validate(file);
+        if problems.is_empty() {
+            Ok(spec)
+        } else {
+            Err(Error::Input(problems))
+        }
+    }
+
+    /// Number of joints.
+    pub fn n_joints(&self) -> usize {
+        self.fingers.iter().map(|f| f.joints.len()).sum()
+    }
+
+    /// All joint names in order.
+    pub fn joint_names(&self) -> Vec<String> {
+        self.fingers
+            .iter()
+            .flat_map(|f| f.joints.iter().map(|j| j.name.clone()))
+            .collect()
+    }
+
+    /// Resolve a number or parameter reference.
+    pub fn resolve(&self, n: &Num, overrides: &crate::Design) -> Option<f64> {
+        match n {
+            Num::Value(v) => Some(*v),
+            Num::Param(p) => overrides.get(p).or_else(|| self.parameters.get(p).copied()),
+        }
+    }
+
+    /// Every problem of the file: shapes, signs, finiteness, references.
+    pub fn validate(&self, file: &str) -> Vec<Problem> {
+        let mut out = Vec::new();
+        let p = &mut out;
+        if self.schema != HAND_SCHEMA {
+            p.push(problem(
+                file,
+                "schema",
+                format!("\"{HAND_SCHEMA}\", got {:?}", self.schema),
+            ));
+        }
+        for (k, v) in &self.parameters {
+            if !v.is_finite() {
+                p.push(problem(file, format!("parameters.{k}"), "a finite number"));
+            }
+        }
+        let check_num =
+            |p: &mut Vec<Problem>, key: String, n: &Num, nonneg: bool, positive: bool| match n {
+                Num::Value(v) => {
+                    if !v.is_finite() {
+                        p.push(problem(file, key, format!("a finite number, got {v}")));
+                    } else if positive && *v <= 0.0 {
+                        p.push(problem(file, key, format!("a number > 0, got {v}")));
+                    } else if nonneg && *v < 0.0 {
+                        p.push(problem(file, key, format!("a number ≥ 0, got {v}")));
+                    }
+                }
+                Num::Param(name) => match self.parameters.get(name) {
+                    None => p.push(problem(
+                        file,
+                        key,
+                        format!(
+                            "a number or the name of a [parameters] entry; no parameter {name:?}"
+                        ),
+                    )),
+                    Some(v) if positive && *v <= 0.0 => p.push(problem(
+                        file,
+                        format!("parameters.{name}"),
+                        format!("a number > 0 (used by {key}), got {v}"),
+                    )),
+                    Some(v) if nonneg && *v < 0.0 => p.push(problem(
+                        file,
+                        format!("parameters.{name}"),
+                        format!("a number ≥ 0 (used by {key}), got {v}"),
+                    )),
+                    _ => {}
+                },
+            };
+        if self.fingers.is_empty() {
+            p.push(problem(file, "fingers", "at least one finger"));
+        }
+        let mut names = std::collections::BTreeSet::new();
+        for (fi, f) in self.fingers.iter().enumerate() {
+            let fk = format!("fingers[{fi}]");
+            if f.base_m.len() != 4 || f.base_m.iter().any(|r| r.len() != 4) {
+                p.push(problem(
+                    file,
+                    format!("{fk}.base_m"),
+                    "a 4 × 4 matrix (4 rows of 4 numbers)",
+                ));
+            } else if f.base_m.iter().flatten().any(|x| !x.is_finite()) {
+                p.push(problem(file, format!("{fk}.base_m"), "finite numbers"));
+            } else {
+                let r = nalgebra::Matrix3::from_fn(|i, j| f.base_m[i][j]);
+                let err = (r.transpose() * r - nalgebra::Matrix3::identity()).norm();
+                if err > 1e-6
+                    || (r.determinant() - 1.0).abs() > 1e-6
+                    || f.base_m[3] != [0.0, 0.0, 0.0, 1.0]
+                {
+                    p.push(problem(file, format!("{fk}.base_m"), "a rigid transform: orthonormal rotation with det +1, last row [0, 0, 0, 1]"));
+                }
+            }
+            if f.joints.is_empty() {
+                p.push(problem(file, format!("{fk}.joints"), "at least one joint"));
+            }
+            for (ji, j) in f.joints.iter().enumerate() {
+                let jk = format!("{fk}.joints[{ji}]");
+                if !names.insert(j.name.clone()) {
+                    p.push(problem(
+                        file,
+                        format!("{jk}.name"),
+                        format!("a unique joint name; {:?} is used twice", j.name),
+                    ));
+                }
+                for (k, v) in [
+                    ("alpha_rad", j.alpha_rad),
+                    ("a_m", j.a_m),
+                    ("theta_offset_rad", j.theta_offset_rad),
+                    ("d_m", j.d_m),
+                    ("lower_rad", j.lower_rad),
+                    ("upper_rad", j.upper_rad),
+                    ("link_radius_m", j.link_radius_m),
+                ] {
+                    if !v.is_finite() {
+                        p.push(problem(
+                            file,
+                            format!("{jk}.{k}"),
+                            format!("a finite number, got {v}"),
+                        ));
+                    }
+                }
+                if j.lower_rad > j.upper_rad {
+                    p.push(problem(
+                        file,
+                        format!("{jk}.lower_rad"),
+                        format!(
+                            "lower_rad ≤ upper_rad, got {} > {}",
+                            j.lower_rad, j.upper_rad
+                        ),
+                    ));
+                }
+                if j.link_radius_m < 0.0 {
+                    p.push(problem(file, format!("{jk}.link_radius_m"), "a radius ≥ 0"));
+                }
+                if let Some(n) = &j.stiffness_nm_per_rad {
+                    check_num(p, format!("{jk}.stiffness_nm_per_rad"), n, false, true);
+                }
+                if let Some(n) = &j.spring_nm_per_rad {
+                    check_num(p, format!("{jk}.spring_nm_per_rad"), n, true, false);
+                }
+                if let Some(n) = &j.preload_rad {
+                    check_num(p, format!("{jk}.preload_rad"), n, false, false);
+                }
+            }
+        }
+        let nq = self.n_joints();
+        let tendon_form = !self.tendons.is_empty() || !self.actuators.is_empty();
+        match (&self.synergies, tendon_form) {
+            (Some(_), true) => p.push(problem(
+                file,
+                "synergies",
+                "either [synergies] or tendons/actuators, not both",
+            )),
+            (None, false) => p.push(problem(
+                file,
+                "synergies",
+                "an actuation: a [synergies] table or [[tendons]]/[[actuators]]",
+            )),
+            _ => {}
+        }
+        if let Some(s) = &self.synergies {
+            let nz = s.matrix.first().map_or(0, |r| r.len());
+            if s.matrix.len() != nq || nz == 0 || s.matrix.iter().any(|r| r.len() != nz) {
+                p.push(problem(
+                    file,
+                    "synergies.matrix",
+                    format!("{nq} rows (one per joint) of equal length ≥ 1"),
+                ));
+            } else if s.matrix.iter().flatten().any(|x| !x.is_finite()) {
+                p.push(problem(file, "synergies.matrix", "finite numbers"));
+            }
+            if s.stiffness.len() != nz || s.stiffness.iter().any(|r| r.len() != nz) {
+                p.push(problem(
+                    file,
+                    "synergies.stiffness",
+                    format!("a {nz} × {nz} matrix"),
+                ));
+            } else if s.stiffness.iter().flatten().any(|x| !x.is_finite()) {
+                p.push(problem(file, "synergies.stiffness", "finite numbers"));
+            } else {
+                let kz = crate::linalg::from_rows(&s.stiffness, nz);
+                if crate::linalg::spd_inverse(&kz).is_none() {
+                    p.push(problem(
+                        file,
+                        "synergies.stiffness",
+                        "a symmetric positive-definite matrix",
+                    ));
+                }
+            }
+            if let Some(a) = &s.active {
+                for (i, &c) in a.iter().enumerate() {
+                    if c >= nz {
+                        p.push(problem(
+                            file,
+                            format!("synergies.active[{i}]"),
+                            format!("a column index < {nz}, got {c}"),
+                        ));
+                    }
+                }
+            }
+        }
+        for (ti, t) in self.tendons.iter().enumerate() {
+            let tk = format!("tendons[{ti}]");
+            check_num(
+                p,
+                format!("{tk}.stiffness_n_per_m"),
+                &t.stiffness_n_per_m,
+                false,
+                true,
+            );
+            if t.radii_m.is_empty() {
+                p.push(problem(file, format!("{tk}.radii_m"), "at least one joint"));
+            }
+            for (jn, r) in &t.radii_m {
+                if !names.contains(jn) {
+                    p.push(problem(
+                        file,
+                        format!("{tk}.radii_m.{jn}"),
+                        format!("a joint name; no joint {jn:?}"),
+                    ));
+                }
+                check_num(p, format!("{tk}.radii_m.{jn}"), r, false, true);
+            }
+        }
+        for (ai, a) in self.actuators.iter().enumerate() {
+            let ak = format!("actuators[{ai}]");
+            if !names.contains(&a.joint) {
+                p.push(problem(
+                    file,
+                    format!("{ak}.joint"),
+                    format!("a joint name; no joint {:?}", a.joint),
+                ));
+            }
+            check_num(
+                p,
+                format!("{ak}.stiffness_nm_per_rad"),
+                &a.stiffness_nm_per_rad,
+                false,
+                true,
+            );
+        }
+        validate_params(file, "defaults", &self.defaults, p);
+        let mut gnames = std::collections::BTreeSet::new();
+        for (gi, g) in self.grasps.iter().enumerate() {
+            let gk = format!("grasps[{gi}]");
+            if !gnames.insert(g.name.clone()) {
+                p.push(problem(
+                    file,
+                    format!("{gk}.name"),
+                    format!("a unique grasp name; {:?} is used twice", g.name),
+                ));
+            }
+            match &g.posture_rad {
+                Posture::List(v) => {
+                    if v.len() != nq {
+                        p.push(problem(
+                            file,
+                            format!("{gk}.posture_rad"),
+                            format!("{nq} joint angles, got {}", v.len()),
+                        ));
+                    }
+                    if v.iter().any(|x| !x.is_finite()) {
+                        p.push(problem(file, format!("{gk}.posture_rad"), "finite angles"));
+                    }
+                }
+                Posture::Named(m) => {
+                    for k in m.keys() {
+                        if !names.contains(k) {
+                            p.push(problem(
+                                file,
+                                format!("{gk}.posture_rad.{k}"),
+                                format!("a joint name; no joint {k:?}"),
+                            ));
+                        }
+                    }
+                    let missing: Vec<&String> =
+                        names.iter().filter(|n| !m.contains_key(*n)).collect();
+                    if !missing.is_empty() {
+                        p.push(problem(
+                            file,
+                            format!("{gk}.posture_rad"),
+                            format!(
+                                "an angle for every joint; missing {}",
+                                missing
+                                    .iter()
+                                    .map(|s| s.as_str())
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            ),
+                        ));
+                    }
+                    for (k, v) in m {
+                        if !v.is_finite() {
+                            p.push(problem(
+                                file,
+                                format!("{gk}.posture_rad.{k}"),
+                                "a finite angle",
+                            ));
+                        }
+                    }
+                }
+            }
+            validate_object(file, &format!("{gk}.object"), &g.object, p);
+            if g.contacts.is_empty() {
+                p.push(problem(
+                    file,
+                    format!("{gk}.contacts"),
+                    "at least one contact",
+                ));
+            }
+            for (ci, c) in g.contacts.iter().enumerate() {
+                let ck = format!("{gk}.contacts[{ci}]");
+                match (&c.link, &c.palm_point_m) {
+                    (Some(l), None) => {
+                        if !names.contains(l) {
+                            p.push(problem(file, format!("{ck}.link"), format!("the name of a joint (its link carries the contact); no joint {l:?}")));
+                        }
+                        match c.at {
+                            Some(a) if (0.0..=1.0).contains(&a) => {}
+                            Some(a) => p.push(problem(
+                                file,
+                                format!("{ck}.at"),
+                                format!("a position along the link in [0, 1], got {a}"),
+                            )),
+                            None => p.push(problem(
+                                file,
+                                format!("{ck}.at"),
+                                "a position along the link in [0, 1]",
+                            )),
+                        }
+                    }
+                    (None, Some(pt)) => {
+                        if pt.iter().any(|x| !x.is_finite()) {
+                            p.push(problem(
+                                file,
+                                format!("{ck}.palm_point_m"),
+                                "finite coordinates",
+                            ));
+                        }
+                        if c.at.is_some() {
+                            p.push(problem(
+                                file,
+                                format!("{ck}.at"),
+                                "no `at` on a palm contact",
+                            ));
+                        }
+                    }
+                    _ => p.push(problem(
+                        file,
+                        format!("{ck}"),
+                        "exactly one of `link` (with `at`) or `palm_point_m`",
+                    )),
+                }
+                if let Some(o) = c.offset_m {
+                    if !o.is_finite() || o < 0.0 {
+                        p.push(problem(
+                            file,
+                            format!("{ck}.offset_m"),
+                            format!("an offset ≥ 0, got {o}"),
+                        ));
+                    }
+                }
+                if let Some(n) = c.normal {
+                    let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                    if !norm.is_finite() || norm < 1e-9 {
+                        p.push(problem(
+                            file,
+                            format!("{ck}.normal"),
+                            "a non-zero finite direction",
+                        ));
+                    }
+                }
+            }
+            validate_params(file, &format!("{gk}.params"), &g.params, p);
+        }
+        out
+    }
+}
+
+fn validate_object(file: &str, key: &str, o: &ObjectSpec, p: &mut Vec<Problem>) {
+    let finite3 = |v: &[f64; 3]| v.iter().all(|x| x.is_finite());
+    match o {
+        ObjectSpec::Auto => {}
+        ObjectSpec::Sphere { center_m, radius_m } => {
+            if !finite3(center_m) {
+                p.push(problem(
+                    file,
+                    format!("{key}.center_m"),
+                    "finite coordinates",
+                ));
+            }
+            if !(radius_m.is_finite() && *radius_m > 0.0) {
+                p.push(problem(
+                    file,
+                    format!("{key}.radius_m"),
+                    format!("a radius > 0, got {radius_m}"),
+                ));
+            }
+        }
+        ObjectSpec::Cylinder {
+            center_m,
+            axis,
+            radius_m,
+            length_m,
+        } => {
+            if !finite3(center_m) {
+                p.push(problem(
+                    file,
+                    format!("{key}.center_m"),
+                    "finite coordinates",
+                ));
+            }
+            let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+            if !n.is_finite() || n < 1e-9 {
+                p.push(problem(
+                    file,
+                    format!("{key}.axis"),
+                    "a non-zero finite direction",
+                ));
+            }
+            if !(radius_m.is_finite() && *radius_m > 0.0) {
+                p.push(problem(
+                    file,
+                    format!("{key}.radius_m"),
+                    format!("a radius > 0, got {radius_m}"),
+                ));
+            }
+            if !(length_m.is_finite() && *length_m > 0.0) {
+                p.push(problem(
+                    file,
+                    format!("{key}.length_m"),
+                    format!("a length > 0, got {length_m}"),
+                ));
+            }
+        }
+        ObjectSpec::Box {
+            center_m,
+            half_extents_m,
+            axes,
+        } => {
+            if !finite3(center_m) {
+                p.push(problem(
+                    file,
+                    format!("{key}.center_m"),
+                    "finite coordinates",
+                ));
+            }
+            if !half_extents_m.iter().all(|h| h.is_finite() && *h > 0.0) {
+                p.push(problem(
+                    file,
+                    format!("{key}.half_extents_m"),
+                    "three half extents > 0",
+                ));
+            }
+            if let Some([x, y]) = axes {
+                let dot = x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+                let nx = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+                let ny = (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt();
+                if !(nx > 1e-9 && ny > 1e-9) || (dot / (nx * ny)).abs() > 1e-6 {
+                    p.push(problem(
+                        file,
+                        format!("{key}.axes"),
+                        "two orthogonal non-zero directions",
+                    ));
+                }
+            }
+        }
+    }
+}
+
+fn validate_params(file: &str, key: &str, s: &GraspParamsSpec, p: &mut Vec<Problem>) {
+    let pos = [
+        ("fmax_n", s.fmax_n),
+        ("epsilon", s.epsilon),
+        ("contact_normal_n_per_m", s.contact_normal_n_per_m),
+        ("contact_tangential_n_per_m", s.contact_tangential_n_per_m),
+        ("pgr_ks_n_per_m", s.pgr_ks_n_per_m),
+        ("contact_tolerance_m", s.contact_tolerance_m),
+    ];
+    for (k, v) in pos {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                p.push(problem(
+                    file,
+                    format!("{key}.{k}"),
+                    format!("a number > 0, got {v}"),
+                ));
+            }
+        }
+    }
+    if let Some(mu) = s.mu {
+        if !(mu.is_finite() && mu >= 0.0) {
+            p.push(problem(
+                file,
+                format!("{key}.mu"),
+                format!("a friction coefficient ≥ 0, got {mu}"),
+            ));
+        }
+    }
+    if let Some(f) = s.fmin_n {
+        if !f.is_finite() {
+            p.push(problem(file, format!("{key}.fmin_n"), "a finite force"));
+        }
+    }
+    if let Some(w) = s.w {
+        if w.iter().any(|x| !x.is_finite()) {
+            p.push(problem(file, format!("{key}.w"), "six finite numbers"));
+        }
+    }
+}
+
+/// A linearised grasp (DESIGN 7.3).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+pub struct LinearGraspSpec {
+    /// Must be [`LINEAR_SCHEMA`].
+    pub schema: String,
+    /// Optional name.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// 6 × 3nc.
+    pub G: Vec<Vec<f64>>,
+    /// 3nc × nq.
+    pub J: Vec<Vec<f64>>,
+    /// 3nc × 3nc.
+    pub Kc: Vec<Vec<f64>>,
+    /// nq × nq.
+    pub Kq: Vec<Vec<f64>>,
+    /// nq × nz.
+    pub S: Vec<Vec<f64>>,
+    /// nz × nz.
+    pub Kz: Vec<Vec<f64>>,
+    /// Active columns of S (default all).
+    #[serde(default)]
+    pub active: Option<Vec<usize>>,
+    /// nc × 3 inward normals.
+    pub normals: Vec<[f64; 3]>,
+    /// nc × 3 contact points.
+    pub contact_points: Vec<[f64; 3]>,
+    /// Object reference point.
+    pub object_center: [f64; 3],
+    /// Friction coefficient.
+    pub mu: Option<f64>,
+    /// Minimum normal force (N).
+    pub fmin: Option<f64>,
+    /// Maximum force (N).
+    pub fmax: Option<f64>,
+    /// Barrier ε.
+    pub epsilon: Option<f64>,
+    /// External wrench.
+    pub w: Option<[f64; 6]>,
+    /// PGR contact stiffness (syngrasp mode).
+    pub ks: Option<f64>,
+    /// Torque scale ρ (default: largest contact distance from the centre).
+    pub torque_scale: Option<f64>,
+    /// "m" (default) or "mm".
+    #[serde(default)]
+    pub length_unit: Option<String>,
+}
+
+/// A contact set for the wrench-space metrics (DESIGN 7.3).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactsSpec {
+    /// Must be [`CONTACTS_SCHEMA`].
+    pub schema: String,
+    /// Contacts.
+    pub contacts: Vec<ContactPoint>,
+    /// Friction-cone edges.
+    pub num_edges: Option<usize>,
+    /// "normal" (unit normal component, default) or "unit" (unit-length edges).
+    pub edge_norm: Option<String>,
+    /// Torque reference point.
+    pub torque_ref: [f64; 3],
+    /// Torque scale ρ.
+    pub char_length: f64,
+}
+
+/// One contact of a contact set.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactPoint {
+    /// Point.
+    pub p: [f64; 3],
+    /// Inward unit normal.
+    pub n: [f64; 3],
+    /// Friction coefficient.
+    pub mu: f64,
+}

@@ -1,0 +1,627 @@
+//! A hand file (`handopt-hand/1`) as a [`HandModel`]: kinematics at each grasp's
+//! posture, contacts on link surfaces or the palm, normals from the object,
+//! and the synergy or tendon actuation, with design values substituted.
+
+use crate::kinematics::{Dh, chain_frames, origin, point_jacobian};
+use crate::object::Object;
+use handopt_core::schema::{ContactSpec, GraspParamsSpec, HandSpec, ObjectSpec, Posture};
+use handopt_core::{
+    Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, LengthUnit,
+    MetricParams, Problem,
+};
+use nalgebra::{DMatrix, Matrix3, Matrix4, Vector3};
+use std::path::Path;
+
+/// Default contact stiffness (N/m): SynGrasp's Kc = I in N/mm.
+pub const DEFAULT_CONTACT_STIFFNESS: f64 = 1000.0;
+/// Default distance a contact may be from the object surface (m).
+pub const DEFAULT_CONTACT_TOLERANCE: f64 = 1e-3;
+
+/// A hand loaded from a hand file.
+#[derive(Clone, Debug)]
+pub struct TomlHand {
+    /// The validated spec.
+    pub spec: HandSpec,
+    /// File it came from (for messages).
+    pub file: String,
+}
+
+/// Geometry of one grasp, for pictures and checks.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Per finger, the joint origins from the base to the tip.
+    pub chains: Vec<Vec<Vector3<f64>>>,
+    /// Per finger, the link radii (one per link).
+    pub radii: Vec<Vec<f64>>,
+    /// The object.
+    pub object: Object,
+    /// Contacts.
+    pub contacts: Vec<Contact>,
+    /// Distance of each contact from the object surface (0 for the auto object).
+    pub gaps: Vec<f64>,
+    /// Palm outline.
+    pub palm: Vec<Vector3<f64>>,
+}
+
+struct Located {
+    finger: usize,
+    link: usize,
+}
+
+impl TomlHand {
+    /// Load and validate a hand file.
+    pub fn load(path: &Path) -> Result<Self, Error> {
+        let spec = HandSpec::load(path)?;
+        let hand = TomlHand {
+            spec,
+            file: path.display().to_string(),
+        };
+        // Build every grasp once so that geometric problems surface at load time.
+        let problems = hand.check();
+        if problems.is_empty() {
+            Ok(hand)
+        } else {
+            Err(Error::Input(problems))
+        }
+    }
+
+    /// From an already parsed spec.
+    pub fn from_spec(spec: HandSpec, file: &str) -> Result<Self, Error> {
+        let problems = spec.validate(file);
+        if !problems.is_empty() {
+            return Err(Error::Input(problems));
+        }
+        let hand = TomlHand {
+            spec,
+            file: file.into(),
+        };
+        let problems = hand.check();
+        if problems.is_empty() {
+            Ok(hand)
+        } else {
+            Err(Error::Input(problems))
+        }
+    }
+
+    /// Geometric checks of every grasp: contacts on the object surface, joint limits,
+    /// the actuation formable.
+    pub fn check(&self) -> Vec<Problem> {
+        let mut out = Vec::new();
+        let design = Design::new();
+        for (gi, g) in self.spec.grasps.iter().enumerate() {
+            let q = self.posture(gi);
+            for (k, name) in self.spec.joint_names().iter().enumerate() {
+                let (lo, hi) = self.limits(k);
+                if q[k] < lo - 1e-9 || q[k] > hi + 1e-9 {
+                    out.push(Problem {
+                        file: self.file.clone(),
+                        key: format!("grasps[{gi}].posture_rad.{name}"),
+                        message: format!(
+                            "an angle within the joint limits [{lo}, {hi}], got {}",
+                            q[k]
+                        ),
+                    });
+                }
+            }
+            match self.scene(&g.name, &design) {
+                Ok(scene) => {
+                    let tol = self
+                        .params_spec(gi)
+                        .contact_tolerance_m
+                        .unwrap_or(DEFAULT_CONTACT_TOLERANCE);
+                    for (ci, gap) in scene.gaps.iter().enumerate() {
+                        if gap.abs() > tol {
+                            out.push(Problem {
+                                file: self.file.clone(),
+                                key: format!("grasps[{gi}].contacts[{ci}]"),
+                                message: format!(
+                                    "a contact on the object surface (within {:.2} mm), but it is {:.2} mm {}",
+                                    tol * 1e3,
+                                    gap.abs() * 1e3,
+                                    if *gap > 0.0 { "away from it" } else { "inside it" }
+                                ),
+                            });
+                        }
+                    }
+                }
+                Err(Error::Input(mut p)) => out.append(&mut p),
+                Err(e) => out.push(Problem {
+                    file: self.file.clone(),
+                    key: format!("grasps[{gi}]"),
+                    message: e.to_string(),
+                }),
+            }
+            if let Err(e) = self.actuation(&design) {
+                out.push(Problem {
+                    file: self.file.clone(),
+                    key: "actuation".into(),
+                    message: e.to_string(),
+                });
+                break;
+            }
+        }
+        out
+    }
+
+    fn limits(&self, k: usize) -> (f64, f64) {
+        let j = self
+            .spec
+            .fingers
+            .iter()
+            .flat_map(|f| f.joints.iter())
+            .nth(k)
+            .expect("joint index");
+        (j.lower_rad, j.upper_rad)
+    }
+
+    fn grasp_index(&self, name: &str) -> Result<usize, Error> {
+        self.spec
+            .grasps
+            .iter()
+            .position(|g| g.name == name)
+            .ok_or_else(|| Error::Unknown {
+                kind: "grasp",
+                id: name.into(),
+                known: self
+                    .spec
+                    .grasps
+                    .iter()
+                    .map(|g| g.name.clone())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
+    }
+
+    fn posture(&self, gi: usize) -> Vec<f64> {
+        match &self.spec.grasps[gi].posture_rad {
+            Posture::List(v) => v.clone(),
+            Posture::Named(m) => self
+                .spec
+                .joint_names()
+                .iter()
+                .map(|n| m.get(n).copied().unwrap_or(0.0))
+                .collect(),
+        }
+    }
+
+    fn params_spec(&self, gi: usize) -> GraspParamsSpec {
+        let d = &self.spec.defaults;
+        let g = &self.spec.grasps[gi].params;
+        GraspParamsSpec {
+            mu: g.mu.or(d.mu),
+            fmin_n: g.fmin_n.or(d.fmin_n),
+            fmax_n: g.fmax_n.or(d.fmax_n),
+            epsilon: g.epsilon.or(d.epsilon),
+            w: g.w.or(d.w),
+            contact_normal_n_per_m: g.contact_normal_n_per_m.or(d.contact_normal_n_per_m),
+            contact_tangential_n_per_m: g
+                .contact_tangential_n_per_m
+                .or(d.contact_tangential_n_per_m),
+            pgr_ks_n_per_m: g.pgr_ks_n_per_m.or(d.pgr_ks_n_per_m),
+            contact_tolerance_m: g.contact_tolerance_m.or(d.contact_tolerance_m),
+        }
+    }
+
+    fn frames(&self, q: &[f64]) -> Vec<Vec<Matrix4<f64>>> {
+        let mut off = 0;
+        self.spec
+            .fingers
+            .iter()
+            .map(|f| {
+                let base = Matrix4::from_fn(|i, j| f.base_m[i][j]);
+                let rows: Vec<Dh> = f
+                    .joints
+                    .iter()
+                    .map(|j| Dh {
+                        alpha: j.alpha_rad,
+                        a: j.a_m,
+                        theta: j.theta_offset_rad,
+                        d: j.d_m,
+                    })
+                    .collect();
+                let fr = chain_frames(&base, &rows, &q[off..off + rows.len()]);
+                off += rows.len();
+                fr
+            })
+            .collect()
+    }
+
+    fn locate(&self, joint: &str) -> Option<Located> {
+        for (fi, f) in self.spec.fingers.iter().enumerate() {
+            if let Some(li) = f.joints.iter().position(|j| j.name == joint) {
+                return Some(Located {
+                    finger: fi,
+                    link: li,
+                });
+            }
+        }
+        None
+    }
+
+    fn object(&self, spec: &ObjectSpec) -> Object {
+        let v = |a: &[f64; 3]| Vector3::new(a[0], a[1], a[2]);
+        match spec {
+            ObjectSpec::Auto => Object::Auto {
+                center: Vector3::zeros(),
+            },
+            ObjectSpec::Sphere { center_m, radius_m } => Object::Sphere {
+                center: v(center_m),
+                radius: *radius_m,
+            },
+            ObjectSpec::Cylinder {
+                center_m,
+                axis,
+                radius_m,
+                length_m,
+            } => Object::Cylinder {
+                center: v(center_m),
+                axis: v(axis).normalize(),
+                radius: *radius_m,
+                length: *length_m,
+            },
+            ObjectSpec::Box {
+                center_m,
+                half_extents_m,
+                axes,
+            } => {
+                let (x, y) = match axes {
+                    Some([x, y]) => (v(x).normalize(), v(y).normalize()),
+                    None => (Vector3::x(), Vector3::y()),
+                };
+                let z = x.cross(&y);
+                Object::Box {
+                    center: v(center_m),
+                    half: v(half_extents_m),
+                    axes: Matrix3::from_columns(&[x, y, z]),
+                }
+            }
+        }
+    }
+
+    /// Contact points, normals, Jacobian rows and gaps of one grasp at posture q.
+    fn contacts(
+        &self,
+        gi: usize,
+        frames: &[Vec<Matrix4<f64>>],
+    ) -> Result<(Vec<Contact>, Object, DMatrix<f64>, Vec<f64>), Error> {
+        let g = &self.spec.grasps[gi];
+        let nq = self.spec.n_joints();
+        let offsets: Vec<usize> = self
+            .spec
+            .fingers
+            .iter()
+            .scan(0, |acc, f| {
+                let o = *acc;
+                *acc += f.joints.len();
+                Some(o)
+            })
+            .collect();
+        let mut object = self.object(&g.object);
+        let auto = matches!(object, Object::Auto { .. });
+        let mut points = Vec::new();
+        let mut labels = Vec::new();
+        let mut jac = DMatrix::zeros(3 * g.contacts.len(), nq);
+        for (ci, c) in g.contacts.iter().enumerate() {
+            let (p, label) =
+                self.contact_point(gi, ci, c, frames, &object, auto, &offsets, &mut jac)?;
+            points.push(p);
+            labels.push(label);
+        }
+        if auto {
+            let centroid = points.iter().fold(Vector3::zeros(), |a, p| a + p) / points.len() as f64;
+            object = Object::Auto { center: centroid };
+        }
+        let mut contacts = Vec::new();
+        let mut gaps = Vec::new();
+        for (ci, (p, label)) in points.iter().zip(labels).enumerate() {
+            let (normal, gap) = match (&g.contacts[ci].normal, object.closest(p)) {
+                (Some(n), closest) => (
+                    Vector3::new(n[0], n[1], n[2]).normalize(),
+                    closest.map_or(0.0, |(_, _, d)| d),
+                ),
+                (None, Some((_, n_out, d))) => (-n_out, d),
+                (None, None) => {
+                    let d = object.center() - p;
+                    if d.norm() < 1e-12 {
+                        return Err(Error::input(
+                            &self.file,
+                            format!("grasps[{gi}].contacts[{ci}]"),
+                            "a contact away from the centroid of the contacts (an auto object needs it to point a normal)",
+                        ));
+                    }
+                    (d.normalize(), 0.0)
+                }
+            };
+            contacts.push(Contact {
+                label,
+                point: *p,
+                normal,
+                kind: ContactKind::HardFinger,
+            });
+            gaps.push(gap);
+        }
+        Ok((contacts, object, jac, gaps))
+    }
+
+    fn contact_point(
+        &self,
+        gi: usize,
+        ci: usize,
+        c: &ContactSpec,
+        frames: &[Vec<Matrix4<f64>>],
+        object: &Object,
+        auto: bool,
+        offsets: &[usize],
+        jac: &mut DMatrix<f64>,
+    ) -> Result<(Vector3<f64>, String), Error> {
+        if let Some(pp) = c.palm_point_m {
+            return Ok((Vector3::new(pp[0], pp[1], pp[2]), format!("palm{ci}")));
+        }
+        let link = c.link.as_deref().unwrap_or_default();
+        let at = c.at.unwrap_or(0.0);
+        let loc = self.locate(link).ok_or_else(|| {
+            Error::input(
+                &self.file,
+                format!("grasps[{gi}].contacts[{ci}].link"),
+                format!("a joint name; no joint {link:?}"),
+            )
+        })?;
+        let fr = &frames[loc.finger];
+        let o0 = origin(&fr[loc.link]);
+        let o1 = origin(&fr[loc.link + 1]);
+        let axis_pt = o0 + (o1 - o0) * at;
+        let joint = &self.spec.fingers[loc.finger].joints[loc.link];
+        let offset = c
+            .offset_m
+            .unwrap_or(if auto { 0.0 } else { joint.link_radius_m });
+        let mut p = axis_pt;
+        if offset > 0.0 {
+            let toward = match object.closest(&axis_pt) {
+                Some((q, n_out, d)) => {
+                    if d > 0.0 {
+                        q - axis_pt
+                    } else {
+                        -n_out
+                    }
+                }
+                None => object.center() - axis_pt,
+            };
+            let u = o1 - o0;
+            let perp = if u.norm() > 1e-12 {
+                let u = u.normalize();
+                toward - u * toward.dot(&u)
+            } else {
+                toward
+            };
+            let dir = if perp.norm() > 1e-12 {
+                perp.normalize()
+            } else {
+                toward.normalize()
+            };
+            p += dir * offset;
+        }
+        let cols = point_jacobian(fr, loc.link, &p);
+        for (k, col) in cols.iter().enumerate() {
+            for r in 0..3 {
+                jac[(3 * ci + r, offsets[loc.finger] + k)] = col[r];
+            }
+        }
+        Ok((p, format!("{link}@{at}")))
+    }
+
+    /// The actuation for a design.
+    pub fn actuation(&self, design: &Design) -> Result<Actuation, Error> {
+        let spec = &self.spec;
+        let names = spec.joint_names();
+        let nq = names.len();
+        let value = |n: &handopt_core::schema::Num, key: &str| -> Result<f64, Error> {
+            spec.resolve(n, design)
+                .ok_or_else(|| Error::input(&self.file, key, "a number or a known parameter"))
+        };
+        if let Some(s) = &spec.synergies {
+            let nz = s.matrix[0].len();
+            let sm = handopt_core::linalg::from_rows(&s.matrix, nz);
+            let kz = handopt_core::linalg::from_rows(&s.stiffness, nz);
+            let active = s.active.clone().unwrap_or_else(|| (0..nz).collect());
+            return Ok(Actuation::Synergy { s: sm, kz, active });
+        }
+        let na = spec.tendons.len() + spec.actuators.len();
+        let mut r = DMatrix::zeros(nq, na);
+        let mut kt = Vec::with_capacity(na);
+        for (ti, t) in spec.tendons.iter().enumerate() {
+            kt.push(value(
+                &t.stiffness_n_per_m,
+                &format!("tendons[{ti}].stiffness_n_per_m"),
+            )?);
+            for (jn, rad) in &t.radii_m {
+                let k = names
+                    .iter()
+                    .position(|n| n == jn)
+                    .expect("validated joint name");
+                r[(k, ti)] = value(rad, &format!("tendons[{ti}].radii_m.{jn}"))?;
+            }
+        }
+        for (ai, a) in spec.actuators.iter().enumerate() {
+            kt.push(value(
+                &a.stiffness_nm_per_rad,
+                &format!("actuators[{ai}].stiffness_nm_per_rad"),
+            )?);
+            let k = names
+                .iter()
+                .position(|n| *n == a.joint)
+                .expect("validated joint name");
+            r[(k, spec.tendons.len() + ai)] = 1.0;
+        }
+        let mut ks = Vec::with_capacity(nq);
+        for (fi, f) in spec.fingers.iter().enumerate() {
+            for (ji, j) in f.joints.iter().enumerate() {
+                ks.push(match &j.spring_nm_per_rad {
+                    Some(n) => value(n, &format!("fingers[{fi}].joints[{ji}].spring_nm_per_rad"))?,
+                    None => 0.0,
+                });
+            }
+        }
+        for v in kt.iter().chain(&ks) {
+            if !v.is_finite() || *v < 0.0 {
+                return Err(Error::input(
+                    &self.file,
+                    "design",
+                    format!("stiffnesses ≥ 0, got {v}"),
+                ));
+            }
+        }
+        let act = Actuation::Tendon { r, kt, ks };
+        act.compliance()
+            .map_err(|s| Error::input(&self.file, "tendons", s.reason()))?;
+        Ok(act)
+    }
+
+    /// Spring pre-load angles θ0 (rad) for a design (0 where none is given).
+    pub fn preloads(&self, design: &Design) -> Vec<f64> {
+        self.spec
+            .fingers
+            .iter()
+            .flat_map(|f| f.joints.iter())
+            .map(|j| {
+                j.preload_rad
+                    .as_ref()
+                    .and_then(|n| self.spec.resolve(n, design))
+                    .unwrap_or(0.0)
+            })
+            .collect()
+    }
+
+    /// Geometry of one grasp (for pictures and checks).
+    pub fn scene(&self, grasp: &str, design: &Design) -> Result<Scene, Error> {
+        let gi = self.grasp_index(grasp)?;
+        let q = self.posture(gi);
+        let frames = self.frames(&q);
+        let (contacts, object, _, gaps) = self.contacts(gi, &frames)?;
+        let chains = frames
+            .iter()
+            .map(|fr| fr.iter().map(origin).collect())
+            .collect();
+        let radii = self
+            .spec
+            .fingers
+            .iter()
+            .map(|f| f.joints.iter().map(|j| j.link_radius_m).collect())
+            .collect();
+        let _ = design;
+        let palm = self
+            .spec
+            .palm_outline_m
+            .iter()
+            .map(|p| Vector3::new(p[0], p[1], p[2]))
+            .collect();
+        Ok(Scene {
+            chains,
+            radii,
+            object,
+            contacts,
+            gaps,
+            palm,
+        })
+    }
+
+    fn check_design(&self, design: &Design) -> Result<(), Error> {
+        for k in design.0.keys() {
+            if !self.spec.parameters.contains_key(k) {
+                return Err(Error::Unknown {
+                    kind: "design parameter",
+                    id: k.clone(),
+                    known: self
+                        .spec
+                        .parameters
+                        .keys()
+                        .cloned()
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl HandModel for TomlHand {
+    fn name(&self) -> &str {
+        &self.spec.name
+    }
+
+    fn grasps(&self) -> Vec<String> {
+        self.spec.grasps.iter().map(|g| g.name.clone()).collect()
+    }
+
+    fn parameters(&self) -> Vec<(String, f64)> {
+        self.spec
+            .parameters
+            .iter()
+            .map(|(k, v)| (k.clone(), *v))
+            .collect()
+    }
+
+    fn grasp_system(&self, grasp: &str, design: &Design) -> Result<GraspSystem, Error> {
+        self.check_design(design)?;
+        let gi = self.grasp_index(grasp)?;
+        let q = self.posture(gi);
+        let frames = self.frames(&q);
+        let (contacts, object, j, _) = self.contacts(gi, &frames)?;
+        let o = object.center();
+        let g = GraspSystem::grasp_matrix(&contacts, &o);
+        let ps = self.params_spec(gi);
+        let kn = ps
+            .contact_normal_n_per_m
+            .unwrap_or(DEFAULT_CONTACT_STIFFNESS);
+        let kt = ps.contact_tangential_n_per_m.unwrap_or(kn);
+        let kc = GraspSystem::contact_stiffness(&contacts, kn, kt);
+        let mut cq = DMatrix::zeros(q.len(), q.len());
+        let mut k = 0;
+        for f in &self.spec.fingers {
+            for jt in &f.joints {
+                if let Some(n) = &jt.stiffness_nm_per_rad {
+                    let v = self.spec.resolve(n, design).unwrap_or(f64::INFINITY);
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err(Error::input(
+                            &self.file,
+                            format!("{}.stiffness_nm_per_rad", jt.name),
+                            format!("a stiffness > 0, got {v}"),
+                        ));
+                    }
+                    cq[(k, k)] = 1.0 / v;
+                }
+                k += 1;
+            }
+        }
+        let d = MetricParams::default();
+        let params = MetricParams {
+            mu: ps.mu.unwrap_or(d.mu),
+            fmin: ps.fmin_n.unwrap_or(d.fmin),
+            fmax: ps.fmax_n.unwrap_or(d.fmax),
+            epsilon: ps.epsilon.unwrap_or(d.epsilon),
+            w: ps.w.unwrap_or(d.w),
+            ks: Some(ps.pgr_ks_n_per_m.unwrap_or(kn)),
+            ..d
+        };
+        let torque_scale = object.max_radius().unwrap_or_else(|| {
+            contacts
+                .iter()
+                .map(|c| (c.point - o).norm())
+                .fold(0.0, f64::max)
+        });
+        Ok(GraspSystem {
+            name: grasp.to_string(),
+            contacts,
+            object_center: o,
+            torque_scale,
+            g,
+            j,
+            kc,
+            cq,
+            joint_names: self.spec.joint_names(),
+            actuation: self.actuation(design)?,
+            params,
+            length_unit: LengthUnit::M,
+        })
+    }
+}

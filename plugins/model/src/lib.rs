@@ -1,0 +1,41 @@
+//! # handopt-model
+//!
+//! The compliant soft-synergy grasp model of DESIGN section 3 as a built-in
+//! plugin: DH kinematics ([`kinematics`]), object geometry ([`object`]), hand
+//! files with synergy or tendon actuation ([`hand`]) and linearised-grasp
+//! imports ([`linear`]). Each produces [`handopt_core::GraspSystem`]s.
+//!
+//! | file | role |
+//! |---|---|
+//! | `kinematics.rs` | DH transforms, chain frames, point Jacobians |
+//! | `object.rs` | sphere / cylinder / box / auto object: closest points, normals, ρ |
+//! | `hand.rs` | `TomlHand`: hand file → `GraspSystem` per grasp and design |
+//! | `linear.rs` | `LinearGrasp`: `handopt-linear-grasp/1` → `GraspSystem` |
+
+#![forbid(unsafe_code)]
+
+pub mod hand;
+pub mod kinematics;
+pub mod linear;
+pub mod object;
+
+pub use hand::{Scene, TomlHand};
+pub use linear::LinearGrasp;
+
+use handopt_core::schema::{HAND_SCHEMA, LINEAR_SCHEMA};
+use handopt_core::{Error, HandModel, Registry};
+use std::path::Path;
+
+fn load_hand(path: &Path, _schema: &str) -> Result<Box<dyn HandModel>, Error> {
+    Ok(Box::new(TomlHand::load(path)?))
+}
+
+fn load_linear(path: &Path, _schema: &str) -> Result<Box<dyn HandModel>, Error> {
+    Ok(Box::new(LinearGrasp::load(path)?))
+}
+
+/// Register the hand loaders of this crate.
+pub fn register(registry: &mut Registry) {
+    registry.add_hand_loader(HAND_SCHEMA, load_hand);
+    registry.add_hand_loader(LINEAR_SCHEMA, load_linear);
+}

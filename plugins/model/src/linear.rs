@@ -1,0 +1,250 @@
+//! Linearised-grasp files (`handopt-linear-grasp/1`, DESIGN 7.3): a grasp
+//! exported from SynGrasp or another tool, as matrices. One file, one grasp.
+
+use handopt_core::linalg::{from_rows, spd_inverse};
+use handopt_core::schema::{LINEAR_SCHEMA, LinearGraspSpec, read_text};
+use handopt_core::{
+    Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, LengthUnit,
+    MetricParams, Problem,
+};
+use nalgebra::{DMatrix, Vector3};
+use std::path::Path;
+
+/// A linearised grasp as a (single-grasp) hand model.
+#[derive(Clone, Debug)]
+pub struct LinearGrasp {
+    grasp: GraspSystem,
+}
+
+fn shape(
+    file: &str,
+    key: &str,
+    rows: &[Vec<f64>],
+    r: usize,
+    c: usize,
+    p: &mut Vec<Problem>,
+) -> Option<DMatrix<f64>> {
+    if rows.len() != r || rows.iter().any(|row| row.len() != c) {
+        let got_c = rows.first().map_or(0, |x| x.len());
+        p.push(Problem {
+            file: file.into(),
+            key: key.into(),
+            message: format!("a {r} × {c} matrix (rows), got {} × {got_c}", rows.len()),
+        });
+        return None;
+    }
+    if rows.iter().flatten().any(|x| !x.is_finite()) {
+        p.push(Problem {
+            file: file.into(),
+            key: key.into(),
+            message: "finite numbers".into(),
+        });
+        return None;
+    }
+    Some(from_rows(rows, c))
+}
+
+impl LinearGrasp {
+    /// Load and check a linearised-grasp file.
+    pub fn load(path: &Path) -> Result<Self, Error> {
+        let file = path.display().to_string();
+        let text = read_text(path)?;
+        let spec: LinearGraspSpec = serde_json::from_str(&text).map_err(|e| {
+            Error::input(
+                &file,
+                format!("line {}, column {}", e.line(), e.column()),
+                e.to_string(),
+            )
+        })?;
+        let name = spec.name.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map_or("grasp".into(), |s| s.to_string_lossy().into_owned())
+        });
+        Self::from_spec(&file, &name, &spec)
+    }
+
+    /// Build from a parsed spec.
+    pub fn from_spec(file: &str, name: &str, s: &LinearGraspSpec) -> Result<Self, Error> {
+        let mut p = Vec::new();
+        if s.schema != LINEAR_SCHEMA {
+            p.push(Problem {
+                file: file.into(),
+                key: "schema".into(),
+                message: format!("\"{LINEAR_SCHEMA}\", got {:?}", s.schema),
+            });
+        }
+        let nc = s.normals.len();
+        let nl = 3 * nc;
+        if s.contact_points.len() != nc {
+            p.push(Problem {
+                file: file.into(),
+                key: "contact_points".into(),
+                message: format!(
+                    "{nc} points (one per normal), got {}",
+                    s.contact_points.len()
+                ),
+            });
+        }
+        let nq = s.J.first().map_or(0, |r| r.len());
+        let nz = s.S.first().map_or(0, |r| r.len());
+        let g = shape(file, "G", &s.G, 6, nl, &mut p);
+        let j = shape(file, "J", &s.J, nl, nq, &mut p);
+        let kc = shape(file, "Kc", &s.Kc, nl, nl, &mut p);
+        let kq = shape(file, "Kq", &s.Kq, nq, nq, &mut p);
+        let sm = shape(file, "S", &s.S, nq, nz, &mut p);
+        let kz = shape(file, "Kz", &s.Kz, nz, nz, &mut p);
+        let unit = match s.length_unit.as_deref() {
+            None | Some("m") => LengthUnit::M,
+            Some("mm") => LengthUnit::Mm,
+            Some(u) => {
+                p.push(Problem {
+                    file: file.into(),
+                    key: "length_unit".into(),
+                    message: format!("\"m\" or \"mm\", got {u:?}"),
+                });
+                LengthUnit::M
+            }
+        };
+        let active = s.active.clone().unwrap_or_else(|| (0..nz).collect());
+        for (i, &a) in active.iter().enumerate() {
+            if a >= nz {
+                p.push(Problem {
+                    file: file.into(),
+                    key: format!("active[{i}]"),
+                    message: format!("a column of S (< {nz}), got {a}"),
+                });
+            }
+        }
+        let mut contacts = Vec::new();
+        for (i, (n, pt)) in s.normals.iter().zip(&s.contact_points).enumerate() {
+            let n = Vector3::new(n[0], n[1], n[2]);
+            let pt = Vector3::new(pt[0], pt[1], pt[2]);
+            if !(n.norm().is_finite() && (n.norm() - 1.0).abs() < 1e-6) {
+                p.push(Problem {
+                    file: file.into(),
+                    key: format!("normals[{i}]"),
+                    message: format!("a unit vector, got norm {}", n.norm()),
+                });
+            }
+            if !pt.iter().all(|x| x.is_finite()) {
+                p.push(Problem {
+                    file: file.into(),
+                    key: format!("contact_points[{i}]"),
+                    message: "finite coordinates".into(),
+                });
+            }
+            contacts.push(Contact {
+                label: format!("c{}", i + 1),
+                point: pt,
+                normal: n.normalize(),
+                kind: ContactKind::HardFinger,
+            });
+        }
+        let d = MetricParams::default();
+        let params = MetricParams {
+            mu: s.mu.unwrap_or(d.mu),
+            fmin: s.fmin.unwrap_or(d.fmin),
+            fmax: s.fmax.unwrap_or(d.fmax),
+            epsilon: s.epsilon.unwrap_or(d.epsilon),
+            w: s.w.unwrap_or(d.w),
+            ks: s.ks,
+            ..d
+        };
+        let cq = kq.as_ref().and_then(|k| {
+            let inv = spd_inverse(k);
+            if inv.is_none() {
+                p.push(Problem {
+                    file: file.into(),
+                    key: "Kq".into(),
+                    message: "a symmetric positive-definite matrix".into(),
+                });
+            }
+            inv
+        });
+        if let Some(kc) = &kc {
+            if spd_inverse(kc).is_none() {
+                p.push(Problem {
+                    file: file.into(),
+                    key: "Kc".into(),
+                    message: "a symmetric positive-definite matrix".into(),
+                });
+            }
+        }
+        if let Some(kz) = &kz {
+            if spd_inverse(kz).is_none() {
+                p.push(Problem {
+                    file: file.into(),
+                    key: "Kz".into(),
+                    message: "a symmetric positive-definite matrix".into(),
+                });
+            }
+        }
+        if !p.is_empty() {
+            return Err(Error::Input(p));
+        }
+        let (g, j, kc, cq, sm, kz) = (
+            g.unwrap(),
+            j.unwrap(),
+            kc.unwrap(),
+            cq.unwrap(),
+            sm.unwrap(),
+            kz.unwrap(),
+        );
+        let o = Vector3::new(s.object_center[0], s.object_center[1], s.object_center[2]);
+        let torque_scale = s.torque_scale.unwrap_or_else(|| {
+            contacts
+                .iter()
+                .map(|c| (c.point - o).norm())
+                .fold(0.0, f64::max)
+        });
+        let grasp = GraspSystem {
+            name: name.into(),
+            contacts,
+            object_center: o,
+            torque_scale,
+            g,
+            j,
+            kc,
+            cq,
+            joint_names: (1..=nq).map(|i| format!("q{i}")).collect(),
+            actuation: Actuation::Synergy { s: sm, kz, active },
+            params,
+            length_unit: unit,
+        };
+        Ok(LinearGrasp { grasp })
+    }
+
+    /// The grasp.
+    pub fn grasp(&self) -> &GraspSystem {
+        &self.grasp
+    }
+}
+
+impl HandModel for LinearGrasp {
+    fn name(&self) -> &str {
+        &self.grasp.name
+    }
+    fn grasps(&self) -> Vec<String> {
+        vec![self.grasp.name.clone()]
+    }
+    fn parameters(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
+    fn grasp_system(&self, grasp: &str, design: &Design) -> Result<GraspSystem, Error> {
+        if let Some(k) = design.0.keys().next() {
+            return Err(Error::Unknown {
+                kind: "design parameter",
+                id: k.clone(),
+                known: "(a linearised grasp has none)".into(),
+            });
+        }
+        if grasp != self.grasp.name {
+            return Err(Error::Unknown {
+                kind: "grasp",
+                id: grasp.into(),
+                known: self.grasp.name.clone(),
+            });
+        }
+        Ok(self.grasp.clone())
+    }
+}
