@@ -8,20 +8,46 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 /// `s > RANK_RTOL * s_max`. Stated once so every rank decision agrees.
 pub const RANK_RTOL: f64 = 1e-9;
 
+/// Thin SVD by faer (U: m × k, singular values largest first, k = min(m, n)).
+/// faer is used rather than nalgebra's SVD, which returned singular vectors off
+/// by 1e-2 on rank-deficient maps (a test in `tests/actuation_forms.rs` caught it).
+pub fn thin_svd(a: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
+    let (m, n) = a.shape();
+    let k = m.min(n);
+    if k == 0 {
+        return (DMatrix::zeros(m, 0), Vec::new());
+    }
+    let fa = faer::Mat::<f64>::from_fn(m, n, |i, j| a[(i, j)]);
+    match fa.thin_svd() {
+        Ok(svd) => {
+            let u = svd.U();
+            let s = svd.S().column_vector();
+            let uu = DMatrix::from_fn(m, k, |i, j| u[(i, j)]);
+            let ss = (0..k).map(|i| s[i]).collect();
+            (uu, ss)
+        }
+        Err(_) => {
+            // Fall back to nalgebra if faer's iteration does not converge.
+            let svd = a.clone().svd(true, false);
+            let mut idx: Vec<usize> = (0..k).collect();
+            idx.sort_by(|&x, &y| svd.singular_values[y].total_cmp(&svd.singular_values[x]));
+            let u = svd.u.expect("computed");
+            let uu = DMatrix::from_fn(m, k, |i, j| u[(i, idx[j])]);
+            (uu, idx.iter().map(|&i| svd.singular_values[i]).collect())
+        }
+    }
+}
+
 /// Singular values, largest first (empty for an empty matrix).
 pub fn singular_values(a: &DMatrix<f64>) -> Vec<f64> {
     if a.nrows() == 0 || a.ncols() == 0 {
         return Vec::new();
     }
-    let mut s: Vec<f64> = a
-        .clone()
-        .svd(false, false)
-        .singular_values
-        .iter()
-        .copied()
-        .collect();
-    s.sort_by(|x, y| y.total_cmp(x));
-    s
+    let fa = faer::Mat::<f64>::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)]);
+    match fa.singular_values() {
+        Ok(s) => s,
+        Err(_) => thin_svd(a).1,
+    }
 }
 
 /// Numerical rank with [`RANK_RTOL`].
@@ -44,19 +70,10 @@ pub fn range_basis(a: &DMatrix<f64>, rtol: f64) -> DMatrix<f64> {
     if m == 0 || n == 0 {
         return DMatrix::zeros(m, 0);
     }
-    // Thin SVD of A (m x n): U is m x min(m,n).
-    let svd = a.clone().svd(true, false);
-    let u = svd.u.expect("svd computed with u");
-    let s = &svd.singular_values;
-    let smax = s.iter().copied().fold(0.0_f64, f64::max);
-    let keep: Vec<usize> = (0..s.len())
-        .filter(|&i| smax > 0.0 && s[i] > rtol * smax)
-        .collect();
-    let mut b = DMatrix::zeros(m, keep.len());
-    for (c, &i) in keep.iter().enumerate() {
-        b.set_column(c, &u.column(i));
-    }
-    b
+    let (u, s) = thin_svd(a);
+    let smax = s.first().copied().unwrap_or(0.0);
+    let r = s.iter().filter(|&&x| smax > 0.0 && x > rtol * smax).count();
+    u.columns(0, r).into_owned()
 }
 
 /// Orthonormal basis (columns) of the null space of `a` (relative tolerance [`RANK_RTOL`]).

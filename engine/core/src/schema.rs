@@ -425,10 +425,14 @@ impl HandSpec {
                 let r = nalgebra::Matrix3::from_fn(|i, j| f.base_m[i][j]);
                 let err = (r.transpose() * r - nalgebra::Matrix3::identity()).norm();
                 if err > 1e-6
-                    || (r.determinant() - 1.0).abs() > 1e-6
+                    || (r.determinant().abs() - 1.0).abs() > 1e-6
                     || f.base_m[3] != [0.0, 0.0, 0.0, 1.0]
                 {
-                    p.push(problem(file, format!("{fk}.base_m"), "a rigid transform: orthonormal rotation with det +1, last row [0, 0, 0, 1]"));
+                    p.push(problem(
+                        file,
+                        format!("{fk}.base_m"),
+                        "a rigid transform: orthonormal 3 × 3 part, last row [0, 0, 0, 1]",
+                    ));
                 }
             }
             if f.joints.is_empty() {

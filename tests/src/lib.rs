@@ -1,0 +1,241 @@
+//! Helpers shared by the integration tests: the reference cases of
+//! `../shared/reference/` (SynGrasp in Octave, mm units), converters from them
+//! to handopt's hand spec and linearised-grasp format, and comparisons.
+
+#![forbid(unsafe_code)]
+
+use handopt_core::schema::{
+    ContactSpec, FingerSpec, GraspParamsSpec, GraspSpec, HandSpec, JointSpec, Num, ObjectSpec,
+    Posture, SynergySpec,
+};
+use nalgebra::DMatrix;
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+/// The repository root.
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ has a parent")
+        .to_path_buf()
+}
+
+/// `../shared/reference` beside the checkout (or `$HANDOPT_REFERENCE`).
+pub fn reference_dir() -> PathBuf {
+    if let Ok(p) = std::env::var("HANDOPT_REFERENCE") {
+        return PathBuf::from(p);
+    }
+    let p = repo().join("../shared/reference");
+    assert!(
+        p.is_dir(),
+        "reference data not found at {} (set HANDOPT_REFERENCE)",
+        p.display()
+    );
+    p
+}
+
+/// The SynGrasp reference cases with a hand and contacts.
+pub const CASES: &[&str] = &[
+    "paradigmatic_3tips_syn3",
+    "paradigmatic_4tips_syn4_load",
+    "paradigmatic_5tips_syn3",
+    "threefingered_tips_full",
+    "underactuated1_tendon_S6",
+    "underactuated1_6c_S3_springs",
+];
+
+/// Load a reference case.
+pub fn load_case(name: &str) -> Value {
+    let path = reference_dir().join(format!("{name}.json"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).expect("reference JSON")
+}
+
+/// A matrix stored as rows.
+pub fn mat(v: &Value) -> DMatrix<f64> {
+    let rows: Vec<Vec<f64>> = v
+        .as_array()
+        .expect("rows")
+        .iter()
+        .map(|r| match r {
+            Value::Array(a) => a.iter().map(|x| x.as_f64().expect("number")).collect(),
+            x => vec![x.as_f64().expect("number")],
+        })
+        .collect();
+    let nc = rows.first().map_or(0, |r| r.len());
+    DMatrix::from_fn(rows.len(), nc, |i, j| rows[i][j])
+}
+
+/// Numbers of a flat array.
+pub fn vec_of(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
+}
+
+/// max |a − b| / max |b|.
+pub fn rel_err(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    assert_eq!(a.shape(), b.shape(), "shapes differ");
+    let scale = b.amax().max(1e-300);
+    (a - b).amax() / scale
+}
+
+fn diag(m: &DMatrix<f64>) -> Vec<f64> {
+    (0..m.nrows()).map(|i| m[(i, i)]).collect()
+}
+
+/// The reference case as a handopt hand spec (SI units): fingers, DH, posture,
+/// contacts on link axes with SynGrasp's auto object, Kq, S, Kz and Kc.
+pub fn hand_spec(case: &Value) -> HandSpec {
+    let hand = &case["hand"];
+    let m = &case["matrices"];
+    let kq = diag(&mat(&m["Kq"]));
+    let kc = mat(&m["Kc"])[(0, 0)];
+    let mut fingers = Vec::new();
+    let mut k = 0;
+    for (fi, f) in hand["fingers"]
+        .as_array()
+        .expect("fingers")
+        .iter()
+        .enumerate()
+    {
+        let base = mat(&f["base"]);
+        let base_m: Vec<Vec<f64>> = (0..4)
+            .map(|i| {
+                (0..4)
+                    .map(|j| {
+                        if j == 3 && i < 3 {
+                            base[(i, j)] * 1e-3
+                        } else {
+                            base[(i, j)]
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let dh = mat(&f["DH_alpha_a_theta_d"]);
+        let joints = (0..dh.nrows())
+            .map(|ji| {
+                let j = JointSpec {
+                    name: format!("f{}_{}", fi + 1, ji + 1),
+                    alpha_rad: dh[(ji, 0)],
+                    a_m: dh[(ji, 1)] * 1e-3,
+                    theta_offset_rad: 0.0,
+                    d_m: dh[(ji, 3)] * 1e-3,
+                    lower_rad: -7.0,
+                    upper_rad: 7.0,
+                    stiffness_nm_per_rad: Some(Num::Value(kq[k] * 1e-3)),
+                    spring_nm_per_rad: None,
+                    preload_rad: None,
+                    link_radius_m: 0.0,
+                };
+                k += 1;
+                j
+            })
+            .collect();
+        fingers.push(FingerSpec {
+            name: format!("f{}", fi + 1),
+            base_m,
+            joints,
+        });
+    }
+    let s = mat(&m["S"]);
+    let kz = mat(&m["Kz"]) * 1e-3;
+    let rows = |a: &DMatrix<f64>| handopt_core::linalg::to_rows(a);
+    let c = &case["contacts"];
+    let fing = vec_of(&c["finger"]);
+    let link = vec_of(&c["link"]);
+    let alpha = vec_of(&c["alpha_on_link"]);
+    let contacts = (0..fing.len())
+        .map(|i| ContactSpec {
+            link: Some(format!("f{}_{}", fing[i] as usize, link[i] as usize)),
+            at: Some(alpha[i]),
+            offset_m: None,
+            palm_point_m: None,
+            normal: None,
+        })
+        .collect();
+    let p = &case["params"];
+    let w = vec_of(&p["w"]);
+    let params = GraspParamsSpec {
+        mu: p["mu"].as_f64(),
+        fmin_n: p["fmin"].as_f64(),
+        fmax_n: p["fmax"].as_f64(),
+        epsilon: p["k_epsilon"].as_f64(),
+        // Torque components N·mm → N·m.
+        w: Some([w[0], w[1], w[2], w[3] * 1e-3, w[4] * 1e-3, w[5] * 1e-3]),
+        contact_normal_n_per_m: Some(kc * 1e3),
+        contact_tangential_n_per_m: Some(kc * 1e3),
+        pgr_ks_n_per_m: p["pgr_contact_stiffness_ks"].as_f64().map(|x| x * 1e3),
+        contact_tolerance_m: None,
+    };
+    HandSpec {
+        schema: handopt_core::schema::HAND_SCHEMA.into(),
+        name: case["case"].as_str().unwrap_or("case").into(),
+        description: String::new(),
+        source: "reference case".into(),
+        parameters: Default::default(),
+        defaults: GraspParamsSpec::default(),
+        fingers,
+        synergies: Some(SynergySpec {
+            matrix: rows(&s),
+            stiffness: rows(&kz),
+            active: None,
+        }),
+        tendons: vec![],
+        actuators: vec![],
+        palm_outline_m: vec![],
+        grasps: vec![GraspSpec {
+            name: "case".into(),
+            description: String::new(),
+            posture_rad: Posture::List(vec_of(&hand["q"])),
+            object: ObjectSpec::Auto,
+            contacts,
+            params,
+        }],
+    }
+}
+
+/// The reference case as a `handopt-linear-grasp/1` document (in mm, as stored).
+pub fn linear_grasp_json(case: &Value) -> Value {
+    let m = &case["matrices"];
+    let c = &case["contacts"];
+    let p = &case["params"];
+    json!({
+        "schema": "handopt-linear-grasp/1",
+        "name": case["case"],
+        "G": m["G"], "J": m["J"], "Kc": m["Kc"], "Kq": m["Kq"], "S": m["S"], "Kz": m["Kz"],
+        "normals": c["normals"],
+        "contact_points": c["points"],
+        "object_center": c["object_center"],
+        "mu": p["mu"], "fmin": p["fmin"], "fmax": p["fmax"], "epsilon": p["k_epsilon"],
+        "w": p["w"], "ks": p["pgr_contact_stiffness_ks"],
+        "length_unit": "mm",
+    })
+}
+
+/// Run the CLI in-process: (exit status, stdout, stderr).
+pub fn cli(args: &[&str]) -> (i32, String, String) {
+    let mut argv = vec!["handopt".to_string()];
+    argv.extend(args.iter().map(|s| s.to_string()));
+    let (mut out, mut err) = (Vec::new(), Vec::new());
+    let code = handopt_cli::run(&argv, &mut out, &mut err);
+    (
+        code,
+        String::from_utf8_lossy(&out).into_owned(),
+        String::from_utf8_lossy(&err).into_owned(),
+    )
+}
+
+/// A fresh temporary directory under the target dir.
+pub fn temp_dir(tag: &str) -> PathBuf {
+    let d = repo()
+        .join("target")
+        .join("test-tmp")
+        .join(format!("{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
