@@ -91,8 +91,7 @@ pub fn solve(grasp: &GraspSystem, dz_a: &[f64], dw: &[f64; 6]) -> Result<Respons
     let r2 = r_joint + nq;
     let c2 = c_extra + nq;
     let mut rhs_extra: Vec<(usize, f64)> = Vec::new();
-    let n;
-    match &grasp.actuation {
+    let n = match &grasp.actuation {
         Actuation::Synergy { s, kz, active } => {
             let nz = s.ncols();
             if dz_a.len() != active.len() {
@@ -113,7 +112,7 @@ pub fn solve(grasp: &GraspSystem, dz_a: &[f64], dw: &[f64; 6]) -> Result<Respons
             for (k, &a) in active.iter().enumerate() {
                 rhs_extra.push((r3 + a, dz_a[k]));
             }
-            n = r3 + nz;
+            r3 + nz
         }
         Actuation::Tendon { r, kt, ks } => {
             let na = r.ncols();
@@ -139,9 +138,9 @@ pub fn solve(grasp: &GraspSystem, dz_a: &[f64], dw: &[f64; 6]) -> Result<Respons
             for (a, &v) in dz_a.iter().enumerate() {
                 rhs_extra.push((r3 + a, v));
             }
-            n = r3 + na;
+            r3 + na
         }
-    }
+    };
     let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &t.0).map_err(|e| {
         Singularity::SingularActuation {
             reason: format!("assembling A: {e:?}"),

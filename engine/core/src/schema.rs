@@ -244,7 +244,7 @@ pub struct ContactSpec {
     pub link: Option<String>,
     /// Position along the link, 0 (joint) to 1 (next joint).
     pub at: Option<f64>,
-    /// Offset from the link axis toward the object (m); default the link radius
+    /// Offset from the link axis point toward the nearest object point (m); default the link radius
     /// (0 for an auto object).
     pub offset_m: Option<f64>,
     /// A palm contact at this point (m, world).
@@ -692,7 +692,7 @@ impl HandSpec {
                     }
                     _ => p.push(problem(
                         file,
-                        format!("{ck}"),
+                        ck.clone(),
                         "exactly one of `link` (with `at`) or `palm_point_m`",
                     )),
                 }

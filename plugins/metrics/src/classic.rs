@@ -8,7 +8,8 @@
 //!   ∏ σ_i(H) over the r = rank(H) non-zero singular values of
 //!   H = diag(I, ρ I)(Gᵀ)⁺ J T_a, object twists per unit active input, with
 //!   rotations scaled by ρ to lengths (`SGmanipEllipsoid`). Unit: length^r.
-//! - `dist_singular`: σ_min of the hand–object Jacobian Ĥ = (Ĝᵀ)⁺ J over its
+//! - `dist_singular`: σ_min of the dimensionless hand–object Jacobian
+//!   Ĥ = (Ĝᵀ)⁺ J / ρ (object twist [v/ρ; ω] per joint radian) over its
 //!   min(6, nq) singular values (`SGdistSingularConfiguration`).
 //! - `uniformity`: σ_min(Ĥ) / σ_max(Ĥ) (`SGunifTransf`).
 
@@ -30,7 +31,12 @@ fn g_hat(g: &GraspSystem) -> DMatrix<f64> {
 }
 
 fn h_hat(g: &GraspSystem) -> DMatrix<f64> {
-    pinv(&g_hat(g).transpose()) * &g.j
+    let rho = if g.torque_scale > 0.0 {
+        g.torque_scale
+    } else {
+        1.0
+    };
+    pinv(&g_hat(g).transpose()) * &g.j / rho
 }
 
 /// Which classic measure.

@@ -43,6 +43,9 @@ pub struct Scene {
     pub palm: Vec<Vector3<f64>>,
 }
 
+/// Contacts, the object, the Jacobian rows and the contact gaps of one grasp.
+type Placed = (Vec<Contact>, Object, DMatrix<f64>, Vec<f64>);
+
 struct Located {
     finger: usize,
     link: usize,
@@ -279,11 +282,7 @@ impl TomlHand {
     }
 
     /// Contact points, normals, Jacobian rows and gaps of one grasp at posture q.
-    fn contacts(
-        &self,
-        gi: usize,
-        frames: &[Vec<Matrix4<f64>>],
-    ) -> Result<(Vec<Contact>, Object, DMatrix<f64>, Vec<f64>), Error> {
+    fn contacts(&self, gi: usize, frames: &[Vec<Matrix4<f64>>]) -> Result<Placed, Error> {
         let g = &self.spec.grasps[gi];
         let nq = self.spec.n_joints();
         let offsets: Vec<usize> = self
@@ -386,18 +385,9 @@ impl TomlHand {
                 }
                 None => object.center() - axis_pt,
             };
-            let u = o1 - o0;
-            let perp = if u.norm() > 1e-12 {
-                let u = u.normalize();
-                toward - u * toward.dot(&u)
-            } else {
-                toward
-            };
-            let dir = if perp.norm() > 1e-12 {
-                perp.normalize()
-            } else {
-                toward.normalize()
-            };
+            // Straight toward the nearest object point: for a convex object the
+            // contact's gap is then exactly (distance of the axis point) − offset.
+            let dir = toward.normalize();
             p += dir * offset;
         }
         let cols = point_jacobian(fr, loc.link, &p);
