@@ -108,7 +108,7 @@ def axis_point(ch, f, idx, at):
     return o0 + at * (o1 - o0)
 
 
-def solve(name, q0, free, contacts, sd, reg=0.05, faces=None):
+def solve(name, q0, free, contacts, sd, reg=0.05, faces=None, extra=None):
     """Posture (and contact positions along the links) with every listed contact
     tangent to the object, sd(axis point) = link radius, and no link inside it."""
     faces = {k: np.array(v, float) for k, v in (faces or {}).items()}
@@ -144,6 +144,9 @@ def solve(name, q0, free, contacts, sd, reg=0.05, faces=None):
                 for t in np.linspace(0.0, 1.0, 11):
                     pen = sd(axis_point(ch, f, li, t)) - rad
                     r.append(min(pen + 2e-4, 0.0) * 300.0)
+        if extra is not None:
+            pts = [axis_point(ch, *link_of(j)[:2], at) for (j, _), at in zip(contacts, ats)]
+            r.extend(extra(pts))
         r.extend(reg * (x[:len(idx)] - q0[idx]))
         return np.array(r)
 
@@ -218,7 +221,10 @@ q = solve("pinch", nominal(thumb_rot=-1.4, thumb_mcp=0.3, thumb_pip=0.3, thumb_d
                              ring_mcp=1.3, ring_pip=1.4, ring_dip=0.8, little_mcp=1.3, little_pip=1.4, little_dip=0.8),
           ["thumb_rot", "thumb_mcp", "thumb_pip", "thumb_dip", "index_mcp", "index_pip", "index_dip",
            "middle_mcp", "middle_pip", "middle_dip"], cont, sd_pin,
-          faces={"thumb_dip": (0, 0, -1), "index_dip": (0, 0, 1), "middle_dip": (0, 0, 1)})
+          faces={"thumb_dip": (0, 0, -1), "index_dip": (0, 0, 1), "middle_dip": (0, 0, 1)},
+          # The thumb presses between the two fingers (in x-y), so that normal
+          # forces alone can balance the card.
+          extra=lambda pts: list(300.0 * (pts[0][:2] - 0.5 * (pts[1][:2] + pts[2][:2]))))
 GRASPS.append(("pinch", "Pad pinch of a thin 40 × 30 × 8 mm card between the thumb (below) and the index and middle fingers (above) (article Fig. 1d).",
                q, {"kind": "box", "center_m": list(c_pin), "half_extents_m": list(half_pin)}, cont, []))
 

@@ -6,11 +6,15 @@
 //! |---|---|
 //! | `classic.rs` | `min_sv_g`, `isotropy`, `manip_volume`, `dist_singular`, `uniformity` |
 //! | `diagnostics.rs` | `dim_e`, `dim_null_g` |
+//! | `barrier.rs` | the PCR/PGR cost V and its Newton minimiser |
+//! | `robustness.rs` | `pcr`, `pgr` (exact and heuristic searches, two modes) |
 
 #![forbid(unsafe_code)]
 
+pub mod barrier;
 pub mod classic;
 pub mod diagnostics;
+pub mod robustness;
 
 use handopt_core::{Provenance, QualityMetric, Registry};
 use std::sync::Arc;
@@ -27,6 +31,8 @@ pub fn register(registry: &mut Registry) {
         Arc::new(Uniformity),
         Arc::new(DimE),
         Arc::new(DimNullG),
+        Arc::new(robustness::Pcr),
+        Arc::new(robustness::Pgr),
     ];
     for m in all {
         registry

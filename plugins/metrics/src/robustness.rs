@@ -1,0 +1,540 @@
+//! PCR and PGR: potential contact and grasp robustness (Pozzi, Malvezzi,
+//! Prattichizzo, RA-L 2017; article §3.3 and Appendix B; DESIGN 4.1–4.2).
+//!
+//! - **PCR** = 1 / min_y V(y) with λ(y) = λ0 + E y over all contacts
+//!   (cost in [`crate::barrier`]).
+//! - **PGR** = max over admissible contact-state combinations C of
+//!   1 / min_y V_C(y). Each contact is in state 1 (full contact, 3 force
+//!   components), 2 (normal force only) or 3 (detached). For C the kept force
+//!   components are λ = S_C λ_C; the reduced model is
+//!   G_C = G S_C, J_C = S_Cᵀ J, K_C = (Kc_C⁻¹ + J_C (Cq + Ca) J_Cᵀ)⁻¹,
+//!   and C is admissible when rank(K_C G_Cᵀ) = 6. The object stays where it is.
+//!
+//! Two modes:
+//! - `consistent` (default): state 2 keeps the component along the contact
+//!   normal, Kc_C is the grasp's contact stiffness restricted to the kept
+//!   components, and the particular solution is λ0 = −G_K^R w.
+//! - `syngrasp`: reproduces the published SynGrasp/Pozzi code: state 2 keeps
+//!   the world-z component of the force (while the cost reads it as the normal
+//!   one — a bug), Kc_C = ks·I, and λ0 = −pinv(G_C) w. E spans the same
+//!   subspace either way; the values differ wherever a state-2 contact's normal
+//!   is not the world z axis or w ≠ 0 (on the 5-fingertip reference case PGR
+//!   is 29.86 in `syngrasp` mode and 59.75 in `consistent` mode).
+
+use crate::barrier::{Kept, Limits, Minimum, minimise};
+use handopt_core::linalg::{pinv, range_basis, rank, spd_inverse};
+use handopt_core::{
+    E_RTOL, Error, GraspSystem, MetricParams, MetricValue, Mode, QualityMetric, Singularity,
+};
+use nalgebra::{DMatrix, DVector, Vector3};
+use rayon::prelude::*;
+use serde_json::{Value, json};
+
+/// Direction kept by a state-2 contact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum State2 {
+    /// along the inward normal (consistent)
+    Normal,
+    /// the world z component (SynGrasp's code)
+    WorldZ,
+}
+
+/// Particular solution of G λ = −w.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Particular {
+    /// −G_K^R w, the compliant one
+    Gkr,
+    /// −pinv(G) w
+    Pinv,
+}
+
+/// Contact stiffness of the reduced model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ReducedStiffness {
+    /// the grasp's Kc restricted to the kept components
+    Model,
+    /// ks · I (SynGrasp)
+    Isotropic(f64),
+}
+
+/// The three choices that make a PGR definition.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Definition {
+    /// state-2 direction
+    pub state2: State2,
+    /// particular solution
+    pub particular: Particular,
+    /// reduced contact stiffness
+    pub stiffness: ReducedStiffness,
+}
+
+impl Definition {
+    /// The definition of a mode, with the grasp's `ks` (default: the first
+    /// diagonal entry of Kc).
+    pub fn of(mode: Mode, grasp: &GraspSystem, params: &MetricParams) -> Self {
+        match mode {
+            Mode::Consistent => Definition {
+                state2: State2::Normal,
+                particular: Particular::Gkr,
+                stiffness: ReducedStiffness::Model,
+            },
+            Mode::Syngrasp => Definition {
+                state2: State2::WorldZ,
+                particular: Particular::Pinv,
+                stiffness: ReducedStiffness::Isotropic(params.ks.unwrap_or(grasp.kc[(0, 0)])),
+            },
+        }
+    }
+}
+
+/// What is shared by every combination of one grasp.
+pub struct Prepared<'a> {
+    grasp: &'a GraspSystem,
+    def: Definition,
+    lim: Limits,
+    /// Kc⁻¹ + J Cj Jᵀ
+    c_model: DMatrix<f64>,
+    /// J Cj Jᵀ
+    m_hand: DMatrix<f64>,
+    /// J T_a
+    jt: DMatrix<f64>,
+    w: DVector<f64>,
+}
+
+/// Outcome of one combination.
+#[derive(Clone, Debug)]
+pub enum Combo {
+    /// rank(K_C G_Cᵀ) < 6
+    Rejected {
+        /// the rank found
+        rank: usize,
+    },
+    /// admissible and minimised
+    Evaluated {
+        /// the minimum
+        min: Minimum,
+        /// dim E_C
+        dim_e: usize,
+    },
+}
+
+impl<'a> Prepared<'a> {
+    /// Precompute the hand compliance for a grasp.
+    pub fn new(
+        grasp: &'a GraspSystem,
+        params: &MetricParams,
+        def: Definition,
+    ) -> Result<Self, Singularity> {
+        let cj = grasp.joint_compliance()?;
+        let m_hand = &grasp.j * cj * grasp.j.transpose();
+        let kc_inv = spd_inverse(&grasp.kc).ok_or(Singularity::SingularActuation {
+            reason: "Kc is not positive definite".into(),
+        })?;
+        let jt = &grasp.j * grasp.actuation.active_map()?;
+        Ok(Prepared {
+            grasp,
+            def,
+            lim: Limits {
+                mu: params.mu,
+                fmin: params.fmin,
+                fmax: params.fmax,
+                epsilon: params.epsilon,
+            },
+            c_model: kc_inv + &m_hand,
+            m_hand,
+            jt,
+            w: DVector::from_column_slice(&params.w),
+        })
+    }
+
+    /// Evaluate one combination (states 1/2/3 per contact).
+    pub fn combination(&self, states: &[u8]) -> Combo {
+        let nc = self.grasp.n_contacts();
+        let m: usize = states
+            .iter()
+            .map(|&s| match s {
+                1 => 3,
+                2 => 1,
+                _ => 0,
+            })
+            .sum();
+        if m < 6 {
+            return Combo::Rejected {
+                rank: m.min(rank_of_kept(self.grasp, states, self.def.state2)),
+            };
+        }
+        let mut sel = DMatrix::zeros(3 * nc, m);
+        let mut kept = Vec::with_capacity(nc);
+        let mut at = 0;
+        for (i, &s) in states.iter().enumerate() {
+            match s {
+                1 => {
+                    for k in 0..3 {
+                        sel[(3 * i + k, at + k)] = 1.0;
+                    }
+                    kept.push(Kept::Full {
+                        at,
+                        normal: self.grasp.contacts[i].normal,
+                    });
+                    at += 3;
+                }
+                2 => {
+                    let d = match self.def.state2 {
+                        State2::Normal => self.grasp.contacts[i].normal,
+                        State2::WorldZ => Vector3::z(),
+                    };
+                    for k in 0..3 {
+                        sel[(3 * i + k, at)] = d[k];
+                    }
+                    kept.push(Kept::Scalar { at });
+                    at += 1;
+                }
+                _ => {}
+            }
+        }
+        let gr = &self.grasp.g * &sel;
+        let r = rank(&gr);
+        if r < 6 {
+            return Combo::Rejected { rank: r };
+        }
+        let cr = match self.def.stiffness {
+            ReducedStiffness::Model => sel.transpose() * &self.c_model * &sel,
+            ReducedStiffness::Isotropic(ks) => {
+                let mut c = sel.transpose() * &self.m_hand * &sel;
+                for d in 0..m {
+                    c[(d, d)] += 1.0 / ks;
+                }
+                c
+            }
+        };
+        let Some(kr) = spd_inverse(&cr) else {
+            return Combo::Rejected { rank: r };
+        };
+        let gk = &gr * &kr;
+        let Some(gkg_inv) = spd_inverse(&(&gk * gr.transpose())) else {
+            return Combo::Rejected { rank: r };
+        };
+        let gkr = gk.transpose() * gkg_inv;
+        let proj = DMatrix::<f64>::identity(m, m) - &gkr * &gr;
+        let p = proj * kr * sel.transpose() * &self.jt;
+        let e = range_basis(&p, E_RTOL);
+        let lambda0 = match self.def.particular {
+            Particular::Gkr => -(&gkr * &self.w),
+            Particular::Pinv => -(pinv(&gr) * &self.w),
+        };
+        let min = minimise(&lambda0, &e, &kept, &self.lim);
+        Combo::Evaluated {
+            min,
+            dim_e: e.ncols(),
+        }
+    }
+}
+
+fn rank_of_kept(g: &GraspSystem, states: &[u8], _s2: State2) -> usize {
+    // Fewer than six kept components: rank ≤ their count; report that bound.
+    states
+        .iter()
+        .map(|&s| match s {
+            1 => 3,
+            2 => 1,
+            _ => 0,
+        })
+        .sum::<usize>()
+        .min(6)
+        .min(g.g.ncols())
+}
+
+/// Combination number k in SynGrasp's `permn` order (last contact fastest).
+pub fn combination_of(mut k: usize, nc: usize) -> Vec<u8> {
+    let mut s = vec![1u8; nc];
+    for i in (0..nc).rev() {
+        s[i] = (k % 3) as u8 + 1;
+        k /= 3;
+    }
+    s
+}
+
+/// Which combinations a search visits.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Search {
+    /// every combination
+    Exact,
+    /// H1(k_g): contacts whose PCR friction σ_f > −k_g fixed to state 2, others free
+    H1(f64),
+    /// H2(k): exactly k contacts in state 1, the others detached
+    H2(usize),
+    /// H3(k): exactly k contacts in state 1, the others in {2, 3}
+    H3(usize),
+    /// H4(k): exactly k in state 1, k or k + 1 in state 2, the others detached
+    H4(usize),
+}
+
+impl Search {
+    /// Parse `exact`, `h1`, `h2:K`, `h3:K`, `h4` (`h4` = `h4:2`).
+    pub fn parse(s: &str) -> Result<Self, Error> {
+        let bad = || {
+            Error::input(
+                "--set",
+                "pgr_search",
+                format!("exact, h1, h2:K, h3:K or h4, got {s:?}"),
+            )
+        };
+        let k = |t: &str| t.parse::<usize>().map_err(|_| bad());
+        Ok(match s {
+            "exact" => Search::Exact,
+            "h1" => Search::H1(0.0),
+            "h4" => Search::H4(2),
+            _ => match s.split_once(':') {
+                Some(("h1", v)) => Search::H1(v.parse().map_err(|_| bad())?),
+                Some(("h2", v)) => Search::H2(k(v)?),
+                Some(("h3", v)) => Search::H3(k(v)?),
+                Some(("h4", v)) => Search::H4(k(v)?),
+                _ => return Err(bad()),
+            },
+        })
+    }
+
+    /// The combinations visited, in `permn` order.
+    pub fn combinations(&self, nc: usize, pcr_friction: Option<&[f64]>) -> Vec<Vec<u8>> {
+        let total = 3usize.pow(nc as u32);
+        let count = |c: &[u8], s: u8| c.iter().filter(|&&x| x == s).count();
+        (0..total)
+            .map(|k| combination_of(k, nc))
+            .filter(|c| match self {
+                Search::Exact => true,
+                Search::H1(kg) => {
+                    let sf = pcr_friction.expect("H1 needs the PCR forces");
+                    c.iter()
+                        .zip(sf)
+                        .all(|(&s, &f)| if f > -kg { s == 2 } else { true })
+                }
+                Search::H2(k) => count(c, 1) == *k && count(c, 3) == nc - k,
+                Search::H3(k) => count(c, 1) == *k,
+                Search::H4(k) => count(c, 1) == *k && (count(c, 2) == *k || count(c, 2) == k + 1),
+            })
+            .collect()
+    }
+}
+
+/// Result of a PGR search.
+#[derive(Clone, Debug)]
+pub struct PgrResult {
+    /// PGR (0 when no combination is admissible)
+    pub value: f64,
+    /// winning combination
+    pub best: Option<Vec<u8>>,
+    /// its minimum
+    pub best_min: Option<Minimum>,
+    /// combinations evaluated (passed the rank test)
+    pub evaluated: usize,
+    /// combinations admissible
+    pub admissible: usize,
+    /// combinations visited
+    pub visited: usize,
+}
+
+/// Run a PGR search.
+pub fn pgr(prep: &Prepared, combos: &[Vec<u8>]) -> PgrResult {
+    let results: Vec<Option<(f64, Minimum)>> = combos
+        .par_iter()
+        .map(|c| match prep.combination(c) {
+            Combo::Rejected { .. } => None,
+            Combo::Evaluated { min, .. } => Some((1.0 / min.v, min)),
+        })
+        .collect();
+    let mut best: Option<(usize, f64)> = None;
+    let mut admissible = 0;
+    for (i, r) in results.iter().enumerate() {
+        if let Some((v, _)) = r {
+            admissible += 1;
+            if best.is_none_or(|(_, b)| *v > b) {
+                best = Some((i, *v));
+            }
+        }
+    }
+    PgrResult {
+        value: best.map_or(0.0, |b| b.1),
+        best: best.map(|b| combos[b.0].clone()),
+        best_min: best.and_then(|b| results[b.0].as_ref().map(|r| r.1.clone())),
+        evaluated: admissible,
+        admissible,
+        visited: combos.len(),
+    }
+}
+
+/// PCR of a grasp: the all-full combination of the grasp's own model.
+pub fn pcr(grasp: &GraspSystem, params: &MetricParams) -> Result<(Minimum, usize), Singularity> {
+    let c = grasp.analyse()?;
+    let w = DVector::from_column_slice(&params.w);
+    let lambda0 = match params.mode {
+        Mode::Consistent => -(&c.gkr * &w),
+        Mode::Syngrasp => -(pinv(&grasp.g) * &w),
+    };
+    let kept: Vec<Kept> = grasp
+        .contacts
+        .iter()
+        .enumerate()
+        .map(|(i, ct)| Kept::Full {
+            at: 3 * i,
+            normal: ct.normal,
+        })
+        .collect();
+    let lim = Limits {
+        mu: params.mu,
+        fmin: params.fmin,
+        fmax: params.fmax,
+        epsilon: params.epsilon,
+    };
+    Ok((minimise(&lambda0, &c.e, &kept, &lim), c.e.ncols()))
+}
+
+fn margins(
+    grasp: &GraspSystem,
+    lambda: &DVector<f64>,
+    params: &MetricParams,
+) -> (Vec<Value>, bool, Vec<f64>) {
+    let lim = Limits {
+        mu: params.mu,
+        fmin: params.fmin,
+        fmax: params.fmax,
+        epsilon: params.epsilon,
+    };
+    let mut all = true;
+    let mut fr = Vec::new();
+    let rows = grasp
+        .contacts
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let l = Vector3::new(lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]);
+            let (sf, sm, sx) = crate::barrier::sigmas(&l, &c.normal, &lim);
+            all &= sf < 0.0 && sm < 0.0 && sx < 0.0;
+            fr.push(sf);
+            json!({"contact": c.label, "friction": sf, "fmin": sm, "fmax": sx})
+        })
+        .collect();
+    (rows, all, fr)
+}
+
+/// The `pcr` metric.
+#[derive(Clone, Copy, Debug)]
+pub struct Pcr;
+
+/// Parameters read by PCR.
+pub const PCR_KEYS: &[&str] = &["mu", "fmin", "fmax", "epsilon", "w", "mode"];
+/// Parameters read by PGR.
+pub const PGR_KEYS: &[&str] = &[
+    "mu",
+    "fmin",
+    "fmax",
+    "epsilon",
+    "w",
+    "mode",
+    "ks",
+    "pgr_search",
+];
+
+impl QualityMetric for Pcr {
+    fn id(&self) -> &str {
+        "pcr"
+    }
+    fn description(&self) -> &str {
+        "potential contact robustness: 1 / min V over the controllable internal forces"
+    }
+    fn keys(&self) -> &[&str] {
+        PCR_KEYS
+    }
+    fn evaluate(&self, grasp: &GraspSystem, params: &MetricParams) -> Result<MetricValue, Error> {
+        match pcr(grasp, params) {
+            Err(s) => Ok(MetricValue::singular(&s)),
+            Ok((min, dim_e)) => {
+                let (rows, all, _) = margins(grasp, &min.lambda, params);
+                Ok(MetricValue::ok(1.0 / min.v)
+                    .detail("v", min.v)
+                    .detail("y", min.y.iter().copied().collect::<Vec<_>>())
+                    .detail("lambda", min.lambda.iter().copied().collect::<Vec<_>>())
+                    .detail("margins", rows)
+                    .detail("all_constraints_hold", all)
+                    .detail("dim_e", dim_e)
+                    .detail("newton_iterations", min.iterations)
+                    .detail("mode", mode_name(params.mode)))
+            }
+        }
+    }
+}
+
+fn mode_name(m: Mode) -> &'static str {
+    match m {
+        Mode::Consistent => "consistent",
+        Mode::Syngrasp => "syngrasp",
+    }
+}
+
+/// The `pgr` metric.
+#[derive(Clone, Copy, Debug)]
+pub struct Pgr;
+
+/// Largest contact count for which an exact search runs (3^16 ≈ 43 M combinations).
+pub const EXACT_MAX_CONTACTS: usize = 16;
+
+impl QualityMetric for Pgr {
+    fn id(&self) -> &str {
+        "pgr"
+    }
+    fn description(&self) -> &str {
+        "potential grasp robustness: best PCR over admissible contact-state combinations"
+    }
+    fn keys(&self) -> &[&str] {
+        PGR_KEYS
+    }
+    fn evaluate(&self, grasp: &GraspSystem, params: &MetricParams) -> Result<MetricValue, Error> {
+        let nc = grasp.n_contacts();
+        let search = Search::parse(&params.pgr_search)?;
+        if nc > EXACT_MAX_CONTACTS {
+            return Err(Error::input(
+                "parameters",
+                "pgr_search",
+                format!(
+                    "at most {EXACT_MAX_CONTACTS} contacts for PGR (3^{nc} combinations); this grasp has {nc}"
+                ),
+            ));
+        }
+        let friction = if matches!(search, Search::H1(_)) {
+            match pcr(grasp, params) {
+                Ok((min, _)) => Some(margins(grasp, &min.lambda, params).2),
+                Err(s) => return Ok(MetricValue::singular(&s)),
+            }
+        } else {
+            None
+        };
+        let combos = search.combinations(nc, friction.as_deref());
+        let def = Definition::of(params.mode, grasp, params);
+        let prep = match Prepared::new(grasp, params, def) {
+            Ok(p) => p,
+            Err(s) => return Ok(MetricValue::singular(&s)),
+        };
+        let r = pgr(&prep, &combos);
+        let mut mv = MetricValue::ok(r.value)
+            .detail(
+                "combination",
+                r.best.clone().map_or(Value::Null, |b| json!(b)),
+            )
+            .detail("admissible", r.admissible)
+            .detail("evaluated", r.evaluated)
+            .detail("visited", r.visited)
+            .detail("search", params.pgr_search.clone())
+            .detail("mode", mode_name(params.mode));
+        if let Some(m) = &r.best_min {
+            mv = mv
+                .detail("v", m.v)
+                .detail("lambda", m.lambda.iter().copied().collect::<Vec<_>>());
+        }
+        if !matches!(search, Search::Exact) {
+            mv = mv.detail("tried", json!(combos));
+        }
+        if r.best.is_none() {
+            mv.status = "no_admissible_combination".into();
+        }
+        Ok(mv)
+    }
+}

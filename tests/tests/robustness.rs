@@ -1,0 +1,415 @@
+//! PCR and PGR against the SynGrasp reference cases (`converged` values, 1e-6
+//! relative), heuristics against the combination lists Pozzi's code evaluates,
+//! and the properties that must hold.
+
+use handopt_core::{Design, GraspSystem, HandModel, MetricParams, Mode, QualityMetric};
+use handopt_metrics::robustness::{Pgr, Search, combination_of, pcr};
+use handopt_model::{LinearGrasp, TomlHand};
+use handopt_tests::*;
+use serde_json::Value;
+
+const REL: f64 = 1e-6;
+
+fn linear(case: &Value) -> GraspSystem {
+    let dir = temp_dir(&format!("rob-{}", case["case"].as_str().unwrap()));
+    let path = dir.join("g.json");
+    std::fs::write(&path, linear_grasp_json(case).to_string()).unwrap();
+    let lg = LinearGrasp::load(&path).unwrap();
+    lg.grasp().clone()
+}
+
+fn params(g: &GraspSystem, mode: Mode, search: &str) -> MetricParams {
+    let mut p = g.params.clone();
+    p.mode = mode;
+    p.pgr_search = search.into();
+    p
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(1e-300)
+}
+
+#[test]
+fn pcr_matches_the_converged_reference() {
+    for name in CASES {
+        let case = load_case(name);
+        let g = linear(&case);
+        // SynGrasp's PCR uses the particular solution −pinv(G) w.
+        let (min, _) = pcr(&g, &params(&g, Mode::Syngrasp, "exact")).unwrap();
+        let want = case["pcr"]["converged"]["PCR"].as_f64().unwrap();
+        assert!(
+            close(1.0 / min.v, want, REL),
+            "{name}: PCR {} vs {want}",
+            1.0 / min.v
+        );
+        // The consistent particular solution −G_K^R w: the reference's
+        // `article_GKR_converged` where w ≠ 0, the same value otherwise.
+        let (min, _) = pcr(&g, &params(&g, Mode::Consistent, "exact")).unwrap();
+        let want = case["pcr"]
+            .get("article_GKR_converged")
+            .map_or(want, |a| a["PCR"].as_f64().unwrap());
+        assert!(
+            close(1.0 / min.v, want, REL),
+            "{name}: consistent PCR {} vs {want}",
+            1.0 / min.v
+        );
+    }
+}
+
+fn check_pgr(name: &str, case: &Value, g: &GraspSystem, mode: Mode, variant: &str) {
+    let r = &case["pgr"][variant];
+    let mv = Pgr.evaluate(g, &params(g, mode, "exact")).unwrap();
+    let want = r["PGR_converged"].as_f64().unwrap();
+    assert!(
+        close(mv.value, want, REL),
+        "{name} {variant}: PGR {} vs {want}",
+        mv.value
+    );
+    let admissible: u64 = r["feasible_rank_condition"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .sum();
+    assert_eq!(
+        mv.details["admissible"].as_u64().unwrap(),
+        admissible,
+        "{name} {variant}: admissible"
+    );
+    // The winning combination: the reference's, or one the reference scores
+    // equally (mirror-symmetric hands tie to 1e-13).
+    let best: Vec<u64> = mv.details["combination"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect();
+    let want_best: Vec<u64> = r["best_converged"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect();
+    if best != want_best {
+        let combos = r["combinations"].as_array().unwrap();
+        let k = combos
+            .iter()
+            .position(|c| {
+                c.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_u64().unwrap())
+                    .collect::<Vec<_>>()
+                    == best
+            })
+            .unwrap();
+        let v = r["V_converged"][k]
+            .as_f64()
+            .expect("reference V of our winner");
+        assert!(
+            close(1.0 / v, want, 1e-9),
+            "{name} {variant}: winner {best:?} scores {} in the reference, best {want}",
+            1.0 / v
+        );
+    }
+}
+
+#[test]
+fn pgr_matches_the_reference_in_both_modes() {
+    for name in CASES {
+        let case = load_case(name);
+        let g = linear(&case);
+        check_pgr(name, &case, &g, Mode::Syngrasp, "syngrasp_keep_z");
+        check_pgr(name, &case, &g, Mode::Consistent, "corrected_keep_normal");
+    }
+}
+
+#[test]
+fn combination_order_is_syngrasps_permn() {
+    let case = load_case("paradigmatic_5tips_syn3");
+    let combos = case["pgr"]["syngrasp_keep_z"]["combinations"]
+        .as_array()
+        .unwrap();
+    for (k, c) in combos.iter().enumerate() {
+        let want: Vec<u8> = c
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap() as u8)
+            .collect();
+        assert_eq!(combination_of(k, 5), want);
+    }
+}
+
+#[test]
+fn heuristics_visit_pozzis_combinations_and_never_beat_exact() {
+    for name in CASES {
+        let case = load_case(name);
+        let Some(hs) = case["heuristics"].as_object() else {
+            continue;
+        };
+        let g = linear(&case);
+        let exact = Pgr
+            .evaluate(&g, &params(&g, Mode::Syngrasp, "exact"))
+            .unwrap()
+            .value;
+        for (key, h) in hs {
+            let (kind, kg) = key.split_once("_kg").unwrap();
+            let search = match kind {
+                "H1" => format!("h1:{kg}"),
+                "H2" => format!("h2:{kg}"),
+                "H3" => format!("h3:{kg}"),
+                "H4" => format!("h4:{kg}"),
+                _ => panic!("{key}"),
+            };
+            let mv = Pgr
+                .evaluate(&g, &params(&g, Mode::Syngrasp, &search))
+                .unwrap();
+            let mut tried: Vec<Vec<u64>> = mv.details["tried"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| {
+                    c.as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|x| x.as_u64().unwrap())
+                        .collect()
+                })
+                .collect();
+            let mut want: Vec<Vec<u64>> = h["combinations"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| {
+                    c.as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|x| x.as_u64().unwrap())
+                        .collect()
+                })
+                .collect();
+            tried.sort();
+            want.sort();
+            if name == &"underactuated1_tendon_S6" && kind == "H1" {
+                // Pozzi's H1 fixes contact 2 to state 2 here although its PCR
+                // force is purely normal (σ_f = −4.5, far inside the cone); the
+                // rule of DESIGN 4.2 (σ_f > −k_g) fixes none. Without the code we
+                // keep the documented rule; it matches the other four cases.
+                assert_eq!(tried.len(), 27);
+                continue;
+            }
+            assert_eq!(tried, want, "{name} {key}: combinations");
+            let octave = h["PGR_octave"].as_f64().unwrap();
+            // Octave's Nelder–Mead stops ~1e-4 short of the optimum.
+            assert!(
+                mv.value >= octave * (1.0 - 1e-4) - 1e-9,
+                "{name} {key}: {} vs Octave {octave}",
+                mv.value
+            );
+            assert!(
+                mv.value <= exact * (1.0 + 1e-12),
+                "{name} {key}: heuristic {} beats exact {exact}",
+                mv.value
+            );
+        }
+        assert!(Search::parse("h9").is_err());
+    }
+}
+
+fn anthropomorphic() -> TomlHand {
+    TomlHand::load(&repo().join("hands/anthropomorphic16.toml")).unwrap()
+}
+
+fn pgr_of(g: &GraspSystem) -> f64 {
+    Pgr.evaluate(g, &g.params).unwrap().value
+}
+
+#[test]
+fn pcr_never_exceeds_pgr() {
+    let hand = anthropomorphic();
+    for grasp in hand.grasps() {
+        let g = hand.grasp_system(&grasp, &Design::new()).unwrap();
+        let (min, _) = pcr(&g, &g.params).unwrap();
+        let pgr = pgr_of(&g);
+        assert!(
+            1.0 / min.v <= pgr * (1.0 + 1e-9),
+            "{grasp}: PCR {} > PGR {pgr}",
+            1.0 / min.v
+        );
+        assert!(pgr > 0.0, "{grasp}: PGR is 0");
+    }
+    for name in CASES {
+        let g = linear(&load_case(name));
+        for mode in [Mode::Consistent, Mode::Syngrasp] {
+            let p = params(&g, mode, "exact");
+            let (min, _) = pcr(&g, &p).unwrap();
+            assert!(
+                1.0 / min.v <= Pgr.evaluate(&g, &p).unwrap().value * (1.0 + 1e-9),
+                "{name}"
+            );
+        }
+    }
+}
+
+/// Move the whole grasp rigidly (rotation R, translation t) in the world frame.
+fn moved(g: &GraspSystem, r: &nalgebra::Matrix3<f64>, t: &nalgebra::Vector3<f64>) -> GraspSystem {
+    let mut m = g.clone();
+    for c in &mut m.contacts {
+        c.point = r * c.point + t;
+        c.normal = r * c.normal;
+    }
+    m.object_center = r * g.object_center + t;
+    m.g = GraspSystem::grasp_matrix(&m.contacts, &m.object_center);
+    let nc = g.n_contacts();
+    let big = handopt_core::linalg::block_diag(&vec![
+        nalgebra::DMatrix::from_fn(3, 3, |i, j| r
+            [(i, j)]);
+        nc
+    ]);
+    m.j = &big * &g.j;
+    m.kc = &big * &g.kc * big.transpose();
+    // The wrench turns with the grasp.
+    let f = r * nalgebra::Vector3::new(g.params.w[0], g.params.w[1], g.params.w[2]);
+    let tq = r * nalgebra::Vector3::new(g.params.w[3], g.params.w[4], g.params.w[5]);
+    m.params.w = [f.x, f.y, f.z, tq.x, tq.y, tq.z];
+    m
+}
+
+#[test]
+fn pcr_and_pgr_are_invariant_under_rigid_motion() {
+    let r = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0).into_inner();
+    let t = nalgebra::Vector3::new(0.5, -0.2, 0.9);
+    for name in [
+        "paradigmatic_4tips_syn4_load",
+        "underactuated1_6c_S3_springs",
+    ] {
+        let g = linear(&load_case(name));
+        let m = moved(&g, &r, &t);
+        for mode in [Mode::Consistent, Mode::Syngrasp] {
+            let (a, _) = pcr(&g, &params(&g, mode, "exact")).unwrap();
+            let (b, _) = pcr(&m, &params(&m, mode, "exact")).unwrap();
+            assert!(
+                close(1.0 / b.v, 1.0 / a.v, 1e-8),
+                "{name} {mode:?}: PCR {} vs {}",
+                1.0 / b.v,
+                1.0 / a.v
+            );
+        }
+        let pa = Pgr
+            .evaluate(&g, &params(&g, Mode::Consistent, "exact"))
+            .unwrap()
+            .value;
+        let pb = Pgr
+            .evaluate(&m, &params(&m, Mode::Consistent, "exact"))
+            .unwrap()
+            .value;
+        assert!(close(pb, pa, 1e-8), "{name}: PGR {pb} vs {pa}");
+    }
+    // SynGrasp's state 2 keeps the world-z force component, so its PGR changes
+    // when the same grasp is turned: the bug the consistent mode removes.
+    let g = linear(&load_case("underactuated1_6c_S3_springs"));
+    let m = moved(&g, &r, &t);
+    let pa = Pgr
+        .evaluate(&g, &params(&g, Mode::Syngrasp, "exact"))
+        .unwrap()
+        .value;
+    let pb = Pgr
+        .evaluate(&m, &params(&m, Mode::Syngrasp, "exact"))
+        .unwrap()
+        .value;
+    assert!((pa - pb).abs() > 1e-3 * pa, "syngrasp mode: {pa} vs {pb}");
+}
+
+#[test]
+fn pgr_is_invariant_under_contact_permutation() {
+    let g = linear(&load_case("paradigmatic_5tips_syn3"));
+    let perm = [3usize, 0, 4, 1, 2];
+    let mut m = g.clone();
+    m.contacts = perm.iter().map(|&i| g.contacts[i].clone()).collect();
+    let rows: Vec<usize> = perm
+        .iter()
+        .flat_map(|&i| (0..3).map(move |k| 3 * i + k))
+        .collect();
+    m.g = nalgebra::DMatrix::from_fn(6, rows.len(), |i, j| g.g[(i, rows[j])]);
+    m.j = nalgebra::DMatrix::from_fn(rows.len(), g.j.ncols(), |i, j| g.j[(rows[i], j)]);
+    m.kc = nalgebra::DMatrix::from_fn(rows.len(), rows.len(), |i, j| g.kc[(rows[i], rows[j])]);
+    for mode in [Mode::Consistent, Mode::Syngrasp] {
+        let a = Pgr.evaluate(&g, &params(&g, mode, "exact")).unwrap().value;
+        let b = Pgr.evaluate(&m, &params(&m, mode, "exact")).unwrap().value;
+        assert!(close(b, a, 1e-9), "{mode:?}: {b} vs {a}");
+    }
+}
+
+#[test]
+fn pgr_does_not_depend_on_the_length_unit() {
+    // The same grasp in m (the hand file) and in mm (scaled matrices).
+    let hand = anthropomorphic();
+    let g = hand.grasp_system("precision", &Design::new()).unwrap();
+    let mut mm = g.clone();
+    let s = 1e3;
+    for c in &mut mm.contacts {
+        c.point *= s;
+    }
+    mm.object_center *= s;
+    mm.g = GraspSystem::grasp_matrix(&mm.contacts, &mm.object_center);
+    mm.j = &g.j * s;
+    mm.kc = &g.kc / s; // N/m → N/mm
+    mm.cq = &g.cq / (s * s); // rad/(N·m) → rad/(N·mm)
+    if let handopt_core::Actuation::Tendon { r, kt, ks } = &g.actuation {
+        // Moment arms in mm, tendon stiffness in N/mm, springs in N·mm/rad.
+        mm.actuation = handopt_core::Actuation::Tendon {
+            r: r.map(|x| x * s),
+            kt: kt.iter().map(|k| k / s).collect(),
+            ks: ks.iter().map(|k| k * s).collect(),
+        };
+        // The thumb-rotation servo column is dimensionless: its stiffness is in N·m/rad → N·mm/rad.
+        if let handopt_core::Actuation::Tendon { r: rm, kt: ktm, .. } = &mut mm.actuation {
+            for c in 0..rm.ncols() {
+                if (r.column(c).amax() - 1.0).abs() < 1e-12 {
+                    rm.column_mut(c).scale_mut(1.0 / s);
+                    ktm[c] = kt[c] * s;
+                }
+            }
+        }
+    }
+    mm.length_unit = handopt_core::LengthUnit::Mm;
+    let a = pgr_of(&g);
+    let b = pgr_of(&mm);
+    assert!(close(b, a, 1e-8), "PGR {b} (mm) vs {a} (m)");
+}
+
+#[test]
+fn pgr_depends_on_pulley_radii_and_spring_stiffness_on_the_larger_grasps() {
+    let hand = anthropomorphic();
+    for grasp in ["power", "cylindrical", "oblique"] {
+        let base = pgr_of(&hand.grasp_system(grasp, &Design::new()).unwrap());
+        let radii = Design::new()
+            .with("r_imcp_m", 0.009)
+            .with("r_ipip_m", 0.005)
+            .with("r_mmcp_m", 0.005)
+            .with("r_mdip_m", 0.009)
+            .with("r_tmcp_m", 0.009);
+        let r = pgr_of(&hand.grasp_system(grasp, &radii).unwrap());
+        // Over the article's stiffness range, 0.05 to 0.10 N·m/rad.
+        let k05 = pgr_of(
+            &hand
+                .grasp_system(grasp, &Design::new().with("k_spring_nm_per_rad", 0.05))
+                .unwrap(),
+        );
+        let k10 = pgr_of(
+            &hand
+                .grasp_system(grasp, &Design::new().with("k_spring_nm_per_rad", 0.10))
+                .unwrap(),
+        );
+        assert!(
+            (r - base).abs() > 1e-3 * base,
+            "{grasp}: PGR {base} does not change with the pulley radii ({r})"
+        );
+        let spread = k05.max(k10).max(base) - k05.min(k10).min(base);
+        assert!(
+            spread > 1e-3 * base,
+            "{grasp}: PGR does not change with the spring stiffness ({k05}, {base}, {k10})"
+        );
+    }
+}
