@@ -210,23 +210,17 @@ q = solve("precision", nominal(thumb_rot=-1.3, thumb_mcp=0.4, thumb_pip=0.3, thu
 GRASPS.append(("precision", "Precision grasp of a 50 mm sphere with the thumb and three fingertips (article Fig. 1c).",
                q, {"kind": "sphere", "center_m": list(c_pre), "radius_m": r_pre}, cont, []))
 
-# 4. Pinch grasp: a thin card pinched between the thumb pad (below) and the
-# index and middle pads (above); each contact is held on its face.
-c_pin = np.array([-0.018, 0.128, -0.055]); half_pin = np.array([0.020, 0.015, 0.004])
-ax_pin = np.eye(3)
-sd_pin = lambda p: sd_box(p, c_pin, half_pin, ax_pin)
-cont = [("thumb_dip", 0.7), ("index_dip", 0.7), ("middle_dip", 0.7)]
-q = solve("pinch", nominal(thumb_rot=-1.4, thumb_mcp=0.3, thumb_pip=0.3, thumb_dip=0.2,
-                             index_mcp=0.8, index_pip=0.6, index_dip=0.4, middle_mcp=0.8, middle_pip=0.6, middle_dip=0.4,
+# 4. Pinch grasp: a 40 mm ball pinched by the thumb, index and middle pads.
+c_pin = np.array([-0.014, 0.128, -0.052]); r_pin = 0.020
+sd_pin = lambda p: sd_sphere(p, c_pin, r_pin)
+cont = [("thumb_dip", 0.75), ("index_dip", 0.75), ("middle_dip", 0.75)]
+q = solve("pinch", nominal(thumb_rot=-1.3, thumb_mcp=0.4, thumb_pip=0.3, thumb_dip=0.2,
+                             index_mcp=0.6, index_pip=0.5, index_dip=0.3, middle_mcp=0.6, middle_pip=0.5, middle_dip=0.3,
                              ring_mcp=1.3, ring_pip=1.4, ring_dip=0.8, little_mcp=1.3, little_pip=1.4, little_dip=0.8),
           ["thumb_rot", "thumb_mcp", "thumb_pip", "thumb_dip", "index_mcp", "index_pip", "index_dip",
-           "middle_mcp", "middle_pip", "middle_dip"], cont, sd_pin,
-          faces={"thumb_dip": (0, 0, -1), "index_dip": (0, 0, 1), "middle_dip": (0, 0, 1)},
-          # The thumb presses between the two fingers (in x-y), so that normal
-          # forces alone can balance the card.
-          extra=lambda pts: list(300.0 * (pts[0][:2] - 0.5 * (pts[1][:2] + pts[2][:2]))))
-GRASPS.append(("pinch", "Pad pinch of a thin 40 × 30 × 8 mm card between the thumb (below) and the index and middle fingers (above) (article Fig. 1d).",
-               q, {"kind": "box", "center_m": list(c_pin), "half_extents_m": list(half_pin)}, cont, []))
+           "middle_mcp", "middle_pip", "middle_dip"], cont, sd_pin)
+GRASPS.append(("pinch", "Three-finger pinch of a 40 mm ball by the thumb, index and middle pads, ring and little fingers folded (article Fig. 1d).",
+               q, {"kind": "sphere", "center_m": list(c_pin), "radius_m": r_pin}, cont, []))
 
 # 5. Oblique grasp: a 40 mm cylinder lying diagonally across the palm.
 a_obl = np.array([1.0, -0.7, -0.25]); a_obl /= np.linalg.norm(a_obl)

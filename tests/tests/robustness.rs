@@ -125,6 +125,45 @@ fn pgr_matches_the_reference_in_both_modes() {
 }
 
 #[test]
+fn dim_e_of_every_combination_is_bounded_by_the_reference_and_null_g() {
+    use handopt_metrics::robustness::{Combo, Definition, Prepared};
+    for name in CASES {
+        let case = load_case(name);
+        let g = linear(&case);
+        for (mode, variant) in [
+            (Mode::Syngrasp, "syngrasp_keep_z"),
+            (Mode::Consistent, "corrected_keep_normal"),
+        ] {
+            let p = params(&g, mode, "exact");
+            let prep = Prepared::new(&g, &p, Definition::of(mode, &g, &p)).unwrap();
+            let r = &case["pgr"][variant];
+            for (k, want) in r["dim_E"].as_array().unwrap().iter().enumerate() {
+                let c = combination_of(k, g.n_contacts());
+                let got = match prep.combination(&c) {
+                    Combo::Rejected { .. } => 0,
+                    Combo::Evaluated { dim_e, .. } => dim_e as u64,
+                };
+                // SynGrasp's orth() counts round-off directions of P (singular
+                // values ~1e-14 of the largest) into E; handopt does not, and
+                // never exceeds dim N(G_C). Where they differ, ours is smaller.
+                let m: u64 = c
+                    .iter()
+                    .map(|&s| match s {
+                        1 => 3,
+                        2 => 1,
+                        _ => 0,
+                    })
+                    .sum();
+                assert!(
+                    got <= want.as_u64().unwrap() && got <= m.saturating_sub(6),
+                    "{name} {variant} {c:?}: dim E {got} vs {want}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn combination_order_is_syngrasps_permn() {
     let case = load_case("paradigmatic_5tips_syn3");
     let combos = case["pgr"]["syngrasp_keep_z"]["combinations"]
@@ -379,37 +418,85 @@ fn pgr_does_not_depend_on_the_length_unit() {
     assert!(close(b, a, 1e-8), "PGR {b} (mm) vs {a} (m)");
 }
 
-#[test]
-fn pgr_depends_on_pulley_radii_and_spring_stiffness_on_the_larger_grasps() {
-    let hand = anthropomorphic();
-    for grasp in ["power", "cylindrical", "oblique"] {
-        let base = pgr_of(&hand.grasp_system(grasp, &Design::new()).unwrap());
-        let radii = Design::new()
+fn pcr_of(g: &GraspSystem) -> f64 {
+    1.0 / pcr(g, &g.params).unwrap().0.v
+}
+
+fn designs() -> Vec<Design> {
+    vec![
+        Design::new(),
+        Design::new()
             .with("r_imcp_m", 0.009)
             .with("r_ipip_m", 0.005)
             .with("r_mmcp_m", 0.005)
-            .with("r_mdip_m", 0.009)
-            .with("r_tmcp_m", 0.009);
-        let r = pgr_of(&hand.grasp_system(grasp, &radii).unwrap());
-        // Over the article's stiffness range, 0.05 to 0.10 N·m/rad.
-        let k05 = pgr_of(
-            &hand
-                .grasp_system(grasp, &Design::new().with("k_spring_nm_per_rad", 0.05))
-                .unwrap(),
+            .with("r_tmcp_m", 0.009),
+        Design::new().with("k_spring_nm_per_rad", 0.05),
+        Design::new().with("k_spring_nm_per_rad", 0.10),
+    ]
+}
+
+#[test]
+fn pcr_depends_on_pulley_radii_and_spring_stiffness_on_the_larger_grasps() {
+    let hand = anthropomorphic();
+    for grasp in ["power", "cylindrical", "oblique"] {
+        let v: Vec<f64> = designs()
+            .iter()
+            .map(|d| pcr_of(&hand.grasp_system(grasp, d).unwrap()))
+            .collect();
+        for (k, x) in v.iter().enumerate().skip(1) {
+            assert!(
+                (x - v[0]).abs() > 1e-3 * v[0],
+                "{grasp}: PCR {} unchanged by design {k} ({x})",
+                v[0]
+            );
+        }
+    }
+}
+
+/// A finding, not a wish: on the bundled grasps every PGR winner keeps so few
+/// force components that dim N(G_C) ≤ dim E_C, so E_C = N(G_C) and PGR does
+/// not depend on the transmission at all (to 1e-9) — the article's step 1 is
+/// flat on these grasps. SynGrasp's PGR hides this: its E counts round-off
+/// directions. When the grasps are redesigned so that a winner has
+/// dim N(G_C) > dim E_C, this test must be replaced by a sensitivity test.
+#[test]
+fn pgr_winners_on_the_bundled_grasps_control_every_internal_force() {
+    use handopt_metrics::robustness::{Combo, Definition, Prepared};
+    let hand = anthropomorphic();
+    for grasp in hand.grasps() {
+        let vals: Vec<f64> = designs()
+            .iter()
+            .map(|d| pgr_of(&hand.grasp_system(&grasp, d).unwrap()))
+            .collect();
+        let g = hand.grasp_system(&grasp, &Design::new()).unwrap();
+        let mv = Pgr.evaluate(&g, &g.params).unwrap();
+        let best: Vec<u8> = mv.details["combination"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap() as u8)
+            .collect();
+        let prep =
+            Prepared::new(&g, &g.params, Definition::of(g.params.mode, &g, &g.params)).unwrap();
+        let Combo::Evaluated { dim_e, .. } = prep.combination(&best) else {
+            panic!("{grasp}: winner rejected")
+        };
+        let m: usize = best
+            .iter()
+            .map(|&s| match s {
+                1 => 3,
+                2 => 1,
+                _ => 0,
+            })
+            .sum();
+        assert_eq!(
+            dim_e,
+            m - 6,
+            "{grasp}: winner {best:?} has dim E {dim_e} < dim N(G_C) {}",
+            m - 6
         );
-        let k10 = pgr_of(
-            &hand
-                .grasp_system(grasp, &Design::new().with("k_spring_nm_per_rad", 0.10))
-                .unwrap(),
-        );
-        assert!(
-            (r - base).abs() > 1e-3 * base,
-            "{grasp}: PGR {base} does not change with the pulley radii ({r})"
-        );
-        let spread = k05.max(k10).max(base) - k05.min(k10).min(base);
-        assert!(
-            spread > 1e-3 * base,
-            "{grasp}: PGR does not change with the spring stiffness ({k05}, {base}, {k10})"
-        );
+        for v in &vals {
+            assert!(close(*v, vals[0], 1e-9), "{grasp}: PGR {v} vs {}", vals[0]);
+        }
     }
 }

@@ -358,6 +358,22 @@ impl GraspSystem {
     }
 }
 
+/// Orthonormal basis of the controllable internal forces: the range of
+/// `p = (I − G_K^R G) K J T_a`, with singular values counted against the scale
+/// of the unprojected map `kjt = K J T_a` (relative tolerance [`E_RTOL`]) — a
+/// projection that should vanish (no internal forces) leaves only round-off,
+/// which a tolerance relative to `p` itself would count — and at most
+/// dim N(G) = `max_dim` directions.
+pub fn internal_force_basis(p: &DMatrix<f64>, kjt: &DMatrix<f64>, max_dim: usize) -> DMatrix<f64> {
+    let scale = linalg::singular_values(kjt).first().copied().unwrap_or(0.0);
+    let e = linalg::range_basis_abs(p, E_RTOL * scale);
+    if e.ncols() > max_dim {
+        e.columns(0, max_dim).into_owned()
+    } else {
+        e
+    }
+}
+
 /// The compliant analysis for given G, J, K and active-input map T_a (also used
 /// on reduced contact sets by PGR).
 pub fn analyse_with(
@@ -380,8 +396,9 @@ pub fn analyse_with(
     let gkg_inv = linalg::inverse(&gkg).ok_or(Singularity::GkgSingular { rcond: rc })?;
     let gkr = k * g.transpose() * gkg_inv;
     let proj = DMatrix::<f64>::identity(n, n) - &gkr * g;
-    let p = proj * k * j * ta;
-    let e = linalg::range_basis(&p, E_RTOL);
+    let kjt = k * j * ta;
+    let p = proj * &kjt;
+    let e = internal_force_basis(&p, &kjt, n - rank_g);
     let mut notes = Vec::new();
     if dim_null_jt > 0 {
         notes.push(Singularity::Defective { dim_null_jt });

@@ -35,7 +35,7 @@ pub use design::{Design, DesignSpace, Objective, Variable};
 pub use error::{Error, Problem};
 pub use grasp::{
     Actuation, Compliance, Contact, ContactKind, E_RTOL, GKG_RCOND_MIN, GraspSystem, LengthUnit,
-    Singularity, analyse_with, tangent_basis,
+    Singularity, analyse_with, internal_force_basis, tangent_basis,
 };
 pub use params::{MetricParams, Mode};
 pub use registry::{HandLoader, MetricEntry, OptimiserFactory, Provenance, Registry};

@@ -76,6 +76,15 @@ pub fn range_basis(a: &DMatrix<f64>, rtol: f64) -> DMatrix<f64> {
     u.columns(0, r).into_owned()
 }
 
+/// Orthonormal basis of the range of `a` keeping singular values above the
+/// absolute threshold `tol` (use when `a` is a projection of a map whose own
+/// scale sets what counts as zero).
+pub fn range_basis_abs(a: &DMatrix<f64>, tol: f64) -> DMatrix<f64> {
+    let (u, s) = thin_svd(a);
+    let r = s.iter().filter(|&&x| x > tol).count();
+    u.columns(0, r).into_owned()
+}
+
 /// Orthonormal basis (columns) of the null space of `a` (relative tolerance [`RANK_RTOL`]).
 pub fn null_basis(a: &DMatrix<f64>) -> DMatrix<f64> {
     let (m, n) = a.shape();

@@ -22,9 +22,10 @@
 //!   is 29.86 in `syngrasp` mode and 59.75 in `consistent` mode).
 
 use crate::barrier::{Kept, Limits, Minimum, minimise};
-use handopt_core::linalg::{pinv, range_basis, rank, spd_inverse};
+use handopt_core::linalg::{pinv, rank, spd_inverse};
 use handopt_core::{
-    E_RTOL, Error, GraspSystem, MetricParams, MetricValue, Mode, QualityMetric, Singularity,
+    Error, GraspSystem, MetricParams, MetricValue, Mode, QualityMetric, Singularity,
+    internal_force_basis,
 };
 use nalgebra::{DMatrix, DVector, Vector3};
 use rayon::prelude::*;
@@ -148,8 +149,12 @@ impl<'a> Prepared<'a> {
     }
 
     /// Evaluate one combination (states 1/2/3 per contact).
+    ///
+    /// Each kept component is a column of S_C with at most three non-zeros
+    /// (one contact's block), so G_C, C_C = S_Cᵀ C S_C and S_Cᵀ J T_a are
+    /// gathered rather than multiplied; K_C is applied through a Cholesky
+    /// factor of C_C, never formed.
     pub fn combination(&self, states: &[u8]) -> Combo {
-        let nc = self.grasp.n_contacts();
         let m: usize = states
             .iter()
             .map(|&s| match s {
@@ -160,64 +165,85 @@ impl<'a> Prepared<'a> {
             .sum();
         if m < 6 {
             return Combo::Rejected {
-                rank: m.min(rank_of_kept(self.grasp, states, self.def.state2)),
+                rank: rank_of_kept(self.grasp, states, self.def.state2),
             };
         }
-        let mut sel = DMatrix::zeros(3 * nc, m);
-        let mut kept = Vec::with_capacity(nc);
-        let mut at = 0;
+        // Kept components: (rows of λ, weights).
+        let mut comp: Vec<([usize; 3], [f64; 3], usize)> = Vec::with_capacity(m);
+        let mut kept = Vec::with_capacity(states.len());
         for (i, &s) in states.iter().enumerate() {
             match s {
                 1 => {
-                    for k in 0..3 {
-                        sel[(3 * i + k, at + k)] = 1.0;
-                    }
                     kept.push(Kept::Full {
-                        at,
+                        at: comp.len(),
                         normal: self.grasp.contacts[i].normal,
                     });
-                    at += 3;
+                    for k in 0..3 {
+                        let mut w = [0.0; 3];
+                        w[k] = 1.0;
+                        comp.push(([3 * i, 3 * i + 1, 3 * i + 2], w, 3));
+                    }
                 }
                 2 => {
                     let d = match self.def.state2 {
                         State2::Normal => self.grasp.contacts[i].normal,
                         State2::WorldZ => Vector3::z(),
                     };
-                    for k in 0..3 {
-                        sel[(3 * i + k, at)] = d[k];
-                    }
-                    kept.push(Kept::Scalar { at });
-                    at += 1;
+                    kept.push(Kept::Scalar { at: comp.len() });
+                    comp.push(([3 * i, 3 * i + 1, 3 * i + 2], [d.x, d.y, d.z], 3));
                 }
                 _ => {}
             }
         }
-        let gr = &self.grasp.g * &sel;
+        let gather_cols = |a: &DMatrix<f64>| -> DMatrix<f64> {
+            DMatrix::from_fn(a.nrows(), m, |r, c| {
+                let (rows, w, n) = &comp[c];
+                (0..*n).map(|k| w[k] * a[(r, rows[k])]).sum()
+            })
+        };
+        let gr = gather_cols(&self.grasp.g);
         let r = rank(&gr);
         if r < 6 {
             return Combo::Rejected { rank: r };
         }
-        let cr = match self.def.stiffness {
-            ReducedStiffness::Model => sel.transpose() * &self.c_model * &sel,
-            ReducedStiffness::Isotropic(ks) => {
-                let mut c = sel.transpose() * &self.m_hand * &sel;
-                for d in 0..m {
-                    c[(d, d)] += 1.0 / ks;
+        let (base, iso) = match self.def.stiffness {
+            ReducedStiffness::Model => (&self.c_model, None),
+            ReducedStiffness::Isotropic(ks) => (&self.m_hand, Some(1.0 / ks)),
+        };
+        let mut cr = DMatrix::from_fn(m, m, |a, b| {
+            let (ra, wa, na) = &comp[a];
+            let (rb, wb, nb) = &comp[b];
+            let mut v = 0.0;
+            for x in 0..*na {
+                if wa[x] == 0.0 {
+                    continue;
                 }
-                c
+                for y in 0..*nb {
+                    v += wa[x] * wb[y] * base[(ra[x], rb[y])];
+                }
             }
-        };
-        let Some(kr) = spd_inverse(&cr) else {
+            v
+        });
+        if let Some(c) = iso {
+            for d in 0..m {
+                cr[(d, d)] += c;
+            }
+        }
+        let Some(chol) = cr.cholesky() else {
             return Combo::Rejected { rank: r };
         };
-        let gk = &gr * &kr;
-        let Some(gkg_inv) = spd_inverse(&(&gk * gr.transpose())) else {
+        let jtr = DMatrix::from_fn(m, self.jt.ncols(), |a, c| {
+            let (rows, w, n) = &comp[a];
+            (0..*n).map(|k| w[k] * self.jt[(rows[k], c)]).sum()
+        });
+        let kg = chol.solve(&gr.transpose()); // K_C G_Cᵀ (m × 6)
+        let kj = chol.solve(&jtr); // K_C J_C T_a (m × na)
+        let Some(gkg) = (&gr * &kg).cholesky() else {
             return Combo::Rejected { rank: r };
         };
-        let gkr = gk.transpose() * gkg_inv;
-        let proj = DMatrix::<f64>::identity(m, m) - &gkr * &gr;
-        let p = proj * kr * sel.transpose() * &self.jt;
-        let e = range_basis(&p, E_RTOL);
+        let gkr = gkg.solve(&kg.transpose()).transpose(); // K Gᵀ (G K Gᵀ)⁻¹
+        let p = &kj - &gkr * (&gr * &kj);
+        let e = internal_force_basis(&p, &kj, m - r);
         let lambda0 = match self.def.particular {
             Particular::Gkr => -(&gkr * &self.w),
             Particular::Pinv => -(pinv(&gr) * &self.w),
