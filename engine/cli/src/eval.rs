@@ -26,7 +26,7 @@ pub struct EvalArgs {
     /// Grasp(s) to evaluate (default: all).
     #[arg(long)]
     pub grasp: Vec<String>,
-    /// Metric id(s) (default: the model diagnostics and classic measures).
+    /// Metric id(s) (default: pcr, pgr, the model diagnostics and the classic measures).
     #[arg(long)]
     pub metric: Vec<String>,
     /// PGR definition: consistent (default) or syngrasp.

@@ -360,12 +360,14 @@ impl GraspSystem {
 
 /// Orthonormal basis of the controllable internal forces: the range of
 /// `p = (I − G_K^R G) K J T_a`, with singular values counted against the scale
-/// of the unprojected map `kjt = K J T_a` (relative tolerance [`E_RTOL`]) — a
+/// of the unprojected map `kjt = K J T_a` (relative tolerance [`E_RTOL`] of its
+/// Frobenius norm) — a
 /// projection that should vanish (no internal forces) leaves only round-off,
 /// which a tolerance relative to `p` itself would count — and at most
 /// dim N(G) = `max_dim` directions.
 pub fn internal_force_basis(p: &DMatrix<f64>, kjt: &DMatrix<f64>, max_dim: usize) -> DMatrix<f64> {
-    let scale = linalg::singular_values(kjt).first().copied().unwrap_or(0.0);
+    // The Frobenius norm bounds σ_max within √(columns): a scale, without an SVD.
+    let scale = kjt.norm();
     let e = linalg::range_basis_abs(p, E_RTOL * scale);
     if e.ncols() > max_dim {
         e.columns(0, max_dim).into_owned()

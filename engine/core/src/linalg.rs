@@ -38,16 +38,16 @@ pub fn thin_svd(a: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
     }
 }
 
-/// Singular values, largest first (empty for an empty matrix).
+/// Singular values, largest first (empty for an empty matrix). nalgebra's
+/// values are accurate (only its singular vectors were not, see [`thin_svd`])
+/// and it is faster than faer on matrices this small.
 pub fn singular_values(a: &DMatrix<f64>) -> Vec<f64> {
     if a.nrows() == 0 || a.ncols() == 0 {
         return Vec::new();
     }
-    let fa = faer::Mat::<f64>::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)]);
-    match fa.singular_values() {
-        Ok(s) => s,
-        Err(_) => thin_svd(a).1,
-    }
+    let mut s: Vec<f64> = a.singular_values().iter().copied().collect();
+    s.sort_by(|x, y| y.total_cmp(x));
+    s
 }
 
 /// Numerical rank with [`RANK_RTOL`].
