@@ -3,7 +3,7 @@
 //! and the properties that must hold.
 
 use handopt_core::{Design, GraspSystem, HandModel, MetricParams, Mode, QualityMetric};
-use handopt_metrics::robustness::{Pgr, Search, combination_of, pcr};
+use handopt_metrics::robustness::{Pgr, Search, combination_of, kept_components, pcr};
 use handopt_model::{LinearGrasp, TomlHand};
 use handopt_tests::*;
 use serde_json::Value;
@@ -146,14 +146,7 @@ fn dim_e_of_every_combination_is_bounded_by_the_reference_and_null_g() {
                 // SynGrasp's orth() counts round-off directions of P (singular
                 // values ~1e-14 of the largest) into E; handopt does not, and
                 // never exceeds dim N(G_C). Where they differ, ours is smaller.
-                let m: u64 = c
-                    .iter()
-                    .map(|&s| match s {
-                        1 => 3,
-                        2 => 1,
-                        _ => 0,
-                    })
-                    .sum();
+                let m = kept_components(&c) as u64;
                 assert!(
                     got <= want.as_u64().unwrap() && got <= m.saturating_sub(6),
                     "{name} {variant} {c:?}: dim E {got} vs {want}"
@@ -481,14 +474,7 @@ fn pgr_winners_on_the_bundled_grasps_control_every_internal_force() {
         let Combo::Evaluated { dim_e, .. } = prep.combination(&best) else {
             panic!("{grasp}: winner rejected")
         };
-        let m: usize = best
-            .iter()
-            .map(|&s| match s {
-                1 => 3,
-                2 => 1,
-                _ => 0,
-            })
-            .sum();
+        let m = kept_components(&best);
         assert_eq!(
             dim_e,
             m - 6,

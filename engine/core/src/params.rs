@@ -175,6 +175,27 @@ impl MetricParams {
         Ok(())
     }
 
+    /// The defaults with the given values in place (a grasp file's entries).
+    pub fn with_values(
+        mu: Option<f64>,
+        fmin: Option<f64>,
+        fmax: Option<f64>,
+        epsilon: Option<f64>,
+        w: Option<[f64; 6]>,
+        ks: Option<f64>,
+    ) -> Self {
+        let d = Self::default();
+        Self {
+            mu: mu.unwrap_or(d.mu),
+            fmin: fmin.unwrap_or(d.fmin),
+            fmax: fmax.unwrap_or(d.fmax),
+            epsilon: epsilon.unwrap_or(d.epsilon),
+            w: w.unwrap_or(d.w),
+            ks: ks.or(d.ks),
+            ..d
+        }
+    }
+
     /// Check the combination of values (f_min < f_max).
     pub fn validate(&self) -> Result<(), Error> {
         if self.fmin >= self.fmax {

@@ -155,18 +155,10 @@ impl<'a> Prepared<'a> {
     /// gathered rather than multiplied; K_C is applied through a Cholesky
     /// factor of C_C, never formed.
     pub fn combination(&self, states: &[u8]) -> Combo {
-        let m: usize = states
-            .iter()
-            .map(|&s| match s {
-                1 => 3,
-                2 => 1,
-                _ => 0,
-            })
-            .sum();
+        let m = kept_components(states);
         if m < 6 {
-            return Combo::Rejected {
-                rank: rank_of_kept(self.grasp, states, self.def.state2),
-            };
+            // rank G_C ≤ m < 6.
+            return Combo::Rejected { rank: m };
         }
         // Kept components: (rows of λ, weights).
         let mut comp: Vec<([usize; 3], [f64; 3], usize)> = Vec::with_capacity(m);
@@ -256,8 +248,9 @@ impl<'a> Prepared<'a> {
     }
 }
 
-fn rank_of_kept(g: &GraspSystem, states: &[u8], _s2: State2) -> usize {
-    // Fewer than six kept components: rank ≤ their count; report that bound.
+/// Number of force components a combination keeps: 3 per full contact, 1 per
+/// normal-only contact.
+pub fn kept_components(states: &[u8]) -> usize {
     states
         .iter()
         .map(|&s| match s {
@@ -265,9 +258,7 @@ fn rank_of_kept(g: &GraspSystem, states: &[u8], _s2: State2) -> usize {
             2 => 1,
             _ => 0,
         })
-        .sum::<usize>()
-        .min(6)
-        .min(g.g.ncols())
+        .sum()
 }
 
 /// Combination number k in SynGrasp's `permn` order (last contact fastest).

@@ -583,16 +583,14 @@ impl HandModel for TomlHand {
                 k += 1;
             }
         }
-        let d = MetricParams::default();
-        let params = MetricParams {
-            mu: ps.mu.unwrap_or(d.mu),
-            fmin: ps.fmin_n.unwrap_or(d.fmin),
-            fmax: ps.fmax_n.unwrap_or(d.fmax),
-            epsilon: ps.epsilon.unwrap_or(d.epsilon),
-            w: ps.w.unwrap_or(d.w),
-            ks: Some(ps.pgr_ks_n_per_m.unwrap_or(kn)),
-            ..d
-        };
+        let params = MetricParams::with_values(
+            ps.mu,
+            ps.fmin_n,
+            ps.fmax_n,
+            ps.epsilon,
+            ps.w,
+            Some(ps.pgr_ks_n_per_m.unwrap_or(kn)),
+        );
         let torque_scale = object.max_radius().unwrap_or_else(|| {
             contacts
                 .iter()

@@ -140,16 +140,7 @@ impl LinearGrasp {
                 kind: ContactKind::HardFinger,
             });
         }
-        let d = MetricParams::default();
-        let params = MetricParams {
-            mu: s.mu.unwrap_or(d.mu),
-            fmin: s.fmin.unwrap_or(d.fmin),
-            fmax: s.fmax.unwrap_or(d.fmax),
-            epsilon: s.epsilon.unwrap_or(d.epsilon),
-            w: s.w.unwrap_or(d.w),
-            ks: s.ks,
-            ..d
-        };
+        let params = MetricParams::with_values(s.mu, s.fmin, s.fmax, s.epsilon, s.w, s.ks);
         let cq = kq.as_ref().and_then(|k| {
             let inv = spd_inverse(k);
             if inv.is_none() {
