@@ -8,12 +8,14 @@
 //! | `diagnostics.rs` | `dim_e`, `dim_null_g` |
 //! | `barrier.rs` | the PCR/PGR cost V and its Newton minimiser |
 //! | `robustness.rs` | `pcr`, `pgr` (exact and heuristic searches, two modes) |
+//! | `margin.rs` | `pcr_margin` (SOCP with clarabel) |
 
 #![forbid(unsafe_code)]
 
 pub mod barrier;
 pub mod classic;
 pub mod diagnostics;
+pub mod margin;
 pub mod robustness;
 
 use handopt_core::{Provenance, QualityMetric, Registry};
@@ -33,6 +35,7 @@ pub fn register(registry: &mut Registry) {
         Arc::new(DimNullG),
         Arc::new(robustness::Pcr),
         Arc::new(robustness::Pgr),
+        Arc::new(margin::PcrMargin),
     ];
     for m in all {
         registry
