@@ -74,15 +74,14 @@ impl Contact {
     }
 }
 
-/// Deterministic tangent basis of a unit normal: t1 ⟂ n built from the world
-/// axis least aligned with n, t2 = n × t1.
+/// Deterministic tangent basis of a unit normal (the convention of
+/// `reference/qeps/`): a = e_x if |n_x| ≤ 0.9 else e_y,
+/// t1 = normalize(a − (a·n) n), t2 = n × t1.
 pub fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let a = if n.x.abs() <= n.y.abs() && n.x.abs() <= n.z.abs() {
+    let a = if n.x.abs() <= 0.9 {
         Vector3::x()
-    } else if n.y.abs() <= n.z.abs() {
-        Vector3::y()
     } else {
-        Vector3::z()
+        Vector3::y()
     };
     let t1 = (a - n * n.dot(&a)).normalize();
     let t2 = n.cross(&t1);

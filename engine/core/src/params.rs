@@ -38,6 +38,9 @@ pub struct MetricParams {
     pub mode: Mode,
     /// Contact stiffness used by PGR in `syngrasp` mode (N per length unit).
     pub ks: Option<f64>,
+    /// Friction-cone edges of unit length (true) or of unit normal component
+    /// (false, the default).
+    pub edge_unit: bool,
 }
 
 impl Default for MetricParams {
@@ -53,6 +56,7 @@ impl Default for MetricParams {
             pgr_search: "exact".into(),
             mode: Mode::Consistent,
             ks: None,
+            edge_unit: false,
         }
     }
 }

@@ -9,6 +9,7 @@
 //! | `barrier.rs` | the PCR/PGR cost V and its Newton minimiser |
 //! | `robustness.rs` | `pcr`, `pgr` (exact and heuristic searches, two modes) |
 //! | `margin.rs` | `pcr_margin` (SOCP with clarabel) |
+//! | `wrench.rs` | primitive wrenches, `force_closure` (LP with clarabel) |
 
 #![forbid(unsafe_code)]
 
@@ -17,6 +18,7 @@ pub mod classic;
 pub mod diagnostics;
 pub mod margin;
 pub mod robustness;
+pub mod wrench;
 
 use handopt_core::{Provenance, QualityMetric, Registry};
 use std::sync::Arc;
@@ -36,6 +38,7 @@ pub fn register(registry: &mut Registry) {
         Arc::new(robustness::Pcr),
         Arc::new(robustness::Pgr),
         Arc::new(margin::PcrMargin),
+        Arc::new(wrench::ForceClosure),
     ];
     for m in all {
         registry

@@ -11,18 +11,21 @@
 //! | `object.rs` | sphere / cylinder / box / auto object: closest points, normals, ρ |
 //! | `hand.rs` | `TomlHand`: hand file → `GraspSystem` per grasp and design |
 //! | `linear.rs` | `LinearGrasp`: `handopt-linear-grasp/1` → `GraspSystem` |
+//! | `contacts.rs` | `ContactSet`: `handopt-contacts/1` → `GraspSystem` with no joints |
 
 #![forbid(unsafe_code)]
 
+pub mod contacts;
 pub mod hand;
 pub mod kinematics;
 pub mod linear;
 pub mod object;
 
+pub use contacts::ContactSet;
 pub use hand::{Scene, TomlHand};
 pub use linear::LinearGrasp;
 
-use handopt_core::schema::{HAND_SCHEMA, LINEAR_SCHEMA};
+use handopt_core::schema::{CONTACTS_SCHEMA, HAND_SCHEMA, LINEAR_SCHEMA};
 use handopt_core::{Error, HandModel, Registry};
 use std::path::Path;
 
@@ -34,8 +37,13 @@ fn load_linear(path: &Path, _schema: &str) -> Result<Box<dyn HandModel>, Error> 
     Ok(Box::new(LinearGrasp::load(path)?))
 }
 
+fn load_contacts(path: &Path, _schema: &str) -> Result<Box<dyn HandModel>, Error> {
+    Ok(Box::new(ContactSet::load(path)?))
+}
+
 /// Register the hand loaders of this crate.
 pub fn register(registry: &mut Registry) {
     registry.add_hand_loader(HAND_SCHEMA, load_hand);
     registry.add_hand_loader(LINEAR_SCHEMA, load_linear);
+    registry.add_hand_loader(CONTACTS_SCHEMA, load_contacts);
 }

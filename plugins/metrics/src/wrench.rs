@@ -1,0 +1,141 @@
+//! The grasp wrench space (DESIGN 4.3), first part: primitive wrenches and
+//! force closure. (Q_eps and the hull volume build on these.)
+//!
+//! Each contact's friction cone is linearised with m edges of unit normal
+//! component, f_ij = n_i + μ (cos(2πj/m) t1 + sin(2πj/m) t2) (or unit-length
+//! edges), with the tangent basis of [`handopt_core::tangent_basis`]; the
+//! primitive wrench is [f_ij ; (p_i − o) × f_ij / ρ], ρ the torque scale, in
+//! contact-major order (row i·m + j). Force closure holds when the wrenches
+//! have rank 6 and the origin is strictly inside their convex hull: the
+//! min-weight LP  max s  s.t.  Σ α_k w_k = 0, Σ α_k = 1, α_k ≥ s  has s* > 1e-9
+//! (solved by clarabel; s* < 0 measures how far the origin is outside).
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
+};
+use handopt_core::linalg::rank;
+use handopt_core::{Error, GraspSystem, MetricParams, MetricValue, QualityMetric};
+use nalgebra::DMatrix;
+
+/// Threshold on the min-weight LP optimum for force closure.
+pub const FC_MIN_WEIGHT: f64 = 1e-9;
+
+/// Primitive wrenches (one row each) of a grasp's contacts.
+pub fn primitive_wrenches(g: &GraspSystem, p: &MetricParams) -> DMatrix<f64> {
+    let m = p.num_edges;
+    let rho = if g.torque_scale > 0.0 {
+        g.torque_scale
+    } else {
+        1.0
+    };
+    let mut w = DMatrix::zeros(g.n_contacts() * m, 6);
+    for (i, c) in g.contacts.iter().enumerate() {
+        let (t1, t2) = c.tangents();
+        let r = c.point - g.object_center;
+        for j in 0..m {
+            let th = std::f64::consts::TAU * j as f64 / m as f64;
+            let mut f = c.normal + (t1 * th.cos() + t2 * th.sin()) * p.mu;
+            if p.edge_unit {
+                f /= f.norm();
+            }
+            let tq = r.cross(&f) / rho;
+            for k in 0..3 {
+                w[(i * m + j, k)] = f[k];
+                w[(i * m + j, 3 + k)] = tq[k];
+            }
+        }
+    }
+    w
+}
+
+/// The min-weight LP optimum s* (None if the solver fails).
+pub fn min_weight(w: &DMatrix<f64>) -> Option<f64> {
+    let n = w.nrows();
+    if n == 0 {
+        return None;
+    }
+    // x = (α_1..α_n, s); minimise −s.
+    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(7 + n);
+    let mut b = Vec::with_capacity(7 + n);
+    for k in 0..6 {
+        let mut r: Vec<f64> = (0..n).map(|i| w[(i, k)]).collect();
+        r.push(0.0);
+        rows.push(r);
+        b.push(0.0);
+    }
+    let mut r = vec![1.0; n];
+    r.push(0.0);
+    rows.push(r);
+    b.push(1.0);
+    for i in 0..n {
+        let mut r = vec![0.0; n + 1];
+        r[i] = -1.0;
+        r[n] = 1.0;
+        rows.push(r);
+        b.push(0.0);
+    }
+    let a = CscMatrix::from(rows.iter());
+    let pm = CscMatrix::<f64>::zeros((n + 1, n + 1));
+    let mut q = vec![0.0; n + 1];
+    q[n] = -1.0;
+    let cones = [ZeroConeT(7), NonnegativeConeT(n)];
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-12)
+        .tol_gap_rel(1e-12)
+        .tol_feas(1e-12)
+        .build()
+        .ok()?;
+    let mut solver = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).ok()?;
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => Some(solver.solution.x[n]),
+        _ => None,
+    }
+}
+
+/// The `force_closure` metric: 1 or 0, with rank and the LP optimum.
+#[derive(Clone, Copy, Debug)]
+pub struct ForceClosure;
+
+impl QualityMetric for ForceClosure {
+    fn id(&self) -> &str {
+        "force_closure"
+    }
+    fn description(&self) -> &str {
+        "force closure of the linearised friction cones: rank 6 and the origin strictly inside (min-weight LP)"
+    }
+    fn keys(&self) -> &[&str] {
+        &["mu", "num_edges"]
+    }
+    fn evaluate(&self, g: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
+        let w = primitive_wrenches(g, p);
+        if w.nrows() == 0 {
+            return Ok(MetricValue {
+                value: 0.0,
+                status: "empty".into(),
+                details: Default::default(),
+            }
+            .detail("rank", 0));
+        }
+        let r = rank(&w.transpose());
+        if r < 6 {
+            let mut mv = MetricValue::ok(0.0)
+                .detail("rank", r)
+                .detail("min_weight", 0.0)
+                .detail("num_wrenches", w.nrows());
+            mv.status = "low_rank".into();
+            return Ok(mv);
+        }
+        let s = min_weight(&w)
+            .ok_or_else(|| Error::Failed("the force-closure LP did not solve".into()))?;
+        let fc = s > FC_MIN_WEIGHT;
+        Ok(MetricValue::ok(if fc { 1.0 } else { 0.0 })
+            .detail("rank", r)
+            .detail("min_weight", s)
+            .detail("num_wrenches", w.nrows())
+            .detail("torque_scale", g.torque_scale)
+            .detail("force_closure", fc))
+    }
+}

@@ -1,0 +1,188 @@
+//! Contact-set files (`handopt-contacts/1`, DESIGN 7.3) for the wrench-space
+//! metrics: points, inward normals and friction, no hand. They load as a
+//! grasp with no joints, so every metric sees the same `GraspSystem`; the
+//! compliant measures report it as having no controllable internal force.
+
+use handopt_core::schema::{CONTACTS_SCHEMA, ContactsSpec, read_text};
+use handopt_core::{
+    Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, LengthUnit,
+    MetricParams, Problem,
+};
+use nalgebra::{DMatrix, Vector3};
+use std::path::Path;
+
+/// A contact set as a single-grasp hand model.
+#[derive(Clone, Debug)]
+pub struct ContactSet {
+    grasp: GraspSystem,
+}
+
+impl ContactSet {
+    /// Load and check a contact-set file.
+    pub fn load(path: &Path) -> Result<Self, Error> {
+        let file = path.display().to_string();
+        let text = read_text(path)?;
+        let spec: ContactsSpec = serde_json::from_str(&text).map_err(|e| {
+            Error::input(
+                &file,
+                format!("line {}, column {}", e.line(), e.column()),
+                e.to_string(),
+            )
+        })?;
+        let name = path
+            .file_stem()
+            .map_or("contacts".into(), |s| s.to_string_lossy().into_owned());
+        Self::from_spec(&file, &name, &spec)
+    }
+
+    /// Build from a parsed spec.
+    pub fn from_spec(file: &str, name: &str, s: &ContactsSpec) -> Result<Self, Error> {
+        let mut p = Vec::new();
+        let bad = |p: &mut Vec<Problem>, key: String, msg: String| {
+            p.push(Problem {
+                file: file.into(),
+                key,
+                message: msg,
+            })
+        };
+        if s.schema != CONTACTS_SCHEMA {
+            bad(
+                &mut p,
+                "schema".into(),
+                format!("\"{CONTACTS_SCHEMA}\", got {:?}", s.schema),
+            );
+        }
+        if !(s.char_length.is_finite() && s.char_length > 0.0) {
+            bad(
+                &mut p,
+                "char_length".into(),
+                format!("a length > 0, got {}", s.char_length),
+            );
+        }
+        let edge_unit = match s.edge_norm.as_deref() {
+            None | Some("normal") => false,
+            Some("unit") => true,
+            Some(e) => {
+                bad(
+                    &mut p,
+                    "edge_norm".into(),
+                    format!("\"normal\" or \"unit\", got {e:?}"),
+                );
+                false
+            }
+        };
+        let mu = s.contacts.first().map_or(0.0, |c| c.mu);
+        let mut contacts = Vec::new();
+        for (i, c) in s.contacts.iter().enumerate() {
+            let n = Vector3::new(c.n[0], c.n[1], c.n[2]);
+            if !(n.norm().is_finite() && (n.norm() - 1.0).abs() < 1e-6) {
+                bad(
+                    &mut p,
+                    format!("contacts[{i}].n"),
+                    format!("a unit inward normal, got norm {}", n.norm()),
+                );
+            }
+            if !c.p.iter().all(|x| x.is_finite()) {
+                bad(
+                    &mut p,
+                    format!("contacts[{i}].p"),
+                    "finite coordinates".into(),
+                );
+            }
+            if !(c.mu.is_finite() && c.mu >= 0.0) {
+                bad(
+                    &mut p,
+                    format!("contacts[{i}].mu"),
+                    format!("a friction coefficient ≥ 0, got {}", c.mu),
+                );
+            } else if c.mu != mu {
+                bad(
+                    &mut p,
+                    format!("contacts[{i}].mu"),
+                    format!(
+                        "the same μ as contact 0 ({mu}); per-contact friction is not supported yet"
+                    ),
+                );
+            }
+            contacts.push(Contact {
+                label: format!("c{}", i + 1),
+                point: Vector3::new(c.p[0], c.p[1], c.p[2]),
+                normal: n.normalize(),
+                kind: ContactKind::HardFinger,
+            });
+        }
+        if let Some(m) = s.num_edges {
+            if m < 3 {
+                bad(
+                    &mut p,
+                    "num_edges".into(),
+                    format!("at least 3 edges, got {m}"),
+                );
+            }
+        }
+        if !p.is_empty() {
+            return Err(Error::Input(p));
+        }
+        let o = Vector3::new(s.torque_ref[0], s.torque_ref[1], s.torque_ref[2]);
+        let nl = 3 * contacts.len();
+        let mut params = MetricParams {
+            mu,
+            ..MetricParams::default()
+        };
+        params.num_edges = s.num_edges.unwrap_or(params.num_edges);
+        params.edge_unit = edge_unit;
+        let grasp = GraspSystem {
+            name: name.into(),
+            g: GraspSystem::grasp_matrix(&contacts, &o),
+            kc: DMatrix::identity(nl, nl),
+            j: DMatrix::zeros(nl, 0),
+            cq: DMatrix::zeros(0, 0),
+            contacts,
+            object_center: o,
+            torque_scale: s.char_length,
+            joint_names: Vec::new(),
+            actuation: Actuation::Synergy {
+                s: DMatrix::zeros(0, 0),
+                kz: DMatrix::zeros(0, 0),
+                active: Vec::new(),
+            },
+            params,
+            length_unit: LengthUnit::M,
+        };
+        Ok(ContactSet { grasp })
+    }
+
+    /// The grasp.
+    pub fn grasp(&self) -> &GraspSystem {
+        &self.grasp
+    }
+}
+
+impl HandModel for ContactSet {
+    fn name(&self) -> &str {
+        &self.grasp.name
+    }
+    fn grasps(&self) -> Vec<String> {
+        vec![self.grasp.name.clone()]
+    }
+    fn parameters(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
+    fn grasp_system(&self, grasp: &str, design: &Design) -> Result<GraspSystem, Error> {
+        if let Some(k) = design.0.keys().next() {
+            return Err(Error::Unknown {
+                kind: "design parameter",
+                id: k.clone(),
+                known: "(a contact set has none)".into(),
+            });
+        }
+        if grasp != self.grasp.name {
+            return Err(Error::Unknown {
+                kind: "grasp",
+                id: grasp.into(),
+                known: self.grasp.name.clone(),
+            });
+        }
+        Ok(self.grasp.clone())
+    }
+}
