@@ -10,6 +10,9 @@ use std::path::PathBuf;
 
 /// Metrics evaluated when no `--metric` is given.
 pub const DEFAULT_METRICS: &[&str] = &[
+    "pcr",
+    "pgr",
+    "pcr_margin",
     "dim_e",
     "dim_null_g",
     "min_sv_g",
@@ -21,12 +24,12 @@ pub const DEFAULT_METRICS: &[&str] = &[
 
 #[derive(Args, Debug)]
 pub struct EvalArgs {
-    /// A hand file (TOML) or a linearised-grasp file (JSON).
+    /// A hand file (TOML), a linearised-grasp file or a contact-set file (JSON).
     pub file: PathBuf,
     /// Grasp(s) to evaluate (default: all).
     #[arg(long)]
     pub grasp: Vec<String>,
-    /// Metric id(s) (default: pcr, pgr, the model diagnostics and the classic measures).
+    /// Metric id(s) (default: pcr, pgr, pcr_margin, the model diagnostics and the classic measures).
     #[arg(long)]
     pub metric: Vec<String>,
     /// PGR definition: consistent (default) or syngrasp.

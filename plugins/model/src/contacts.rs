@@ -169,20 +169,6 @@ impl HandModel for ContactSet {
         Vec::new()
     }
     fn grasp_system(&self, grasp: &str, design: &Design) -> Result<GraspSystem, Error> {
-        if let Some(k) = design.0.keys().next() {
-            return Err(Error::Unknown {
-                kind: "design parameter",
-                id: k.clone(),
-                known: "(a contact set has none)".into(),
-            });
-        }
-        if grasp != self.grasp.name {
-            return Err(Error::Unknown {
-                kind: "grasp",
-                id: grasp.into(),
-                known: self.grasp.name.clone(),
-            });
-        }
-        Ok(self.grasp.clone())
+        crate::linear::single_grasp(&self.grasp, "a contact set", grasp, design)
     }
 }

@@ -222,20 +222,31 @@ impl HandModel for LinearGrasp {
         Vec::new()
     }
     fn grasp_system(&self, grasp: &str, design: &Design) -> Result<GraspSystem, Error> {
-        if let Some(k) = design.0.keys().next() {
-            return Err(Error::Unknown {
-                kind: "design parameter",
-                id: k.clone(),
-                known: "(a linearised grasp has none)".into(),
-            });
-        }
-        if grasp != self.grasp.name {
-            return Err(Error::Unknown {
-                kind: "grasp",
-                id: grasp.into(),
-                known: self.grasp.name.clone(),
-            });
-        }
-        Ok(self.grasp.clone())
+        single_grasp(&self.grasp, "a linearised grasp", grasp, design)
     }
+}
+
+/// The one grasp of a single-grasp file (linearised grasp, contact set), or
+/// the error a user needs: such files have one grasp and no design parameters.
+pub fn single_grasp(
+    g: &GraspSystem,
+    what: &str,
+    grasp: &str,
+    design: &Design,
+) -> Result<GraspSystem, Error> {
+    if let Some(k) = design.0.keys().next() {
+        return Err(Error::Unknown {
+            kind: "design parameter",
+            id: k.clone(),
+            known: format!("({what} has none)"),
+        });
+    }
+    if grasp != g.name {
+        return Err(Error::Unknown {
+            kind: "grasp",
+            id: grasp.into(),
+            known: g.name.clone(),
+        });
+    }
+    Ok(g.clone())
 }
