@@ -14,7 +14,7 @@
 //! `T_a = S_a` (active synergy columns) or `T_a = K_hand⁻¹ R K_t`.
 //! [`Compliance::e`] is an orthonormal basis of that range.
 
-use crate::linalg::{self, RANK_RTOL};
+use crate::linalg;
 use crate::params::MetricParams;
 use nalgebra::{DMatrix, Vector3};
 use serde::Serialize;
@@ -281,10 +281,9 @@ pub struct Compliance {
     pub rank_g: usize,
     /// dim N(G).
     pub dim_null_g: usize,
-    /// dim N(Jᵀ).
-    pub dim_null_jt: usize,
-    /// Properties worth reporting that do not stop the analysis
-    /// (defective grasp, no internal force).
+    /// Properties worth reporting that do not stop the analysis (no internal
+    /// force). Defectiveness (dim N(Jᵀ) > 0) costs an SVD of J and is reported
+    /// by the `dim_e` diagnostic, not here.
     pub notes: Vec<Singularity>,
 }
 
@@ -360,10 +359,9 @@ impl GraspSystem {
 /// Orthonormal basis of the controllable internal forces: the range of
 /// `p = (I − G_K^R G) K J T_a`, with singular values counted against the scale
 /// of the unprojected map `kjt = K J T_a` (relative tolerance [`E_RTOL`] of its
-/// Frobenius norm) — a
-/// projection that should vanish (no internal forces) leaves only round-off,
-/// which a tolerance relative to `p` itself would count — and at most
-/// dim N(G) = `max_dim` directions.
+/// Frobenius norm) — a projection that should vanish (no internal forces)
+/// leaves only round-off, which a tolerance relative to `p` itself would
+/// count — and at most dim N(G) = `max_dim` directions.
 pub fn internal_force_basis(p: &DMatrix<f64>, kjt: &DMatrix<f64>, max_dim: usize) -> DMatrix<f64> {
     // The Frobenius norm bounds σ_max within √(columns): a scale, without an SVD.
     let scale = kjt.norm();
@@ -385,7 +383,6 @@ pub fn analyse_with(
 ) -> Result<Compliance, Singularity> {
     let n = g.ncols();
     let rank_g = linalg::rank(g);
-    let dim_null_jt = n - linalg::rank(&j.transpose()).min(n);
     if rank_g < 6 {
         return Err(Singularity::Indeterminate { rank_g });
     }
@@ -401,13 +398,9 @@ pub fn analyse_with(
     let p = proj * &kjt;
     let e = internal_force_basis(&p, &kjt, n - rank_g);
     let mut notes = Vec::new();
-    if dim_null_jt > 0 {
-        notes.push(Singularity::Defective { dim_null_jt });
-    }
     if e.ncols() == 0 {
         notes.push(Singularity::NoInternalForce);
     }
-    let _ = RANK_RTOL;
     Ok(Compliance {
         k: k.clone(),
         gkr,
@@ -415,7 +408,6 @@ pub fn analyse_with(
         p,
         rank_g,
         dim_null_g: n - rank_g,
-        dim_null_jt,
         notes,
     })
 }

@@ -87,13 +87,12 @@ pub fn range_basis_abs(a: &DMatrix<f64>, tol: f64) -> DMatrix<f64> {
 
 /// Orthonormal basis (columns) of the null space of `a` (relative tolerance [`RANK_RTOL`]).
 pub fn null_basis(a: &DMatrix<f64>) -> DMatrix<f64> {
-    let (m, n) = a.shape();
+    let n = a.ncols();
     if n == 0 {
         return DMatrix::zeros(0, 0);
     }
     // Null space of A = orthogonal complement of range(Aᵀ) in R^n.
     let r = range_basis(&a.transpose(), RANK_RTOL);
-    let _ = m;
     complement(&r, n)
 }
 

@@ -59,6 +59,7 @@ fn bench(c: &mut Criterion) {
         let g = grasp(n);
         let p = g.params.clone();
         group.bench_function(format!("pcr/{n}"), |b| b.iter(|| pcr(&g, &p).unwrap()));
+        group.bench_function(format!("analyse/{n}"), |b| b.iter(|| g.analyse().unwrap()));
         if n <= 10 {
             group.bench_function(format!("pgr_exact/{n}"), |b| {
                 b.iter(|| Pgr.evaluate(&g, &p).unwrap())

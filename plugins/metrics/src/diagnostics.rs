@@ -1,7 +1,7 @@
 //! Model diagnostics: dim E (controllable internal forces), dim N(G), ranks.
 
 use handopt_core::linalg::rank;
-use handopt_core::{Error, GraspSystem, MetricParams, MetricValue, QualityMetric};
+use handopt_core::{Error, GraspSystem, MetricParams, MetricValue, QualityMetric, Singularity};
 
 /// `dim_e` or `dim_null_g`.
 #[derive(Clone, Copy, Debug)]
@@ -46,8 +46,17 @@ impl QualityMetric for Diagnostic {
             Diagnostic::DimE => match g.analyse() {
                 Ok(c) => {
                     let mut m = base(c.e.ncols() as f64);
-                    let notes: Vec<String> =
+                    let mut notes: Vec<String> =
                         c.notes.iter().map(|s| s.status().to_string()).collect();
+                    if rank_j < n {
+                        notes.push(
+                            Singularity::Defective {
+                                dim_null_jt: n - rank_j,
+                            }
+                            .status()
+                            .to_string(),
+                        );
+                    }
                     m = m.detail("notes", notes);
                     m
                 }
