@@ -229,12 +229,15 @@ pub fn cli(args: &[&str]) -> (i32, String, String) {
     )
 }
 
-/// A fresh temporary directory under the target dir.
+/// A fresh temporary directory under the target dir, unique per call (tests
+/// run in parallel threads of one process).
 pub fn temp_dir(tag: &str) -> PathBuf {
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let d = repo()
         .join("target")
         .join("test-tmp")
-        .join(format!("{tag}-{}", std::process::id()));
+        .join(format!("{tag}-{}-{k}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("temp dir");
     d

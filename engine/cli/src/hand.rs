@@ -24,7 +24,7 @@ pub fn validate(file: &Path, out: &mut dyn Write) -> Result<(), Error> {
     );
     for g in hand.grasps() {
         let gs = hand.grasp_system(&g, &Design::new())?;
-        let scene = hand.scene(&g, &Design::new())?;
+        let scene = hand.scene(&g)?;
         let worst = scene.gaps.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
         let status = match gs.analyse() {
             Ok(c) => format!("dim N(G) = {}, dim E = {}", c.dim_null_g, c.e.ncols()),
@@ -42,7 +42,7 @@ pub fn validate(file: &Path, out: &mut dyn Write) -> Result<(), Error> {
 
 pub fn show(file: &Path, grasp: &str, picture: &Path, out: &mut dyn Write) -> Result<(), Error> {
     let hand = TomlHand::load(file)?;
-    let scene = hand.scene(grasp, &Design::new())?;
+    let scene = hand.scene(grasp)?;
     match picture.extension().and_then(|e| e.to_str()) {
         Some("svg") => {}
         _ => {

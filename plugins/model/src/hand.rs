@@ -106,7 +106,7 @@ impl TomlHand {
                     });
                 }
             }
-            match self.scene(&g.name, &design) {
+            match self.scene(&g.name) {
                 Ok(scene) => {
                     let tol = self
                         .params_spec(gi)
@@ -481,8 +481,9 @@ impl TomlHand {
             .collect()
     }
 
-    /// Geometry of one grasp (for pictures and checks).
-    pub fn scene(&self, grasp: &str, design: &Design) -> Result<Scene, Error> {
+    /// Geometry of one grasp (for pictures and checks); postures are fixed by
+    /// the file, so no design changes it.
+    pub fn scene(&self, grasp: &str) -> Result<Scene, Error> {
         let gi = self.grasp_index(grasp)?;
         let q = self.posture(gi);
         let frames = self.frames(&q);
@@ -497,7 +498,6 @@ impl TomlHand {
             .iter()
             .map(|f| f.joints.iter().map(|j| j.link_radius_m).collect())
             .collect();
-        let _ = design;
         let palm = self
             .spec
             .palm_outline_m
