@@ -25,6 +25,21 @@ fn params(g: &GraspSystem, mode: Mode, search: &str) -> MetricParams {
     p
 }
 
+/// A JSON list of contact-state combinations.
+fn combos(v: &Value) -> Vec<Vec<u64>> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            c.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_u64().unwrap())
+                .collect()
+        })
+        .collect()
+}
+
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * b.abs().max(1e-300)
 }
@@ -197,30 +212,8 @@ fn heuristics_visit_pozzis_combinations_and_never_beat_exact() {
             let mv = Pgr
                 .evaluate(&g, &params(&g, Mode::Syngrasp, &search))
                 .unwrap();
-            let mut tried: Vec<Vec<u64>> = mv.details["tried"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|c| {
-                    c.as_array()
-                        .unwrap()
-                        .iter()
-                        .map(|x| x.as_u64().unwrap())
-                        .collect()
-                })
-                .collect();
-            let mut want: Vec<Vec<u64>> = h["combinations"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|c| {
-                    c.as_array()
-                        .unwrap()
-                        .iter()
-                        .map(|x| x.as_u64().unwrap())
-                        .collect()
-                })
-                .collect();
+            let mut tried = combos(&mv.details["tried"]);
+            let mut want = combos(&h["combinations"]);
             tried.sort();
             want.sort();
             if name == &"underactuated1_tendon_S6" && kind == "H1" {

@@ -4,7 +4,7 @@
 use handopt_core::QualityMetric;
 use handopt_core::schema::ContactsSpec;
 use handopt_metrics::wrench::{ForceClosure, primitive_wrenches};
-use handopt_model::ContactSet;
+use handopt_model::{ContactSet, SingleGrasp};
 use handopt_tests::*;
 use serde_json::Value;
 
@@ -18,7 +18,7 @@ fn cases() -> Vec<Value> {
     out
 }
 
-fn contact_set(case: &Value) -> ContactSet {
+fn contact_set(case: &Value) -> SingleGrasp {
     let mut inputs = case["inputs"].clone();
     inputs["schema"] = Value::from("handopt-contacts/1");
     inputs.as_object_mut().unwrap().remove("torque_scale");

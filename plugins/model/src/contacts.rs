@@ -1,25 +1,23 @@
 //! Contact-set files (`handopt-contacts/1`, DESIGN 7.3) for the wrench-space
 //! metrics: points, inward normals and friction, no hand. They load as a
-//! grasp with no joints, so every metric sees the same `GraspSystem`; the
+//! [`SingleGrasp`] with no joints, so every metric sees the same `GraspSystem`; the
 //! compliant measures report it as having no controllable internal force.
 
+use crate::linear::SingleGrasp;
 use handopt_core::schema::{CONTACTS_SCHEMA, ContactsSpec, read_text};
 use handopt_core::{
-    Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, LengthUnit,
-    MetricParams, Problem,
+    Actuation, Contact, ContactKind, Error, GraspSystem, LengthUnit, MetricParams, Problem,
 };
 use nalgebra::{DMatrix, Vector3};
 use std::path::Path;
 
-/// A contact set as a single-grasp hand model.
-#[derive(Clone, Debug)]
-pub struct ContactSet {
-    grasp: GraspSystem,
-}
+/// Loader of contact-set files; they load as a [`SingleGrasp`].
+#[derive(Clone, Copy, Debug)]
+pub struct ContactSet;
 
 impl ContactSet {
     /// Load and check a contact-set file.
-    pub fn load(path: &Path) -> Result<Self, Error> {
+    pub fn load(path: &Path) -> Result<SingleGrasp, Error> {
         let file = path.display().to_string();
         let text = read_text(path)?;
         let spec: ContactsSpec = serde_json::from_str(&text).map_err(|e| {
@@ -36,7 +34,7 @@ impl ContactSet {
     }
 
     /// Build from a parsed spec.
-    pub fn from_spec(file: &str, name: &str, s: &ContactsSpec) -> Result<Self, Error> {
+    pub fn from_spec(file: &str, name: &str, s: &ContactsSpec) -> Result<SingleGrasp, Error> {
         let mut p = Vec::new();
         let bad = |p: &mut Vec<Problem>, key: String, msg: String| {
             p.push(Problem {
@@ -149,26 +147,6 @@ impl ContactSet {
             params,
             length_unit: LengthUnit::M,
         };
-        Ok(ContactSet { grasp })
-    }
-
-    /// The grasp.
-    pub fn grasp(&self) -> &GraspSystem {
-        &self.grasp
-    }
-}
-
-impl HandModel for ContactSet {
-    fn name(&self) -> &str {
-        &self.grasp.name
-    }
-    fn grasps(&self) -> Vec<String> {
-        vec![self.grasp.name.clone()]
-    }
-    fn parameters(&self) -> Vec<(String, f64)> {
-        Vec::new()
-    }
-    fn grasp_system(&self, grasp: &str, design: &Design) -> Result<GraspSystem, Error> {
-        crate::linear::single_grasp(&self.grasp, "a contact set", grasp, design)
+        Ok(SingleGrasp::new(grasp, "a contact set"))
     }
 }

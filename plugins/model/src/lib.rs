@@ -10,8 +10,8 @@
 //! | `kinematics.rs` | DH transforms, chain frames, point Jacobians |
 //! | `object.rs` | sphere / cylinder / box / auto object: closest points, normals, ρ |
 //! | `hand.rs` | `TomlHand`: hand file → `GraspSystem` per grasp and design |
-//! | `linear.rs` | `LinearGrasp`: `handopt-linear-grasp/1` → `GraspSystem` |
-//! | `contacts.rs` | `ContactSet`: `handopt-contacts/1` → `GraspSystem` with no joints |
+//! | `linear.rs` | `LinearGrasp`: `handopt-linear-grasp/1` → `SingleGrasp` (one `GraspSystem`, no design) |
+//! | `contacts.rs` | `ContactSet`: `handopt-contacts/1` → `SingleGrasp` with no joints |
 
 #![forbid(unsafe_code)]
 
@@ -23,7 +23,7 @@ pub mod object;
 
 pub use contacts::ContactSet;
 pub use hand::{Scene, TomlHand};
-pub use linear::LinearGrasp;
+pub use linear::{LinearGrasp, SingleGrasp};
 
 use handopt_core::schema::{CONTACTS_SCHEMA, HAND_SCHEMA, LINEAR_SCHEMA};
 use handopt_core::{Error, HandModel, Registry};

@@ -10,10 +10,57 @@ use handopt_core::{
 use nalgebra::{DMatrix, Vector3};
 use std::path::Path;
 
-/// A linearised grasp as a (single-grasp) hand model.
+/// Loader of linearised-grasp files; they load as a [`SingleGrasp`].
+#[derive(Clone, Copy, Debug)]
+pub struct LinearGrasp;
+
+/// A file that holds exactly one grasp and no design parameters (a linearised
+/// grasp or a contact set), as a hand model.
 #[derive(Clone, Debug)]
-pub struct LinearGrasp {
+pub struct SingleGrasp {
     grasp: GraspSystem,
+    what: &'static str,
+}
+
+impl SingleGrasp {
+    /// Wrap a grasp; `what` names the kind of file in messages.
+    pub fn new(grasp: GraspSystem, what: &'static str) -> Self {
+        SingleGrasp { grasp, what }
+    }
+
+    /// The grasp.
+    pub fn grasp(&self) -> &GraspSystem {
+        &self.grasp
+    }
+}
+
+impl HandModel for SingleGrasp {
+    fn name(&self) -> &str {
+        &self.grasp.name
+    }
+    fn grasps(&self) -> Vec<String> {
+        vec![self.grasp.name.clone()]
+    }
+    fn parameters(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
+    fn grasp_system(&self, grasp: &str, design: &Design) -> Result<GraspSystem, Error> {
+        if let Some(k) = design.0.keys().next() {
+            return Err(Error::Unknown {
+                kind: "design parameter",
+                id: k.clone(),
+                known: format!("({} has none)", self.what),
+            });
+        }
+        if grasp != self.grasp.name {
+            return Err(Error::Unknown {
+                kind: "grasp",
+                id: grasp.into(),
+                known: self.grasp.name.clone(),
+            });
+        }
+        Ok(self.grasp.clone())
+    }
 }
 
 fn shape(
@@ -46,7 +93,7 @@ fn shape(
 
 impl LinearGrasp {
     /// Load and check a linearised-grasp file.
-    pub fn load(path: &Path) -> Result<Self, Error> {
+    pub fn load(path: &Path) -> Result<SingleGrasp, Error> {
         let file = path.display().to_string();
         let text = read_text(path)?;
         let spec: LinearGraspSpec = serde_json::from_str(&text).map_err(|e| {
@@ -64,7 +111,7 @@ impl LinearGrasp {
     }
 
     /// Build from a parsed spec.
-    pub fn from_spec(file: &str, name: &str, s: &LinearGraspSpec) -> Result<Self, Error> {
+    pub fn from_spec(file: &str, name: &str, s: &LinearGraspSpec) -> Result<SingleGrasp, Error> {
         let mut p = Vec::new();
         if s.schema != LINEAR_SCHEMA {
             p.push(Problem {
@@ -202,51 +249,6 @@ impl LinearGrasp {
             params,
             length_unit: unit,
         };
-        Ok(LinearGrasp { grasp })
+        Ok(SingleGrasp::new(grasp, "a linearised grasp"))
     }
-
-    /// The grasp.
-    pub fn grasp(&self) -> &GraspSystem {
-        &self.grasp
-    }
-}
-
-impl HandModel for LinearGrasp {
-    fn name(&self) -> &str {
-        &self.grasp.name
-    }
-    fn grasps(&self) -> Vec<String> {
-        vec![self.grasp.name.clone()]
-    }
-    fn parameters(&self) -> Vec<(String, f64)> {
-        Vec::new()
-    }
-    fn grasp_system(&self, grasp: &str, design: &Design) -> Result<GraspSystem, Error> {
-        single_grasp(&self.grasp, "a linearised grasp", grasp, design)
-    }
-}
-
-/// The one grasp of a single-grasp file (linearised grasp, contact set), or
-/// the error a user needs: such files have one grasp and no design parameters.
-pub fn single_grasp(
-    g: &GraspSystem,
-    what: &str,
-    grasp: &str,
-    design: &Design,
-) -> Result<GraspSystem, Error> {
-    if let Some(k) = design.0.keys().next() {
-        return Err(Error::Unknown {
-            kind: "design parameter",
-            id: k.clone(),
-            known: format!("({what} has none)"),
-        });
-    }
-    if grasp != g.name {
-        return Err(Error::Unknown {
-            kind: "grasp",
-            id: grasp.into(),
-            known: g.name.clone(),
-        });
-    }
-    Ok(g.clone())
 }
