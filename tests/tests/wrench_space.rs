@@ -3,6 +3,7 @@
 
 use handopt_core::QualityMetric;
 use handopt_core::schema::ContactsSpec;
+use handopt_metrics::gws;
 use handopt_metrics::wrench::{ForceClosure, primitive_wrenches};
 use handopt_model::{ContactSet, SingleGrasp};
 use handopt_tests::*;
@@ -120,4 +121,198 @@ fn eval_reads_contact_set_files() {
     let v: Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["results"][0]["value"], 1.0);
     assert_eq!(v["results"][0]["details"]["rank"], 6);
+}
+
+fn close(a: f64, b: f64, abs: f64, rel: f64) -> bool {
+    (a - b).abs() <= abs.max(rel * b.abs())
+}
+
+/// Q_eps, the signed margin, the volume and the statuses of the L1 wrench
+/// space, against the reference hull (scipy/Qhull) at its suggested
+/// tolerances.
+#[test]
+fn l1_q_eps_and_volume_match_the_reference() {
+    for case in cases() {
+        let id = case["id"].as_str().unwrap();
+        let cs = contact_set(&case);
+        let g = cs.grasp();
+        let e = &case["expected"]["l1"];
+        let q = gws::evaluate(g, &g.params, false).unwrap();
+        let v = gws::evaluate(g, &g.params, true).unwrap();
+        let want_status = e["status"].as_str().unwrap();
+        assert_eq!(q.status, want_status, "{id}: status");
+        assert_eq!(v.status, want_status, "{id}: status (full hull)");
+        let (qe, qs, vol) = (
+            e["q_eps"].as_f64().unwrap(),
+            e["q_signed"].as_f64().unwrap(),
+            e["volume"].as_f64().unwrap(),
+        );
+        for r in [&q, &v] {
+            assert!(
+                close(r.q_eps, qe, 1e-9, 1e-7),
+                "{id}: Q_eps {} vs {qe} ({})",
+                r.q_eps,
+                r.method
+            );
+            assert!(
+                close(r.q_signed, qs, 1e-9, 1e-7),
+                "{id}: q_signed {} vs {qs} ({})",
+                r.q_signed,
+                r.method
+            );
+        }
+        let got = v.volume.unwrap();
+        assert!(close(got, vol, 0.0, 1e-6), "{id}: volume {got} vs {vol}");
+        // Qhull merges coplanar facets; handopt's triangulated hull may keep a
+        // point lying inside a facet as a vertex, so it can only count more.
+        if let Some(nv) = e["num_vertices"].as_u64() {
+            assert!(
+                v.num_vertices.unwrap() >= nv as usize,
+                "{id}: hull vertices {:?} < {nv}",
+                v.num_vertices
+            );
+        }
+    }
+}
+
+/// The L∞ wrench space where the reference built it.
+#[test]
+fn linf_q_eps_and_volume_match_the_reference() {
+    let mut checked = 0;
+    for case in cases() {
+        let id = case["id"].as_str().unwrap();
+        let e = &case["expected"]["linf"];
+        let status = e["status"].as_str().unwrap();
+        if status == "skipped" {
+            continue;
+        }
+        let cs = contact_set(&case);
+        let mut p = cs.grasp().params.clone();
+        p.gws = "linf".into();
+        let r = gws::evaluate(cs.grasp(), &p, true).unwrap();
+        let q = gws::evaluate(cs.grasp(), &p, false).unwrap();
+        // The reference's `ok_Q12` is Qhull retried with option Q12: a plain `ok` here.
+        let want = if status.starts_with("ok") {
+            "ok"
+        } else {
+            status
+        };
+        assert_eq!(r.status, want, "{id}");
+        let qs = e["q_signed"].as_f64().unwrap();
+        assert!(
+            close(r.q_signed, qs, 1e-9, 1e-7),
+            "{id}: L∞ q_signed {} vs {qs}",
+            r.q_signed
+        );
+        assert!(
+            close(q.q_eps, qs.max(0.0), 1e-9, 1e-7),
+            "{id}: L∞ Q_eps {} vs {qs}",
+            q.q_eps
+        );
+        let vol = e["volume"].as_f64().unwrap();
+        assert!(
+            close(r.volume.unwrap(), vol, 0.0, 1e-6),
+            "{id}: L∞ volume {:?} vs {vol}",
+            r.volume
+        );
+        checked += 1;
+    }
+    assert!(checked >= 8, "only {checked} L∞ cases");
+}
+
+fn case(id: &str) -> Value {
+    cases().into_iter().find(|c| c["id"] == id).unwrap()
+}
+
+/// Translating the whole grasp, or rotating it about the x axis (which keeps
+/// the reference tangent convention covariant when every |n_x| ≤ 0.9),
+/// leaves Q_eps, the signed margin and the volume unchanged.
+#[test]
+fn q_eps_is_invariant_under_rigid_motion() {
+    use nalgebra::{Rotation3, Vector3};
+    let cs = contact_set(&case("sphere_4_tetra"));
+    let g0 = cs.grasp().clone();
+    let base = gws::evaluate(&g0, &g0.params, true).unwrap();
+    let rot = Rotation3::from_axis_angle(&Vector3::x_axis(), 0.7);
+    let shift = Vector3::new(0.3, -0.1, 0.25);
+    let mut g = g0.clone();
+    for c in &mut g.contacts {
+        assert!(c.normal.x.abs() <= 0.9);
+        c.point = rot * c.point + shift;
+        c.normal = rot * c.normal;
+    }
+    g.object_center = rot * g.object_center + shift;
+    let moved = gws::evaluate(&g, &g.params, true).unwrap();
+    assert!(
+        close(moved.q_eps, base.q_eps, 1e-12, 1e-12),
+        "{} vs {}",
+        moved.q_eps,
+        base.q_eps
+    );
+    assert!(close(
+        moved.volume.unwrap(),
+        base.volume.unwrap(),
+        0.0,
+        1e-10
+    ));
+    // L∞ on three of the contacts (four would take seconds).
+    let mut p = g0.params.clone();
+    p.gws = "linf".into();
+    let (mut g03, mut g3) = (g0.clone(), g.clone());
+    g03.contacts.truncate(3);
+    g3.contacts.truncate(3);
+    let a = gws::evaluate(&g03, &p, false).unwrap();
+    let b = gws::evaluate(&g3, &p, false).unwrap();
+    assert!(
+        close(a.q_signed, b.q_signed, 1e-11, 1e-11),
+        "L∞ {} vs {}",
+        a.q_signed,
+        b.q_signed
+    );
+}
+
+/// conv(W) ⊆ conv(W ∪ W'): adding a contact never lowers Q_eps (L1 or L∞).
+#[test]
+fn adding_a_contact_never_lowers_q_eps() {
+    let full = contact_set(&case("cylinder_power_16")).grasp().clone();
+    let mut last = 0.0;
+    let mut closed = 0;
+    for n in 1..=full.contacts.len() {
+        let mut g = full.clone();
+        g.contacts.truncate(n);
+        let r = gws::evaluate(&g, &g.params, false).unwrap();
+        assert!(
+            r.q_eps >= last - 1e-12,
+            "{n} contacts: Q_eps {} < {last}",
+            r.q_eps
+        );
+        if r.q_eps > 0.0 {
+            closed += 1;
+        }
+        last = r.q_eps;
+    }
+    assert!(closed >= 3, "force closure reached too late ({closed})");
+    let sphere = contact_set(&case("sphere_4_thumb_below")).grasp().clone();
+    let mut p = sphere.params.clone();
+    p.gws = "linf".into();
+    let mut three = sphere.clone();
+    three.contacts.truncate(3);
+    let q3 = gws::evaluate(&three, &p, false).unwrap().q_signed;
+    let q4 = gws::evaluate(&sphere, &p, false).unwrap().q_signed;
+    assert!(q4 >= q3, "L∞: 4 contacts {q4} < 3 contacts {q3}");
+}
+
+#[test]
+fn linf_refuses_large_grasps_with_a_reason() {
+    let g = contact_set(&case("box_6_offset")).grasp().clone();
+    let mut p = g.params.clone();
+    p.gws = "linf".into();
+    let mv = gws::QEps.evaluate(&g, &p).unwrap();
+    assert_eq!(mv.status, "refused");
+    assert_eq!(mv.value, 0.0);
+    let why = mv.details["reason"].as_str().unwrap();
+    assert!(
+        why.contains("6 contacts") && why.contains("gws=l1"),
+        "{why}"
+    );
 }

@@ -13,6 +13,8 @@ pub const DEFAULT_METRICS: &[&str] = &[
     "pcr",
     "pgr",
     "pcr_margin",
+    "q_eps",
+    "force_closure",
     "dim_e",
     "dim_null_g",
     "min_sv_g",

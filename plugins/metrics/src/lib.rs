@@ -10,12 +10,16 @@
 //! | `robustness.rs` | `pcr`, `pgr` (exact and heuristic searches, two modes) |
 //! | `margin.rs` | `pcr_margin` (SOCP with clarabel) |
 //! | `wrench.rs` | primitive wrenches, `force_closure` (LP with clarabel) |
+//! | `hull.rs` | six-dimensional convex hulls: expanding polytope and quickhull |
+//! | `gws.rs` | `q_eps`, `gws_volume` (L1 and L∞ wrench spaces) |
 
 #![forbid(unsafe_code)]
 
 pub mod barrier;
 pub mod classic;
 pub mod diagnostics;
+pub mod gws;
+pub mod hull;
 pub mod margin;
 pub mod robustness;
 pub mod wrench;
@@ -39,6 +43,8 @@ pub fn register(registry: &mut Registry) {
         Arc::new(robustness::Pgr),
         Arc::new(margin::PcrMargin),
         Arc::new(wrench::ForceClosure),
+        Arc::new(gws::QEps),
+        Arc::new(gws::GwsVolume),
     ];
     for m in all {
         registry

@@ -1,5 +1,5 @@
-//! The grasp wrench space (DESIGN 4.3), first part: primitive wrenches and
-//! force closure. (Q_eps and the hull volume build on these.)
+//! The grasp wrench space (DESIGN 4.3): primitive wrenches, force closure,
+//! Q_eps (L1 and L∞) and the hull volume.
 //!
 //! Each contact's friction cone is linearised with m edges of unit normal
 //! component, f_ij = n_i + μ (cos(2πj/m) t1 + sin(2πj/m) t2) (or unit-length
@@ -23,6 +23,16 @@ pub const FC_MIN_WEIGHT: f64 = 1e-9;
 
 /// Primitive wrenches (one row each) of a grasp's contacts.
 pub fn primitive_wrenches(g: &GraspSystem, p: &MetricParams) -> DMatrix<f64> {
+    weighted_wrenches(g, p, None)
+}
+
+/// Primitive wrenches with contact i's edges scaled by `normal_forces[i]`
+/// (the force-weighted GWS of the article's validation); `None` = unit.
+pub fn weighted_wrenches(
+    g: &GraspSystem,
+    p: &MetricParams,
+    normal_forces: Option<&[f64]>,
+) -> DMatrix<f64> {
     let m = p.num_edges;
     let rho = if g.torque_scale > 0.0 {
         g.torque_scale
@@ -38,6 +48,9 @@ pub fn primitive_wrenches(g: &GraspSystem, p: &MetricParams) -> DMatrix<f64> {
             let mut f = c.normal + (t1 * th.cos() + t2 * th.sin()) * p.mu;
             if p.edge_unit {
                 f /= f.norm();
+            }
+            if let Some(fz) = normal_forces {
+                f *= fz[i];
             }
             let tq = r.cross(&f) / rho;
             for k in 0..3 {
