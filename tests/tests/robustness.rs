@@ -479,3 +479,58 @@ fn pgr_winners_on_the_bundled_grasps_control_every_internal_force() {
         }
     }
 }
+
+/// The margin form of PGR (article Appendix B, Eq. 27) is where the
+/// transmission shows: σ_max(G_K^R) of the winning combination depends on the
+/// hand's compliance even when its internal forces are all controllable.
+/// This test fails if the model makes pulley radii or springs irrelevant.
+#[test]
+fn pgr_margin_depends_on_pulley_radii_and_spring_stiffness_on_the_larger_grasps() {
+    use handopt_metrics::margin::PgrMargin;
+    let hand = anthropomorphic();
+    let ds = designs();
+    for grasp in ["power", "cylindrical"] {
+        let v: Vec<f64> = [&ds[0], &ds[1], &ds[2]]
+            .iter()
+            .map(|d| {
+                let g = hand.grasp_system(grasp, d).unwrap();
+                PgrMargin.evaluate(&g, &g.params).unwrap().value
+            })
+            .collect();
+        assert!(v[0] > 0.0, "{grasp}: PGR margin {}", v[0]);
+        for (k, x) in v.iter().enumerate().skip(1) {
+            assert!(
+                (x - v[0]).abs() > 1e-3 * v[0],
+                "{grasp}: PGR margin {} unchanged by design {k} ({x})",
+                v[0]
+            );
+        }
+    }
+}
+
+/// The all-full combination is one of PGR's, so the margin form of PGR is at
+/// least the PCR margin; a heuristic search never beats the exact one.
+#[test]
+fn pgr_margin_bounds() {
+    use handopt_metrics::margin::{PcrMargin, PgrMargin};
+    let hand = anthropomorphic();
+    for grasp in ["precision", "pinch"] {
+        let g = hand.grasp_system(grasp, &Design::new()).unwrap();
+        let pcr = PcrMargin.evaluate(&g, &g.params).unwrap().value;
+        let exact = PgrMargin.evaluate(&g, &g.params).unwrap();
+        assert!(pcr > 0.0);
+        assert!(
+            exact.value >= pcr * (1.0 - 1e-9),
+            "{grasp}: {} < {pcr}",
+            exact.value
+        );
+        let mut p = g.params.clone();
+        p.pgr_search = "h3:2".into();
+        let h3 = PgrMargin.evaluate(&g, &p).unwrap().value;
+        assert!(
+            h3 <= exact.value * (1.0 + 1e-9),
+            "{grasp}: h3 {h3} > exact {}",
+            exact.value
+        );
+    }
+}

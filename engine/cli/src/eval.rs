@@ -13,6 +13,7 @@ pub const DEFAULT_METRICS: &[&str] = &[
     "pcr",
     "pgr",
     "pcr_margin",
+    "pgr_margin",
     "q_eps",
     "force_closure",
     "dim_e",

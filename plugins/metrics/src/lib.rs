@@ -8,7 +8,7 @@
 //! | `diagnostics.rs` | `dim_e`, `dim_null_g` |
 //! | `barrier.rs` | the PCR/PGR cost V and its Newton minimiser |
 //! | `robustness.rs` | `pcr`, `pgr` (exact and heuristic searches, two modes) |
-//! | `margin.rs` | `pcr_margin` (SOCP with clarabel) |
+//! | `margin.rs` | `pcr_margin`, `pgr_margin` (SOCPs with clarabel) |
 //! | `wrench.rs` | primitive wrenches, `force_closure` (LP with clarabel) |
 //! | `hull.rs` | six-dimensional convex hulls: expanding polytope and quickhull |
 //! | `gws.rs` | `q_eps`, `gws_volume` (L1 and L∞ wrench spaces) |
@@ -42,6 +42,7 @@ pub fn register(registry: &mut Registry) {
         Arc::new(robustness::Pcr),
         Arc::new(robustness::Pgr),
         Arc::new(margin::PcrMargin),
+        Arc::new(margin::PgrMargin),
         Arc::new(wrench::ForceClosure),
         Arc::new(gws::QEps),
         Arc::new(gws::GwsVolume),

@@ -17,14 +17,16 @@
 //! that the grasp resists without any contact leaving its constraints; 0 with
 //! status `infeasible` when d* < 0 (the signed margin is in the details).
 
+use crate::barrier::Kept;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT,
     SolverStatus, SupportedConeT,
 };
 use handopt_core::linalg::{pinv, singular_values};
+use handopt_core::tangent_basis;
 use handopt_core::{Error, GraspSystem, MetricParams, MetricValue, Mode, QualityMetric};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 /// The largest internal-force margin d* and the forces that reach it.
 pub fn margin(
@@ -33,60 +35,100 @@ pub fn margin(
     e: &DMatrix<f64>,
     p: &MetricParams,
 ) -> Result<(f64, DVector<f64>), String> {
+    let kept: Vec<Kept> = grasp
+        .contacts
+        .iter()
+        .enumerate()
+        .map(|(i, c)| Kept::Full {
+            at: 3 * i,
+            normal: c.normal,
+        })
+        .collect();
+    margin_of(&kept, lambda0, e, p.mu, p.fmin, p.fmax)
+}
+
+/// d* for any set of kept contacts (PGR's reduced models): a full contact
+/// has the three distances above; a normal-only contact (force λ_s along its
+/// normal) has d_m = λ_s − f_min and d_M = f_max − |λ_s| (no friction
+/// constraint, as in PGR's cost).
+pub fn margin_of(
+    kept: &[Kept],
+    lambda0: &DVector<f64>,
+    e: &DMatrix<f64>,
+    mu: f64,
+    fmin: f64,
+    fmax: f64,
+) -> Result<(f64, DVector<f64>), String> {
     let h = e.ncols();
     let n = h + 1; // x = (y, t)
     let mut rows: Vec<Vec<f64>> = Vec::new();
     let mut b: Vec<f64> = Vec::new();
     let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
-    let s1 = (1.0 + p.mu * p.mu).sqrt();
-    let row = |coef: &[f64], t: f64| -> Vec<f64> {
-        let mut r = coef.to_vec();
+    let s1 = (1.0 + mu * mu).sqrt();
+    let row = |coef: Vec<f64>, t: f64| -> Vec<f64> {
+        let mut r = coef;
         r.push(t);
         r
     };
-    // Nonnegative block first: λ_n − f_min − t ≥ 0  ⇔  −nᵀE y + t ≤ nᵀλ0 − f_min.
-    for (i, c) in grasp.contacts.iter().enumerate() {
-        let ei = e.rows(3 * i, 3);
-        let l0 = lambda0.rows(3 * i, 3);
-        let ne: Vec<f64> = (0..h)
-            .map(|k| -c.normal.dot(&ei.column(k).into_owned()))
+    // −(d·E y) as a row, and d·λ0, for a direction d over rows at..at+3.
+    let along = |at: usize, d: &Vector3<f64>| -> (Vec<f64>, f64) {
+        let coef = (0..h)
+            .map(|k| -(0..3).map(|r| d[r] * e[(at + r, k)]).sum::<f64>())
             .collect();
-        rows.push(row(&ne, 1.0));
-        b.push(c.normal.dot(&l0.into_owned()) - p.fmin);
+        let c0 = (0..3).map(|r| d[r] * lambda0[at + r]).sum();
+        (coef, c0)
+    };
+    let unit =
+        |at: usize| -> (Vec<f64>, f64) { ((0..h).map(|k| -e[(at, k)]).collect(), lambda0[at]) };
+    // Nonnegative block: λ_n − f_min − t ≥ 0 (all contacts); for scalar
+    // contacts also f_max ∓ λ_s − t ≥ 0.
+    let mut nonneg = 0;
+    for k in kept {
+        let (coef, c0) = match k {
+            Kept::Full { at, normal } => along(*at, normal),
+            Kept::Scalar { at } => unit(*at),
+        };
+        rows.push(row(coef, 1.0));
+        b.push(c0 - fmin);
+        nonneg += 1;
+        if let Kept::Scalar { at } = k {
+            let (coef, c0) = unit(*at);
+            // f_max − λ_s ≥ t  ⇔  E y + t ≤ f_max − λ0
+            rows.push(row(coef.iter().map(|x| -x).collect(), 1.0));
+            b.push(fmax - c0);
+            // f_max + λ_s ≥ t  ⇔  −E y + t ≤ f_max + λ0
+            rows.push(row(coef, 1.0));
+            b.push(fmax + c0);
+            nonneg += 2;
+        }
     }
-    cones.push(NonnegativeConeT(grasp.n_contacts()));
-    for (i, c) in grasp.contacts.iter().enumerate() {
-        let ei = e.rows(3 * i, 3).into_owned();
-        let l0 = lambda0.rows(3 * i, 3).into_owned();
+    cones.push(NonnegativeConeT(nonneg));
+    for k in kept {
+        let Kept::Full { at, normal } = k else {
+            continue;
+        };
         // (f_max − t, λ_i) ∈ SOC.
-        rows.push(row(&vec![0.0; h], 1.0));
-        b.push(p.fmax);
+        rows.push(row(vec![0.0; h], 1.0));
+        b.push(fmax);
         for r in 0..3 {
-            rows.push(row(&(0..h).map(|k| -ei[(r, k)]).collect::<Vec<_>>(), 0.0));
-            b.push(l0[r]);
+            let (coef, c0) = unit(at + r);
+            rows.push(row(coef, 0.0));
+            b.push(c0);
         }
         cones.push(SecondOrderConeT(4));
         // (μ λ_n − √(1+μ²) t, λ_t) ∈ SOC.
-        let (t1, t2) = c.tangents();
-        let ne: Vec<f64> = (0..h)
-            .map(|k| -p.mu * c.normal.dot(&ei.column(k).into_owned()))
-            .collect();
-        rows.push(row(&ne, s1));
-        b.push(p.mu * c.normal.dot(&l0));
+        let (t1, t2) = tangent_basis(normal);
+        let (coef, c0) = along(*at, normal);
+        rows.push(row(coef.iter().map(|x| mu * x).collect(), s1));
+        b.push(mu * c0);
         for t in [t1, t2] {
-            rows.push(row(
-                &(0..h)
-                    .map(|k| -t.dot(&ei.column(k).into_owned()))
-                    .collect::<Vec<_>>(),
-                0.0,
-            ));
-            b.push(t.dot(&l0));
+            let (coef, c0) = along(*at, &t);
+            rows.push(row(coef, 0.0));
+            b.push(c0);
         }
         cones.push(SecondOrderConeT(3));
     }
-    let m = rows.len();
-    let dense: Vec<Vec<f64>> = rows;
-    let a = CscMatrix::from(dense.iter());
+    let a = CscMatrix::from(rows.iter());
     let pm = CscMatrix::<f64>::zeros((n, n));
     let mut q = vec![0.0; n];
     q[h] = -1.0;
@@ -97,7 +139,6 @@ pub fn margin(
         .tol_feas(1e-10)
         .build()
         .map_err(|e| format!("{e:?}"))?;
-    let _ = m;
     let mut solver = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings)
         .map_err(|e| format!("clarabel setup: {e:?}"))?;
     solver.solve();
@@ -149,6 +190,126 @@ impl QualityMetric for PcrMargin {
             .detail("lambda", lambda.iter().copied().collect::<Vec<_>>());
         if d <= 0.0 {
             mv.status = "infeasible".into();
+        }
+        Ok(mv)
+    }
+}
+
+/// The `pgr_margin` metric: PGR in the margin form of the article's
+/// Appendix B (Eq. 27–28),
+///
+/// ```text
+/// PGR_margin = max over admissible C of  d*(C) / σ_max(Ĝ_K^R(C))
+/// ```
+///
+/// with the reduced model of each combination exactly as in `pgr` (same
+/// states, admissibility, modes and searches). Unlike the barrier form, it
+/// depends on the hand's compliance even when every internal force of the
+/// winning combination is controllable: σ_max(G_K^R) says how strongly an
+/// object-wrench disturbance loads the contacts, and that is set by the
+/// stiffness distribution, hence by pulley radii and springs.
+///
+/// Exact and fast: d*(C) ≤ (f_max − f_min)/2 for every C (a contact's
+/// d_m + d_M ≤ f_max − f_min), so combinations are visited in decreasing
+/// order of the bound (f_max − f_min)/(2 σ_max(C)) and the SOCPs stop when the
+/// bound falls below the best value found.
+#[derive(Clone, Copy, Debug)]
+pub struct PgrMargin;
+
+impl QualityMetric for PgrMargin {
+    fn id(&self) -> &str {
+        "pgr_margin"
+    }
+    fn description(&self) -> &str {
+        "PGR in the margin form (Appendix B, Eq. 27): best d*/σ_max(G_K^R) over admissible contact-state combinations"
+    }
+    fn keys(&self) -> &[&str] {
+        &["mu", "fmin", "fmax", "w", "mode", "ks", "pgr_search"]
+    }
+    fn evaluate(&self, grasp: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
+        use crate::robustness::{Definition, EXACT_MAX_CONTACTS, Prepared, Search};
+        use rayon::prelude::*;
+        let nc = grasp.n_contacts();
+        let search = Search::parse(&p.pgr_search)?;
+        if nc > EXACT_MAX_CONTACTS || matches!(search, Search::H1(_)) {
+            return Err(Error::input(
+                "parameters",
+                "pgr_search",
+                format!(
+                    "pgr_margin supports exact, h2, h3 and h4 searches up to {EXACT_MAX_CONTACTS} contacts"
+                ),
+            ));
+        }
+        let combos = search.combinations(nc, None);
+        let prep = match Prepared::new(grasp, p, Definition::of(p.mode, grasp, p)) {
+            Ok(x) => x,
+            Err(s) => return Ok(MetricValue::singular(&s)),
+        };
+        let rho = grasp.torque_scale;
+        // Reduce every combination and bound it (parallel).
+        let mut cands: Vec<(f64, f64, usize, crate::robustness::Reduced)> = combos
+            .par_iter()
+            .enumerate()
+            .filter_map(|(i, c)| {
+                let r = prep.reduce(c).ok()?;
+                let mut gkr = r.gkr.clone();
+                for col in 3..6 {
+                    gkr.column_mut(col).scale_mut(rho);
+                }
+                let s = singular_values(&gkr).first().copied()?;
+                (s > 0.0).then(|| ((p.fmax - p.fmin) / (2.0 * s), s, i, r))
+            })
+            .collect();
+        let admissible = cands.len();
+        cands.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.2.cmp(&b.2)));
+        // Solve in sorted chunks on every core; stop once the next bound
+        // cannot beat the best value (exact).
+        let mut best: Option<(f64, f64, f64, usize, DVector<f64>)> = None;
+        let mut solved = 0;
+        let chunk = 8 * rayon::current_num_threads().max(1);
+        let mut at = 0;
+        while at < cands.len() {
+            if best.as_ref().is_some_and(|b| cands[at].0 <= b.0) {
+                break;
+            }
+            let end = (at + chunk).min(cands.len());
+            let out: Vec<Result<(f64, DVector<f64>), String>> = cands[at..end]
+                .par_iter()
+                .map(|(bound, _, _, r)| {
+                    if best.as_ref().is_some_and(|b| *bound <= b.0) {
+                        return Ok((f64::NEG_INFINITY, DVector::zeros(0)));
+                    }
+                    margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax)
+                })
+                .collect();
+            for ((_, smax, i, _), o) in cands[at..end].iter().zip(out) {
+                let (d, lambda) = o.map_err(Error::Failed)?;
+                if d == f64::NEG_INFINITY {
+                    continue;
+                }
+                solved += 1;
+                let v = d / smax;
+                if d > 0.0 && best.as_ref().is_none_or(|b| v > b.0) {
+                    best = Some((v, d, *smax, *i, lambda));
+                }
+            }
+            at = end;
+        }
+        let mut mv = MetricValue::ok(best.as_ref().map_or(0.0, |b| b.0))
+            .detail("admissible", admissible)
+            .detail("socp_solved", solved)
+            .detail("visited", combos.len())
+            .detail("search", p.pgr_search.clone())
+            .detail("torque_scale", rho);
+        match best {
+            Some((_, d, s, i, lambda)) => {
+                mv = mv
+                    .detail("combination", combos[i].clone())
+                    .detail("margin_n", d)
+                    .detail("sigma_max_gkr", s)
+                    .detail("lambda", lambda.iter().copied().collect::<Vec<_>>());
+            }
+            None => mv.status = "infeasible".into(),
         }
         Ok(mv)
     }

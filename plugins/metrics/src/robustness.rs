@@ -155,10 +155,24 @@ impl<'a> Prepared<'a> {
     /// gathered rather than multiplied; K_C is applied through a Cholesky
     /// factor of C_C, never formed.
     pub fn combination(&self, states: &[u8]) -> Combo {
+        match self.reduce(states) {
+            Err(rank) => Combo::Rejected { rank },
+            Ok(r) => {
+                let min = minimise(&r.lambda0, &r.e, &r.kept, &self.lim);
+                Combo::Evaluated {
+                    min,
+                    dim_e: r.e.ncols(),
+                }
+            }
+        }
+    }
+
+    /// The reduced model of one combination, or the rank that rejects it.
+    pub fn reduce(&self, states: &[u8]) -> Result<Reduced, usize> {
         let m = kept_components(states);
         if m < 6 {
             // rank G_C ≤ m < 6.
-            return Combo::Rejected { rank: m };
+            return Err(m);
         }
         // Kept components: (rows of λ, weights).
         let mut comp: Vec<([usize; 3], [f64; 3], usize)> = Vec::with_capacity(m);
@@ -196,7 +210,7 @@ impl<'a> Prepared<'a> {
         let gr = gather_cols(&self.grasp.g);
         let r = rank(&gr);
         if r < 6 {
-            return Combo::Rejected { rank: r };
+            return Err(r);
         }
         let (base, iso) = match self.def.stiffness {
             ReducedStiffness::Model => (&self.c_model, None),
@@ -222,7 +236,7 @@ impl<'a> Prepared<'a> {
             }
         }
         let Some(chol) = cr.cholesky() else {
-            return Combo::Rejected { rank: r };
+            return Err(r);
         };
         let jtr = DMatrix::from_fn(m, self.jt.ncols(), |a, c| {
             let (rows, w, n) = &comp[a];
@@ -231,7 +245,7 @@ impl<'a> Prepared<'a> {
         let kg = chol.solve(&gr.transpose()); // K_C G_Cᵀ (m × 6)
         let kj = chol.solve(&jtr); // K_C J_C T_a (m × na)
         let Some(gkg) = (&gr * &kg).cholesky() else {
-            return Combo::Rejected { rank: r };
+            return Err(r);
         };
         let gkr = gkg.solve(&kg.transpose()).transpose(); // K Gᵀ (G K Gᵀ)⁻¹
         let p = &kj - &gkr * (&gr * &kj);
@@ -240,12 +254,31 @@ impl<'a> Prepared<'a> {
             Particular::Gkr => -(&gkr * &self.w),
             Particular::Pinv => -(pinv(&gr) * &self.w),
         };
-        let min = minimise(&lambda0, &e, &kept, &self.lim);
-        Combo::Evaluated {
-            min,
-            dim_e: e.ncols(),
-        }
+        Ok(Reduced {
+            kept,
+            lambda0,
+            e,
+            gkr,
+        })
     }
+
+    /// The force limits.
+    pub fn limits(&self) -> &Limits {
+        &self.lim
+    }
+}
+
+/// The reduced model of one contact-state combination.
+#[derive(Clone, Debug)]
+pub struct Reduced {
+    /// the kept contacts and where their forces sit in λ_C
+    pub kept: Vec<Kept>,
+    /// particular solution λ0 (m)
+    pub lambda0: DVector<f64>,
+    /// controllable internal forces E_C (m × h)
+    pub e: DMatrix<f64>,
+    /// G_K^R of the reduced model (m × 6)
+    pub gkr: DMatrix<f64>,
 }
 
 /// Number of force components a combination keeps: 3 per full contact, 1 per
