@@ -16,6 +16,8 @@
 mod eval;
 mod hand;
 mod picture;
+mod plot;
+mod run;
 
 use clap::{Parser, Subcommand};
 use handopt_core::{Error, Registry};
@@ -27,6 +29,7 @@ pub fn builtin_registry() -> Registry {
     let mut r = Registry::new();
     handopt_model::register(&mut r);
     handopt_metrics::register(&mut r);
+    handopt_optim::register(&mut r);
     r
 }
 
@@ -52,6 +55,8 @@ enum Command {
     },
     /// List the registered metrics and file schemas.
     Metrics,
+    /// Run a study script (.rhai): optimise, trace, report, plot.
+    Run(run::RunArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -104,6 +109,7 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
                 },
         } => hand::show(&file, &grasp, &pic, out),
         Command::Metrics => list_metrics(&registry, out),
+        Command::Run(a) => run::run(&registry, &a, out, err),
     };
     match result {
         Ok(()) => 0,

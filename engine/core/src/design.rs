@@ -144,6 +144,15 @@ pub struct DesignSpace {
 }
 
 impl DesignSpace {
+    /// Clamp and snap every coordinate into its variable's admissible set.
+    pub fn project(&self, x: &[f64]) -> Vec<f64> {
+        self.variables
+            .iter()
+            .zip(x)
+            .map(|(v, &xi)| v.project(xi))
+            .collect()
+    }
+
     /// Project a raw vector into the space and name it.
     pub fn design(&self, x: &[f64]) -> Design {
         Design(

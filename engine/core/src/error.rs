@@ -53,6 +53,10 @@ pub enum Error {
     /// A computation failed in a way that is not an outcome (a bug or a numerical breakdown).
     #[error("{0}")]
     Failed(String),
+    /// A study script is wrong: the message is already rendered as
+    /// `path:LINE:COL: message` with the source line and a caret.
+    #[error("{0}")]
+    Script(String),
 }
 
 fn render(problems: &[Problem]) -> String {
@@ -81,7 +85,7 @@ impl Error {
     pub fn is_input(&self) -> bool {
         matches!(
             self,
-            Error::Input(_) | Error::Unknown { .. } | Error::Io { .. }
+            Error::Input(_) | Error::Unknown { .. } | Error::Io { .. } | Error::Script(_)
         )
     }
 }

@@ -32,8 +32,9 @@ impl std::fmt::Display for Provenance {
 
 /// Loads a hand model from a file of one schema.
 pub type HandLoader = fn(&Path, &str) -> Result<Box<dyn HandModel>, Error>;
-/// Makes an optimiser from its JSON configuration.
-pub type OptimiserFactory = fn(&serde_json::Value) -> Result<Box<dyn Optimiser>, Error>;
+/// Makes an optimiser from its JSON configuration and the design space.
+pub type OptimiserFactory =
+    fn(&serde_json::Value, &crate::DesignSpace) -> Result<Box<dyn Optimiser>, Error>;
 
 /// A registered metric.
 #[derive(Clone)]
@@ -114,6 +115,13 @@ impl Registry {
                     .collect::<Vec<_>>()
                     .join(", "),
             })
+    }
+
+    /// Load any hand, linearised-grasp or contact-set file by its schema.
+    pub fn load_hand(&self, path: &Path) -> Result<Box<dyn HandModel>, Error> {
+        let schema = crate::schema::detect_schema(path)?;
+        let loader = self.hand_loader(&schema)?;
+        loader(path, &schema)
     }
 
     /// Schemas with a loader.

@@ -1,12 +1,14 @@
 //! # handopt-script
 //!
-//! The Rhai embedding for study scripts. So far: an engine with every limit
-//! set explicitly and no file access, and compile errors rendered as
-//! `path:LINE:COL: message` with the source line and a caret. The modules
-//! (hands, metrics, statistics, optimisers) and `handopt run` are the
-//! optimiser/DSL issue's work.
+//! The Rhai embedding for study scripts: an engine with every limit set
+//! explicitly and no module resolver (scripts read files only through
+//! `load_hand`, confined to the script's directory and the project), errors
+//! rendered as `path:LINE:COL: message` with the source line and a caret, and
+//! the study modules ([`study`]).
 
 #![forbid(unsafe_code)]
+
+pub mod study;
 
 use rhai::{AST, Engine};
 

@@ -1,0 +1,263 @@
+//! The batch runner: ask a batch, evaluate the new designs in parallel,
+//! tell the results back in proposal order. The optimisers are
+//! deterministic given their seed and see results in the same order on any
+//! number of threads, so a run is bit-identical on 1 or N threads.
+//!
+//! A cache keyed by the exact design means no design is evaluated twice;
+//! the budget counts distinct evaluations. Resuming replays a recorded
+//! trace: the optimiser is rebuilt from its seed and every evaluation the
+//! trace holds is told from the record instead of recomputed, so the
+//! continued run is bit-identical to an uninterrupted one.
+
+use handopt_core::{Design, DesignSpace, Error, Optimiser};
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// What the objective returns for one design.
+pub type Outcome = Result<Vec<f64>, String>;
+
+/// One evaluation as the observer sees it.
+#[derive(Clone, Debug)]
+pub struct Evaluation {
+    /// 1-based count of distinct evaluations.
+    pub index: usize,
+    /// The point (projected into the space).
+    pub x: Vec<f64>,
+    /// The named design.
+    pub design: Design,
+    /// Objective values or the error.
+    pub result: Outcome,
+    /// Taken from the resume trace rather than computed.
+    pub replayed: bool,
+    /// Wall time of the evaluation (0 when replayed).
+    pub seconds: f64,
+    /// Best first objective so far.
+    pub best: Option<f64>,
+}
+
+/// A recorded evaluation, for resuming.
+#[derive(Clone, Debug)]
+pub struct Recorded {
+    /// The point.
+    pub x: Vec<f64>,
+    /// Its outcome.
+    pub result: Outcome,
+}
+
+/// Run limits.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Distinct evaluations.
+    pub budget: usize,
+    /// Worker threads.
+    pub threads: usize,
+    /// Stop after this many batches in a row with nothing new to evaluate.
+    pub max_idle_batches: usize,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            budget: 100,
+            threads: 1,
+            max_idle_batches: 1000,
+        }
+    }
+}
+
+/// Why a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Termination {
+    /// The evaluation budget is spent.
+    Budget,
+    /// The optimiser has nothing more to propose.
+    Finished,
+    /// The optimiser kept proposing designs already evaluated.
+    Exhausted,
+    /// Stopped from outside (Ctrl-C).
+    Interrupted,
+}
+
+impl Termination {
+    /// Lower-case name for reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Termination::Budget => "budget",
+            Termination::Finished => "finished",
+            Termination::Exhausted => "exhausted",
+            Termination::Interrupted => "interrupted",
+        }
+    }
+}
+
+/// Outcome of a run.
+#[derive(Clone, Debug)]
+pub struct Summary {
+    /// Why it ended.
+    pub termination: Termination,
+    /// Distinct evaluations (including replayed ones).
+    pub evaluations: usize,
+    /// Proposals told (including cache hits).
+    pub proposals: usize,
+    /// Proposals answered from the cache.
+    pub cache_hits: usize,
+    /// Evaluations that failed.
+    pub failures: usize,
+    /// The optimiser's best point and values.
+    pub best: Option<(Vec<f64>, Vec<f64>)>,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+fn key(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|v| v.to_bits()).collect()
+}
+
+/// Run an optimiser to its budget.
+pub fn run(
+    opt: &mut dyn Optimiser,
+    space: &DesignSpace,
+    objective: &(dyn Fn(&Design) -> Outcome + Sync),
+    opts: &RunOptions,
+    replay: &[Recorded],
+    stop: &AtomicBool,
+    on: &mut dyn FnMut(&Evaluation),
+) -> Result<Summary, Error> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.max(1))
+        .build()
+        .map_err(|e| Error::Failed(format!("thread pool: {e}")))?;
+    let t_start = Instant::now();
+    let mut cache: HashMap<Vec<u64>, Outcome> = HashMap::new();
+    let mut s = Summary {
+        termination: Termination::Finished,
+        evaluations: 0,
+        proposals: 0,
+        cache_hits: 0,
+        failures: 0,
+        best: None,
+        seconds: 0.0,
+    };
+    let mut best: Option<f64> = None;
+    let mut idle = 0;
+    loop {
+        if s.evaluations >= opts.budget {
+            s.termination = Termination::Budget;
+            break;
+        }
+        if stop.load(Ordering::SeqCst) {
+            s.termination = Termination::Interrupted;
+            break;
+        }
+        let asked: Vec<Vec<f64>> = opt
+            .ask(space)
+            .into_iter()
+            .map(|x| space.project(&x))
+            .collect();
+        if asked.is_empty() {
+            s.termination = Termination::Finished;
+            break;
+        }
+        // Which proposals are new (first occurrence, not cached), up to the budget.
+        let mut told = asked.len();
+        let mut new: Vec<usize> = Vec::new();
+        let mut seen_in_batch: HashMap<Vec<u64>, usize> = HashMap::new();
+        for (i, x) in asked.iter().enumerate() {
+            let k = key(x);
+            if cache.contains_key(&k) || seen_in_batch.contains_key(&k) {
+                continue;
+            }
+            if s.evaluations + new.len() >= opts.budget {
+                told = i;
+                break;
+            }
+            seen_in_batch.insert(k, i);
+            new.push(i);
+        }
+        // Replayed ones first (in order), then compute the rest in parallel.
+        let mut outcomes: Vec<Option<(Outcome, bool, f64)>> = vec![None; new.len()];
+        for (slot, &i) in new.iter().enumerate() {
+            let r = s.evaluations + slot;
+            if r < replay.len() {
+                if key(&replay[r].x) != key(&asked[i]) {
+                    return Err(Error::Failed(format!(
+                        "resume: evaluation {} of the trace is {:?} but the run now proposes {:?}; the script, the seed or handopt changed since the trace was written",
+                        r + 1,
+                        replay[r].x,
+                        asked[i]
+                    )));
+                }
+                outcomes[slot] = Some((replay[r].result.clone(), true, 0.0));
+            }
+        }
+        let todo: Vec<usize> = (0..new.len()).filter(|&k| outcomes[k].is_none()).collect();
+        let computed: Vec<(Outcome, f64)> = pool.install(|| {
+            todo.par_iter()
+                .map(|&k| {
+                    let t = Instant::now();
+                    let d = space.design(&asked[new[k]]);
+                    let r = match objective(&d) {
+                        Ok(v) if v.iter().any(|x| !x.is_finite()) => {
+                            Err(format!("the objective returned a non-finite value {v:?}"))
+                        }
+                        r => r,
+                    };
+                    (r, t.elapsed().as_secs_f64())
+                })
+                .collect()
+        });
+        for (&k, (r, secs)) in todo.iter().zip(computed) {
+            outcomes[k] = Some((r, false, secs));
+        }
+        if new.is_empty() {
+            idle += 1;
+        } else {
+            idle = 0;
+        }
+        for (slot, &i) in new.iter().enumerate() {
+            let (r, replayed, secs) = outcomes[slot]
+                .take()
+                .expect("every new point has an outcome");
+            s.evaluations += 1;
+            if r.is_err() {
+                s.failures += 1;
+            }
+            if let Ok(v) = &r {
+                if best.is_none_or(|b| v[0] < b) {
+                    best = Some(v[0]);
+                }
+            }
+            on(&Evaluation {
+                index: s.evaluations,
+                x: asked[i].clone(),
+                design: space.design(&asked[i]),
+                result: r.clone(),
+                replayed,
+                seconds: secs,
+                best,
+            });
+            cache.insert(key(&asked[i]), r);
+        }
+        let results: Vec<Outcome> = asked[..told]
+            .iter()
+            .map(|x| {
+                cache
+                    .get(&key(x))
+                    .cloned()
+                    .expect("told points are evaluated")
+            })
+            .collect();
+        s.proposals += told;
+        s.cache_hits += told - new.len();
+        opt.tell(&results);
+        if idle >= opts.max_idle_batches {
+            s.termination = Termination::Exhausted;
+            break;
+        }
+    }
+    s.best = opt.best();
+    s.seconds = t_start.elapsed().as_secs_f64();
+    Ok(s)
+}

@@ -1,0 +1,641 @@
+//! Study scripts: the modules a `.rhai` study sees and the bridge that runs
+//! its objective (DESIGN 6–7; README "Writing a study").
+//!
+//! A script builds a design space and hands `study(#{...})` its objective
+//! function's name, the optimiser and anything the objective needs
+//! (`context`). The host compiles the script once, runs its top level once
+//! to collect the study, then calls the objective `fn objective(d, ctx)` per
+//! design with `d` the design as a map of variable → number. The objective
+//! returns a number, an array of numbers (several objectives), or a map
+//! `#{ value: …, report: #{…} }` whose report is kept with the evaluation.
+//!
+//! Modules (all global functions; see `scripts/handopt.d.rhai`):
+//! - hands: `load_hand(path)`, `h.name`, `h.grasps()`;
+//! - metrics: `metric(h, grasp, id, design)` and
+//!   `metric(h, grasp, id, design, params)`, through the one registry;
+//! - statistics: `mean`, `std` (population), `cv` (std/mean), `min_of`,
+//!   `max_of`, `sum_of`, `weighted_sum(xs, ws)`, `normalise(x, lo, hi)`;
+//! - design spaces: `design_space()`, `s.integer(name, lo, hi, step)`,
+//!   `s.float(name, lo, hi)`, `s.float(name, lo, hi, step)`,
+//!   `s.choice(name, values)`;
+//! - optimisers: `simulated_annealing(#{…})`, `grid(#{…})`, `nsga2(#{…})`
+//!   and any registered name with `optimiser(name, #{…})`.
+//!
+//! Files: `load_hand` reads only below the script's directory or the
+//! project root (the nearest ancestor with a `Cargo.toml` or `.git`).
+
+use crate::{engine, render};
+use handopt_core::{Design, DesignSpace, HandModel, Registry, Variable};
+use rhai::{AST, Array, CallFnOptions, Dynamic, Engine, EvalAltResult, Map, Position, Scope};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// A hand loaded by a script.
+#[derive(Clone)]
+pub struct HandRef {
+    model: Arc<dyn HandModel>,
+    path: String,
+}
+
+/// A design space under construction.
+#[derive(Clone, Debug, Default)]
+pub struct SpaceRef(pub DesignSpace);
+
+/// An optimiser choice: registry name and configuration.
+#[derive(Clone, Debug)]
+pub struct OptimiserSpec {
+    /// registered name
+    pub name: String,
+    /// configuration
+    pub config: Value,
+}
+
+/// What a script's top level declared.
+#[derive(Clone)]
+pub struct Study {
+    /// The design space.
+    pub space: DesignSpace,
+    /// The objective function's name.
+    pub objective: String,
+    /// The optimiser.
+    pub optimiser: OptimiserSpec,
+    /// Distinct evaluations allowed.
+    pub budget: usize,
+    /// Names of the objective values (for reports and plots).
+    pub objectives: Vec<String>,
+    /// Passed to the objective as its second argument.
+    pub context: Dynamic,
+    /// Hand files the script loaded (for the manifest).
+    pub inputs: Vec<String>,
+}
+
+/// A compiled study script.
+pub struct Script {
+    engine: Engine,
+    ast: AST,
+    path: String,
+    source: String,
+    /// The top level's constants, visible to functions as `global::NAME`.
+    constants: Scope<'static>,
+}
+
+/// Why an objective evaluation failed.
+#[derive(Clone, Debug)]
+pub struct ScoreError {
+    /// A bug in the script (unknown function, wrong type, operation limit):
+    /// every evaluation would fail the same way, so the run stops.
+    pub fatal: bool,
+    /// The rendered message (`path:LINE:COL: …`).
+    pub message: String,
+}
+
+fn is_fatal(e: &EvalAltResult) -> bool {
+    use EvalAltResult as E;
+    match e {
+        E::ErrorInFunctionCall(_, _, inner, _) => is_fatal(inner),
+        E::ErrorRuntime(..) => false,
+        _ => true,
+    }
+}
+
+/// One objective evaluation.
+#[derive(Clone, Debug)]
+pub struct Scored {
+    /// The objective values.
+    pub values: Vec<f64>,
+    /// The script's report for this design (JSON), if any.
+    pub report: Option<Value>,
+}
+
+type Rhai<T> = Result<T, Box<EvalAltResult>>;
+
+fn err<T>(msg: impl Into<String>) -> Rhai<T> {
+    Err(msg.into().into())
+}
+
+fn number(d: &Dynamic) -> Option<f64> {
+    d.as_float()
+        .ok()
+        .or_else(|| d.as_int().ok().map(|i| i as f64))
+}
+
+fn numbers(xs: &Array, what: &str) -> Rhai<Vec<f64>> {
+    xs.iter()
+        .map(|x| {
+            number(x).ok_or_else(|| {
+                format!("{what}: expected numbers, found a {}", x.type_name()).into()
+            })
+        })
+        .collect()
+}
+
+/// A Rhai value as JSON (maps, arrays, numbers, strings, booleans, unit).
+pub fn to_json(d: &Dynamic) -> Value {
+    if let Ok(i) = d.as_int() {
+        return Value::from(i);
+    }
+    if let Some(x) = number(d) {
+        return serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number);
+    }
+    if let Ok(b) = d.as_bool() {
+        return Value::Bool(b);
+    }
+    if d.is_unit() {
+        return Value::Null;
+    }
+    if let Some(a) = d.read_lock::<Array>() {
+        return Value::Array(a.iter().map(to_json).collect());
+    }
+    if let Some(m) = d.read_lock::<Map>() {
+        return Value::Object(m.iter().map(|(k, v)| (k.to_string(), to_json(v))).collect());
+    }
+    if let Ok(s) = d.clone().into_immutable_string() {
+        return Value::String(s.to_string());
+    }
+    Value::String(d.to_string())
+}
+
+fn design_of(map: &Map) -> Rhai<Design> {
+    let mut d = Design::new();
+    for (k, v) in map {
+        let x = number(v).ok_or_else(|| {
+            format!(
+                "design key '{k}': expected a number, found a {}",
+                v.type_name()
+            )
+        })?;
+        d = d.with(k.to_string(), x);
+    }
+    Ok(d)
+}
+
+/// The project root: nearest ancestor with a Cargo.toml or .git.
+fn project_root(dir: &Path) -> PathBuf {
+    let mut d = Some(dir);
+    while let Some(p) = d {
+        if p.join("Cargo.toml").exists() || p.join(".git").exists() {
+            return p.to_path_buf();
+        }
+        d = p.parent();
+    }
+    dir.to_path_buf()
+}
+
+impl Script {
+    /// Compile a script and run its top level; the study it declared.
+    pub fn load(path: &Path, registry: Arc<Registry>) -> Result<(Script, Study), String> {
+        let shown = path.display().to_string();
+        let source = std::fs::read_to_string(path).map_err(|e| format!("{shown}: {e}"))?;
+        let dir = path
+            .parent()
+            .map(|p| {
+                if p.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    p
+                }
+            })
+            .unwrap_or(Path::new("."))
+            .canonicalize()
+            .map_err(|e| format!("{shown}: {e}"))?;
+        let roots = vec![dir.clone(), project_root(&dir)];
+        let sink: Arc<Mutex<Option<Study>>> = Arc::new(Mutex::new(None));
+        let inputs: Arc<Mutex<Vec<String>>> = Arc::new(Mutex::new(Vec::new()));
+        let mut e = engine();
+        register(&mut e, registry, dir, roots, sink.clone(), inputs.clone());
+        let ast = crate::compile(&e, &shown, &source)?;
+        let mut script = Script {
+            engine: e,
+            ast,
+            path: shown.clone(),
+            source,
+            constants: Scope::new(),
+        };
+        let mut scope = Scope::new();
+        script
+            .engine
+            .run_ast_with_scope(&mut scope, &script.ast)
+            .map_err(|x| script.explain(&x))?;
+        for (name, is_const, value) in scope.iter_raw() {
+            if is_const {
+                script
+                    .constants
+                    .push_constant_dynamic(name.to_string(), value.clone());
+            }
+        }
+        let mut study = sink
+            .lock()
+            .expect("study lock")
+            .take()
+            .ok_or_else(|| format!("{shown}: the script never called study(#{{ space: …, objective: \"…\", optimiser: … }})"))?;
+        study.inputs = inputs.lock().expect("inputs lock").clone();
+        let has_fn = script
+            .ast
+            .iter_functions()
+            .any(|f| f.name == study.objective && f.params.len() == 2);
+        if !has_fn {
+            return Err(format!(
+                "{shown}: study objective \"{}\" must name a function of two parameters, fn {}(design, context)",
+                study.objective, study.objective
+            ));
+        }
+        Ok((script, study))
+    }
+
+    /// A runtime error as `path:LINE:COL: message` with the source line.
+    pub fn explain(&self, e: &EvalAltResult) -> String {
+        // The innermost error, positioned where it happened, then the calls.
+        let mut chain = Vec::new();
+        let mut inner = e;
+        while let EvalAltResult::ErrorInFunctionCall(name, _, next, _) = inner {
+            chain.push(name.clone());
+            inner = next;
+        }
+        let mut msg = inner.to_string();
+        if let Some(i) = msg.find(" (line ") {
+            msg.truncate(i);
+        }
+        let mut out = render(&self.path, &self.source, &msg, innermost(e));
+        if !chain.is_empty() {
+            chain.reverse();
+            out.push_str(&format!("\n  in function {}", chain.join(", called from ")));
+        }
+        out
+    }
+
+    /// Evaluate the objective for one design.
+    pub fn score(&self, study: &Study, design: &Design) -> Result<Scored, ScoreError> {
+        let bug = |message: String| ScoreError {
+            fatal: true,
+            message,
+        };
+        let mut m = Map::new();
+        for (k, v) in &design.0 {
+            m.insert(k.as_str().into(), Dynamic::from_float(*v));
+        }
+        let mut scope = self.constants.clone();
+        let opts = CallFnOptions::new().eval_ast(false).rewind_scope(true);
+        let out: Dynamic = self
+            .engine
+            .call_fn_with_options(
+                opts,
+                &mut scope,
+                &self.ast,
+                &study.objective,
+                (m, study.context.clone()),
+            )
+            .map_err(|e| ScoreError {
+                fatal: is_fatal(&e),
+                message: self.explain(&e),
+            })?;
+        let (value, report) = if let Some(map) = out.read_lock::<Map>() {
+            let v = map.get("value").cloned().ok_or_else(|| {
+                bug(format!(
+                    "{}: the objective returned a map without `value`",
+                    self.path
+                ))
+            })?;
+            (v, map.get("report").map(to_json))
+        } else {
+            (out.clone(), None)
+        };
+        let values = if let Some(x) = number(&value) {
+            vec![x]
+        } else if let Some(a) = value.read_lock::<Array>() {
+            numbers(&a, "objective").map_err(|e| bug(format!("{}: {e}", self.path)))?
+        } else {
+            return Err(bug(format!(
+                "{}: the objective must return a number, an array of numbers or #{{ value, report }}, not a {}",
+                self.path,
+                value.type_name()
+            )));
+        };
+        if let Some(bad) = values.iter().find(|x| !x.is_finite()) {
+            return Err(ScoreError {
+                fatal: false,
+                message: format!("{}: the objective returned {bad}", self.path),
+            });
+        }
+        Ok(Scored { values, report })
+    }
+}
+
+fn innermost(e: &EvalAltResult) -> Position {
+    match e {
+        EvalAltResult::ErrorInFunctionCall(_, _, inner, pos) => {
+            let p = innermost(inner);
+            if p.is_none() { *pos } else { p }
+        }
+        _ => e.position(),
+    }
+}
+
+fn register(
+    e: &mut Engine,
+    registry: Arc<Registry>,
+    dir: PathBuf,
+    roots: Vec<PathBuf>,
+    sink: Arc<Mutex<Option<Study>>>,
+    inputs: Arc<Mutex<Vec<String>>>,
+) {
+    // Hands.
+    e.register_type_with_name::<HandRef>("Hand");
+    {
+        let registry = registry.clone();
+        e.register_fn("load_hand", move |p: &str| -> Rhai<HandRef> {
+            let full = dir.join(p);
+            let canon = full
+                .canonicalize()
+                .map_err(|x| format!("load_hand(\"{p}\"): {}: {x}", full.display()))?;
+            if !roots.iter().any(|r| canon.starts_with(r)) {
+                return err(format!(
+                    "load_hand(\"{p}\"): scripts may only read files below {} or {}",
+                    roots[0].display(),
+                    roots[roots.len() - 1].display()
+                ));
+            }
+            let model = registry
+                .load_hand(&canon)
+                .map_err(|x| format!("load_hand(\"{p}\"): {x}"))?;
+            inputs
+                .lock()
+                .expect("inputs")
+                .push(canon.display().to_string());
+            Ok(HandRef {
+                model: Arc::from(model),
+                path: p.to_string(),
+            })
+        });
+    }
+    e.register_get("name", |h: &mut HandRef| h.model.name().to_string());
+    e.register_get("path", |h: &mut HandRef| h.path.clone());
+    e.register_fn("grasps", |h: &mut HandRef| -> Array {
+        h.model.grasps().into_iter().map(Dynamic::from).collect()
+    });
+    // Metrics.
+    let metric =
+        move |h: &HandRef, grasp: &str, id: &str, design: &Map, params: &Map| -> Rhai<f64> {
+            let m = registry
+                .metric(id)
+                .map_err(|x| format!("metric(\"{id}\"): {x}"))?;
+            let d = design_of(design)?;
+            let g = h
+                .model
+                .grasp_system(grasp, &d)
+                .map_err(|x| format!("metric(\"{id}\") on grasp \"{grasp}\": {x}"))?;
+            let mut p = g.params.clone();
+            for (k, v) in params {
+                let text = number(v)
+                    .map(|x| x.to_string())
+                    .unwrap_or_else(|| v.to_string());
+                p.set(k, &text)
+                    .map_err(|x| format!("metric(\"{id}\") parameter {k}: {x}"))?;
+            }
+            let r = m
+                .metric
+                .evaluate(&g, &p)
+                .map_err(|x| format!("metric(\"{id}\") on grasp \"{grasp}\": {x}"))?;
+            if !r.value.is_finite() {
+                return err(format!(
+                    "metric(\"{id}\") on grasp \"{grasp}\" returned {}",
+                    r.value
+                ));
+            }
+            Ok(r.value)
+        };
+    let m2 = metric.clone();
+    e.register_fn(
+        "metric",
+        move |h: &mut HandRef, g: &str, id: &str, d: Map| -> Rhai<f64> {
+            m2(h, g, id, &d, &Map::new())
+        },
+    );
+    e.register_fn(
+        "metric",
+        move |h: &mut HandRef, g: &str, id: &str, d: Map, p: Map| -> Rhai<f64> {
+            metric(h, g, id, &d, &p)
+        },
+    );
+    // Statistics.
+    fn mean(x: &[f64]) -> Rhai<f64> {
+        if x.is_empty() {
+            return err("mean of an empty array");
+        }
+        Ok(x.iter().sum::<f64>() / x.len() as f64)
+    }
+    fn std(x: &[f64]) -> Rhai<f64> {
+        let m = mean(x)?;
+        Ok((x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64).sqrt())
+    }
+    e.register_fn("mean", |a: Array| mean(&numbers(&a, "mean")?));
+    e.register_fn("std", |a: Array| std(&numbers(&a, "std")?));
+    e.register_fn("cv", |a: Array| -> Rhai<f64> {
+        let x = numbers(&a, "cv")?;
+        let m = mean(&x)?;
+        if m == 0.0 {
+            return err("cv: the mean is 0");
+        }
+        Ok(std(&x)? / m)
+    });
+    e.register_fn("min_of", |a: Array| -> Rhai<f64> {
+        let x = numbers(&a, "min_of")?;
+        x.iter()
+            .copied()
+            .reduce(f64::min)
+            .ok_or_else(|| "min_of an empty array".into())
+    });
+    e.register_fn("max_of", |a: Array| -> Rhai<f64> {
+        let x = numbers(&a, "max_of")?;
+        x.iter()
+            .copied()
+            .reduce(f64::max)
+            .ok_or_else(|| "max_of an empty array".into())
+    });
+    e.register_fn("sum_of", |a: Array| -> Rhai<f64> {
+        Ok(numbers(&a, "sum_of")?.iter().sum())
+    });
+    e.register_fn("weighted_sum", |a: Array, w: Array| -> Rhai<f64> {
+        let (x, w) = (numbers(&a, "weighted_sum")?, numbers(&w, "weighted_sum")?);
+        if x.len() != w.len() {
+            return err(format!(
+                "weighted_sum: {} values but {} weights",
+                x.len(),
+                w.len()
+            ));
+        }
+        Ok(x.iter().zip(&w).map(|(a, b)| a * b).sum())
+    });
+    e.register_fn(
+        "normalise",
+        |x: Dynamic, lo: Dynamic, hi: Dynamic| -> Rhai<f64> {
+            let (Some(x), Some(lo), Some(hi)) = (number(&x), number(&lo), number(&hi)) else {
+                return err("normalise(x, lo, hi): expected numbers");
+            };
+            if hi == lo {
+                return err("normalise: hi equals lo");
+            }
+            Ok((x - lo) / (hi - lo))
+        },
+    );
+    // Design spaces.
+    e.register_type_with_name::<SpaceRef>("DesignSpace");
+    e.register_fn("design_space", SpaceRef::default);
+    e.register_fn(
+        "integer",
+        |s: &mut SpaceRef, name: &str, lo: i64, hi: i64, step: i64| -> Rhai<()> {
+            if step < 1 || hi < lo {
+                return err(format!(
+                    "integer(\"{name}\"): need lo ≤ hi and step ≥ 1, got {lo}, {hi}, {step}"
+                ));
+            }
+            push(
+                s,
+                Variable::Integer {
+                    name: name.into(),
+                    lo,
+                    hi,
+                    step,
+                },
+            )
+        },
+    );
+    e.register_fn(
+        "float",
+        |s: &mut SpaceRef, name: &str, lo: f64, hi: f64| -> Rhai<()> {
+            if lo >= hi || lo.is_nan() || hi.is_nan() {
+                return err(format!("float(\"{name}\"): need lo < hi, got {lo}, {hi}"));
+            }
+            push(
+                s,
+                Variable::Float {
+                    name: name.into(),
+                    lo,
+                    hi,
+                    step: None,
+                },
+            )
+        },
+    );
+    e.register_fn(
+        "float",
+        |s: &mut SpaceRef, name: &str, lo: f64, hi: f64, step: f64| -> Rhai<()> {
+            if lo >= hi || step <= 0.0 || lo.is_nan() || hi.is_nan() || step.is_nan() {
+                return err(format!(
+                    "float(\"{name}\"): need lo < hi and step > 0, got {lo}, {hi}, {step}"
+                ));
+            }
+            push(
+                s,
+                Variable::Float {
+                    name: name.into(),
+                    lo,
+                    hi,
+                    step: Some(step),
+                },
+            )
+        },
+    );
+    e.register_fn(
+        "choice",
+        |s: &mut SpaceRef, name: &str, values: Array| -> Rhai<()> {
+            let v = numbers(&values, "choice")?;
+            if v.is_empty() {
+                return err(format!("choice(\"{name}\"): no values"));
+            }
+            push(
+                s,
+                Variable::Choice {
+                    name: name.into(),
+                    values: v,
+                },
+            )
+        },
+    );
+    e.register_get("size", |s: &mut SpaceRef| s.0.variables.len() as i64);
+    // Optimisers.
+    e.register_type_with_name::<OptimiserSpec>("Optimiser");
+    for name in [
+        "simulated_annealing",
+        "grid",
+        "nsga2",
+        "argmin_sa",
+        "nelder_mead",
+        "particle_swarm",
+    ] {
+        e.register_fn(name, move |cfg: Map| OptimiserSpec {
+            name: name.into(),
+            config: to_json(&Dynamic::from_map(cfg)),
+        });
+        e.register_fn(name, move || OptimiserSpec {
+            name: name.into(),
+            config: Value::Object(Default::default()),
+        });
+    }
+    e.register_fn("optimiser", |name: &str, cfg: Map| OptimiserSpec {
+        name: name.into(),
+        config: to_json(&Dynamic::from_map(cfg)),
+    });
+    // The study.
+    e.register_fn("study", move |m: Map| -> Rhai<()> {
+        let get = |k: &str| m.get(k).cloned();
+        let space = get("space")
+            .and_then(|d| d.try_cast::<SpaceRef>())
+            .ok_or("study: `space` must be a design_space()")?;
+        if space.0.variables.is_empty() {
+            return err("study: the design space has no variables");
+        }
+        let objective = get("objective")
+            .and_then(|d| d.into_immutable_string().ok())
+            .ok_or("study: `objective` must be the name of a function, e.g. \"objective\"")?
+            .to_string();
+        let optimiser = get("optimiser")
+            .and_then(|d| d.try_cast::<OptimiserSpec>())
+            .ok_or("study: `optimiser` must be e.g. simulated_annealing(#{ budget: 200 })")?;
+        let budget = match get("budget") {
+            Some(b) => b
+                .as_int()
+                .map_err(|_| "study: `budget` must be an integer")?,
+            None => optimiser
+                .config
+                .get("budget")
+                .and_then(|b| b.as_f64())
+                .map(|b| b as i64)
+                .unwrap_or(200),
+        };
+        if budget < 1 {
+            return err("study: `budget` must be at least 1");
+        }
+        let objectives = match get("objectives") {
+            Some(a) => a
+                .into_array()
+                .map_err(|_| "study: `objectives` must be an array of names")?
+                .iter()
+                .map(|x| x.to_string())
+                .collect(),
+            None => vec!["objective".to_string()],
+        };
+        let mut optimiser = optimiser;
+        if let Value::Object(o) = &mut optimiser.config {
+            o.remove("budget");
+        }
+        *sink.lock().expect("study sink") = Some(Study {
+            space: space.0,
+            objective,
+            optimiser,
+            budget: budget as usize,
+            objectives,
+            context: get("context").unwrap_or(Dynamic::UNIT),
+            inputs: Vec::new(),
+        });
+        Ok(())
+    });
+}
+
+fn push(s: &mut SpaceRef, v: Variable) -> Rhai<()> {
+    if s.0.variables.iter().any(|x| x.name() == v.name()) {
+        return err(format!("design variable \"{}\" is defined twice", v.name()));
+    }
+    s.0.variables.push(v);
+    Ok(())
+}
