@@ -100,7 +100,9 @@ pub fn null_basis(a: &DMatrix<f64>) -> DMatrix<f64> {
 /// orthonormal columns `q` in R^n.
 pub fn complement(q: &DMatrix<f64>, n: usize) -> DMatrix<f64> {
     let p = DMatrix::<f64>::identity(n, n) - q * q.transpose();
-    range_basis(&p, 1e-6)
+    // A projector's singular values are 0 or 1: an absolute threshold (a
+    // relative one picks round-off when the complement is empty).
+    range_basis_abs(&p, 0.5)
 }
 
 /// Moore–Penrose pseudo-inverse with [`RANK_RTOL`].
@@ -183,6 +185,21 @@ pub fn block_diag(blocks: &[DMatrix<f64>]) -> DMatrix<f64> {
         c += b.ncols();
     }
     out
+}
+
+#[cfg(test)]
+mod complement_tests {
+    use super::*;
+
+    #[test]
+    fn null_basis_of_a_full_rank_square_matrix_is_empty() {
+        let a = DMatrix::from_fn(6, 6, |i, j| if i == j { 2.0 } else { 0.1 * (i + j) as f64 });
+        assert_eq!(null_basis(&a).ncols(), 0);
+        let b = DMatrix::from_fn(2, 4, |i, j| (i * 4 + j) as f64 + 1.0);
+        let n = null_basis(&b);
+        assert_eq!(n.ncols(), 2);
+        assert!((&b * &n).amax() < 1e-12);
+    }
 }
 
 #[cfg(test)]

@@ -22,7 +22,7 @@
 //!   and any registered name with `optimiser(name, #{…})`.
 //!
 //! Files: `load_hand` reads only below the script's directory or the
-//! project root (the nearest ancestor with a `Cargo.toml` or `.git`).
+//! project root (the nearest ancestor with `.git` or a workspace `Cargo.toml`).
 
 use crate::{engine, render};
 use handopt_core::{Design, DesignSpace, HandModel, Registry, Variable};
@@ -170,11 +170,14 @@ fn design_of(map: &Map) -> Rhai<Design> {
     Ok(d)
 }
 
-/// The project root: nearest ancestor with a Cargo.toml or .git.
+/// The project root: the nearest ancestor holding `.git` or a workspace
+/// `Cargo.toml`; the script's directory when there is none.
 fn project_root(dir: &Path) -> PathBuf {
     let mut d = Some(dir);
     while let Some(p) = d {
-        if p.join("Cargo.toml").exists() || p.join(".git").exists() {
+        let workspace =
+            std::fs::read_to_string(p.join("Cargo.toml")).is_ok_and(|t| t.contains("[workspace]"));
+        if workspace || p.join(".git").exists() {
             return p.to_path_buf();
         }
         d = p.parent();
@@ -245,6 +248,12 @@ impl Script {
 
     /// A runtime error as `path:LINE:COL: message` with the source line.
     pub fn explain(&self, e: &EvalAltResult) -> String {
+        self.explain_in(e, None)
+    }
+
+    /// As [`Script::explain`]; errors without a position (the operation
+    /// limit) point at the definition of `function` when given.
+    pub fn explain_in(&self, e: &EvalAltResult, function: Option<&str>) -> String {
         // The innermost error, positioned where it happened, then the calls.
         let mut chain = Vec::new();
         let mut inner = e;
@@ -256,7 +265,23 @@ impl Script {
         if let Some(i) = msg.find(" (line ") {
             msg.truncate(i);
         }
-        let mut out = render(&self.path, &self.source, &msg, innermost(e));
+        let mut pos = innermost(e);
+        if pos.is_none() {
+            let name = chain.last().map(|s| s.as_str()).or(function);
+            if let Some(name) = name {
+                let needle = format!("fn {name}(");
+                if let Some((l, c)) = self
+                    .source
+                    .lines()
+                    .enumerate()
+                    .find_map(|(i, t)| t.find(&needle).map(|c| (i, c)))
+                {
+                    pos = Position::new(l as u16 + 1, c as u16 + 1);
+                    msg = format!("{msg} (while running function {name})");
+                }
+            }
+        }
+        let mut out = render(&self.path, &self.source, &msg, pos);
         if !chain.is_empty() {
             chain.reverse();
             out.push_str(&format!("\n  in function {}", chain.join(", called from ")));
@@ -287,7 +312,7 @@ impl Script {
             )
             .map_err(|e| ScoreError {
                 fatal: is_fatal(&e),
-                message: self.explain(&e),
+                message: self.explain_in(&e, Some(&study.objective)),
             })?;
         let (value, report) = if let Some(map) = out.read_lock::<Map>() {
             let v = map.get("value").cloned().ok_or_else(|| {

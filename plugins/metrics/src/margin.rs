@@ -27,6 +27,7 @@ use handopt_core::linalg::{pinv, singular_values};
 use handopt_core::tangent_basis;
 use handopt_core::{Error, GraspSystem, MetricParams, MetricValue, Mode, QualityMetric};
 use nalgebra::{DMatrix, DVector, Vector3};
+use std::sync::{Arc, Mutex};
 
 /// The largest internal-force margin d* and the forces that reach it.
 pub fn margin(
@@ -209,12 +210,70 @@ impl QualityMetric for PcrMargin {
 /// object-wrench disturbance loads the contacts, and that is set by the
 /// stiffness distribution, hence by pulley radii and springs.
 ///
-/// Exact and fast: d*(C) ≤ (f_max − f_min)/2 for every C (a contact's
-/// d_m + d_M ≤ f_max − f_min), so combinations are visited in decreasing
-/// order of the bound (f_max − f_min)/(2 σ_max(C)) and the SOCPs stop when the
-/// bound falls below the best value found.
+/// Exact, and fast across designs of one hand. Two facts bound every
+/// combination by numbers that do not depend on the compliance:
+/// d*(C) ≤ d̄(C), the margin with every internal force of N(G_C) allowed
+/// (E_C ⊆ N(G_C), and λ0 + N(G_C) is the set of all equilibrium forces
+/// whatever K is), and σ_max(Ĝ_K^R) ≥ 1/σ_min(Ĝ_C) (any right inverse of
+/// Ĝ_C is at least as large as the pseudo-inverse). So
+/// d*(C)/σ_max ≤ U(C) = d̄(C) σ_min(Ĝ_C). U and d̄ are computed once per grasp
+/// geometry and kept (a process-wide cache keyed by G, the contact normals
+/// and the parameters); each evaluation then visits combinations in
+/// decreasing U, reuses d̄ wherever E_C = N(G_C), solves an SOCP only for the
+/// others, and stops when U falls below the best value found.
 #[derive(Clone, Copy, Debug)]
 pub struct PgrMargin;
+
+/// Per-geometry bounds: (U, combination index, d̄), sorted by U descending.
+struct Bounds {
+    cands: Vec<(f64, usize, f64)>,
+    admissible: usize,
+    socps: usize,
+}
+
+/// Bounds by geometry key. Concurrent first evaluations of one grasp may
+/// both compute them (the first stored wins); waiting on a lock instead
+/// could deadlock, as rayon runs other evaluations on a thread that waits.
+static BOUNDS: Mutex<Vec<(u64, Arc<Bounds>)>> = Mutex::new(Vec::new());
+const BOUNDS_KEEP: usize = 32;
+
+fn fnv(h: &mut u64, x: u64) {
+    for b in x.to_le_bytes() {
+        *h ^= b as u64;
+        *h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+}
+
+fn geometry_key(grasp: &GraspSystem, p: &MetricParams) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for x in grasp.g.iter() {
+        fnv(&mut h, x.to_bits());
+    }
+    for c in &grasp.contacts {
+        for x in c.normal.iter() {
+            fnv(&mut h, x.to_bits());
+        }
+    }
+    for x in [grasp.torque_scale, p.mu, p.fmin, p.fmax]
+        .into_iter()
+        .chain(p.w)
+    {
+        fnv(&mut h, x.to_bits());
+    }
+    fnv(&mut h, p.mode as u64);
+    for b in p.pgr_search.bytes() {
+        fnv(&mut h, b as u64);
+    }
+    h
+}
+
+fn scaled_rows(g: &DMatrix<f64>, rho: f64) -> DMatrix<f64> {
+    let mut s = g.clone();
+    for r in 3..6 {
+        s.row_mut(r).scale_mut(1.0 / rho);
+    }
+    s
+}
 
 impl QualityMetric for PgrMargin {
     fn id(&self) -> &str {
@@ -228,6 +287,7 @@ impl QualityMetric for PgrMargin {
     }
     fn evaluate(&self, grasp: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
         use crate::robustness::{Definition, EXACT_MAX_CONTACTS, Prepared, Search};
+        use handopt_core::linalg::null_basis;
         use rayon::prelude::*;
         let nc = grasp.n_contacts();
         let search = Search::parse(&p.pgr_search)?;
@@ -246,68 +306,118 @@ impl QualityMetric for PgrMargin {
             Err(s) => return Ok(MetricValue::singular(&s)),
         };
         let rho = grasp.torque_scale;
-        // Reduce every combination and bound it (parallel).
-        let mut cands: Vec<(f64, f64, usize, crate::robustness::Reduced)> = combos
-            .par_iter()
-            .enumerate()
-            .filter_map(|(i, c)| {
-                let r = prep.reduce(c).ok()?;
-                let mut gkr = r.gkr.clone();
-                for col in 3..6 {
-                    gkr.column_mut(col).scale_mut(rho);
+        let key = geometry_key(grasp, p);
+        let cached = BOUNDS
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map(|(_, b)| b.clone());
+        let reused = cached.is_some();
+        let bounds = match cached {
+            Some(b) => b,
+            None => {
+                let rows: Vec<Option<Result<(f64, usize, f64), String>>> = combos
+                    .par_iter()
+                    .enumerate()
+                    .map(|(i, c)| {
+                        let r = prep.reduce(c).ok()?;
+                        let smin = singular_values(&scaled_rows(&r.g, rho)).last().copied()?;
+                        let nb = null_basis(&r.g);
+                        Some(
+                            margin_of(&r.kept, &r.lambda0, &nb, p.mu, p.fmin, p.fmax)
+                                .map(|(d, _)| (d * smin, i, d)),
+                        )
+                    })
+                    .collect();
+                let admissible = rows.iter().filter(|r| r.is_some()).count();
+                let mut cands = Vec::new();
+                for r in rows.into_iter().flatten() {
+                    let (u, i, d) = r.map_err(Error::Failed)?;
+                    if d > 0.0 {
+                        cands.push((u, i, d));
+                    }
                 }
-                let s = singular_values(&gkr).first().copied()?;
-                (s > 0.0).then(|| ((p.fmax - p.fmin) / (2.0 * s), s, i, r))
-            })
-            .collect();
-        let admissible = cands.len();
-        cands.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.2.cmp(&b.2)));
-        // Solve in sorted chunks on every core; stop once the next bound
-        // cannot beat the best value (exact).
+                cands.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                let b = Arc::new(Bounds {
+                    cands,
+                    admissible,
+                    socps: admissible,
+                });
+                let mut c = BOUNDS.lock().unwrap_or_else(|e| e.into_inner());
+                if !c.iter().any(|(k, _)| *k == key) {
+                    if c.len() >= BOUNDS_KEEP {
+                        c.remove(0);
+                    }
+                    c.push((key, b.clone()));
+                }
+                b
+            }
+        };
+        // Visit in decreasing bound, in parallel chunks; stop when the next
+        // bound cannot beat the best value (exact).
         let mut best: Option<(f64, f64, f64, usize, DVector<f64>)> = None;
         let mut solved = 0;
-        let chunk = 8 * rayon::current_num_threads().max(1);
+        let mut visited = 0;
+        let chunk = 4 * rayon::current_num_threads().max(1);
         let mut at = 0;
+        let cands = &bounds.cands;
         while at < cands.len() {
             if best.as_ref().is_some_and(|b| cands[at].0 <= b.0) {
                 break;
             }
             let end = (at + chunk).min(cands.len());
-            let out: Vec<Result<(f64, DVector<f64>), String>> = cands[at..end]
+            type Out = Option<Result<(f64, f64, DVector<f64>, bool), String>>;
+            let out: Vec<Out> = cands[at..end]
                 .par_iter()
-                .map(|(bound, _, _, r)| {
-                    if best.as_ref().is_some_and(|b| *bound <= b.0) {
-                        return Ok((f64::NEG_INFINITY, DVector::zeros(0)));
+                .map(|&(u, i, dbar)| {
+                    if best.as_ref().is_some_and(|b| u <= b.0) {
+                        return None;
                     }
-                    margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax)
+                    let r = prep.reduce(&combos[i]).ok()?;
+                    let mut gkr = r.gkr.clone();
+                    for col in 3..6 {
+                        gkr.column_mut(col).scale_mut(rho);
+                    }
+                    let smax = singular_values(&gkr).first().copied()?;
+                    if r.e.ncols() + 6 == r.g.ncols() {
+                        // E_C = N(G_C): the margin is the precomputed one.
+                        return Some(Ok((dbar, smax, DVector::zeros(0), false)));
+                    }
+                    Some(
+                        margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax)
+                            .map(|(d, l)| (d, smax, l, true)),
+                    )
                 })
                 .collect();
-            for ((_, smax, i, _), o) in cands[at..end].iter().zip(out) {
-                let (d, lambda) = o.map_err(Error::Failed)?;
-                if d == f64::NEG_INFINITY {
-                    continue;
-                }
-                solved += 1;
+            for (&(_, i, _), o) in cands[at..end].iter().zip(out) {
+                let Some(o) = o else { continue };
+                let (d, smax, lambda, socp) = o.map_err(Error::Failed)?;
+                visited += 1;
+                solved += socp as usize;
                 let v = d / smax;
-                if d > 0.0 && best.as_ref().is_none_or(|b| v > b.0) {
-                    best = Some((v, d, *smax, *i, lambda));
+                if d > 0.0 && smax > 0.0 && best.as_ref().is_none_or(|b| v > b.0) {
+                    best = Some((v, d, smax, i, lambda));
                 }
             }
             at = end;
         }
         let mut mv = MetricValue::ok(best.as_ref().map_or(0.0, |b| b.0))
-            .detail("admissible", admissible)
+            .detail("admissible", bounds.admissible)
+            .detail("candidates", cands.len())
+            .detail("visited", visited)
             .detail("socp_solved", solved)
-            .detail("visited", combos.len())
+            .detail("bounds_reused", reused)
+            .detail("bound_socps", if reused { 0 } else { bounds.socps })
+            .detail("combinations", combos.len())
             .detail("search", p.pgr_search.clone())
             .detail("torque_scale", rho);
         match best {
-            Some((_, d, s, i, lambda)) => {
+            Some((_, d, s, i, _)) => {
                 mv = mv
                     .detail("combination", combos[i].clone())
                     .detail("margin_n", d)
-                    .detail("sigma_max_gkr", s)
-                    .detail("lambda", lambda.iter().copied().collect::<Vec<_>>());
+                    .detail("sigma_max_gkr", s);
             }
             None => mv.status = "infeasible".into(),
         }

@@ -259,6 +259,7 @@ impl<'a> Prepared<'a> {
             lambda0,
             e,
             gkr,
+            g: gr,
         })
     }
 
@@ -279,6 +280,8 @@ pub struct Reduced {
     pub e: DMatrix<f64>,
     /// G_K^R of the reduced model (m × 6)
     pub gkr: DMatrix<f64>,
+    /// G_C (6 × m)
+    pub g: DMatrix<f64>,
 }
 
 /// Number of force components a combination keeps: 3 per full contact, 1 per

@@ -1,0 +1,244 @@
+//! `handopt run`: determinism across threads, interrupt and resume, script
+//! errors, and the bundled scripts with small budgets.
+
+use handopt_tests::*;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn fixture(name: &str) -> String {
+    repo()
+        .join("tests/fixtures")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+fn script(name: &str) -> String {
+    repo().join("scripts").join(name).display().to_string()
+}
+
+/// (x, values) of every trace line, as exact JSON text.
+fn trace(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("trace.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: Value = serde_json::from_str(l).unwrap();
+            format!("{} {} {}", v["x"], v["values"], v["error"])
+        })
+        .collect()
+}
+
+fn report(dir: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap()
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let mut a = vec!["run"];
+    a.extend_from_slice(args);
+    cli(&a)
+}
+
+fn out(tag: &str) -> PathBuf {
+    temp_dir(tag).join("run")
+}
+
+#[test]
+fn same_seed_gives_the_same_run_on_one_and_two_threads() {
+    let (a, b) = (out("threads1"), out("threads2"));
+    let s = fixture("quick_study.rhai");
+    let (c1, _, e1) = run(&[
+        &s,
+        "--seed",
+        "7",
+        "--threads",
+        "1",
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    let (c2, _, e2) = run(&[
+        &s,
+        "--seed",
+        "7",
+        "--threads",
+        "2",
+        "--out",
+        b.to_str().unwrap(),
+    ]);
+    assert_eq!((c1, c2), (0, 0), "{e1}\n{e2}");
+    let (ta, tb) = (trace(&a), trace(&b));
+    assert_eq!(ta.len(), 40);
+    assert_eq!(ta, tb);
+    assert_eq!(report(&a)["best"], report(&b)["best"]);
+    // Another seed explores differently.
+    let c = out("seed8");
+    assert_eq!(run(&[&s, "--seed", "8", "--out", c.to_str().unwrap()]).0, 0);
+    assert_ne!(trace(&c), ta);
+    // The run directory has everything the README promises.
+    for f in [
+        "manifest.json",
+        "trace.jsonl",
+        "report.json",
+        "convergence.svg",
+        "best_report.svg",
+    ] {
+        assert!(a.join(f).exists(), "{f} missing");
+    }
+    let m: Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["seed"], 7);
+    assert_eq!(m["script_hash"].as_str().unwrap().len(), 16);
+    assert!(
+        m["inputs"][0]["path"]
+            .as_str()
+            .unwrap()
+            .ends_with("anthropomorphic16.toml")
+    );
+    let r = report(&a);
+    assert_eq!(r["termination"], "budget");
+    assert_eq!(r["evaluations"], 40);
+    let pcr = r["best"]["report"]["precision"].as_f64().unwrap();
+    assert!((r["best"]["values"][0].as_f64().unwrap() + pcr).abs() < 1e-15);
+}
+
+#[test]
+fn an_interrupted_run_resumes_bit_identically() {
+    let s = fixture("quick_study.rhai");
+    let whole = out("whole");
+    assert_eq!(
+        run(&[&s, "--seed", "3", "--out", whole.to_str().unwrap()]).0,
+        0
+    );
+    let part = out("part");
+    let (code, stdout, err) = run(&[
+        &s,
+        "--seed",
+        "3",
+        "--out",
+        part.to_str().unwrap(),
+        "--interrupt-after",
+        "13",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("--resume"), "{stdout}");
+    assert_eq!(report(&part)["termination"], "interrupted");
+    let n = trace(&part).len();
+    assert!((13..40).contains(&n), "{n} evaluations before the stop");
+    // A second start in the same directory is refused; --resume continues.
+    let (code, _, err) = run(&[&s, "--out", part.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--resume"), "{err}");
+    let (code, _, err) = run(&["--resume", part.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(trace(&part), trace(&whole));
+    assert_eq!(report(&part)["best"], report(&whole)["best"]);
+    assert_eq!(report(&part)["replayed"].as_u64().unwrap() as usize, n);
+}
+
+fn write_script(tag: &str, body: &str) -> String {
+    let p = temp_dir(tag).join("study.rhai");
+    std::fs::write(&p, body).unwrap();
+    p.display().to_string()
+}
+
+const SPACE: &str = "let s = design_space();\ns.float(\"x\", 0.0, 1.0);\n";
+
+#[test]
+fn script_errors_exit_2_with_the_position() {
+    let cases = [
+        (
+            "syntax",
+            format!("{SPACE}let y = (1 + ;\n"),
+            ":3:",
+            "let y = (1 + ;",
+        ),
+        (
+            "unknown_fn",
+            format!(
+                "{SPACE}fn objective(d, c) {{ frobnicate(d.x) }}\nstudy(#{{ space: s, objective: \"objective\", optimiser: simulated_annealing(), budget: 3 }});\n"
+            ),
+            ":3:",
+            "frobnicate",
+        ),
+        (
+            "wrong_type",
+            format!("{SPACE}s.integer(\"n\", 1.5, 4, 1);\n"),
+            ":3:",
+            "integer",
+        ),
+        (
+            "endless",
+            format!(
+                "{SPACE}fn objective(d, c) {{ let i = 0; loop {{ i += 1; }} }}\nstudy(#{{ space: s, objective: \"objective\", optimiser: simulated_annealing(), budget: 3 }});\n"
+            ),
+            ":3:",
+            "operations",
+        ),
+    ];
+    for (tag, body, at, what) in cases {
+        let path = write_script(tag, &body);
+        let dir = out(&format!("err-{tag}"));
+        let (code, _, err) = run(&[&path, "--out", dir.to_str().unwrap()]);
+        assert_eq!(code, 2, "{tag}: {err}");
+        assert!(err.contains(&format!("study.rhai{at}")), "{tag}: {err}");
+        assert!(
+            err.to_lowercase().contains(&what.to_lowercase()),
+            "{tag}: {err}"
+        );
+        assert!(err.contains('^'), "{tag}: no caret: {err}");
+        assert!(
+            !dir.join("trace.jsonl").exists(),
+            "{tag}: a failed run left a trace"
+        );
+    }
+}
+
+#[test]
+fn scripts_cannot_read_outside_their_directory_and_the_project() {
+    let path = write_script("confined", "let h = load_hand(\"/etc/passwd\");\n");
+    let (code, _, err) = run(&[&path]);
+    assert_eq!(code, 2);
+    assert!(err.contains("may only read files below"), "{err}");
+}
+
+#[test]
+fn an_impossible_grid_is_refused_with_its_size() {
+    let body = "let s = design_space();\nfor i in 0..15 { s.integer(\"r\" + i, 5, 9, 1); }\nfn objective(d, c) { 0.0 }\nstudy(#{ space: s, objective: \"objective\", optimiser: grid(), budget: 10 });\n";
+    let path = write_script("grid", body);
+    let (code, _, err) = run(&[&path, "--out", out("grid").to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("3.052e10") && err.contains("max_points"),
+        "{err}"
+    );
+}
+
+#[test]
+fn article_step1_runs_with_a_small_budget() {
+    let dir = out("step1");
+    let (code, stdout, err) = run(&[
+        &script("article_step1.rhai"),
+        "--seed",
+        "1",
+        "--budget",
+        "6",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("best cv_pgr"), "{stdout}");
+    let r = report(&dir);
+    assert_eq!(r["evaluations"], 6);
+    let best = &r["best"];
+    for g in ["power", "cylindrical", "precision", "pinch"] {
+        assert!(best["report"][g].as_f64().unwrap() > 0.0, "{g}: {best}");
+    }
+    for (k, v) in best["design"].as_object().unwrap() {
+        let v = v.as_f64().unwrap();
+        if k.starts_with("r_") {
+            assert!(v.fract() == 0.0 && (5.0..=9.0).contains(&v), "{k} = {v}");
+        } else {
+            assert!((0.05..=0.10).contains(&v), "{k} = {v}");
+        }
+    }
+}
