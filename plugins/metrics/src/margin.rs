@@ -317,7 +317,8 @@ impl QualityMetric for PgrMargin {
         let bounds = match cached {
             Some(b) => b,
             None => {
-                let rows: Vec<Option<Result<(f64, usize, f64), String>>> = combos
+                type Row = Option<Result<(f64, usize, f64), String>>;
+                let rows: Vec<Row> = combos
                     .par_iter()
                     .enumerate()
                     .map(|(i, c)| {
