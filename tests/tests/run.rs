@@ -242,3 +242,78 @@ fn article_step1_runs_with_a_small_budget() {
         }
     }
 }
+
+#[test]
+fn sensitivity_sweeps_every_variable_and_shows_the_transmission_matters() {
+    let dir = out("sensitivity");
+    let (code, _, err) = run(&[&script("sensitivity.rhai"), "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(report(&dir)["termination"], "finished");
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sensitivity.json")).unwrap())
+            .unwrap();
+    let vars = s["variables"].as_object().unwrap();
+    assert_eq!(vars.len(), 16);
+    // The spring stiffness moves the power grasp's PGR by more than 10 %.
+    let k = vars["k_spring_nm_per_rad"].as_array().unwrap();
+    let power: Vec<f64> = k
+        .iter()
+        .map(|p| p["report"]["power"].as_f64().unwrap())
+        .collect();
+    let (lo, hi) = power
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(*x), b.max(*x)));
+    assert!(hi > 1.1 * lo, "power PGR over the spring range: {power:?}");
+    // So does the thumb's MCP pulley.
+    let r = vars["r_tmcp_mm"].as_array().unwrap();
+    assert_eq!(r.len(), 5);
+    let p5 = r[0]["report"]["power"].as_f64().unwrap();
+    let p9 = r[4]["report"]["power"].as_f64().unwrap();
+    assert!((p9 - p5).abs() > 0.05 * p5, "{p5} vs {p9}");
+    assert!(dir.join("sensitivity.svg").exists());
+}
+
+#[test]
+fn weighted_and_pareto_scripts_run() {
+    let dir = out("weighted");
+    let (code, _, err) = run(&[
+        &script("weighted.rhai"),
+        "--budget",
+        "12",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r = report(&dir);
+    let score = r["best"]["report"]["score"].as_f64().unwrap();
+    assert!((r["best"]["values"][0].as_f64().unwrap() + score).abs() < 1e-12);
+    let dir = out("pareto");
+    let (code, _, err) = run(&[
+        &script("pareto.rhai"),
+        "--budget",
+        "48",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let front = report(&dir)["pareto_front"].as_array().unwrap().clone();
+    assert!(!front.is_empty());
+    let vals: Vec<(f64, f64)> = front
+        .iter()
+        .map(|p| {
+            (
+                p["values"][0].as_f64().unwrap(),
+                p["values"][1].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    for a in &vals {
+        for b in &vals {
+            assert!(
+                !(b.0 <= a.0 && b.1 <= a.1 && (b.0 < a.0 || b.1 < a.1)),
+                "{b:?} dominates {a:?}"
+            );
+        }
+    }
+    assert!(dir.join("pareto.svg").exists());
+}

@@ -177,3 +177,131 @@ pub fn bars(title: &str, items: &[(String, f64)]) -> String {
     svg.push_str("</svg>\n");
     svg
 }
+
+/// All evaluated points (grey) and the Pareto front (red) of two objectives.
+pub fn pareto(names: (&str, &str), all: &[(f64, f64)], front: &[(f64, f64)]) -> String {
+    let mut svg = format!(
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{}" font-family="sans-serif"><rect width="100%" height="100%" fill="white"/>"##,
+        H + 40.0
+    );
+    let rx = range(all.iter().map(|p| p.0));
+    let ry = range(all.iter().map(|p| p.1));
+    axes(
+        &mut svg,
+        T,
+        &format!("Pareto front: {} vs {}", names.0, names.1),
+        names.0,
+        ry,
+        all.len(),
+    );
+    let x_of = |v: f64| L + (W - L - R) * (v - rx.0) / (rx.1 - rx.0);
+    let y_of = |v: f64| T + (H - T - B) * (1.0 - (v - ry.0) / (ry.1 - ry.0));
+    let _ = write!(
+        svg,
+        r##"<text x="{L}" y="{}" font-size="11">{}: {:.4} … {:.4} (left to right); {} on the vertical axis</text>"##,
+        H + 20.0,
+        esc(names.0),
+        rx.0,
+        rx.1,
+        esc(names.1)
+    );
+    for p in all {
+        let _ = write!(
+            svg,
+            r##"<circle cx="{:.1}" cy="{:.1}" r="2" fill="#bbb"/>"##,
+            x_of(p.0),
+            y_of(p.1)
+        );
+    }
+    let mut f = front.to_vec();
+    f.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let pts: String = f
+        .iter()
+        .map(|p| format!("{:.1},{:.1} ", x_of(p.0), y_of(p.1)))
+        .collect();
+    let _ = write!(
+        svg,
+        r##"<polyline points="{pts}" fill="none" stroke="#c0392b" stroke-width="1.5"/>"##
+    );
+    for p in &f {
+        let _ = write!(
+            svg,
+            r##"<circle cx="{:.1}" cy="{:.1}" r="3" fill="#c0392b"/>"##,
+            x_of(p.0),
+            y_of(p.1)
+        );
+    }
+    svg.push_str("</svg>\n");
+    svg
+}
+
+/// One panel per design variable: every series of the report against that
+/// variable, the others held at the base design.
+pub fn sensitivity(panels: &[(String, Vec<(String, Vec<(f64, f64)>)>)]) -> String {
+    let ph = 170.0;
+    let pw = 360.0;
+    let cols = 2usize;
+    let rows = panels.len().div_ceil(cols);
+    let mut svg = format!(
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{}" font-family="sans-serif"><rect width="100%" height="100%" fill="white"/>"##,
+        cols as f64 * (pw + 30.0) + 20.0,
+        rows as f64 * (ph + 40.0) + 40.0
+    );
+    let palette = [
+        "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+    ];
+    // Legend from the first panel.
+    if let Some((_, series)) = panels.first() {
+        for (k, (name, _)) in series.iter().enumerate() {
+            let _ = write!(
+                svg,
+                r##"<rect x="{}" y="10" width="10" height="10" fill="{}"/><text x="{}" y="19" font-size="11">{}</text>"##,
+                20.0 + 110.0 * k as f64,
+                palette[k % palette.len()],
+                34.0 + 110.0 * k as f64,
+                esc(name)
+            );
+        }
+    }
+    for (p, (var, series)) in panels.iter().enumerate() {
+        let ox = 20.0 + (p % cols) as f64 * (pw + 30.0) + 40.0;
+        let oy = 40.0 + (p / cols) as f64 * (ph + 40.0);
+        let rx = range(series.iter().flat_map(|s| s.1.iter().map(|q| q.0)));
+        let ry = range(series.iter().flat_map(|s| s.1.iter().map(|q| q.1)));
+        let (w, h) = (pw - 50.0, ph - 30.0);
+        let _ = write!(
+            svg,
+            r##"<rect x="{ox}" y="{oy}" width="{w}" height="{h}" fill="none" stroke="#444"/><text x="{}" y="{}" font-size="11" text-anchor="middle">{} ({:.4} … {:.4})</text><text x="{}" y="{}" font-size="10" text-anchor="end">{:.3}</text><text x="{}" y="{}" font-size="10" text-anchor="end">{:.3}</text>"##,
+            ox + w / 2.0,
+            oy + h + 14.0,
+            esc(var),
+            rx.0,
+            rx.1,
+            ox - 3.0,
+            oy + 8.0,
+            ry.1,
+            ox - 3.0,
+            oy + h,
+            ry.0
+        );
+        for (k, (_, pts)) in series.iter().enumerate() {
+            let s: String = pts
+                .iter()
+                .map(|q| {
+                    format!(
+                        "{:.1},{:.1} ",
+                        ox + w * (q.0 - rx.0) / (rx.1 - rx.0),
+                        oy + h * (1.0 - (q.1 - ry.0) / (ry.1 - ry.0))
+                    )
+                })
+                .collect();
+            let _ = write!(
+                svg,
+                r##"<polyline points="{s}" fill="none" stroke="{}" stroke-width="1.5"/>"##,
+                palette[k % palette.len()]
+            );
+        }
+    }
+    svg.push_str("</svg>\n");
+    svg
+}

@@ -330,6 +330,7 @@ pub fn run(
         every: (study.budget / 20).max(1),
     };
     let mut values: Vec<Option<f64>> = Vec::new();
+    let mut all: Vec<(Vec<f64>, Option<Vec<f64>>)> = Vec::new();
     let mut best_x: Vec<Vec<f64>> = Vec::new();
     let mut best: Option<(f64, Vec<f64>)> = None;
     let mut write_err: Option<Error> = None;
@@ -348,6 +349,7 @@ pub fn run(
         &mut |e: &Evaluation| {
             let v = e.result.as_ref().ok().map(|v| v[0]);
             values.push(v);
+            all.push((e.x.clone(), e.result.as_ref().ok().cloned()));
             if let Some(v) = v {
                 if best.as_ref().is_none_or(|b| v < b.0) {
                     best = Some((v, e.x.clone()));
@@ -403,7 +405,13 @@ pub fn run(
         }
         None => (Value::Null, Value::Null, None),
     };
+    let front: Vec<Value> = summary
+        .front
+        .iter()
+        .map(|(x, v)| json!({"design": study.space.design(x).0, "values": v}))
+        .collect();
     let report = json!({
+        "pareto_front": front,
         "script": script_path.display().to_string(),
         "seed": seed,
         "termination": termination,
@@ -456,6 +464,78 @@ pub fn run(
                 plot::bars("best design: the objective's report", &items).as_bytes(),
             )?;
         }
+    }
+    if !summary.front.is_empty() && study.objectives.len() >= 2 {
+        let pts: Vec<(f64, f64)> = all
+            .iter()
+            .filter_map(|(_, v)| v.as_ref().filter(|v| v.len() >= 2).map(|v| (v[0], v[1])))
+            .collect();
+        let fr: Vec<(f64, f64)> = summary.front.iter().map(|(_, v)| (v[0], v[1])).collect();
+        write_atomic(
+            &dir.join("pareto.svg"),
+            plot::pareto((&study.objectives[0], &study.objectives[1]), &pts, &fr).as_bytes(),
+        )?;
+    }
+    if study.optimiser.name == "sweep" {
+        let cfg: handopt_optim::sweep::SweepConfig = serde_json::from_value(config.clone())
+            .map_err(|e| Error::input("optimiser", "sweep", e.to_string()))?;
+        let base = handopt_optim::sweep::base_point(&cfg, &study.space)?;
+        let reps = reports.lock().unwrap();
+        let mut panels = Vec::new();
+        let mut table = serde_json::Map::new();
+        for (i, name) in names.iter().enumerate() {
+            let mut pts: Vec<(f64, Value)> = all
+                .iter()
+                .filter(|(x, _)| {
+                    x.iter()
+                        .zip(&base)
+                        .enumerate()
+                        .all(|(k, (a, b))| k == i || a == b)
+                })
+                .filter_map(|(x, _)| {
+                    reps.get(&design_key(&study.space.design(x)))
+                        .map(|r| (x[i], r.clone()))
+                })
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let keys: Vec<String> = pts
+                .first()
+                .and_then(|p| p.1.as_object())
+                .map(|m| m.keys().cloned().collect())
+                .unwrap_or_default();
+            let series: Vec<(String, Vec<(f64, f64)>)> = keys
+                .iter()
+                .map(|k| {
+                    (
+                        k.clone(),
+                        pts.iter()
+                            .filter_map(|(x, r)| r[k].as_f64().map(|y| (*x, y)))
+                            .collect(),
+                    )
+                })
+                .collect();
+            table.insert(
+                name.clone(),
+                json!(
+                    pts.iter()
+                        .map(|(x, r)| json!({"value": x, "report": r}))
+                        .collect::<Vec<_>>()
+                ),
+            );
+            panels.push((name.clone(), series));
+        }
+        write_atomic(
+            &dir.join("sensitivity.svg"),
+            plot::sensitivity(&panels).as_bytes(),
+        )?;
+        write_atomic(
+            &dir.join("sensitivity.json"),
+            serde_json::to_string_pretty(
+                &json!({"base": study.space.design(&base).0, "variables": table}),
+            )
+            .unwrap()
+            .as_bytes(),
+        )?;
     }
     let _ = writeln!(
         out,

@@ -85,4 +85,9 @@ pub trait Optimiser: Send {
     fn tell(&mut self, results: &[Result<Vec<f64>, String>]);
     /// Best point so far and its objective values.
     fn best(&self) -> Option<(Vec<f64>, Vec<f64>)>;
+    /// For multi-objective optimisers: the non-dominated points found
+    /// (point, objective values). Empty for single-objective ones.
+    fn front(&self) -> Vec<(Vec<f64>, Vec<f64>)> {
+        Vec::new()
+    }
 }

@@ -8,14 +8,18 @@
 //! | `rng.rs` | the deterministic generator every optimiser uses |
 //! | `sa.rs` | simulated annealing (Metropolis, reannealing, lattice moves) |
 //! | `grid.rs` | exhaustive grid search with a size check |
+//! | `nsga2.rs` | NSGA-II, a Pareto front of several objectives |
+//! | `sweep.rs` | one-at-a-time sweeps around a design (sensitivity) |
 //! | `runner.rs` | parallel batches, cache, budget, resume by replay |
 
 #![forbid(unsafe_code)]
 
 pub mod grid;
+pub mod nsga2;
 pub mod rng;
 pub mod runner;
 pub mod sa;
+pub mod sweep;
 
 use handopt_core::{DesignSpace, Error, Optimiser, Registry};
 use serde_json::Value;
@@ -32,6 +36,14 @@ fn make_sa(v: &Value, _: &DesignSpace) -> Result<Box<dyn Optimiser>, Error> {
     )?)?))
 }
 
+fn make_nsga2(v: &Value, _: &DesignSpace) -> Result<Box<dyn Optimiser>, Error> {
+    Ok(Box::new(nsga2::Nsga2::new(config("nsga2", v)?)?))
+}
+
+fn make_sweep(v: &Value, space: &DesignSpace) -> Result<Box<dyn Optimiser>, Error> {
+    Ok(Box::new(sweep::Sweep::new(config("sweep", v)?, space)?))
+}
+
 fn make_grid(v: &Value, space: &DesignSpace) -> Result<Box<dyn Optimiser>, Error> {
     Ok(Box::new(grid::Grid::new(config("grid", v)?, space)?))
 }
@@ -40,4 +52,6 @@ fn make_grid(v: &Value, space: &DesignSpace) -> Result<Box<dyn Optimiser>, Error
 pub fn register(r: &mut Registry) {
     r.add_optimiser("simulated_annealing", make_sa);
     r.add_optimiser("grid", make_grid);
+    r.add_optimiser("nsga2", make_nsga2);
+    r.add_optimiser("sweep", make_sweep);
 }

@@ -107,6 +107,8 @@ pub struct Summary {
     pub failures: usize,
     /// The optimiser's best point and values.
     pub best: Option<(Vec<f64>, Vec<f64>)>,
+    /// Its non-dominated front (multi-objective optimisers).
+    pub front: Vec<(Vec<f64>, Vec<f64>)>,
     /// Wall time (s).
     pub seconds: f64,
 }
@@ -138,6 +140,7 @@ pub fn run(
         cache_hits: 0,
         failures: 0,
         best: None,
+        front: Vec::new(),
         seconds: 0.0,
     };
     let mut best: Option<f64> = None;
@@ -258,6 +261,7 @@ pub fn run(
         }
     }
     s.best = opt.best();
+    s.front = opt.front();
     s.seconds = t_start.elapsed().as_secs_f64();
     Ok(s)
 }

@@ -18,8 +18,8 @@
 //! - design spaces: `design_space()`, `s.integer(name, lo, hi, step)`,
 //!   `s.float(name, lo, hi)`, `s.float(name, lo, hi, step)`,
 //!   `s.choice(name, values)`;
-//! - optimisers: `simulated_annealing(#{…})`, `grid(#{…})`, `nsga2(#{…})`
-//!   and any registered name with `optimiser(name, #{…})`.
+//! - optimisers: `simulated_annealing(#{…})`, `grid(#{…})`, `nsga2(#{…})`,
+//!   `sweep(#{…})` and any registered name with `optimiser(name, #{…})`.
 //!
 //! Files: `load_hand` reads only below the script's directory or the
 //! project root (the nearest ancestor with `.git` or a workspace `Cargo.toml`).
@@ -580,14 +580,7 @@ fn register(
     e.register_get("size", |s: &mut SpaceRef| s.0.variables.len() as i64);
     // Optimisers.
     e.register_type_with_name::<OptimiserSpec>("Optimiser");
-    for name in [
-        "simulated_annealing",
-        "grid",
-        "nsga2",
-        "argmin_sa",
-        "nelder_mead",
-        "particle_swarm",
-    ] {
+    for name in ["simulated_annealing", "grid", "nsga2", "sweep"] {
         e.register_fn(name, move |cfg: Map| OptimiserSpec {
             name: name.into(),
             config: to_json(&Dynamic::from_map(cfg)),
