@@ -235,9 +235,12 @@ pub fn pareto(names: (&str, &str), all: &[(f64, f64)], front: &[(f64, f64)]) -> 
     svg
 }
 
+/// Named series of (x, y) points.
+pub type Series = Vec<(String, Vec<(f64, f64)>)>;
+
 /// One panel per design variable: every series of the report against that
 /// variable, the others held at the base design.
-pub fn sensitivity(panels: &[(String, Vec<(String, Vec<(f64, f64)>)>)]) -> String {
+pub fn sensitivity(panels: &[(String, Series)]) -> String {
     let ph = 170.0;
     let pw = 360.0;
     let cols = 2usize;
