@@ -503,15 +503,24 @@ pub fn run(
                 .and_then(|p| p.1.as_object())
                 .map(|m| m.keys().cloned().collect())
                 .unwrap_or_default();
+            // Plotted as the change from the base design, in percent, so
+            // grasps of very different PGR share one axis.
+            let at_base = pts.iter().find(|(x, _)| *x == base[i]).map(|p| p.1.clone());
             let series: Vec<(String, Vec<(f64, f64)>)> = keys
                 .iter()
                 .map(|k| {
-                    (
-                        k.clone(),
-                        pts.iter()
-                            .filter_map(|(x, r)| r[k].as_f64().map(|y| (*x, y)))
-                            .collect(),
-                    )
+                    let b = at_base
+                        .as_ref()
+                        .and_then(|r| r[k].as_f64())
+                        .filter(|b| *b != 0.0);
+                    let line = pts
+                        .iter()
+                        .filter_map(|(x, r)| {
+                            let y = r[k].as_f64()?;
+                            Some((*x, b.map_or(0.0, |b| 100.0 * (y / b - 1.0))))
+                        })
+                        .collect();
+                    (k.clone(), line)
                 })
                 .collect();
             table.insert(
