@@ -10,7 +10,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use handopt_cli::builtin_registry;
-use handopt_core::{Design, DesignSpace, HandModel, Optimiser};
+use handopt_core::{Design, DesignSpace, Optimiser};
 use handopt_optim::runner::{RunOptions, run};
 use handopt_script::study::Script;
 use std::path::Path;
