@@ -317,3 +317,29 @@ fn weighted_and_pareto_scripts_run() {
     }
     assert!(dir.join("pareto.svg").exists());
 }
+
+#[test]
+fn argmin_solvers_run_through_the_adapter_deterministically() {
+    let s = fixture("quick_swarm.rhai");
+    let (a, b) = (out("swarm1"), out("swarm2"));
+    let (c1, _, e1) = run(&[&s, "--threads", "1", "--out", a.to_str().unwrap()]);
+    let (c2, _, e2) = run(&[&s, "--threads", "2", "--out", b.to_str().unwrap()]);
+    assert_eq!((c1, c2), (0, 0), "{e1}\n{e2}");
+    assert_eq!(trace(&a), trace(&b));
+    assert_eq!(trace(&a).len(), 40);
+    let r = report(&a);
+    assert!(r["best"]["report"]["precision"].as_f64().unwrap() > 0.0);
+    // Every proposal is a design of the space (integers on their lattice).
+    for line in std::fs::read_to_string(a.join("trace.jsonl"))
+        .unwrap()
+        .lines()
+    {
+        let v: Value = serde_json::from_str(line).unwrap();
+        for (k, x) in v["design"].as_object().unwrap() {
+            let x = x.as_f64().unwrap();
+            if k.ends_with("_mm") {
+                assert!(x.fract() == 0.0 && (5.0..=9.0).contains(&x), "{k} = {x}");
+            }
+        }
+    }
+}

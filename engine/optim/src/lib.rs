@@ -5,6 +5,7 @@
 //!
 //! | file | what |
 //! |---|---|
+//! | `argmin_adapter.rs` | argmin's simulated annealing, Nelder–Mead and particle swarm through one adapter |
 //! | `rng.rs` | the deterministic generator every optimiser uses |
 //! | `sa.rs` | simulated annealing (Metropolis, reannealing, lattice moves) |
 //! | `grid.rs` | exhaustive grid search with a size check |
@@ -14,6 +15,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod argmin_adapter;
 pub mod grid;
 pub mod nsga2;
 pub mod rng;
@@ -44,6 +46,17 @@ fn make_sweep(v: &Value, space: &DesignSpace) -> Result<Box<dyn Optimiser>, Erro
     Ok(Box::new(sweep::Sweep::new(config("sweep", v)?, space)?))
 }
 
+fn make_argmin(
+    method: argmin_adapter::Method,
+    name: &str,
+    v: &Value,
+) -> Result<Box<dyn Optimiser>, Error> {
+    Ok(Box::new(argmin_adapter::ArgminAdapter::new(
+        method,
+        config(name, v)?,
+    )?))
+}
+
 fn make_grid(v: &Value, space: &DesignSpace) -> Result<Box<dyn Optimiser>, Error> {
     Ok(Box::new(grid::Grid::new(config("grid", v)?, space)?))
 }
@@ -54,4 +67,13 @@ pub fn register(r: &mut Registry) {
     r.add_optimiser("grid", make_grid);
     r.add_optimiser("nsga2", make_nsga2);
     r.add_optimiser("sweep", make_sweep);
+    r.add_optimiser("argmin_sa", |v, _| {
+        make_argmin(argmin_adapter::Method::SimulatedAnnealing, "argmin_sa", v)
+    });
+    r.add_optimiser("nelder_mead", |v, _| {
+        make_argmin(argmin_adapter::Method::NelderMead, "nelder_mead", v)
+    });
+    r.add_optimiser("particle_swarm", |v, _| {
+        make_argmin(argmin_adapter::Method::ParticleSwarm, "particle_swarm", v)
+    });
 }

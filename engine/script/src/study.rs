@@ -580,7 +580,15 @@ fn register(
     e.register_get("size", |s: &mut SpaceRef| s.0.variables.len() as i64);
     // Optimisers.
     e.register_type_with_name::<OptimiserSpec>("Optimiser");
-    for name in ["simulated_annealing", "grid", "nsga2", "sweep"] {
+    for name in [
+        "simulated_annealing",
+        "grid",
+        "nsga2",
+        "sweep",
+        "argmin_sa",
+        "nelder_mead",
+        "particle_swarm",
+    ] {
         e.register_fn(name, move |cfg: Map| OptimiserSpec {
             name: name.into(),
             config: to_json(&Dynamic::from_map(cfg)),
