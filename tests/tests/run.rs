@@ -343,3 +343,33 @@ fn argmin_solvers_run_through_the_adapter_deterministically() {
         }
     }
 }
+
+#[test]
+fn the_editor_definitions_declare_every_script_function() {
+    let defs = std::fs::read_to_string(repo().join("scripts/handopt.d.rhai")).unwrap();
+    let (code, listed, _) = cli(&["script-functions"]);
+    assert_eq!(code, 0);
+    let mut n = 0;
+    for sig in listed.lines() {
+        let name = sig.split('(').next().unwrap();
+        let decl = match name.strip_prefix("get$") {
+            Some(p) => format!("fn get {p}("),
+            None => format!("fn {name}("),
+        };
+        let arity = sig.matches("_:").count();
+        let params = |l: &str| {
+            let inner = &l[l.find('(').unwrap() + 1..l.find(')').unwrap()];
+            if inner.trim().is_empty() {
+                0
+            } else {
+                inner.split(',').count()
+            }
+        };
+        let declared = defs
+            .lines()
+            .any(|l| l.starts_with(&decl) && params(l) == arity);
+        assert!(declared, "{sig} is not declared in scripts/handopt.d.rhai");
+        n += 1;
+    }
+    assert!(n >= 30, "only {n} functions listed");
+}

@@ -57,6 +57,8 @@ enum Command {
     Metrics,
     /// Run a study script (.rhai): optimise, trace, report, plot.
     Run(run::RunArgs),
+    /// List the functions study scripts can call (signatures).
+    ScriptFunctions,
 }
 
 #[derive(Subcommand, Debug)]
@@ -110,6 +112,14 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         } => hand::show(&file, &grasp, &pic, out),
         Command::Metrics => list_metrics(&registry, out),
         Command::Run(a) => run::run(&registry, &a, out, err),
+        Command::ScriptFunctions => {
+            let mut sigs = handopt_script::study::signatures(std::sync::Arc::new(registry.clone()));
+            sigs.sort();
+            writeln!(out, "{}", sigs.join("\n")).map_err(|e| Error::Io {
+                path: "stdout".into(),
+                source: e,
+            })
+        }
     };
     match result {
         Ok(()) => 0,

@@ -9,7 +9,8 @@
 //! returns a number, an array of numbers (several objectives), or a map
 //! `#{ value: …, report: #{…} }` whose report is kept with the evaluation.
 //!
-//! Modules (all global functions; see `scripts/handopt.d.rhai`):
+//! Modules (all global functions; declared for editors in
+//! `scripts/handopt.d.rhai`, listed by `handopt script-functions`):
 //! - hands: `load_hand(path)`, `h.name`, `h.grasps()`;
 //! - metrics: `metric(h, grasp, id, design)` and
 //!   `metric(h, grasp, id, design, params)`, through the one registry;
@@ -344,6 +345,21 @@ impl Script {
         }
         Ok(Scored { values, report })
     }
+}
+
+/// The signatures of every function handopt adds to study scripts (for
+/// checking `scripts/handopt.d.rhai`).
+pub fn signatures(registry: Arc<Registry>) -> Vec<String> {
+    let mut e = engine();
+    register(
+        &mut e,
+        registry,
+        PathBuf::from("."),
+        vec![PathBuf::from(".")],
+        Arc::new(Mutex::new(None)),
+        Arc::new(Mutex::new(Vec::new())),
+    );
+    e.gen_fn_signatures(false)
 }
 
 fn innermost(e: &EvalAltResult) -> Position {

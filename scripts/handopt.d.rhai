@@ -1,0 +1,73 @@
+module static;
+
+// handopt's study-script functions, for editors that read Rhai definition
+// files. `handopt script-functions` lists the registered signatures; a test
+// checks that every one of them is declared here.
+
+// ---- hands ------------------------------------------------------------
+/// Load a hand, linearised-grasp or contact-set file (path relative to the
+/// script; only below the script's directory or the project root).
+fn load_hand(path: String) -> Hand;
+/// The hand's name.
+fn get name(hand: Hand) -> String;
+/// The path the script gave.
+fn get path(hand: Hand) -> String;
+/// The hand's grasp names, in file order.
+fn grasps(hand: Hand) -> Array;
+
+// ---- metrics (every registered metric, built-in or plugin) ------------
+/// A metric's value for one grasp of `hand` with hand-file parameters `design`.
+fn metric(hand: Hand, grasp: String, id: String, design: Map) -> f64;
+/// As above, with metric parameters (`--set` keys) in `params`.
+fn metric(hand: Hand, grasp: String, id: String, design: Map, params: Map) -> f64;
+
+// ---- statistics -------------------------------------------------------
+fn mean(xs: Array) -> f64;
+/// Population standard deviation.
+fn std(xs: Array) -> f64;
+/// Coefficient of variation, std / mean.
+fn cv(xs: Array) -> f64;
+fn min_of(xs: Array) -> f64;
+fn max_of(xs: Array) -> f64;
+fn sum_of(xs: Array) -> f64;
+fn weighted_sum(xs: Array, weights: Array) -> f64;
+/// (x − lo) / (hi − lo).
+fn normalise(x: f64, lo: f64, hi: f64) -> f64;
+
+// ---- design spaces ----------------------------------------------------
+fn design_space() -> DesignSpace;
+/// lo, lo + step, …, ≤ hi.
+fn integer(space: DesignSpace, name: String, lo: i64, hi: i64, step: i64);
+/// A real in [lo, hi].
+fn float(space: DesignSpace, name: String, lo: f64, hi: f64);
+/// A real in [lo, hi] on a lattice of `step`.
+fn float(space: DesignSpace, name: String, lo: f64, hi: f64, step: f64);
+/// One of `values`.
+fn choice(space: DesignSpace, name: String, values: Array);
+/// Number of variables.
+fn get size(space: DesignSpace) -> i64;
+
+// ---- optimisers (README "Writing a study" lists their options) ---------
+fn simulated_annealing() -> Optimiser;
+fn simulated_annealing(options: Map) -> Optimiser;
+fn grid() -> Optimiser;
+fn grid(options: Map) -> Optimiser;
+fn nsga2() -> Optimiser;
+fn nsga2(options: Map) -> Optimiser;
+fn sweep() -> Optimiser;
+fn sweep(options: Map) -> Optimiser;
+fn argmin_sa() -> Optimiser;
+fn argmin_sa(options: Map) -> Optimiser;
+fn nelder_mead() -> Optimiser;
+fn nelder_mead(options: Map) -> Optimiser;
+fn particle_swarm() -> Optimiser;
+fn particle_swarm(options: Map) -> Optimiser;
+/// Any registered optimiser by name.
+fn optimiser(name: String, options: Map) -> Optimiser;
+
+// ---- the study --------------------------------------------------------
+/// Declare the study: #{ space, objective: "fn name", optimiser, budget,
+/// objectives: [names], context }. The objective is called as
+/// `objective(design, context)` and returns a number, an array of numbers
+/// or #{ value, report }.
+fn study(options: Map);
