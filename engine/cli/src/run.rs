@@ -21,8 +21,9 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-/// Set by Ctrl-C.
-static STOP: AtomicBool = AtomicBool::new(false);
+/// Set by Ctrl-C (process-wide); each run polls it into its own stop flag,
+/// so runs in one process (the tests) cannot stop each other.
+static CTRL_C: AtomicBool = AtomicBool::new(false);
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
@@ -153,8 +154,9 @@ pub fn run(
     out: &mut dyn Write,
     err: &mut dyn Write,
 ) -> Result<(), Error> {
-    STOP.store(false, Ordering::SeqCst);
-    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::SeqCst));
+    CTRL_C.store(false, Ordering::SeqCst);
+    let _ = ctrlc::set_handler(|| CTRL_C.store(true, Ordering::SeqCst));
+    let stop = AtomicBool::new(false);
     // What to run: a script, or the manifest of a run to resume.
     let (script_path, seed, dir, manifest_old) = match &a.resume {
         Some(dir) => {
@@ -305,8 +307,11 @@ pub fn run(
         let r = script.score(&study, d);
         if let Some(n) = interrupt_after {
             if computed.fetch_add(1, Ordering::SeqCst) + 1 >= n {
-                STOP.store(true, Ordering::SeqCst);
+                stop.store(true, Ordering::SeqCst);
             }
+        }
+        if CTRL_C.load(Ordering::SeqCst) {
+            stop.store(true, Ordering::SeqCst);
         }
         match r {
             Ok(s) => {
@@ -317,7 +322,7 @@ pub fn run(
             }
             Err(e) if e.fatal => {
                 *fatal.lock().unwrap() = Some(e.message.clone());
-                STOP.store(true, Ordering::SeqCst);
+                stop.store(true, Ordering::SeqCst);
                 Err(e.message)
             }
             Err(e) => Err(e.message),
@@ -345,7 +350,7 @@ pub fn run(
         &objective,
         &opts,
         &replay,
-        &STOP,
+        &stop,
         &mut |e: &Evaluation| {
             let v = e.result.as_ref().ok().map(|v| v[0]);
             values.push(v);
