@@ -47,6 +47,9 @@ pub struct EvalArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Load metric plugins from these libraries (repeatable).
+    #[arg(long = "plugin", value_name = "LIB")]
+    pub plugins: Vec<PathBuf>,
 }
 
 pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(), Error> {

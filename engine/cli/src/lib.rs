@@ -17,6 +17,7 @@ mod eval;
 mod hand;
 mod picture;
 mod plot;
+mod plugins;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -59,6 +60,27 @@ enum Command {
     Run(run::RunArgs),
     /// List the functions study scripts can call (signatures).
     ScriptFunctions,
+    /// Metric plugins: list what is registered, check a library.
+    Plugins {
+        #[command(subcommand)]
+        command: PluginCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum PluginCommand {
+    /// Every metric with its provenance (built-in, or library and SDK version).
+    List {
+        /// Load these plugin libraries first (repeatable).
+        #[arg(long = "plugin", value_name = "LIB")]
+        plugins: Vec<PathBuf>,
+    },
+    /// Load a library, show host and plugin versions and its metrics, and run
+    /// the conformance checks (exit 1 if one fails, 2 if it does not load).
+    Check {
+        /// The plugin library (.so, .dylib, .dll).
+        lib: PathBuf,
+    },
 }
 
 #[derive(Subcommand, Debug)]
@@ -96,9 +118,17 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
             return code;
         }
     };
-    let registry = builtin_registry();
+    let mut registry = builtin_registry();
     let result = match cli.command {
-        Command::Eval(a) => eval::run(&registry, &a, out),
+        Command::Eval(a) => {
+            load_plugins(&mut registry, &a.plugins, err).and_then(|_| eval::run(&registry, &a, out))
+        }
+        Command::Plugins {
+            command: PluginCommand::List { plugins },
+        } => load_plugins(&mut registry, &plugins, err).and_then(|_| list_metrics(&registry, out)),
+        Command::Plugins {
+            command: PluginCommand::Check { lib },
+        } => plugins::check(&lib, out),
         Command::Hand {
             command: HandCommand::Validate { file },
         } => hand::validate(&file, out),
@@ -128,6 +158,22 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
             if e.is_input() { 2 } else { 1 }
         }
     }
+}
+
+/// Load plugin libraries into the registry; a metric whose constructor
+/// failed is reported on `err` and left out.
+pub fn load_plugins(
+    registry: &mut Registry,
+    libs: &[PathBuf],
+    err: &mut dyn Write,
+) -> Result<(), Error> {
+    for lib in libs {
+        let p = handopt_plugin::host::register(registry, lib)?;
+        for m in p.metrics.iter().filter_map(|m| m.as_ref().err()) {
+            let _ = writeln!(err, "warning: {m}; the plugin's other metrics are loaded");
+        }
+    }
+    Ok(())
 }
 
 fn list_metrics(registry: &Registry, out: &mut dyn Write) -> Result<(), Error> {

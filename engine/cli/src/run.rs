@@ -44,6 +44,10 @@ pub struct RunArgs {
     /// Override the script's evaluation budget.
     #[arg(long)]
     pub budget: Option<usize>,
+    /// Load metric plugins from these libraries (repeatable; a resumed run
+    /// loads the ones its manifest lists).
+    #[arg(long = "plugin", value_name = "LIB")]
+    pub plugins: Vec<PathBuf>,
     /// Testing aid: behave as if Ctrl-C came after N evaluations.
     #[arg(long, hide = true)]
     pub interrupt_after: Option<usize>,
@@ -219,7 +223,20 @@ pub fn run(
             "already holds a run; continue it with --resume, or choose another --out",
         ));
     }
-    let registry = Arc::new(registry.clone());
+    // Plugins: those given, and on resume those the manifest lists.
+    let mut plugins: Vec<PathBuf> = a.plugins.clone();
+    if let Some(m) = &manifest_old {
+        for p in m["plugins"].as_array().into_iter().flatten() {
+            if let Some(path) = p["path"].as_str() {
+                if !plugins.iter().any(|q| q.display().to_string() == path) {
+                    plugins.push(PathBuf::from(path));
+                }
+            }
+        }
+    }
+    let mut registry = registry.clone();
+    crate::load_plugins(&mut registry, &plugins, err)?;
+    let registry = Arc::new(registry);
     let (script, mut study) =
         Script::load(&script_path, registry.clone()).map_err(Error::Script)?;
     if let Some(b) = a.budget {
@@ -258,6 +275,10 @@ pub fn run(
         "optimiser": {"name": study.optimiser.name, "config": config},
         "space": study.space,
         "objectives": study.objectives,
+        "plugins": plugins.iter().map(|p| json!({
+            "path": p.display().to_string(),
+            "hash": std::fs::read(p).map(|b| fnv1a(&b)).unwrap_or_default(),
+        })).collect::<Vec<_>>(),
         "inputs": study.inputs.iter().map(|p| json!({
             "path": p,
             "hash": std::fs::read(p).map(|b| fnv1a(&b)).unwrap_or_default(),
