@@ -259,3 +259,57 @@ fn a_panicking_plugin_metric_fails_evaluations_not_the_run() {
             .contains("misbehaving")
     );
 }
+
+#[test]
+fn a_plugin_metric_works_in_a_script_and_in_bench() {
+    let so = lib("handopt-stiffness-volume");
+    let so = so.to_str().unwrap();
+    let dir = temp_dir("plugin-script").join("run");
+    let script = repo()
+        .join("tests/fixtures/stiffness_study.rhai")
+        .display()
+        .to_string();
+    let (code, out, err) = cli(&[
+        "run",
+        &script,
+        "--plugin",
+        so,
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let r: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r["evaluations"], 3);
+    assert_eq!(r["failures"], 0);
+    // Stiffer springs, stiffer grasp: the grid's best is the upper bound.
+    assert_eq!(r["best"]["design"]["k_spring_nm_per_rad"], 0.10);
+    let (code, out, err) = cli(&[
+        "bench",
+        &repo()
+            .join("hands/paradigmatic20.toml")
+            .display()
+            .to_string(),
+        "--plugin",
+        so,
+        "--metric",
+        "stiffness_volume",
+        "--repeat",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let rows = v["results"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    for row in rows {
+        assert!(row["median_s"].as_f64().unwrap() > 0.0);
+        assert!(row["value"].as_f64().unwrap() > 0.0);
+        assert!(
+            row["provenance"]
+                .as_str()
+                .unwrap()
+                .contains("stiffness_volume")
+        );
+    }
+}

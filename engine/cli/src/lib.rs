@@ -13,6 +13,7 @@
 
 #![forbid(unsafe_code)]
 
+mod bench;
 mod eval;
 mod hand;
 mod picture;
@@ -58,6 +59,8 @@ enum Command {
     Metrics,
     /// Run a study script (.rhai): optimise, trace, report, plot.
     Run(run::RunArgs),
+    /// Time metrics on a hand's grasps (built-in and plugin metrics alike).
+    Bench(bench::BenchArgs),
     /// List the functions study scripts can call (signatures).
     ScriptFunctions,
     /// Metric plugins: list what is registered, check a library.
@@ -123,6 +126,8 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Eval(a) => {
             load_plugins(&mut registry, &a.plugins, err).and_then(|_| eval::run(&registry, &a, out))
         }
+        Command::Bench(a) => load_plugins(&mut registry, &a.plugins, err)
+            .and_then(|_| bench::run(&registry, &a, out)),
         Command::Plugins {
             command: PluginCommand::List { plugins },
         } => load_plugins(&mut registry, &plugins, err).and_then(|_| list_metrics(&registry, out)),
