@@ -462,19 +462,7 @@ pub fn run(
         .iter()
         .map(|v| v.name().to_string())
         .collect();
-    let bounds: Vec<(f64, f64)> = study
-        .space
-        .variables
-        .iter()
-        .map(|v| match v {
-            Variable::Integer { lo, hi, .. } => (*lo as f64, *hi as f64),
-            Variable::Float { lo, hi, .. } => (*lo, *hi),
-            Variable::Choice { values, .. } => (
-                values.iter().copied().fold(f64::INFINITY, f64::min),
-                values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-            ),
-        })
-        .collect();
+    let bounds: Vec<(f64, f64)> = study.space.variables.iter().map(Variable::bounds).collect();
     write_atomic(
         &dir.join("convergence.svg"),
         plot::convergence(&values, &best_x, &names, &bounds).as_bytes(),

@@ -130,6 +130,18 @@ impl Variable {
         }
     }
 
+    /// The smallest and largest admissible values.
+    pub fn bounds(&self) -> (f64, f64) {
+        match self {
+            Variable::Integer { lo, hi, .. } => (*lo as f64, *hi as f64),
+            Variable::Float { lo, hi, .. } => (*lo, *hi),
+            Variable::Choice { values, .. } => (
+                values.iter().copied().fold(f64::INFINITY, f64::min),
+                values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            ),
+        }
+    }
+
     /// Whether `x` is exactly admissible.
     pub fn contains(&self, x: f64) -> bool {
         (self.project(x) - x).abs() <= 1e-12 * x.abs().max(1.0)

@@ -142,7 +142,7 @@ impl Anneal for Bridge {
             if i != k && rng.uniform() >= 1.0 / n as f64 {
                 continue;
             }
-            let (lo, hi) = range(v);
+            let (lo, hi) = v.bounds();
             // At least one lattice step for integers.
             let min_step = match v {
                 Variable::Integer { step, .. } => *step as f64,
@@ -156,17 +156,6 @@ impl Anneal for Bridge {
             q[i] = (p[i] + d).clamp(lo, hi);
         }
         Ok(self.space.project(&q))
-    }
-}
-
-fn range(v: &Variable) -> (f64, f64) {
-    match v {
-        Variable::Integer { lo, hi, .. } => (*lo as f64, *hi as f64),
-        Variable::Float { lo, hi, .. } => (*lo, *hi),
-        Variable::Choice { values, .. } => (
-            values.iter().copied().fold(f64::INFINITY, f64::min),
-            values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        ),
     }
 }
 
@@ -234,7 +223,7 @@ impl ArgminAdapter {
             cfg: self.cfg.clone(),
         };
         let (method, cfg) = (self.method, self.cfg.clone());
-        let bounds: Vec<(f64, f64)> = space.variables.iter().map(range).collect();
+        let bounds: Vec<(f64, f64)> = space.variables.iter().map(Variable::bounds).collect();
         self.thread = Some(std::thread::spawn(move || {
             let why = match method {
                 Method::SimulatedAnnealing => SimulatedAnnealing::new_with_rng(

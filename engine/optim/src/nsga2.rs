@@ -105,17 +105,6 @@ fn crowding(f: &[Vec<f64>], front: &[usize]) -> Vec<f64> {
     d
 }
 
-fn bounds(v: &Variable) -> (f64, f64) {
-    match v {
-        Variable::Integer { lo, hi, .. } => (*lo as f64, *hi as f64),
-        Variable::Float { lo, hi, .. } => (*lo, *hi),
-        Variable::Choice { values, .. } => (
-            values.iter().copied().fold(f64::INFINITY, f64::min),
-            values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        ),
-    }
-}
-
 impl Nsga2 {
     /// A new optimiser.
     pub fn new(cfg: Nsga2Config) -> Result<Self, Error> {
@@ -170,7 +159,7 @@ impl Nsga2 {
     fn offspring(&mut self, space: &DesignSpace) -> Vec<Vec<f64>> {
         let (rank, crowd) = self.ranks();
         let n = space.variables.len();
-        let b: Vec<(f64, f64)> = space.variables.iter().map(bounds).collect();
+        let b: Vec<(f64, f64)> = space.variables.iter().map(Variable::bounds).collect();
         let scale = |x: &[f64]| -> Vec<f64> {
             x.iter()
                 .zip(&b)
