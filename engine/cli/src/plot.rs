@@ -53,12 +53,17 @@ fn axes(svg: &mut String, y0: f64, title: &str, xlabel: &str, (lo, hi): (f64, f6
             W - R
         );
     }
+    // n > 0: the horizontal axis counts evaluations 1 … n.
+    let label = if n > 0 {
+        format!("{} (1 … {n})", esc(xlabel))
+    } else {
+        esc(xlabel)
+    };
     let _ = write!(
         svg,
-        r##"<text x="{}" y="{}" font-size="11" text-anchor="middle">{} (1 … {n})</text>"##,
+        r##"<text x="{}" y="{}" font-size="11" text-anchor="middle">{label}</text>"##,
         0.5 * (L + W - R),
         y0 + H - T - B + 28.0,
-        esc(xlabel)
     );
 }
 
@@ -155,7 +160,7 @@ pub fn bars(title: &str, items: &[(String, f64)]) -> String {
     let lo = items.iter().map(|x| x.1).fold(0.0f64, f64::min);
     let r = range([lo, hi].into_iter());
     let r = (r.0.min(0.0), r.1);
-    axes(&mut svg, T, title, "", r, n);
+    axes(&mut svg, T, title, "", r, 0);
     let y_of = |v: f64| T + (H - T - B) * (1.0 - (v - r.0) / (r.1 - r.0));
     let bw = (W - L - R) / n as f64;
     for (i, (name, v)) in items.iter().enumerate() {

@@ -315,14 +315,17 @@ pub fn run(
     for r in &old {
         if let (Some(x), Some(rep)) = (floats(&r["x"]), r.get("report")) {
             let d = study.space.design(&x);
-            reports.lock().unwrap().insert(design_key(&d), rep.clone());
+            reports
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .insert(design_key(&d), rep.clone());
         }
     }
     let fatal: Mutex<Option<String>> = Mutex::new(None);
     let computed = AtomicUsize::new(0);
     let interrupt_after = a.interrupt_after;
     let objective = |d: &Design| -> Outcome {
-        if fatal.lock().unwrap().is_some() {
+        if fatal.lock().unwrap_or_else(|e| e.into_inner()).is_some() {
             return Err("the run is stopping".into());
         }
         let r = script.score(&study, d);
@@ -337,12 +340,15 @@ pub fn run(
         match r {
             Ok(s) => {
                 if let Some(rep) = s.report {
-                    reports.lock().unwrap().insert(design_key(d), rep);
+                    reports
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .insert(design_key(d), rep);
                 }
                 Ok(s.values)
             }
             Err(e) if e.fatal => {
-                *fatal.lock().unwrap() = Some(e.message.clone());
+                *fatal.lock().unwrap_or_else(|e| e.into_inner()) = Some(e.message.clone());
                 stop.store(true, Ordering::SeqCst);
                 Err(e.message)
             }
@@ -383,7 +389,11 @@ pub fn run(
             }
             best_x.push(best.as_ref().map_or_else(|| e.x.clone(), |b| b.1.clone()));
             if !e.replayed {
-                let rep = reports.lock().unwrap().get(&design_key(&e.design)).cloned();
+                let rep = reports
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .get(&design_key(&e.design))
+                    .cloned();
                 let rec = json!({
                     "i": e.index,
                     "x": e.x,
@@ -407,7 +417,7 @@ pub fn run(
     if let Some(e) = write_err {
         return Err(e);
     }
-    if let Some(msg) = fatal.into_inner().unwrap() {
+    if let Some(msg) = fatal.into_inner().unwrap_or_else(|e| e.into_inner()) {
         // A script bug: leave no half-made run behind (a resumed one keeps its trace).
         if manifest_old.is_none() {
             drop(trace);
@@ -417,16 +427,15 @@ pub fn run(
         }
         return Err(Error::Script(msg));
     }
-    let termination =
-        if summary.termination == runner::Termination::Interrupted && a.interrupt_after.is_none() {
-            "interrupted"
-        } else {
-            summary.termination.name()
-        };
+    let termination = summary.termination.name();
     let (best_design, best_values, best_report) = match &summary.best {
         Some((x, v)) => {
             let d = study.space.design(x);
-            let rep = reports.lock().unwrap().get(&design_key(&d)).cloned();
+            let rep = reports
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .get(&design_key(&d))
+                .cloned();
             (json!(d.0), json!(v), rep)
         }
         None => (Value::Null, Value::Null, None),
@@ -494,7 +503,7 @@ pub fn run(
         let cfg: handopt_optim::sweep::SweepConfig = serde_json::from_value(config.clone())
             .map_err(|e| Error::input("optimiser", "sweep", e.to_string()))?;
         let base = handopt_optim::sweep::base_point(&cfg, &study.space)?;
-        let reps = reports.lock().unwrap();
+        let reps = reports.lock().unwrap_or_else(|e| e.into_inner());
         let mut panels = Vec::new();
         let mut table = serde_json::Map::new();
         for (i, name) in names.iter().enumerate() {
@@ -582,7 +591,7 @@ pub fn run(
             let _ = writeln!(out, "  {n} = {val}");
         }
     }
-    if termination == "interrupted" || summary.termination == runner::Termination::Interrupted {
+    if summary.termination == runner::Termination::Interrupted {
         let _ = writeln!(
             out,
             "stopped early; continue with: handopt run --resume {}",

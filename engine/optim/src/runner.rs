@@ -201,7 +201,20 @@ pub fn run(
                 .map(|&k| {
                     let t = Instant::now();
                     let d = space.design(&asked[new[k]]);
-                    let r = match objective(&d) {
+                    // A panic in one evaluation (a bug in a metric) fails that
+                    // evaluation, not the run.
+                    let caught =
+                        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| objective(&d)));
+                    let r = match caught.unwrap_or_else(|p| {
+                        let what = p
+                            .downcast_ref::<&str>()
+                            .map(|s| s.to_string())
+                            .or_else(|| p.downcast_ref::<String>().cloned())
+                            .unwrap_or_else(|| "a panic".into());
+                        Err(format!(
+                            "internal error while evaluating this design: {what}"
+                        ))
+                    }) {
                         Ok(v) if v.iter().any(|x| !x.is_finite()) => {
                             Err(format!("the objective returned a non-finite value {v:?}"))
                         }
@@ -264,4 +277,54 @@ pub fn run(
     s.front = opt.front();
     s.seconds = t_start.elapsed().as_secs_f64();
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{Grid, GridConfig};
+    use handopt_core::Variable;
+
+    #[test]
+    fn a_panicking_objective_fails_one_evaluation_not_the_run() {
+        let space = DesignSpace {
+            variables: vec![Variable::Integer {
+                name: "n".into(),
+                lo: 0,
+                hi: 3,
+                step: 1,
+            }],
+        };
+        let mut g = Grid::new(GridConfig::default(), &space).unwrap();
+        let objective = |d: &Design| -> Outcome {
+            let n = d.get("n").unwrap();
+            if n == 2.0 {
+                panic!("bad design {n}");
+            }
+            Ok(vec![n])
+        };
+        let mut errors = Vec::new();
+        let s = run(
+            &mut g,
+            &space,
+            &objective,
+            &RunOptions {
+                budget: 10,
+                threads: 2,
+                max_idle_batches: 1,
+            },
+            &[],
+            &AtomicBool::new(false),
+            &mut |e| {
+                if let Err(m) = &e.result {
+                    errors.push(m.clone());
+                }
+            },
+        )
+        .unwrap();
+        assert_eq!(s.evaluations, 4);
+        assert_eq!(s.failures, 1);
+        assert!(errors[0].contains("bad design 2"), "{errors:?}");
+        assert_eq!(s.best.unwrap().0, vec![0.0]);
+    }
 }
