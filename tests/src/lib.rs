@@ -1,5 +1,6 @@
-//! Helpers shared by the integration tests: the reference cases of
-//! `../shared/reference/` (SynGrasp in Octave, mm units), converters from them
+//! Helpers shared by the integration tests: the reference cases vendored in
+//! `tests/reference/` (SynGrasp in Octave, mm units; a copy of the project's
+//! shared reference data, so a fresh clone tests on its own), converters from them
 //! to handopt's hand spec and linearised-grasp format, and comparisons.
 
 #![forbid(unsafe_code)]
@@ -20,15 +21,16 @@ pub fn repo() -> PathBuf {
         .to_path_buf()
 }
 
-/// `../shared/reference` beside the checkout (or `$HANDOPT_REFERENCE`).
+/// The reference data: `$HANDOPT_REFERENCE` when set (to test against another
+/// copy), else the copy vendored in `tests/reference/`.
 pub fn reference_dir() -> PathBuf {
-    if let Ok(p) = std::env::var("HANDOPT_REFERENCE") {
-        return PathBuf::from(p);
-    }
-    let p = repo().join("../shared/reference");
+    let p = match std::env::var_os("HANDOPT_REFERENCE") {
+        Some(p) => PathBuf::from(p),
+        None => repo().join("tests/reference"),
+    };
     assert!(
-        p.is_dir(),
-        "reference data not found at {} (set HANDOPT_REFERENCE)",
+        p.join("README.md").is_file(),
+        "reference data not found at {} (HANDOPT_REFERENCE must name a folder like tests/reference)",
         p.display()
     );
     p

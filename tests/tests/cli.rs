@@ -174,3 +174,86 @@ fn hand_show_draws_every_bundled_grasp() {
     assert_eq!(code, 2);
     assert!(err.contains(".svg"), "{err}");
 }
+
+/// The documented `--set pgr_search` grammar, as a user types it.
+#[test]
+fn eval_accepts_every_documented_pgr_search() {
+    let hand = repo().join("hands/paradigmatic20.toml");
+    let run = |search: &str| -> Value {
+        let v = eval_json(&[
+            "eval",
+            hand.to_str().unwrap(),
+            "--grasp",
+            "tips5",
+            "--metric",
+            "pgr",
+            "--set",
+            &format!("pgr_search={search}"),
+            "--json",
+        ]);
+        v["results"][0].clone()
+    };
+    let exact = run("exact")["value"].as_f64().unwrap();
+    assert!(exact > 1.0, "exact PGR {exact}");
+    for (search, canonical) in [
+        ("h1", "h1:0"),
+        ("h1:0.1", "h1:0.1"),
+        ("h2:3", "h2:3"),
+        ("h3:2", "h3:2"),
+        ("h4", "h4:2"),
+        ("h4:1", "h4:1"),
+    ] {
+        let r = run(search);
+        assert_eq!(r["details"]["search"], canonical, "{search}");
+        let tried = r["details"]["tried"].as_array().unwrap().len();
+        assert!((1..243).contains(&tried), "{search}: {tried} combinations");
+        let v = r["value"].as_f64().unwrap();
+        assert!(v <= exact * (1.0 + 1e-12), "{search}: {v} > exact {exact}");
+    }
+    // h4:1 on five contacts: one in state 1, one or two in state 2, the rest detached.
+    assert_eq!(
+        run("h4:1")["details"]["tried"].as_array().unwrap().len(),
+        5 * (4 + 6)
+    );
+    for bad in ["h1:-1", "h4:x", "h9", "h2"] {
+        let (code, _, err) = cli(&[
+            "eval",
+            hand.to_str().unwrap(),
+            "--metric",
+            "pgr",
+            "--set",
+            &format!("pgr_search={bad}"),
+        ]);
+        assert_eq!(code, 2, "{bad}: {err}");
+        assert!(
+            err.contains("pgr_search") && err.contains("h4:K"),
+            "{bad}: {err}"
+        );
+    }
+}
+
+/// A Newton solve cut short is reported, not labelled `ok`.
+#[test]
+fn pcr_reports_a_newton_solve_stopped_at_its_limit() {
+    use handopt_core::{Design, HandModel, MetricStatus, QualityMetric};
+    use handopt_metrics::barrier::NewtonSettings;
+    use handopt_metrics::robustness::Pcr;
+    let hand = handopt_model::TomlHand::load(&repo().join("hands/paradigmatic20.toml")).unwrap();
+    let g = hand.grasp_system("tips3", &Design::new()).unwrap();
+    let full = Pcr::default().evaluate(&g, &g.params).unwrap();
+    assert_eq!(full.status, MetricStatus::Ok);
+    let cut = Pcr {
+        newton: NewtonSettings {
+            max_iterations: 1,
+            ..NewtonSettings::default()
+        },
+    }
+    .evaluate(&g, &g.params)
+    .unwrap();
+    assert_eq!(cut.status, MetricStatus::NotConverged, "{cut:?}");
+    assert!(cut.details["gradient_norm"].as_f64().unwrap() > 0.0);
+    assert!(
+        full.details["gradient_norm"].as_f64().unwrap()
+            < cut.details["gradient_norm"].as_f64().unwrap()
+    );
+}

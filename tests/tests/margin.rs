@@ -47,7 +47,7 @@ fn margin_is_the_best_internal_force_and_agrees_with_pcr_feasibility() {
             "{name}: certificate"
         );
         // ... and no worse than PCR's minimiser, another internal force.
-        let (min, _) = pcr(&g, &p).unwrap();
+        let (min, _) = pcr(&g, &p, handopt_metrics::keys::MODE.get(&p).unwrap()).unwrap();
         let d_pcr = min_distance(&g, &min.lambda, &p);
         assert!(
             d >= d_pcr - 1e-7,

@@ -2,7 +2,8 @@
 //! relative), heuristics against the combination lists Pozzi's code evaluates,
 //! and the properties that must hold.
 
-use handopt_core::{Design, GraspSystem, HandModel, MetricParams, Mode, QualityMetric};
+use handopt_core::{Design, GraspSystem, HandModel, MetricParams, QualityMetric};
+use handopt_metrics::keys::{Mode, PGR_KEYS};
 use handopt_metrics::robustness::{Pgr, Search, combination_of, kept_components, pcr};
 use handopt_model::{LinearGrasp, TomlHand};
 use handopt_tests::*;
@@ -19,9 +20,10 @@ fn linear(case: &Value) -> GraspSystem {
 }
 
 fn params(g: &GraspSystem, mode: Mode, search: &str) -> MetricParams {
+    // Through the same parser as `--set` and scripts.
     let mut p = g.params.clone();
-    p.mode = mode;
-    p.pgr_search = search.into();
+    p.set("mode", mode.name(), &PGR_KEYS).unwrap();
+    p.set("pgr_search", search, &PGR_KEYS).unwrap();
     p
 }
 
@@ -50,7 +52,7 @@ fn pcr_matches_the_converged_reference() {
         let case = load_case(name);
         let g = linear(&case);
         // SynGrasp's PCR uses the particular solution −pinv(G) w.
-        let (min, _) = pcr(&g, &params(&g, Mode::Syngrasp, "exact")).unwrap();
+        let (min, _) = pcr(&g, &params(&g, Mode::Syngrasp, "exact"), Mode::Syngrasp).unwrap();
         let want = case["pcr"]["converged"]["PCR"].as_f64().unwrap();
         assert!(
             close(1.0 / min.v, want, REL),
@@ -59,7 +61,7 @@ fn pcr_matches_the_converged_reference() {
         );
         // The consistent particular solution −G_K^R w: the reference's
         // `article_GKR_converged` where w ≠ 0, the same value otherwise.
-        let (min, _) = pcr(&g, &params(&g, Mode::Consistent, "exact")).unwrap();
+        let (min, _) = pcr(&g, &params(&g, Mode::Consistent, "exact"), Mode::Consistent).unwrap();
         let want = case["pcr"]
             .get("article_GKR_converged")
             .map_or(want, |a| a["PCR"].as_f64().unwrap());
@@ -150,7 +152,12 @@ fn dim_e_of_every_combination_is_bounded_by_the_reference_and_null_g() {
             (Mode::Consistent, "corrected_keep_normal"),
         ] {
             let p = params(&g, mode, "exact");
-            let prep = Prepared::new(&g, &p, Definition::of(mode, &g, &p)).unwrap();
+            let prep = Prepared::new(
+                &g,
+                &p,
+                Definition::of(mode, &g, handopt_metrics::keys::KS.get(&p).unwrap()),
+            )
+            .unwrap();
             let r = &case["pgr"][variant];
             for (k, want) in r["dim_E"].as_array().unwrap().iter().enumerate() {
                 let c = combination_of(k, g.n_contacts());
@@ -255,7 +262,7 @@ fn pcr_never_exceeds_pgr() {
     let hand = anthropomorphic();
     for grasp in hand.grasps() {
         let g = hand.grasp_system(&grasp, &Design::new()).unwrap();
-        let (min, _) = pcr(&g, &g.params).unwrap();
+        let (min, _) = pcr(&g, &g.params, Mode::Consistent).unwrap();
         let pgr = pgr_of(&g);
         assert!(
             1.0 / min.v <= pgr * (1.0 + 1e-9),
@@ -268,7 +275,7 @@ fn pcr_never_exceeds_pgr() {
         let g = linear(&load_case(name));
         for mode in [Mode::Consistent, Mode::Syngrasp] {
             let p = params(&g, mode, "exact");
-            let (min, _) = pcr(&g, &p).unwrap();
+            let (min, _) = pcr(&g, &p, mode).unwrap();
             assert!(
                 1.0 / min.v <= Pgr.evaluate(&g, &p).unwrap().value * (1.0 + 1e-9),
                 "{name}"
@@ -312,8 +319,8 @@ fn pcr_and_pgr_are_invariant_under_rigid_motion() {
         let g = linear(&load_case(name));
         let m = moved(&g, &r, &t);
         for mode in [Mode::Consistent, Mode::Syngrasp] {
-            let (a, _) = pcr(&g, &params(&g, mode, "exact")).unwrap();
-            let (b, _) = pcr(&m, &params(&m, mode, "exact")).unwrap();
+            let (a, _) = pcr(&g, &params(&g, mode, "exact"), mode).unwrap();
+            let (b, _) = pcr(&m, &params(&m, mode, "exact"), mode).unwrap();
             assert!(
                 close(1.0 / b.v, 1.0 / a.v, 1e-8),
                 "{name} {mode:?}: PCR {} vs {}",
@@ -405,7 +412,7 @@ fn pgr_does_not_depend_on_the_length_unit() {
 }
 
 fn pcr_of(g: &GraspSystem) -> f64 {
-    1.0 / pcr(g, &g.params).unwrap().0.v
+    1.0 / pcr(g, &g.params, Mode::Consistent).unwrap().0.v
 }
 
 fn designs() -> Vec<Design> {
@@ -463,7 +470,7 @@ fn pgr_winners_on_the_bundled_grasps_control_every_internal_force() {
             .map(|x| x.as_u64().unwrap() as u8)
             .collect();
         let prep =
-            Prepared::new(&g, &g.params, Definition::of(g.params.mode, &g, &g.params)).unwrap();
+            Prepared::new(&g, &g.params, Definition::of(Mode::Consistent, &g, None)).unwrap();
         let Combo::Evaluated { dim_e, .. } = prep.combination(&best) else {
             panic!("{grasp}: winner rejected")
         };
@@ -525,7 +532,7 @@ fn pgr_margin_bounds() {
             exact.value
         );
         let mut p = g.params.clone();
-        p.pgr_search = "h3:2".into();
+        p.set("pgr_search", "h3:2", &PGR_KEYS).unwrap();
         let h3 = PgrMargin.evaluate(&g, &p).unwrap().value;
         assert!(
             h3 <= exact.value * (1.0 + 1e-9),

@@ -1,5 +1,5 @@
 //! Primitive wrenches, rank and force closure against the independent
-//! implementation in `../shared/reference/qeps/` (its suggested tolerances).
+//! implementation in `tests/reference/qeps/` (its suggested tolerances).
 
 use handopt_core::QualityMetric;
 use handopt_core::schema::ContactsSpec;
@@ -33,7 +33,7 @@ fn primitive_wrenches_follow_the_reference_conventions() {
     for case in cases() {
         let id = case["id"].as_str().unwrap();
         let cs = contact_set(&case);
-        let w = primitive_wrenches(cs.grasp(), &cs.grasp().params);
+        let w = primitive_wrenches(cs.grasp(), &cs.grasp().params).unwrap();
         let want = case["wrenches"].as_array().unwrap();
         assert_eq!(w.nrows(), want.len(), "{id}: number of wrenches");
         for (i, row) in want.iter().enumerate() {
@@ -188,7 +188,8 @@ fn linf_q_eps_and_volume_match_the_reference() {
         }
         let cs = contact_set(&case);
         let mut p = cs.grasp().params.clone();
-        p.gws = "linf".into();
+        p.set("gws", "linf", &handopt_metrics::keys::GWS_KEYS)
+            .unwrap();
         let r = gws::evaluate(cs.grasp(), &p, true).unwrap();
         let q = gws::evaluate(cs.grasp(), &p, false).unwrap();
         // The reference's `ok_Q12` is Qhull retried with option Q12: a plain `ok` here.
@@ -257,7 +258,8 @@ fn q_eps_is_invariant_under_rigid_motion() {
     ));
     // L∞ on three of the contacts (four would take seconds).
     let mut p = g0.params.clone();
-    p.gws = "linf".into();
+    p.set("gws", "linf", &handopt_metrics::keys::GWS_KEYS)
+        .unwrap();
     let (mut g03, mut g3) = (g0.clone(), g.clone());
     g03.contacts.truncate(3);
     g3.contacts.truncate(3);
@@ -294,7 +296,8 @@ fn adding_a_contact_never_lowers_q_eps() {
     assert!(closed >= 3, "force closure reached too late ({closed})");
     let sphere = contact_set(&case("sphere_4_thumb_below")).grasp().clone();
     let mut p = sphere.params.clone();
-    p.gws = "linf".into();
+    p.set("gws", "linf", &handopt_metrics::keys::GWS_KEYS)
+        .unwrap();
     let mut three = sphere.clone();
     three.contacts.truncate(3);
     let q3 = gws::evaluate(&three, &p, false).unwrap().q_signed;
@@ -306,7 +309,8 @@ fn adding_a_contact_never_lowers_q_eps() {
 fn linf_refuses_large_grasps_with_a_reason() {
     let g = contact_set(&case("box_6_offset")).grasp().clone();
     let mut p = g.params.clone();
-    p.gws = "linf".into();
+    p.set("gws", "linf", &handopt_metrics::keys::GWS_KEYS)
+        .unwrap();
     let mv = gws::QEps.evaluate(&g, &p).unwrap();
     assert_eq!(mv.status, "refused");
     assert_eq!(mv.value, 0.0);

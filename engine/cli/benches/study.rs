@@ -120,7 +120,7 @@ fn bench(c: &mut Criterion) {
     let objective = |d: &Design| {
         script
             .score(&study, d)
-            .map(|s| s.values)
+            .map(|s| handopt_optim::runner::Scored::from(s.values))
             .map_err(|e| e.message)
     };
     let mut g = c.benchmark_group("batch");

@@ -3,7 +3,7 @@
 
 use clap::Args;
 use handopt_core::schema::detect_schema;
-use handopt_core::{Design, Error, Registry};
+use handopt_core::{Design, Error, MetricParams, ParamKey, Registry};
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::PathBuf;
@@ -79,17 +79,24 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
             .ok_or_else(|| Error::input("--set", s, "KEY=VALUE"))?;
         sets.push((k.trim().to_string(), v.trim().to_string()));
     }
-    for (k, _) in &sets {
-        if !metrics.iter().any(|m| m.keys().contains(&k.as_str())) {
-            return Err(Error::input(
+    let known: Vec<&dyn ParamKey> = metrics
+        .iter()
+        .flat_map(|m| m.keys().iter().copied())
+        .collect();
+    // Check every --set value once, before any grasp is built.
+    let mut checked = MetricParams::default();
+    for (k, v) in &sets {
+        checked.set(k, v, &known).map_err(|e| match e {
+            Error::Input(_) if !known.iter().any(|x| x.name() == k) => Error::input(
                 "--set",
                 k,
                 format!(
                     "a parameter read by one of the requested metrics ({}); none of them reads {k:?}",
                     metric_ids.join(", ")
                 ),
-            ));
-        }
+            ),
+            e => e,
+        })?;
     }
     let grasps = if a.grasp.is_empty() {
         hand.grasps()
@@ -101,7 +108,7 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
         let grasp = hand.grasp_system(gname, &design)?;
         let mut params = grasp.params.clone();
         for (k, v) in &sets {
-            params.set(k, v)?;
+            params.set(k, v, &known)?;
         }
         params.validate()?;
         for m in &metrics {
@@ -113,7 +120,7 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
                 )));
             }
             let mut details = mv.details.clone();
-            details.insert("status".into(), Value::String(mv.status.clone()));
+            details.insert("status".into(), Value::String(mv.status.to_string()));
             results.push(json!({"grasp": gname, "metric": m.id(), "value": mv.value, "details": Value::Object(details)}));
         }
     }

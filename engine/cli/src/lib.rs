@@ -19,6 +19,7 @@ mod hand;
 mod picture;
 mod plot;
 mod plugins;
+mod progress;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -190,21 +191,25 @@ fn list_metrics(registry: &Registry, out: &mut dyn Write) -> Result<(), Error> {
             entry.provenance
         );
     }
+    // Every --set key once, with the metrics that read it.
+    let mut keys: Vec<(&str, &str, Vec<&str>)> = Vec::new();
+    for (id, entry) in registry.metrics() {
+        for k in entry.metric.keys() {
+            match keys.iter_mut().find(|x| x.0 == k.name()) {
+                Some(x) => x.2.push(id),
+                None => keys.push((k.name(), k.doc(), vec![id])),
+            }
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\nparameters (--set KEY=VALUE, or a script's params map):"
+    );
+    for (name, doc, ids) in keys {
+        let _ = writeln!(out, "{name:<12} {doc}  [{}]", ids.join(", "));
+    }
     let _ = writeln!(out, "\nfile schemas: {}", registry.schemas().join(", "));
     Ok(())
 }
 
-/// Write a file atomically: to a temporary sibling, then rename.
-pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<(), Error> {
-    let io = |source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    };
-    let tmp = path.with_extension(format!(
-        "{}.tmp{}",
-        path.extension().and_then(|e| e.to_str()).unwrap_or(""),
-        std::process::id()
-    ));
-    std::fs::write(&tmp, bytes).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)
-}
+pub use handopt_optim::rundir::write_atomic;

@@ -1,21 +1,35 @@
-//! Small SVG plots for run directories: the convergence plot of the
-//! article's Fig. 7 and a bar chart of the best design's per-grasp values.
+//! The plots of a run directory, drawn with `plotters` (SVG backend): the
+//! convergence plot of the article's Fig. 7, the best design's report as
+//! bars, the Pareto front and the sensitivity panels. Every axis has a title;
+//! every line is named in a legend or by its panel.
 
-use std::fmt::Write;
+use plotters::coord::Shift;
+use plotters::prelude::*;
 
-const W: f64 = 760.0;
-const H: f64 = 260.0;
-const L: f64 = 70.0;
-const R: f64 = 20.0;
-const T: f64 = 30.0;
-const B: f64 = 40.0;
+/// Named series of (x, y) points.
+pub type Series = Vec<(String, Vec<(f64, f64)>)>;
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
+type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+
+/// Distinct colours for series (the Tableau 10 palette).
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+fn colour(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
 }
 
+/// A padded range of finite values (a unit range around a constant).
 fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for x in v.filter(|x| x.is_finite()) {
@@ -25,291 +39,313 @@ fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    if hi - lo < 1e-300 {
-        return (lo - 0.5 * lo.abs().max(1.0), hi + 0.5 * hi.abs().max(1.0));
+    if hi - lo <= 1e-12 * hi.abs().max(1e-300) {
+        let d = 0.5 * lo.abs().max(1e-3);
+        return (lo - d, hi + d);
     }
     let pad = 0.05 * (hi - lo);
     (lo - pad, hi + pad)
 }
 
-fn axes(svg: &mut String, y0: f64, title: &str, xlabel: &str, (lo, hi): (f64, f64), n: usize) {
-    let _ = write!(
-        svg,
-        r##"<text x="{L}" y="{}" font-size="14">{}</text><rect x="{L}" y="{y0}" width="{}" height="{}" fill="none" stroke="#444"/>"##,
-        y0 - 8.0,
-        esc(title),
-        W - L - R,
-        H - T - B
-    );
-    for k in 0..=4 {
-        let v = lo + (hi - lo) * k as f64 / 4.0;
-        let y = y0 + (H - T - B) * (1.0 - k as f64 / 4.0);
-        let _ = write!(
-            svg,
-            r##"<text x="{}" y="{}" font-size="11" text-anchor="end">{:.4}</text><line x1="{L}" x2="{}" y1="{y}" y2="{y}" stroke="#ddd"/>"##,
-            L - 4.0,
-            y + 4.0,
-            v,
-            W - R
-        );
-    }
-    // n > 0: the horizontal axis counts evaluations 1 … n.
-    let label = if n > 0 {
-        format!("{} (1 … {n})", esc(xlabel))
-    } else {
-        esc(xlabel)
+/// Render into an SVG string; a drawing error (never expected with the SVG
+/// backend) gives a small SVG saying so instead of a half file.
+fn render(w: u32, h: u32, draw: impl FnOnce(&Area) -> Result<(), String>) -> String {
+    let mut svg = String::new();
+    let res = {
+        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| e.to_string())
+            .and_then(|_| draw(&root))
+            .and_then(|_| root.present().map_err(|e| e.to_string()))
     };
-    let _ = write!(
-        svg,
-        r##"<text x="{}" y="{}" font-size="11" text-anchor="middle">{label}</text>"##,
-        0.5 * (L + W - R),
-        y0 + H - T - B + 28.0,
-    );
+    match res {
+        Ok(()) => svg,
+        Err(e) => format!(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}"><text x="10" y="20">plot failed: {}</text></svg>"#,
+            e.replace('<', "&lt;")
+        ),
+    }
 }
 
-/// Current (dots) and best-so-far (line) objective over evaluations, and the
-/// design variables of the best design over evaluations (each scaled to its
-/// bounds), stacked: the two top panels of the article's Fig. 7.
+fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+/// Current (dots) and best-so-far (line) objective over evaluations, then one
+/// small panel per design variable with the best design's value over
+/// evaluations on the variable's own bounds: the article's Fig. 7.
 pub fn convergence(
+    objective: &str,
     values: &[Option<f64>],
     best_x: &[Vec<f64>],
     names: &[String],
     bounds: &[(f64, f64)],
 ) -> String {
-    let n = values.len().max(1);
-    let mut svg = format!(
-        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{}" font-family="sans-serif"><rect width="100%" height="100%" fill="white"/>"##,
-        2.0 * H
-    );
-    let x_of = |i: usize| L + (W - L - R) * (i as f64 + 0.5) / n as f64;
-    let r = range(values.iter().flatten().copied());
-    axes(
-        &mut svg,
-        T,
-        "objective: current (dots) and best so far (line)",
-        "evaluation",
-        r,
-        n,
-    );
-    let y_of = |v: f64| T + (H - T - B) * (1.0 - (v - r.0) / (r.1 - r.0));
-    for (i, v) in values.iter().enumerate() {
-        if let Some(v) = v {
-            let _ = write!(
-                svg,
-                r##"<circle cx="{:.1}" cy="{:.1}" r="1.6" fill="#999"/>"##,
-                x_of(i),
-                y_of(*v)
-            );
+    let cols = 4usize;
+    let rows = names.len().div_ceil(cols);
+    let (w, top, cell) = (1000u32, 320u32, 150u32);
+    render(w, top + cell * rows as u32 + 10, |root| {
+        let (upper, lower) = root.split_vertically(top);
+        objective_panel(&upper, objective, values)?;
+        let cells = lower.split_evenly((rows.max(1), cols));
+        for (i, name) in names.iter().enumerate() {
+            let series: Vec<(f64, f64)> = best_x
+                .iter()
+                .enumerate()
+                .map(|(k, x)| ((k + 1) as f64, x[i]))
+                .collect();
+            variable_panel(&cells[i], name, bounds[i], &series, colour(i))?;
         }
-    }
-    let mut best = f64::INFINITY;
-    let mut pts = String::new();
-    for (i, v) in values.iter().enumerate() {
-        if let Some(v) = v {
-            best = best.min(*v);
-        }
-        if best.is_finite() {
-            let _ = write!(pts, "{:.1},{:.1} ", x_of(i), y_of(best));
-        }
-    }
-    let _ = write!(
-        svg,
-        r##"<polyline points="{pts}" fill="none" stroke="#c0392b" stroke-width="2"/>"##
-    );
-    // Design variables of the best design, scaled to [0, 1].
-    let y0 = H + T;
-    axes(
-        &mut svg,
-        y0,
-        "best design's variables (each scaled to its bounds)",
-        "evaluation",
-        (0.0, 1.0),
-        n,
-    );
-    let palette = [
-        "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-        "#bcbd22", "#17becf",
-    ];
-    for (k, name) in names.iter().enumerate() {
-        let (lo, hi) = bounds[k];
-        let mut pts = String::new();
-        for (i, x) in best_x.iter().enumerate() {
-            if let Some(&v) = x.get(k) {
-                let s = if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
-                let _ = write!(pts, "{:.1},{:.1} ", x_of(i), y0 + (H - T - B) * (1.0 - s));
-            }
-        }
-        let c = palette[k % palette.len()];
-        let _ = write!(
-            svg,
-            r##"<polyline points="{pts}" fill="none" stroke="{c}" stroke-width="1.2"><title>{}</title></polyline>"##,
-            esc(name)
-        );
-    }
-    svg.push_str("</svg>\n");
-    svg
+        Ok(())
+    })
 }
 
-/// A bar chart of named values.
+fn objective_panel(area: &Area, objective: &str, values: &[Option<f64>]) -> Result<(), String> {
+    let n = values.len().max(2) as f64;
+    let best: Vec<(f64, f64)> = values
+        .iter()
+        .enumerate()
+        .scan(f64::INFINITY, |b, (k, v)| {
+            if let Some(v) = v {
+                *b = b.min(*v);
+            }
+            Some(((k + 1) as f64, *b))
+        })
+        .filter(|p| p.1.is_finite())
+        .collect();
+    let (lo, hi) = range(values.iter().flatten().copied());
+    let mut c = ChartBuilder::on(area)
+        .caption(
+            format!("{objective} over the run: every evaluation and the best so far"),
+            ("sans-serif", 18),
+        )
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(1.0..n, lo..hi)
+        .map_err(err)?;
+    c.configure_mesh()
+        .x_desc("evaluation")
+        .y_desc(objective)
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(err)?;
+    let grey = RGBColor(150, 150, 150);
+    c.draw_series(
+        values
+            .iter()
+            .enumerate()
+            .filter_map(|(k, v)| v.map(|v| Circle::new(((k + 1) as f64, v), 2, grey.filled()))),
+    )
+    .map_err(err)?
+    .label("evaluation")
+    .legend(move |(x, y)| Circle::new((x + 10, y), 3, grey.filled()));
+    c.draw_series(LineSeries::new(best, colour(0).stroke_width(3)))
+        .map_err(err)?
+        .label("best so far")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour(0).stroke_width(3)));
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)
+}
+
+fn variable_panel(
+    area: &Area,
+    name: &str,
+    (lo, hi): (f64, f64),
+    series: &[(f64, f64)],
+    col: RGBColor,
+) -> Result<(), String> {
+    let n = series.len().max(2) as f64;
+    let (lo, hi) = if hi > lo {
+        (lo, hi)
+    } else {
+        range([lo, hi].into_iter())
+    };
+    let pad = 0.05 * (hi - lo);
+    let mut c = ChartBuilder::on(area)
+        .caption(format!("best {name}"), ("sans-serif", 13))
+        .margin(6)
+        .x_label_area_size(28)
+        .y_label_area_size(50)
+        .build_cartesian_2d(1.0..n, (lo - pad)..(hi + pad))
+        .map_err(err)?;
+    c.configure_mesh()
+        .x_labels(4)
+        .y_labels(4)
+        .x_desc("evaluation")
+        .label_style(("sans-serif", 10))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(err)?;
+    c.draw_series(LineSeries::new(series.iter().copied(), col.stroke_width(2)))
+        .map_err(err)?;
+    Ok(())
+}
+
+/// A bar chart of named values, on an axis that starts at 0.
 pub fn bars(title: &str, items: &[(String, f64)]) -> String {
-    let n = items.len().max(1);
-    let mut svg = format!(
-        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="sans-serif"><rect width="100%" height="100%" fill="white"/>"##
-    );
+    let n = items.len();
     let hi = items.iter().map(|x| x.1).fold(0.0f64, f64::max);
     let lo = items.iter().map(|x| x.1).fold(0.0f64, f64::min);
-    let r = range([lo, hi].into_iter());
-    let r = (r.0.min(0.0), r.1);
-    axes(&mut svg, T, title, "", r, 0);
-    let y_of = |v: f64| T + (H - T - B) * (1.0 - (v - r.0) / (r.1 - r.0));
-    let bw = (W - L - R) / n as f64;
-    for (i, (name, v)) in items.iter().enumerate() {
-        let x = L + bw * i as f64 + 0.15 * bw;
-        let (y1, y2) = (y_of(v.max(0.0)), y_of(v.min(0.0)));
-        let _ = write!(
-            svg,
-            r##"<rect x="{x:.1}" y="{y1:.1}" width="{:.1}" height="{:.1}" fill="#2c7fb8"/><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="middle">{}</text><text x="{:.1}" y="{:.1}" font-size="10" text-anchor="middle">{:.4}</text>"##,
-            0.7 * bw,
-            (y2 - y1).max(0.5),
-            x + 0.35 * bw,
-            H - B + 14.0,
-            esc(name),
-            x + 0.35 * bw,
-            y1 - 3.0,
-            v
-        );
-    }
-    svg.push_str("</svg>\n");
-    svg
+    let (lo, hi) = if hi > lo { (lo, hi * 1.08) } else { (0.0, 1.0) };
+    let names: Vec<String> = items.iter().map(|x| x.0.clone()).collect();
+    render(760, 320, |root| {
+        let mut c = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d((0..n).into_segmented(), lo..hi)
+            .map_err(err)?;
+        c.configure_mesh()
+            .disable_x_mesh()
+            .x_desc("report entry")
+            .y_desc("value")
+            .x_label_formatter(&|s| match s {
+                SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
+                _ => String::new(),
+            })
+            .draw()
+            .map_err(err)?;
+        c.draw_series(items.iter().enumerate().map(|(i, (_, v))| {
+            let mut r = Rectangle::new(
+                [
+                    (SegmentValue::Exact(i), 0.0),
+                    (SegmentValue::Exact(i + 1), *v),
+                ],
+                colour(0).filled(),
+            );
+            r.set_margin(0, 0, 12, 12);
+            r
+        }))
+        .map_err(err)?;
+        Ok(())
+    })
 }
 
-/// All evaluated points (grey) and the Pareto front (red) of two objectives.
+/// Every evaluated design (grey) and the non-dominated front (red), both
+/// objectives minimised.
 pub fn pareto(names: (&str, &str), all: &[(f64, f64)], front: &[(f64, f64)]) -> String {
-    let mut svg = format!(
-        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{}" font-family="sans-serif"><rect width="100%" height="100%" fill="white"/>"##,
-        H + 40.0
-    );
-    let rx = range(all.iter().map(|p| p.0));
-    let ry = range(all.iter().map(|p| p.1));
-    axes(
-        &mut svg,
-        T,
-        &format!("Pareto front: {} vs {}", names.0, names.1),
-        names.0,
-        ry,
-        all.len(),
-    );
-    let x_of = |v: f64| L + (W - L - R) * (v - rx.0) / (rx.1 - rx.0);
-    let y_of = |v: f64| T + (H - T - B) * (1.0 - (v - ry.0) / (ry.1 - ry.0));
-    let _ = write!(
-        svg,
-        r##"<text x="{L}" y="{}" font-size="11">{}: {:.4} … {:.4} (left to right); {} on the vertical axis</text>"##,
-        H + 20.0,
-        esc(names.0),
-        rx.0,
-        rx.1,
-        esc(names.1)
-    );
-    for p in all {
-        let _ = write!(
-            svg,
-            r##"<circle cx="{:.1}" cy="{:.1}" r="2" fill="#bbb"/>"##,
-            x_of(p.0),
-            y_of(p.1)
-        );
-    }
-    let mut f = front.to_vec();
-    f.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let pts: String = f
-        .iter()
-        .map(|p| format!("{:.1},{:.1} ", x_of(p.0), y_of(p.1)))
-        .collect();
-    let _ = write!(
-        svg,
-        r##"<polyline points="{pts}" fill="none" stroke="#c0392b" stroke-width="1.5"/>"##
-    );
-    for p in &f {
-        let _ = write!(
-            svg,
-            r##"<circle cx="{:.1}" cy="{:.1}" r="3" fill="#c0392b"/>"##,
-            x_of(p.0),
-            y_of(p.1)
-        );
-    }
-    svg.push_str("</svg>\n");
-    svg
+    let (x0, x1) = range(all.iter().chain(front).map(|p| p.0));
+    let (y0, y1) = range(all.iter().chain(front).map(|p| p.1));
+    let mut fr = front.to_vec();
+    fr.sort_by(|a, b| a.0.total_cmp(&b.0));
+    render(760, 460, |root| {
+        let mut c = ChartBuilder::on(root)
+            .caption(
+                format!("Pareto front: {} against {}", names.1, names.0),
+                ("sans-serif", 16),
+            )
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        c.configure_mesh()
+            .x_desc(names.0)
+            .y_desc(names.1)
+            .draw()
+            .map_err(err)?;
+        let grey = RGBColor(170, 170, 170);
+        c.draw_series(all.iter().map(|p| Circle::new(*p, 2, grey.filled())))
+            .map_err(err)?
+            .label("evaluated designs")
+            .legend(move |(x, y)| Circle::new((x + 10, y), 3, grey.filled()));
+        let red = colour(3);
+        c.draw_series(LineSeries::new(fr.iter().copied(), red.stroke_width(1)))
+            .map_err(err)?;
+        c.draw_series(fr.iter().map(|p| Circle::new(*p, 4, red.filled())))
+            .map_err(err)?
+            .label("non-dominated front")
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, red.filled()));
+        c.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)
+    })
 }
-
-/// Named series of (x, y) points.
-pub type Series = Vec<(String, Vec<(f64, f64)>)>;
 
 /// One panel per design variable: every series of the report against that
-/// variable, the others held at the base design.
+/// variable, as the change from the base design in percent.
 pub fn sensitivity(panels: &[(String, Series)]) -> String {
-    let ph = 170.0;
-    let pw = 360.0;
     let cols = 2usize;
-    let rows = panels.len().div_ceil(cols);
-    let mut svg = format!(
-        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{}" font-family="sans-serif"><rect width="100%" height="100%" fill="white"/>"##,
-        cols as f64 * (pw + 30.0) + 20.0,
-        rows as f64 * (ph + 40.0) + 40.0
+    let rows = panels.len().div_ceil(cols).max(1);
+    render(1000, 280 * rows as u32, |root| {
+        let cells = root.split_evenly((rows, cols));
+        for (cell, (name, series)) in cells.iter().zip(panels) {
+            sensitivity_panel(cell, name, series)?;
+        }
+        Ok(())
+    })
+}
+
+fn sensitivity_panel(area: &Area, name: &str, series: &Series) -> Result<(), String> {
+    let (x0, x1) = range(series.iter().flat_map(|s| s.1.iter().map(|p| p.0)));
+    let (y0, y1) = range(
+        series
+            .iter()
+            .flat_map(|s| s.1.iter().map(|p| p.1))
+            .chain([0.0]),
     );
-    let palette = [
-        "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-    ];
-    // Legend from the first panel.
-    if let Some((_, series)) = panels.first() {
-        for (k, (name, _)) in series.iter().enumerate() {
-            let _ = write!(
-                svg,
-                r##"<rect x="{}" y="10" width="10" height="10" fill="{}"/><text x="{}" y="19" font-size="11">{}</text>"##,
-                20.0 + 110.0 * k as f64,
-                palette[k % palette.len()],
-                34.0 + 110.0 * k as f64,
-                esc(name)
-            );
+    let mut c = ChartBuilder::on(area)
+        .caption(format!("varying {name}"), ("sans-serif", 14))
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    c.configure_mesh()
+        .x_desc(name)
+        .y_desc("change from base (%)")
+        .label_style(("sans-serif", 11))
+        .draw()
+        .map_err(err)?;
+    for (k, (label, pts)) in series.iter().enumerate() {
+        let col = colour(k);
+        c.draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)))
+            .map_err(err)?
+            .label(label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col.stroke_width(2)));
+    }
+    if !series.is_empty() {
+        c.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 10))
+            .draw()
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_convergence_plot_names_every_variable_and_titles_its_axes() {
+        let names: Vec<String> = (0..16).map(|i| format!("r_{i}_mm")).collect();
+        let bounds = vec![(5.0, 9.0); 16];
+        let values = vec![Some(0.7), None, Some(0.69), Some(0.695)];
+        let best_x = vec![vec![6.0; 16]; 4];
+        let svg = convergence("cv_pgr", &values, &best_x, &names, &bounds);
+        for n in &names {
+            assert!(svg.contains(&format!("best {n}")), "{n} not named");
+        }
+        for t in ["evaluation", "cv_pgr", "best so far"] {
+            assert!(svg.contains(t), "{t} missing");
         }
     }
-    for (p, (var, series)) in panels.iter().enumerate() {
-        let ox = 20.0 + (p % cols) as f64 * (pw + 30.0) + 40.0;
-        let oy = 40.0 + (p / cols) as f64 * (ph + 40.0);
-        let rx = range(series.iter().flat_map(|s| s.1.iter().map(|q| q.0)));
-        let ry = range(series.iter().flat_map(|s| s.1.iter().map(|q| q.1)));
-        let (w, h) = (pw - 50.0, ph - 30.0);
-        let _ = write!(
-            svg,
-            r##"<rect x="{ox}" y="{oy}" width="{w}" height="{h}" fill="none" stroke="#444"/><text x="{}" y="{}" font-size="11" text-anchor="middle">{} ({:.4} … {:.4})</text><text x="{}" y="{}" font-size="10" text-anchor="end">{:.3}</text><text x="{}" y="{}" font-size="10" text-anchor="end">{:.3}</text>"##,
-            ox + w / 2.0,
-            oy + h + 14.0,
-            esc(var),
-            rx.0,
-            rx.1,
-            ox - 3.0,
-            oy + 8.0,
-            ry.1,
-            ox - 3.0,
-            oy + h,
-            ry.0
-        );
-        for (k, (_, pts)) in series.iter().enumerate() {
-            let s: String = pts
-                .iter()
-                .map(|q| {
-                    format!(
-                        "{:.1},{:.1} ",
-                        ox + w * (q.0 - rx.0) / (rx.1 - rx.0),
-                        oy + h * (1.0 - (q.1 - ry.0) / (ry.1 - ry.0))
-                    )
-                })
-                .collect();
-            let _ = write!(
-                svg,
-                r##"<polyline points="{s}" fill="none" stroke="{}" stroke-width="1.5"/>"##,
-                palette[k % palette.len()]
-            );
-        }
+
+    #[test]
+    fn bars_start_at_zero() {
+        let svg = bars("t", &[("power".into(), 2.5), ("pinch".into(), 1.0)]);
+        assert!(svg.contains("power") && svg.contains("pinch"));
+        assert!(!svg.contains("-0.25"));
     }
-    svg.push_str("</svg>\n");
-    svg
 }

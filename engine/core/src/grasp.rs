@@ -233,14 +233,15 @@ pub enum Singularity {
 }
 
 impl Singularity {
-    /// Short status id used in reports (`indeterminate`, `defective`, ...).
-    pub fn status(&self) -> &'static str {
+    /// The status reports give it (`indeterminate`, `defective`, ...).
+    pub fn status(&self) -> crate::MetricStatus {
+        use crate::MetricStatus as S;
         match self {
-            Singularity::Indeterminate { .. } => "indeterminate",
-            Singularity::Defective { .. } => "defective",
-            Singularity::GkgSingular { .. } => "gkg_singular",
-            Singularity::NoInternalForce => "no_internal_force",
-            Singularity::SingularActuation { .. } => "singular_actuation",
+            Singularity::Indeterminate { .. } => S::Indeterminate,
+            Singularity::Defective { .. } => S::Defective,
+            Singularity::GkgSingular { .. } => S::GkgSingular,
+            Singularity::NoInternalForce => S::NoInternalForce,
+            Singularity::SingularActuation { .. } => S::SingularActuation,
         }
     }
 

@@ -26,7 +26,7 @@ mod error;
 pub mod fge;
 mod grasp;
 pub mod linalg;
-mod params;
+pub mod params;
 mod registry;
 pub mod schema;
 mod traits;
@@ -37,9 +37,9 @@ pub use grasp::{
     Actuation, Compliance, Contact, ContactKind, E_RTOL, GKG_RCOND_MIN, GraspSystem, LengthUnit,
     Singularity, analyse_with, internal_force_basis, tangent_basis,
 };
-pub use params::{MetricParams, Mode};
+pub use params::{Key, MetricParams, ParamKey};
 pub use registry::{HandLoader, MetricEntry, OptimiserFactory, Provenance, Registry};
-pub use traits::{HandModel, MetricValue, Optimiser, QualityMetric};
+pub use traits::{HandModel, MetricStatus, MetricValue, Optimiser, QualityMetric};
 
 /// handopt's version, for manifests and plugin checks.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,21 +1,16 @@
-//! Metric parameters: one typed set with documented defaults (SynGrasp's),
-//! overridable by a grasp file, a design file or `--set KEY=VALUE`.
+//! Metric parameters. Core knows only the shared physics of a grasp
+//! (μ, f_min, f_max, ε, w); every other knob is declared once, as a
+//! [`Key`], by the metric crate that reads it, with its parser. Values enter
+//! from a grasp file, a design, `--set KEY=VALUE` or a script, and all of them
+//! go through [`MetricParams::set`] and the declaring key's parser, so a value
+//! is checked the same way however it enters.
 
 use crate::Error;
 use serde::Serialize;
+use std::collections::BTreeMap;
 
-/// Which PGR definition to use (DESIGN 4.2).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Mode {
-    /// State 2 keeps the normal force component; particular solution −G_K^R w.
-    Consistent,
-    /// Reproduces the published SynGrasp/Pozzi code (state 2 keeps world z).
-    Syngrasp,
-}
-
-/// Parameters that metrics read. Every field has a default; every key is listed
-/// in [`MetricParams::KEYS`] with its meaning.
+/// The parameters handed to a metric: the shared physics, plus metric-specific
+/// settings stored as checked text and read back with [`Key::get`].
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MetricParams {
     /// Coulomb friction coefficient μ.
@@ -28,19 +23,8 @@ pub struct MetricParams {
     pub epsilon: f64,
     /// External wrench on the object [f (N); m (N·m)] in world coordinates.
     pub w: [f64; 6],
-    /// Friction-cone edges for the wrench-space metrics.
-    pub num_edges: usize,
-    /// Grasp wrench space norm: "l1" or "linf".
-    pub gws: String,
-    /// PGR search: "exact", "h1", "h2:K", "h3:K", "h4".
-    pub pgr_search: String,
-    /// PGR definition.
-    pub mode: Mode,
-    /// Contact stiffness used by PGR in `syngrasp` mode (N per length unit).
-    pub ks: Option<f64>,
-    /// Friction-cone edges of unit length (true) or of unit normal component
-    /// (false, the default).
-    pub edge_unit: bool,
+    /// Metric-specific settings by key (already checked by their key's parser).
+    pub settings: BTreeMap<String, String>,
 }
 
 impl Default for MetricParams {
@@ -51,142 +35,193 @@ impl Default for MetricParams {
             fmax: 30.0,
             epsilon: 1e-3,
             w: [0.0; 6],
-            num_edges: 8,
-            gws: "l1".into(),
-            pgr_search: "exact".into(),
-            mode: Mode::Consistent,
-            ks: None,
-            edge_unit: false,
+            settings: BTreeMap::new(),
         }
     }
 }
 
-impl MetricParams {
-    /// Every key `set` accepts, with a one-line description.
-    pub const KEYS: &'static [(&'static str, &'static str)] = &[
-        ("mu", "friction coefficient (default 0.8)"),
-        ("fmin", "minimum normal force in N (default 1)"),
-        ("fmax", "maximum force magnitude in N (default 30)"),
-        (
-            "epsilon",
-            "barrier switch of the PCR/PGR cost (default 1e-3)",
-        ),
-        (
-            "w",
-            "external wrench, six comma-separated numbers (default 0)",
-        ),
-        ("num_edges", "friction-cone edges (default 8)"),
-        ("gws", "grasp wrench space: l1 | linf (default l1)"),
-        (
-            "pgr_search",
-            "exact | h1 | h2:K | h3:K | h4 (default exact)",
-        ),
-        ("mode", "consistent | syngrasp (default consistent)"),
-        ("ks", "PGR contact stiffness in syngrasp mode"),
-    ];
+/// A parameter key as metrics declare it: a name, a line of documentation
+/// (grammar and default) and a check-and-store of a textual value.
+pub trait ParamKey: Sync {
+    /// The key (`mu`, `pgr_search`, ...).
+    fn name(&self) -> &'static str;
+    /// Grammar and default, one line.
+    fn doc(&self) -> &'static str;
+    /// Parse `value`; on success store it in `params`. `Err` says what was expected.
+    fn store(&self, params: &mut MetricParams, value: &str) -> Result<(), String>;
+}
 
-    /// Set one key from its textual value. Errors name the key and what was expected.
-    pub fn set(&mut self, key: &str, value: &str) -> Result<(), Error> {
-        let bad = |expected: &str| Error::input("--set", key, format!("{expected}, got {value:?}"));
-        let num = |v: &str| -> Result<f64, Error> {
-            let x: f64 = v.trim().parse().map_err(|_| bad("a number"))?;
-            if x.is_finite() {
-                Ok(x)
-            } else {
-                Err(bad("a finite number"))
-            }
-        };
-        match key {
-            "mu" => {
-                let x = num(value)?;
-                if x < 0.0 {
-                    return Err(bad("a friction coefficient ≥ 0"));
-                }
-                self.mu = x;
-            }
-            "fmin" => self.fmin = num(value)?,
-            "fmax" => {
-                let x = num(value)?;
-                if x <= 0.0 {
-                    return Err(bad("a force > 0"));
-                }
-                self.fmax = x;
-            }
-            "epsilon" => {
-                let x = num(value)?;
-                if x <= 0.0 {
-                    return Err(bad("a number > 0"));
-                }
-                self.epsilon = x;
-            }
-            "w" => {
-                let parts: Vec<&str> = value.split(',').collect();
-                if parts.len() != 6 {
-                    return Err(bad("six comma-separated numbers"));
-                }
-                for (i, p) in parts.iter().enumerate() {
-                    self.w[i] = num(p)?;
-                }
-            }
-            "num_edges" => {
-                let n: usize = value
-                    .trim()
-                    .parse()
-                    .map_err(|_| bad("a whole number ≥ 3"))?;
-                if n < 3 {
-                    return Err(bad("a whole number ≥ 3"));
-                }
-                self.num_edges = n;
-            }
-            "gws" => match value {
-                "l1" | "linf" => self.gws = value.into(),
-                _ => return Err(bad("l1 or linf")),
-            },
-            "pgr_search" => {
-                let ok = matches!(value, "exact" | "h1" | "h4")
-                    || value
-                        .strip_prefix("h2:")
-                        .or_else(|| value.strip_prefix("h3:"))
-                        .is_some_and(|k| k.parse::<usize>().is_ok());
-                if !ok {
-                    return Err(bad("exact, h1, h2:K, h3:K or h4"));
-                }
-                self.pgr_search = value.into();
-            }
-            "mode" => {
-                self.mode = match value {
-                    "consistent" => Mode::Consistent,
-                    "syngrasp" => Mode::Syngrasp,
-                    _ => return Err(bad("consistent or syngrasp")),
-                }
-            }
-            "ks" => {
-                let x = num(value)?;
-                if x <= 0.0 {
-                    return Err(bad("a stiffness > 0"));
-                }
-                self.ks = Some(x);
-            }
-            _ => {
-                let known: Vec<&str> = Self::KEYS.iter().map(|(k, _)| *k).collect();
-                return Err(Error::input(
-                    "--set",
-                    key,
-                    format!("one of {}", known.join(", ")),
-                ));
-            }
+/// A metric-specific key with a typed value: parsed by `parse`, stored as
+/// text in [`MetricParams::settings`], read back with [`Key::get`].
+pub struct Key<T: 'static> {
+    /// The key.
+    pub name: &'static str,
+    /// Grammar and default, one line.
+    pub doc: &'static str,
+    /// Parser; `Err` says what was expected.
+    pub parse: fn(&str) -> Result<T, String>,
+    /// The value when the key is not set.
+    pub default: fn() -> T,
+}
+
+impl<T> Key<T> {
+    /// The value in `params`, or the default.
+    pub fn get(&self, params: &MetricParams) -> Result<T, Error> {
+        match params.settings.get(self.name) {
+            None => Ok((self.default)()),
+            Some(v) => (self.parse)(v)
+                .map_err(|e| Error::input("parameters", self.name, format!("{e}, got {v:?}"))),
         }
+    }
+}
+
+impl<T> ParamKey for Key<T> {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn doc(&self) -> &'static str {
+        self.doc
+    }
+    fn store(&self, params: &mut MetricParams, value: &str) -> Result<(), String> {
+        (self.parse)(value)?;
+        params
+            .settings
+            .insert(self.name.into(), value.trim().into());
         Ok(())
     }
+}
 
-    /// The defaults with the given values in place (a grasp file's entries).
+/// A key of the shared physics, stored in its field.
+pub struct PhysicsKey {
+    name: &'static str,
+    doc: &'static str,
+    store: fn(&mut MetricParams, &str) -> Result<(), String>,
+}
+
+impl ParamKey for PhysicsKey {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn doc(&self) -> &'static str {
+        self.doc
+    }
+    fn store(&self, params: &mut MetricParams, value: &str) -> Result<(), String> {
+        (self.store)(params, value)
+    }
+}
+
+/// Largest number of edges of a linearised friction cone, wherever it is
+/// given: 64 edges approximate the cone to 0.12 % (1 − cos(π/64)); more only
+/// slow the wrench-space hulls down (Q_eps grows past a minute at 10⁴ edges).
+pub const MAX_CONE_EDGES: usize = 64;
+
+/// A finite number.
+pub fn parse_number(v: &str) -> Result<f64, String> {
+    match v.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        Ok(_) => Err("a finite number".into()),
+        Err(_) => Err("a number".into()),
+    }
+}
+
+/// A finite number `> 0`.
+pub fn parse_positive(v: &str) -> Result<f64, String> {
+    match parse_number(v)? {
+        x if x > 0.0 => Ok(x),
+        _ => Err("a number > 0".into()),
+    }
+}
+
+/// μ ≥ 0.
+pub static MU: PhysicsKey = PhysicsKey {
+    name: "mu",
+    doc: "friction coefficient μ ≥ 0 (default 0.8)",
+    store: |p, v| {
+        p.mu = parse_number(v).and_then(|x| {
+            if x >= 0.0 {
+                Ok(x)
+            } else {
+                Err("a friction coefficient ≥ 0".into())
+            }
+        })?;
+        Ok(())
+    },
+};
+/// f_min.
+pub static FMIN: PhysicsKey = PhysicsKey {
+    name: "fmin",
+    doc: "minimum normal force in N (default 1)",
+    store: |p, v| {
+        p.fmin = parse_number(v)?;
+        Ok(())
+    },
+};
+/// f_max > 0.
+pub static FMAX: PhysicsKey = PhysicsKey {
+    name: "fmax",
+    doc: "maximum force magnitude in N, > 0 (default 30)",
+    store: |p, v| {
+        p.fmax = parse_positive(v).map_err(|_| "a force > 0".to_string())?;
+        Ok(())
+    },
+};
+/// ε > 0.
+pub static EPSILON: PhysicsKey = PhysicsKey {
+    name: "epsilon",
+    doc: "barrier switch of the PCR/PGR cost, > 0 (default 1e-3)",
+    store: |p, v| {
+        p.epsilon = parse_positive(v)?;
+        Ok(())
+    },
+};
+/// The external wrench.
+pub static W: PhysicsKey = PhysicsKey {
+    name: "w",
+    doc: "external wrench [f (N); m (N·m)], six comma-separated numbers (default 0)",
+    store: |p, v| {
+        let parts: Vec<&str> = v.split(',').collect();
+        if parts.len() != 6 {
+            return Err("six comma-separated numbers".into());
+        }
+        for (i, x) in parts.iter().enumerate() {
+            p.w[i] = parse_number(x)?;
+        }
+        Ok(())
+    },
+};
+
+/// The shared physics keys, in documentation order.
+pub static PHYSICS: [&dyn ParamKey; 5] = [&MU, &FMIN, &FMAX, &EPSILON, &W];
+
+impl MetricParams {
+    /// Set `key` from its textual value, where `known` are the keys of the
+    /// metrics that will read these parameters. Errors name the key, what was
+    /// expected and what was given.
+    pub fn set(&mut self, key: &str, value: &str, known: &[&dyn ParamKey]) -> Result<(), Error> {
+        let Some(k) = known.iter().find(|k| k.name() == key) else {
+            let mut names: Vec<&str> = known.iter().map(|k| k.name()).collect();
+            names.sort_unstable();
+            names.dedup();
+            return Err(Error::input(
+                "--set",
+                key,
+                format!(
+                    "a parameter read by the requested metrics, one of: {}",
+                    names.join(", ")
+                ),
+            ));
+        };
+        k.store(self, value)
+            .map_err(|e| Error::input("--set", key, format!("{e}, got {value:?}")))
+    }
+
+    /// The defaults with the given physics in place (a grasp file's entries).
     pub fn with_values(
         mu: Option<f64>,
         fmin: Option<f64>,
         fmax: Option<f64>,
         epsilon: Option<f64>,
         w: Option<[f64; 6]>,
-        ks: Option<f64>,
     ) -> Self {
         let d = Self::default();
         Self {
@@ -195,9 +230,15 @@ impl MetricParams {
             fmax: fmax.unwrap_or(d.fmax),
             epsilon: epsilon.unwrap_or(d.epsilon),
             w: w.unwrap_or(d.w),
-            ks: ks.or(d.ks),
-            ..d
+            settings: BTreeMap::new(),
         }
+    }
+
+    /// A metric-specific setting given by a file (stored as text, checked when
+    /// read and by [`MetricParams::set`] when it comes from outside).
+    pub fn with_setting(mut self, key: &str, value: impl ToString) -> Self {
+        self.settings.insert(key.into(), value.to_string());
+        self
     }
 
     /// Check the combination of values (f_min < f_max).
@@ -220,17 +261,31 @@ impl MetricParams {
 mod tests {
     use super::*;
 
+    static K: Key<usize> = Key {
+        name: "k",
+        doc: "a count ≥ 3",
+        parse: |v| match v.trim().parse::<usize>() {
+            Ok(n) if n >= 3 => Ok(n),
+            _ => Err("a whole number ≥ 3".into()),
+        },
+        default: || 8,
+    };
+
     #[test]
-    fn set_parses_and_rejects() {
+    fn set_parses_checks_and_rejects() {
+        let known: Vec<&dyn ParamKey> = vec![&MU, &W, &K];
         let mut p = MetricParams::default();
-        p.set("mu", "0.5").unwrap();
-        p.set("w", "0,0,-3,0,0,0").unwrap();
-        p.set("pgr_search", "h3:3").unwrap();
-        assert_eq!(p.mu, 0.5);
-        assert_eq!(p.w[2], -3.0);
-        assert!(p.set("mu", "abc").is_err());
-        assert!(p.set("w", "1,2").is_err());
-        assert!(p.set("nope", "1").unwrap_err().to_string().contains("nope"));
-        assert!(p.set("mu", "NaN").is_err());
+        p.set("mu", "0.5", &known).unwrap();
+        p.set("w", "0,0,-3,0,0,0", &known).unwrap();
+        assert_eq!(K.get(&p).unwrap(), 8);
+        p.set("k", "12", &known).unwrap();
+        assert_eq!((p.mu, p.w[2], K.get(&p).unwrap()), (0.5, -3.0, 12));
+        assert!(p.set("mu", "abc", &known).is_err());
+        assert!(p.set("mu", "-1", &known).is_err());
+        assert!(p.set("mu", "NaN", &known).is_err());
+        assert!(p.set("w", "1,2", &known).is_err());
+        assert!(p.set("k", "2", &known).is_err());
+        let e = p.set("fmax", "1", &known).unwrap_err().to_string();
+        assert!(e.contains("fmax") && e.contains("k, mu, w"), "{e}");
     }
 }

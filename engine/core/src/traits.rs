@@ -3,8 +3,8 @@
 use crate::Error;
 use crate::design::{Design, DesignSpace};
 use crate::grasp::{GraspSystem, Singularity};
-use crate::params::MetricParams;
-use serde::Serialize;
+use crate::params::{MetricParams, ParamKey};
+use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 /// A hand that produces one [`GraspSystem`] per grasp for a given design.
@@ -19,14 +19,84 @@ pub trait HandModel: Send + Sync {
     fn grasp_system(&self, grasp: &str, design: &Design) -> Result<GraspSystem, Error>;
 }
 
-/// Outcome of a metric: `ok`, or a named reason why the value is what it is
-/// (e.g. `indeterminate`, `not_force_closure`, `low_rank`).
+/// What a metric's value means: `ok`, or the reason why the value is what it
+/// is. Serialised as the snake-case names reports have always used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum MetricStatus {
+    /// A value of the measure.
+    Ok,
+    /// rank G < 6: the contacts cannot balance every wrench.
+    Indeterminate,
+    /// dim N(Jᵀ) > 0 (a note: the value is still computed).
+    Defective,
+    /// G K Gᵀ is singular.
+    GkgSingular,
+    /// dim E = 0: no controllable internal force.
+    NoInternalForce,
+    /// The actuation compliance cannot be formed.
+    SingularActuation,
+    /// No internal force keeps every contact constraint (margin < 0).
+    Infeasible,
+    /// No contact-state combination of the search is admissible.
+    NoAdmissibleCombination,
+    /// An iterative solver stopped before its tolerance.
+    NotConverged,
+    /// The wrenches span fewer than six dimensions.
+    LowRank,
+    /// No contacts.
+    Empty,
+    /// The hull is flat (zero volume).
+    Flat,
+    /// The computation was refused as too large (the details say why).
+    Refused,
+    /// The hull could not be built.
+    HullFailed,
+}
+
+impl MetricStatus {
+    /// The name in reports (`ok`, `low_rank`, ...).
+    pub fn as_str(self) -> &'static str {
+        use MetricStatus::*;
+        match self {
+            Ok => "ok",
+            Indeterminate => "indeterminate",
+            Defective => "defective",
+            GkgSingular => "gkg_singular",
+            NoInternalForce => "no_internal_force",
+            SingularActuation => "singular_actuation",
+            Infeasible => "infeasible",
+            NoAdmissibleCombination => "no_admissible_combination",
+            NotConverged => "not_converged",
+            LowRank => "low_rank",
+            Empty => "empty",
+            Flat => "flat",
+            Refused => "refused",
+            HullFailed => "hull_failed",
+        }
+    }
+}
+
+impl std::fmt::Display for MetricStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl PartialEq<&str> for MetricStatus {
+    fn eq(&self, other: &&str) -> bool {
+        self.as_str() == *other
+    }
+}
+
+/// Outcome of a metric: the value, what it means, and details.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MetricValue {
     /// The value (never NaN; 0 where the measure does not exist).
     pub value: f64,
     /// `ok` or the reason.
-    pub status: String,
+    pub status: MetricStatus,
     /// Metric-specific details.
     pub details: Map<String, Value>,
 }
@@ -36,7 +106,7 @@ impl MetricValue {
     pub fn ok(value: f64) -> Self {
         Self {
             value,
-            status: "ok".into(),
+            status: MetricStatus::Ok,
             details: Map::new(),
         }
     }
@@ -47,7 +117,7 @@ impl MetricValue {
         details.insert("reason".into(), Value::String(s.reason()));
         Self {
             value: 0.0,
-            status: s.status().into(),
+            status: s.status(),
             details,
         }
     }
@@ -65,8 +135,9 @@ pub trait QualityMetric: Send + Sync {
     fn id(&self) -> &str;
     /// One line for `handopt plugins list`.
     fn description(&self) -> &str;
-    /// Parameter keys ([`MetricParams::KEYS`]) that this metric reads.
-    fn keys(&self) -> &[&str] {
+    /// The parameter keys this metric reads (shared physics keys included);
+    /// `--set` and scripts may set only these.
+    fn keys(&self) -> &[&'static dyn ParamKey] {
         &[]
     }
     /// Evaluate. Singular grasps are `Ok` values with a status; `Err` is for

@@ -5,9 +5,10 @@
 //! for batches and pushes results. The adapter runs argmin's `Executor` on a
 //! thread whose cost function hands each point (or, for the swarm, each
 //! population) to `ask` and waits for `tell`. The two sides alternate
-//! strictly, so a run is as deterministic as argmin's solver: the swarm and
-//! the annealer use seeded xoshiro generators, the annealer's moves come from
-//! handopt's own generator. Points are projected into the design space before
+//! strictly, so a run is as deterministic as argmin's solver. One generator
+//! kind serves the adapter: its start point and the annealer's moves draw
+//! from stream 0 of the seed, argmin's solver (swarm, acceptance) from
+//! stream 1 (xoshiro jumps: the streams never overlap). Points are projected into the design space before
 //! evaluation (integers onto their lattice). Dropping the adapter (budget
 //! spent, Ctrl-C) ends argmin's loop.
 //!
@@ -21,8 +22,6 @@ use argmin::solver::neldermead::NelderMead;
 use argmin::solver::particleswarm::ParticleSwarm;
 use argmin::solver::simulatedannealing::{Anneal, SimulatedAnnealing};
 use handopt_core::{DesignSpace, Error, Optimiser, Variable};
-use rand_xoshiro::Xoshiro256PlusPlus;
-use rand_xoshiro::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use std::borrow::Borrow;
 use std::sync::Mutex;
@@ -228,7 +227,7 @@ impl ArgminAdapter {
             let why = match method {
                 Method::SimulatedAnnealing => SimulatedAnnealing::new_with_rng(
                     cfg.t0,
-                    Xoshiro256PlusPlus::seed_from_u64(cfg.seed),
+                    Rng::stream(cfg.seed, 1),
                 )
                 .and_then(|s| {
                     Executor::new(bridge, s.with_reannealing_best(300))
@@ -253,7 +252,7 @@ impl ArgminAdapter {
                     let lo: Vec<f64> = bounds.iter().map(|b| b.0).collect();
                     let hi: Vec<f64> = bounds.iter().map(|b| b.1).collect();
                     let pso = ParticleSwarm::new((lo, hi), cfg.particles)
-                        .with_rng_generator(Xoshiro256PlusPlus::seed_from_u64(cfg.seed));
+                        .with_rng_generator(Rng::stream(cfg.seed, 1));
                     Executor::new(bridge, pso)
                         .configure(|st| st.max_iters(cfg.max_iters))
                         .run()

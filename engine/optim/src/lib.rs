@@ -11,7 +11,8 @@
 //! | `grid.rs` | exhaustive grid search with a size check |
 //! | `nsga2.rs` | NSGA-II, a Pareto front of several objectives |
 //! | `sweep.rs` | one-at-a-time sweeps around a design (sensitivity) |
-//! | `runner.rs` | parallel batches, cache, budget, resume by replay |
+//! | `runner.rs` | the executor: parallel batches, cache, budget, observers, resume by replay |
+//! | `rundir.rs` | the run directory (`handopt-run/1`): manifest, trace, report, lock |
 
 #![forbid(unsafe_code)]
 
@@ -19,6 +20,7 @@ pub mod argmin_adapter;
 pub mod grid;
 pub mod nsga2;
 pub mod rng;
+pub mod rundir;
 pub mod runner;
 pub mod sa;
 pub mod sweep;

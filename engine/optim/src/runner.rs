@@ -11,12 +11,33 @@
 
 use handopt_core::{Design, DesignSpace, Error, Optimiser};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+/// A successful evaluation: objective values and the objective's report
+/// (per-grasp numbers, for the run's outputs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scored {
+    /// Objective values (minimised).
+    pub values: Vec<f64>,
+    /// What the objective reported besides its values.
+    pub report: Option<Value>,
+}
+
+impl From<Vec<f64>> for Scored {
+    fn from(values: Vec<f64>) -> Self {
+        Self {
+            values,
+            report: None,
+        }
+    }
+}
+
 /// What the objective returns for one design.
-pub type Outcome = Result<Vec<f64>, String>;
+pub type Outcome = Result<Scored, String>;
 
 /// One evaluation as the observer sees it.
 #[derive(Clone, Debug)]
@@ -68,7 +89,8 @@ impl Default for RunOptions {
 }
 
 /// Why a run ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Termination {
     /// The evaluation budget is spent.
     Budget,
@@ -111,6 +133,93 @@ pub struct Summary {
     pub front: Vec<(Vec<f64>, Vec<f64>)>,
     /// Wall time (s).
     pub seconds: f64,
+}
+
+/// Something that watches evaluations as they are told: the trace writer,
+/// the progress bar, the history behind the plots.
+pub trait Observer {
+    /// One evaluation, in proposal order. An error stops the run.
+    fn observe(&mut self, e: &Evaluation) -> Result<(), Error>;
+}
+
+/// The evaluation loop of a run, configured step by step:
+///
+/// ```no_run
+/// # use handopt_optim::runner::{Executor, Outcome};
+/// # fn f(opt: &mut dyn handopt_core::Optimiser, space: &handopt_core::DesignSpace,
+/// #      objective: &(dyn Fn(&handopt_core::Design) -> Outcome + Sync)) {
+/// let summary = Executor::new(space, objective).budget(500).threads(2).run(opt);
+/// # }
+/// ```
+pub struct Executor<'a> {
+    space: &'a DesignSpace,
+    objective: &'a (dyn Fn(&Design) -> Outcome + Sync),
+    opts: RunOptions,
+    replay: Vec<Recorded>,
+    stop: Option<&'a AtomicBool>,
+    observers: Vec<&'a mut dyn Observer>,
+}
+
+impl<'a> Executor<'a> {
+    /// A run of `objective` over `space` with the default options.
+    pub fn new(space: &'a DesignSpace, objective: &'a (dyn Fn(&Design) -> Outcome + Sync)) -> Self {
+        Self {
+            space,
+            objective,
+            opts: RunOptions::default(),
+            replay: Vec::new(),
+            stop: None,
+            observers: Vec::new(),
+        }
+    }
+    /// Distinct evaluations.
+    pub fn budget(mut self, n: usize) -> Self {
+        self.opts.budget = n;
+        self
+    }
+    /// Worker threads.
+    pub fn threads(mut self, n: usize) -> Self {
+        self.opts.threads = n;
+        self
+    }
+    /// Evaluations to tell from a trace instead of computing them.
+    pub fn replay(mut self, records: Vec<Recorded>) -> Self {
+        self.replay = records;
+        self
+    }
+    /// A flag that stops the run at the next batch boundary.
+    pub fn stop_flag(mut self, stop: &'a AtomicBool) -> Self {
+        self.stop = Some(stop);
+        self
+    }
+    /// Watch every evaluation.
+    pub fn observe(mut self, o: &'a mut dyn Observer) -> Self {
+        self.observers.push(o);
+        self
+    }
+    /// Run `opt` to its budget (or until it finishes or is stopped).
+    pub fn run(mut self, opt: &mut dyn Optimiser) -> Result<Summary, Error> {
+        let never = AtomicBool::new(false);
+        let stop = self.stop.unwrap_or(&never);
+        let mut failed: Option<Error> = None;
+        let observers = &mut self.observers;
+        let summary = run(
+            opt,
+            self.space,
+            self.objective,
+            &self.opts,
+            &self.replay,
+            stop,
+            &mut |e| {
+                for o in observers.iter_mut() {
+                    if let Err(x) = o.observe(e) {
+                        failed.get_or_insert(x);
+                    }
+                }
+            },
+        )?;
+        failed.map_or(Ok(summary), Err)
+    }
 }
 
 fn key(x: &[f64]) -> Vec<u64> {
@@ -215,9 +324,10 @@ pub fn run(
                             "internal error while evaluating this design: {what}"
                         ))
                     }) {
-                        Ok(v) if v.iter().any(|x| !x.is_finite()) => {
-                            Err(format!("the objective returned a non-finite value {v:?}"))
-                        }
+                        Ok(v) if v.values.iter().any(|x| !x.is_finite()) => Err(format!(
+                            "the objective returned a non-finite value {:?}",
+                            v.values
+                        )),
                         r => r,
                     };
                     (r, t.elapsed().as_secs_f64())
@@ -241,8 +351,8 @@ pub fn run(
                 s.failures += 1;
             }
             if let Ok(v) = &r {
-                if best.is_none_or(|b| v[0] < b) {
-                    best = Some(v[0]);
+                if best.is_none_or(|b| v.values[0] < b) {
+                    best = Some(v.values[0]);
                 }
             }
             on(&Evaluation {
@@ -256,14 +366,14 @@ pub fn run(
             });
             cache.insert(key(&asked[i]), r);
         }
-        let results: Vec<Outcome> = asked[..told]
+        let results: Vec<Result<Vec<f64>, String>> = asked[..told]
             .iter()
-            .map(|x| {
-                cache
-                    .get(&key(x))
-                    .cloned()
-                    .expect("told points are evaluated")
-            })
+            .map(
+                |x| match cache.get(&key(x)).expect("told points are evaluated") {
+                    Ok(v) => Ok(v.values.clone()),
+                    Err(e) => Err(e.clone()),
+                },
+            )
             .collect();
         s.proposals += told;
         s.cache_hits += told - new.len();
@@ -301,7 +411,7 @@ mod tests {
             if n == 2.0 {
                 panic!("bad design {n}");
             }
-            Ok(vec![n])
+            Ok(vec![n].into())
         };
         let mut errors = Vec::new();
         let s = run(

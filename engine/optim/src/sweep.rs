@@ -108,3 +108,68 @@ impl Optimiser for Sweep {
         self.best.as_ref().map(|(x, f)| (x.clone(), vec![*f]))
     }
 }
+
+/// One variable's panel of a sensitivity study.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Panel {
+    /// The variable.
+    pub variable: String,
+    /// (value of the variable, the objective's report there), sorted by value.
+    pub points: Vec<(f64, serde_json::Value)>,
+    /// Per report key: (value, change from the base design in %).
+    pub series: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// The sensitivity study of a sweep's evaluations: for each variable, the
+/// evaluated designs that differ from the base only in it, and every number
+/// of their reports as the change from the base design in percent (so grasps
+/// of very different PGR share one axis).
+pub fn sensitivity(
+    space: &DesignSpace,
+    base: &[f64],
+    evaluated: &[(Vec<f64>, Option<serde_json::Value>)],
+) -> Vec<Panel> {
+    let mut panels = Vec::new();
+    for (i, var) in space.variables.iter().enumerate() {
+        let mut pts: Vec<(f64, serde_json::Value)> = evaluated
+            .iter()
+            .filter(|(x, _)| {
+                x.iter()
+                    .zip(base)
+                    .enumerate()
+                    .all(|(k, (a, b))| k == i || a == b)
+            })
+            .filter_map(|(x, r)| r.clone().map(|r| (x[i], r)))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let keys: Vec<String> = pts
+            .first()
+            .and_then(|p| p.1.as_object())
+            .map(|m| m.keys().cloned().collect())
+            .unwrap_or_default();
+        let at_base = pts.iter().find(|(x, _)| *x == base[i]).map(|p| p.1.clone());
+        let series = keys
+            .iter()
+            .map(|k| {
+                let b = at_base
+                    .as_ref()
+                    .and_then(|r| r[k].as_f64())
+                    .filter(|b| *b != 0.0);
+                let line = pts
+                    .iter()
+                    .filter_map(|(x, r)| {
+                        let y = r[k].as_f64()?;
+                        Some((*x, b.map_or(0.0, |b| 100.0 * (y / b - 1.0))))
+                    })
+                    .collect();
+                (k.clone(), line)
+            })
+            .collect();
+        panels.push(Panel {
+            variable: var.name().to_string(),
+            points: pts,
+            series,
+        });
+    }
+    panels
+}

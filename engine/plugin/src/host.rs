@@ -8,7 +8,8 @@ use crate::abi::{
 };
 use handopt_core::nalgebra::DMatrix;
 use handopt_core::{
-    Actuation, Error, GraspSystem, MetricParams, MetricValue, Provenance, QualityMetric, Registry,
+    Actuation, Error, GraspSystem, MetricParams, MetricValue, ParamKey, Provenance, QualityMetric,
+    Registry,
 };
 use std::ffi::{CStr, c_void};
 use std::path::Path;
@@ -299,8 +300,10 @@ impl QualityMetric for LoadedMetric {
     fn description(&self) -> &str {
         &self.description
     }
-    fn keys(&self) -> &[&str] {
-        &["mu", "fmin", "fmax", "w"]
+    fn keys(&self) -> &[&'static dyn ParamKey] {
+        use handopt_core::params::{FMAX, FMIN, MU, W};
+        static KEYS: [&dyn ParamKey; 4] = [&MU, &FMIN, &FMAX, &W];
+        &KEYS
     }
     fn evaluate(&self, g: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
         let nc = g.n_contacts();

@@ -430,7 +430,7 @@ fn register(
                 let text = number(v)
                     .map(|x| x.to_string())
                     .unwrap_or_else(|| v.to_string());
-                p.set(k, &text)
+                p.set(k, &text, m.metric.keys())
                     .map_err(|x| format!("metric(\"{id}\") parameter {k}: {x}"))?;
             }
             let r = m

@@ -55,7 +55,7 @@ fn cylinder(n: usize) -> GraspSystem {
 }
 
 fn points(g: &GraspSystem) -> Vec<Point> {
-    let w = primitive_wrenches(g, &g.params);
+    let w = primitive_wrenches(g, &g.params).expect("valid parameters");
     (0..w.nrows())
         .map(|i| std::array::from_fn(|k| w[(i, k)]))
         .collect()
@@ -87,7 +87,7 @@ fn bench(c: &mut Criterion) {
     l.sample_size(10);
     for k in [2usize, 3, 4] {
         let g = cylinder(k);
-        let w = primitive_wrenches(&g, &g.params);
+        let w = primitive_wrenches(&g, &g.params).expect("valid parameters");
         l.bench_function(format!("{k}_contacts"), |b| {
             b.iter(|| gws::evaluate_points(&gws::linf_points(&w, k).unwrap(), false))
         });

@@ -5,7 +5,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use handopt_core::schema::{ContactSpec, HandSpec};
 use handopt_core::{Design, GraspSystem, HandModel, QualityMetric};
-use handopt_metrics::robustness::{Pgr, pcr};
+use handopt_metrics::robustness::{Mode, Pgr, pcr};
 use handopt_model::TomlHand;
 use std::path::Path;
 
@@ -58,7 +58,9 @@ fn bench(c: &mut Criterion) {
     for n in [3, 5, 6, 8, 10, 12] {
         let g = grasp(n);
         let p = g.params.clone();
-        group.bench_function(format!("pcr/{n}"), |b| b.iter(|| pcr(&g, &p).unwrap()));
+        group.bench_function(format!("pcr/{n}"), |b| {
+            b.iter(|| pcr(&g, &p, Mode::Consistent).unwrap())
+        });
         group.bench_function(format!("analyse/{n}"), |b| b.iter(|| g.analyse().unwrap()));
         if n <= 10 {
             group.bench_function(format!("pgr_exact/{n}"), |b| {

@@ -156,10 +156,50 @@ pub struct Minimum {
     pub iterations: usize,
     /// whether the Newton decrement reached the tolerance
     pub converged: bool,
+    /// ‖∇_y V‖ at ŷ (0 when there is no internal force)
+    pub gradient_norm: f64,
+}
+
+/// Settings of the damped Newton minimiser.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewtonSettings {
+    /// Iteration limit; a solve that reaches it is reported `not_converged`.
+    pub max_iterations: usize,
+    /// Stop when the Newton decrement is below this times |V|.
+    pub decrement_rtol: f64,
+    /// Stop when the step is below this times 1 + max |y|.
+    pub step_rtol: f64,
+    /// Armijo sufficient-decrease constant.
+    pub armijo: f64,
+    /// Step halvings tried per iteration.
+    pub backtracks: usize,
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 300,
+            decrement_rtol: 2e-15,
+            step_rtol: 1e-15,
+            armijo: 1e-4,
+            backtracks: 80,
+        }
+    }
+}
+
+/// Minimise V(λ0 + E y) by damped Newton with the default settings.
+pub fn minimise(lambda0: &DVector<f64>, e: &DMatrix<f64>, kept: &[Kept], lim: &Limits) -> Minimum {
+    minimise_with(lambda0, e, kept, lim, &NewtonSettings::default())
 }
 
 /// Minimise V(λ0 + E y) by damped Newton with Armijo backtracking.
-pub fn minimise(lambda0: &DVector<f64>, e: &DMatrix<f64>, kept: &[Kept], lim: &Limits) -> Minimum {
+pub fn minimise_with(
+    lambda0: &DVector<f64>,
+    e: &DMatrix<f64>,
+    kept: &[Kept],
+    lim: &Limits,
+    cfg: &NewtonSettings,
+) -> Minimum {
     let h_dim = e.ncols();
     if h_dim == 0 {
         let (v, _, _) = cost(lambda0, kept, lim, false);
@@ -169,6 +209,7 @@ pub fn minimise(lambda0: &DVector<f64>, e: &DMatrix<f64>, kept: &[Kept], lim: &L
             v,
             iterations: 0,
             converged: true,
+            gradient_norm: 0.0,
         };
     }
     // Start from the internal force closest to "every contact pushes along its
@@ -189,11 +230,13 @@ pub fn minimise(lambda0: &DVector<f64>, e: &DMatrix<f64>, kept: &[Kept], lim: &L
     let mut lambda = lambda0 + e * &y;
     let (mut v, _, _) = cost(&lambda, kept, lim, false);
     let mut converged = false;
+    let mut gnorm = f64::INFINITY;
     let mut it = 0;
-    while it < 300 {
+    while it < cfg.max_iterations {
         it += 1;
         let (_, gl, hl) = cost(&lambda, kept, lim, true);
         let g = e.transpose() * &gl;
+        gnorm = g.norm();
         let h = e.transpose() * &hl * e;
         // Newton direction with Levenberg damping when H is not positive definite.
         let mut damp = 0.0;
@@ -219,19 +262,19 @@ pub fn minimise(lambda0: &DVector<f64>, e: &DMatrix<f64>, kept: &[Kept], lim: &L
         let p = p.unwrap_or_else(|| -&g / scale);
         let decrement = -g.dot(&p);
         if !(decrement.is_finite())
-            || decrement <= 2e-15 * v.abs()
-            || p.amax() <= 1e-15 * (1.0 + y.amax())
+            || decrement <= cfg.decrement_rtol * v.abs()
+            || p.amax() <= cfg.step_rtol * (1.0 + y.amax())
         {
             converged = decrement.is_finite();
             break;
         }
         let mut t = 1.0;
         let mut accepted = false;
-        for _ in 0..80 {
+        for _ in 0..cfg.backtracks {
             let yt = &y + &p * t;
             let lt = lambda0 + e * &yt;
             let (vt, _, _) = cost(&lt, kept, lim, false);
-            if vt <= v - 1e-4 * t * decrement {
+            if vt <= v - cfg.armijo * t * decrement {
                 y = yt;
                 lambda = lt;
                 v = vt;
@@ -245,7 +288,13 @@ pub fn minimise(lambda0: &DVector<f64>, e: &DMatrix<f64>, kept: &[Kept], lim: &L
             break;
         }
     }
+    if !converged {
+        // Stopped at the iteration limit: the gradient at the last point.
+        let (_, gl, _) = cost(&lambda, kept, lim, true);
+        gnorm = (e.transpose() * &gl).norm();
+    }
     Minimum {
+        gradient_norm: gnorm,
         y,
         lambda,
         v,
@@ -257,6 +306,42 @@ pub fn minimise(lambda0: &DVector<f64>, e: &DMatrix<f64>, kept: &[Kept], lim: &L
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_iteration_limit_is_reported_as_not_converged() {
+        let lim = Limits {
+            mu: 0.5,
+            fmin: 1.0,
+            fmax: 30.0,
+            epsilon: 1e-3,
+        };
+        // Two opposite contacts along x: the internal force is the squeeze.
+        let kept = [
+            Kept::Full {
+                at: 0,
+                normal: Vector3::new(1.0, 0.0, 0.0),
+            },
+            Kept::Full {
+                at: 3,
+                normal: Vector3::new(-1.0, 0.0, 0.0),
+            },
+        ];
+        let e = DMatrix::from_column_slice(6, 1, &[1.0, 0.0, 0.0, -1.0, 0.0, 0.0]);
+        let l0 = DVector::from_vec(vec![0.0, 0.3, 0.0, 0.0, -0.3, 0.0]);
+        let full = minimise(&l0, &e, &kept, &lim);
+        assert!(full.converged && full.gradient_norm < 1e-6, "{full:?}");
+        let cfg = NewtonSettings {
+            max_iterations: 1,
+            ..NewtonSettings::default()
+        };
+        let cut = minimise_with(&l0, &e, &kept, &lim, &cfg);
+        assert!(!cut.converged, "{cut:?}");
+        assert_eq!(cut.iterations, 1);
+        assert!(
+            cut.gradient_norm > 1e-6 && cut.v > full.v,
+            "{cut:?} vs {full:?}"
+        );
+    }
 
     #[test]
     fn barrier_is_c1_at_the_switch() {

@@ -101,7 +101,7 @@ impl QualityMetric for Classic {
                     .detail("torque_scale", rho)
                     .detail("singular_values", s);
                 if rank(&g.g) < 6 {
-                    m.status = "low_rank".into();
+                    m.status = handopt_core::MetricStatus::LowRank;
                 }
                 m
             }

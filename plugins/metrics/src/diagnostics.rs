@@ -62,7 +62,7 @@ impl QualityMetric for Diagnostic {
                 }
                 Err(s) => {
                     let mut m = base(0.0);
-                    m.status = s.status().into();
+                    m.status = s.status();
                     m.detail("reason", s.reason())
                 }
             },

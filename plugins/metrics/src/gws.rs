@@ -19,9 +19,12 @@
 //! README and BENCHMARKS.md).
 
 use crate::hull::{self, D, Degenerate, Point};
+use crate::keys::{GWS, GWS_KEYS, GwsNorm};
 use crate::wrench::primitive_wrenches;
 use handopt_core::linalg::rank;
-use handopt_core::{Error, GraspSystem, MetricParams, MetricValue, QualityMetric};
+use handopt_core::{
+    Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey, QualityMetric,
+};
 use nalgebra::DMatrix;
 use std::collections::HashSet;
 
@@ -42,7 +45,7 @@ pub struct Gws {
     /// `ok`, `low_rank`, `empty`, `flat` (rank 6 but the points lie in a
     /// hyperplane not through the origin), `refused` (L∞ too large) or
     /// `hull_failed` (every retry broke; never seen on the test cases).
-    pub status: &'static str,
+    pub status: MetricStatus,
     /// max(q_signed, 0).
     pub q_eps: f64,
     /// Signed margin (see module docs).
@@ -61,7 +64,7 @@ pub struct Gws {
 }
 
 impl Gws {
-    fn degenerate(status: &'static str, rank: usize, n: usize) -> Self {
+    fn degenerate(status: MetricStatus, rank: usize, n: usize) -> Self {
         Gws {
             status,
             q_eps: 0.0,
@@ -84,12 +87,12 @@ fn rows(w: &DMatrix<f64>) -> Vec<Point> {
 /// Q_eps (and optionally the volume) of conv(points).
 pub fn evaluate_points(pts: &[Point], want_volume: bool) -> Gws {
     if pts.is_empty() {
-        return Gws::degenerate("empty", 0, 0);
+        return Gws::degenerate(MetricStatus::Empty, 0, 0);
     }
     let m = DMatrix::from_fn(D, pts.len(), |r, c| pts[c][r]);
     let r = rank(&m);
     if r < D {
-        return Gws::degenerate("low_rank", r, pts.len());
+        return Gws::degenerate(MetricStatus::LowRank, r, pts.len());
     }
     // Quickhull; when round-off breaks the hull (near-degenerate point
     // sets), retry on joggled points, and say so in `method`.
@@ -98,7 +101,7 @@ pub fn evaluate_points(pts: &[Point], want_volume: bool) -> Gws {
             match hull::full_hull_joggled(pts, joggle) {
                 Ok(h) => {
                     return Gws {
-                        status: "ok",
+                        status: MetricStatus::Ok,
                         q_eps: h.q_signed.max(0.0),
                         q_signed: h.q_signed,
                         volume: Some(h.volume),
@@ -109,12 +112,12 @@ pub fn evaluate_points(pts: &[Point], want_volume: bool) -> Gws {
                     };
                 }
                 Err(Degenerate::NotConvex(_)) => continue,
-                Err(_) => return Gws::degenerate("flat", r, pts.len()),
+                Err(_) => return Gws::degenerate(MetricStatus::Flat, r, pts.len()),
             }
         }
         Gws {
             method: "failed",
-            ..Gws::degenerate("hull_failed", r, pts.len())
+            ..Gws::degenerate(MetricStatus::HullFailed, r, pts.len())
         }
     };
     if want_volume {
@@ -122,7 +125,7 @@ pub fn evaluate_points(pts: &[Point], want_volume: bool) -> Gws {
     }
     match hull::nearest_facet(pts) {
         Ok(n) if n.origin_inside => Gws {
-            status: "ok",
+            status: MetricStatus::Ok,
             q_eps: n.facet.offset,
             q_signed: n.facet.offset,
             volume: None,
@@ -133,7 +136,7 @@ pub fn evaluate_points(pts: &[Point], want_volume: bool) -> Gws {
         },
         // The origin is outside: the signed margin needs every facet.
         Ok(_) => full("quickhull"),
-        Err(Degenerate::Empty) => Gws::degenerate("empty", 0, 0),
+        Err(Degenerate::Empty) => Gws::degenerate(MetricStatus::Empty, 0, 0),
         Err(_) => full("quickhull_retry"),
     }
 }
@@ -189,15 +192,15 @@ pub fn linf_points(w: &DMatrix<f64>, num_contacts: usize) -> Option<Vec<Point>> 
     Some(sum)
 }
 
-/// Q_eps of a grasp in the norm `p.gws`.
+/// Q_eps of a grasp in the norm of the `gws` key.
 pub fn evaluate(g: &GraspSystem, p: &MetricParams, want_volume: bool) -> Result<Gws, Error> {
-    let w = primitive_wrenches(g, p);
-    match p.gws.as_str() {
-        "l1" => Ok(evaluate_points(&rows(&w), want_volume)),
-        "linf" => match linf_points(&w, g.n_contacts()) {
+    let w = primitive_wrenches(g, p)?;
+    match GWS.get(p)? {
+        GwsNorm::L1 => Ok(evaluate_points(&rows(&w), want_volume)),
+        GwsNorm::Linf => match linf_points(&w, g.n_contacts()) {
             Some(pts) => Ok(evaluate_points(&pts, want_volume)),
             None => Ok(Gws {
-                status: "refused",
+                status: MetricStatus::Refused,
                 q_eps: 0.0,
                 q_signed: 0.0,
                 volume: None,
@@ -207,21 +210,16 @@ pub fn evaluate(g: &GraspSystem, p: &MetricParams, want_volume: bool) -> Result<
                 method: "none",
             }),
         },
-        other => Err(Error::input(
-            "--set",
-            "gws",
-            format!("l1 or linf, got {other:?}"),
-        )),
     }
 }
 
-fn to_value(g: &GraspSystem, p: &MetricParams, r: &Gws, value: f64) -> MetricValue {
+fn to_value(g: &GraspSystem, p: &MetricParams, r: &Gws, value: f64) -> Result<MetricValue, Error> {
     let mut mv = MetricValue::ok(value)
         .detail("q_signed", r.q_signed)
         .detail("rank", r.rank)
         .detail("num_points", r.num_points)
         .detail("method", r.method)
-        .detail("gws", p.gws.clone())
+        .detail("gws", GWS.get(p)?.name())
         .detail("torque_scale", g.torque_scale);
     if let Some(v) = r.volume {
         mv = mv.detail("volume", v);
@@ -229,7 +227,7 @@ fn to_value(g: &GraspSystem, p: &MetricParams, r: &Gws, value: f64) -> MetricVal
     if let Some(v) = r.num_vertices {
         mv = mv.detail("num_vertices", v);
     }
-    if r.status == "refused" {
+    if r.status == MetricStatus::Refused {
         mv = mv.detail(
             "reason",
             format!(
@@ -238,8 +236,8 @@ fn to_value(g: &GraspSystem, p: &MetricParams, r: &Gws, value: f64) -> MetricVal
             ),
         );
     }
-    mv.status = r.status.into();
-    mv
+    mv.status = r.status;
+    Ok(mv)
 }
 
 /// The `q_eps` metric.
@@ -253,12 +251,12 @@ impl QualityMetric for QEps {
     fn description(&self) -> &str {
         "Ferrari–Canny Q_eps: distance from the origin to the nearest facet of the grasp wrench space (gws = l1 | linf), torques divided by the torque scale"
     }
-    fn keys(&self) -> &[&str] {
-        &["mu", "num_edges", "gws"]
+    fn keys(&self) -> &[&'static dyn ParamKey] {
+        &GWS_KEYS
     }
     fn evaluate(&self, g: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
         let r = evaluate(g, p, false)?;
-        Ok(to_value(g, p, &r, r.q_eps))
+        to_value(g, p, &r, r.q_eps)
     }
 }
 
@@ -273,11 +271,11 @@ impl QualityMetric for GwsVolume {
     fn description(&self) -> &str {
         "volume of the grasp wrench space (gws = l1 | linf), torques divided by the torque scale"
     }
-    fn keys(&self) -> &[&str] {
-        &["mu", "num_edges", "gws"]
+    fn keys(&self) -> &[&'static dyn ParamKey] {
+        &GWS_KEYS
     }
     fn evaluate(&self, g: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
         let r = evaluate(g, p, true)?;
-        Ok(to_value(g, p, &r, r.volume.unwrap_or(0.0)))
+        to_value(g, p, &r, r.volume.unwrap_or(0.0))
     }
 }

@@ -20,6 +20,7 @@ pub mod classic;
 pub mod diagnostics;
 pub mod gws;
 pub mod hull;
+pub mod keys;
 pub mod margin;
 pub mod robustness;
 pub mod wrench;
@@ -39,7 +40,7 @@ pub fn register(registry: &mut Registry) {
         Arc::new(Uniformity),
         Arc::new(DimE),
         Arc::new(DimNullG),
-        Arc::new(robustness::Pcr),
+        Arc::new(robustness::Pcr::default()),
         Arc::new(robustness::Pgr),
         Arc::new(margin::PcrMargin),
         Arc::new(margin::PgrMargin),

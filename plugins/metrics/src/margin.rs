@@ -18,6 +18,7 @@
 //! status `infeasible` when d* < 0 (the signed margin is in the details).
 
 use crate::barrier::Kept;
+use crate::keys::{KS, MODE, Mode, PCR_MARGIN_KEYS, PGR_MARGIN_KEYS, PGR_SEARCH, Search};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT,
@@ -25,7 +26,9 @@ use clarabel::solver::{
 };
 use handopt_core::linalg::{pinv, singular_values};
 use handopt_core::tangent_basis;
-use handopt_core::{Error, GraspSystem, MetricParams, MetricValue, Mode, QualityMetric};
+use handopt_core::{
+    Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey, QualityMetric,
+};
 use nalgebra::{DMatrix, DVector, Vector3};
 use std::sync::{Arc, Mutex};
 
@@ -164,16 +167,17 @@ impl QualityMetric for PcrMargin {
     fn description(&self) -> &str {
         "contact-robustness margin: largest ball of object wrenches resisted with every contact constraint kept (Appendix B)"
     }
-    fn keys(&self) -> &[&str] {
-        &["mu", "fmin", "fmax", "w", "mode"]
+    fn keys(&self) -> &[&'static dyn ParamKey] {
+        &PCR_MARGIN_KEYS
     }
     fn evaluate(&self, grasp: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
+        let mode = MODE.get(p)?;
         let c = match grasp.analyse() {
             Ok(c) => c,
             Err(s) => return Ok(MetricValue::singular(&s)),
         };
         let w = DVector::from_column_slice(&p.w);
-        let lambda0 = match p.mode {
+        let lambda0 = match mode {
             Mode::Consistent => -(&c.gkr * &w),
             Mode::Syngrasp => -(pinv(&grasp.g) * &w),
         };
@@ -190,7 +194,7 @@ impl QualityMetric for PcrMargin {
             .detail("torque_scale", grasp.torque_scale)
             .detail("lambda", lambda.iter().copied().collect::<Vec<_>>());
         if d <= 0.0 {
-            mv.status = "infeasible".into();
+            mv.status = MetricStatus::Infeasible;
         }
         Ok(mv)
     }
@@ -244,7 +248,7 @@ fn fnv(h: &mut u64, x: u64) {
     }
 }
 
-fn geometry_key(grasp: &GraspSystem, p: &MetricParams) -> u64 {
+fn geometry_key(grasp: &GraspSystem, p: &MetricParams, mode: Mode, search: &Search) -> u64 {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     for x in grasp.g.iter() {
         fnv(&mut h, x.to_bits());
@@ -260,8 +264,8 @@ fn geometry_key(grasp: &GraspSystem, p: &MetricParams) -> u64 {
     {
         fnv(&mut h, x.to_bits());
     }
-    fnv(&mut h, p.mode as u64);
-    for b in p.pgr_search.bytes() {
+    fnv(&mut h, mode as u64);
+    for b in search.name().bytes() {
         fnv(&mut h, b as u64);
     }
     h
@@ -282,15 +286,17 @@ impl QualityMetric for PgrMargin {
     fn description(&self) -> &str {
         "PGR in the margin form (Appendix B, Eq. 27): best d*/σ_max(G_K^R) over admissible contact-state combinations"
     }
-    fn keys(&self) -> &[&str] {
-        &["mu", "fmin", "fmax", "w", "mode", "ks", "pgr_search"]
+    fn keys(&self) -> &[&'static dyn ParamKey] {
+        &PGR_MARGIN_KEYS
     }
     fn evaluate(&self, grasp: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
-        use crate::robustness::{Definition, EXACT_MAX_CONTACTS, Prepared, Search};
+        use crate::robustness::{Definition, EXACT_MAX_CONTACTS, Prepared};
         use handopt_core::linalg::null_basis;
         use rayon::prelude::*;
         let nc = grasp.n_contacts();
-        let search = Search::parse(&p.pgr_search)?;
+        let search = PGR_SEARCH.get(p)?;
+        let mode = MODE.get(p)?;
+        let ks = KS.get(p)?;
         if nc > EXACT_MAX_CONTACTS || matches!(search, Search::H1(_)) {
             return Err(Error::input(
                 "parameters",
@@ -301,12 +307,12 @@ impl QualityMetric for PgrMargin {
             ));
         }
         let combos = search.combinations(nc, None);
-        let prep = match Prepared::new(grasp, p, Definition::of(p.mode, grasp, p)) {
+        let prep = match Prepared::new(grasp, p, Definition::of(mode, grasp, ks)) {
             Ok(x) => x,
             Err(s) => return Ok(MetricValue::singular(&s)),
         };
         let rho = grasp.torque_scale;
-        let key = geometry_key(grasp, p);
+        let key = geometry_key(grasp, p, mode, &search);
         let cached = BOUNDS
             .lock()
             .unwrap_or_else(|e| e.into_inner())
@@ -411,7 +417,7 @@ impl QualityMetric for PgrMargin {
             .detail("bounds_reused", reused)
             .detail("bound_socps", if reused { 0 } else { bounds.socps })
             .detail("combinations", combos.len())
-            .detail("search", p.pgr_search.clone())
+            .detail("search", search.name())
             .detail("torque_scale", rho);
         match best {
             Some((_, d, s, i, _)) => {
@@ -420,7 +426,7 @@ impl QualityMetric for PgrMargin {
                     .detail("margin_n", d)
                     .detail("sigma_max_gkr", s);
             }
-            None => mv.status = "infeasible".into(),
+            None => mv.status = MetricStatus::Infeasible,
         }
         Ok(mv)
     }

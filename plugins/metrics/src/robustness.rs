@@ -21,11 +21,13 @@
 //!   is not the world z axis or w ≠ 0 (on the 5-fingertip reference case PGR
 //!   is 29.86 in `syngrasp` mode and 59.75 in `consistent` mode).
 
-use crate::barrier::{Kept, Limits, Minimum, minimise};
+use crate::barrier::{Kept, Limits, Minimum, NewtonSettings, minimise, minimise_with};
+use crate::keys::{KS, MODE, PCR_KEYS, PGR_KEYS, PGR_SEARCH};
+pub use crate::keys::{Mode, Search};
 use handopt_core::linalg::{pinv, rank, spd_inverse};
 use handopt_core::{
-    Error, GraspSystem, MetricParams, MetricValue, Mode, QualityMetric, Singularity,
-    internal_force_basis,
+    Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey, QualityMetric,
+    Singularity, internal_force_basis,
 };
 use nalgebra::{DMatrix, DVector, Vector3};
 use rayon::prelude::*;
@@ -70,9 +72,9 @@ pub struct Definition {
 }
 
 impl Definition {
-    /// The definition of a mode, with the grasp's `ks` (default: the first
-    /// diagonal entry of Kc).
-    pub fn of(mode: Mode, grasp: &GraspSystem, params: &MetricParams) -> Self {
+    /// The definition of a mode, with the `ks` of `syngrasp` mode (default:
+    /// the first diagonal entry of Kc).
+    pub fn of(mode: Mode, grasp: &GraspSystem, ks: Option<f64>) -> Self {
         match mode {
             Mode::Consistent => Definition {
                 state2: State2::Normal,
@@ -82,7 +84,7 @@ impl Definition {
             Mode::Syngrasp => Definition {
                 state2: State2::WorldZ,
                 particular: Particular::Pinv,
-                stiffness: ReducedStiffness::Isotropic(params.ks.unwrap_or(grasp.kc[(0, 0)])),
+                stiffness: ReducedStiffness::Isotropic(ks.unwrap_or(grasp.kc[(0, 0)])),
             },
         }
     }
@@ -307,46 +309,7 @@ pub fn combination_of(mut k: usize, nc: usize) -> Vec<u8> {
     s
 }
 
-/// Which combinations a search visits.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Search {
-    /// every combination
-    Exact,
-    /// H1(k_g): contacts whose PCR friction σ_f > −k_g fixed to state 2, others free
-    H1(f64),
-    /// H2(k): exactly k contacts in state 1, the others detached
-    H2(usize),
-    /// H3(k): exactly k contacts in state 1, the others in {2, 3}
-    H3(usize),
-    /// H4(k): exactly k in state 1, k or k + 1 in state 2, the others detached
-    H4(usize),
-}
-
 impl Search {
-    /// Parse `exact`, `h1`, `h2:K`, `h3:K`, `h4` (`h4` = `h4:2`).
-    pub fn parse(s: &str) -> Result<Self, Error> {
-        let bad = || {
-            Error::input(
-                "--set",
-                "pgr_search",
-                format!("exact, h1, h2:K, h3:K or h4, got {s:?}"),
-            )
-        };
-        let k = |t: &str| t.parse::<usize>().map_err(|_| bad());
-        Ok(match s {
-            "exact" => Search::Exact,
-            "h1" => Search::H1(0.0),
-            "h4" => Search::H4(2),
-            _ => match s.split_once(':') {
-                Some(("h1", v)) => Search::H1(v.parse().map_err(|_| bad())?),
-                Some(("h2", v)) => Search::H2(k(v)?),
-                Some(("h3", v)) => Search::H3(k(v)?),
-                Some(("h4", v)) => Search::H4(k(v)?),
-                _ => return Err(bad()),
-            },
-        })
-    }
-
     /// The combinations visited, in `permn` order.
     pub fn combinations(&self, nc: usize, pcr_friction: Option<&[f64]>) -> Vec<Vec<u8>> {
         let total = 3usize.pow(nc as u32);
@@ -416,10 +379,24 @@ pub fn pgr(prep: &Prepared, combos: &[Vec<u8>]) -> PgrResult {
 }
 
 /// PCR of a grasp: the all-full combination of the grasp's own model.
-pub fn pcr(grasp: &GraspSystem, params: &MetricParams) -> Result<(Minimum, usize), Singularity> {
+pub fn pcr(
+    grasp: &GraspSystem,
+    params: &MetricParams,
+    mode: Mode,
+) -> Result<(Minimum, usize), Singularity> {
+    pcr_with(grasp, params, mode, &NewtonSettings::default())
+}
+
+/// PCR with given Newton settings.
+pub fn pcr_with(
+    grasp: &GraspSystem,
+    params: &MetricParams,
+    mode: Mode,
+    newton: &NewtonSettings,
+) -> Result<(Minimum, usize), Singularity> {
     let c = grasp.analyse()?;
     let w = DVector::from_column_slice(&params.w);
-    let lambda0 = match params.mode {
+    let lambda0 = match mode {
         Mode::Consistent => -(&c.gkr * &w),
         Mode::Syngrasp => -(pinv(&grasp.g) * &w),
     };
@@ -438,7 +415,10 @@ pub fn pcr(grasp: &GraspSystem, params: &MetricParams) -> Result<(Minimum, usize
         fmax: params.fmax,
         epsilon: params.epsilon,
     };
-    Ok((minimise(&lambda0, &c.e, &kept, &lim), c.e.ncols()))
+    Ok((
+        minimise_with(&lambda0, &c.e, &kept, &lim, newton),
+        c.e.ncols(),
+    ))
 }
 
 fn margins(
@@ -470,22 +450,11 @@ fn margins(
 }
 
 /// The `pcr` metric.
-#[derive(Clone, Copy, Debug)]
-pub struct Pcr;
-
-/// Parameters read by PCR.
-pub const PCR_KEYS: &[&str] = &["mu", "fmin", "fmax", "epsilon", "w", "mode"];
-/// Parameters read by PGR.
-pub const PGR_KEYS: &[&str] = &[
-    "mu",
-    "fmin",
-    "fmax",
-    "epsilon",
-    "w",
-    "mode",
-    "ks",
-    "pgr_search",
-];
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Pcr {
+    /// Settings of the Newton minimiser.
+    pub newton: NewtonSettings,
+}
 
 impl QualityMetric for Pcr {
     fn id(&self) -> &str {
@@ -494,15 +463,16 @@ impl QualityMetric for Pcr {
     fn description(&self) -> &str {
         "potential contact robustness: 1 / min V over the controllable internal forces"
     }
-    fn keys(&self) -> &[&str] {
-        PCR_KEYS
+    fn keys(&self) -> &[&'static dyn ParamKey] {
+        &PCR_KEYS
     }
     fn evaluate(&self, grasp: &GraspSystem, params: &MetricParams) -> Result<MetricValue, Error> {
-        match pcr(grasp, params) {
+        let mode = MODE.get(params)?;
+        match pcr_with(grasp, params, mode, &self.newton) {
             Err(s) => Ok(MetricValue::singular(&s)),
             Ok((min, dim_e)) => {
                 let (rows, all, _) = margins(grasp, &min.lambda, params);
-                Ok(MetricValue::ok(1.0 / min.v)
+                let mut mv = MetricValue::ok(1.0 / min.v)
                     .detail("v", min.v)
                     .detail("y", min.y.iter().copied().collect::<Vec<_>>())
                     .detail("lambda", min.lambda.iter().copied().collect::<Vec<_>>())
@@ -510,16 +480,14 @@ impl QualityMetric for Pcr {
                     .detail("all_constraints_hold", all)
                     .detail("dim_e", dim_e)
                     .detail("newton_iterations", min.iterations)
-                    .detail("mode", mode_name(params.mode)))
+                    .detail("gradient_norm", min.gradient_norm)
+                    .detail("mode", mode.name());
+                if !min.converged {
+                    mv.status = MetricStatus::NotConverged;
+                }
+                Ok(mv)
             }
         }
-    }
-}
-
-fn mode_name(m: Mode) -> &'static str {
-    match m {
-        Mode::Consistent => "consistent",
-        Mode::Syngrasp => "syngrasp",
     }
 }
 
@@ -537,12 +505,14 @@ impl QualityMetric for Pgr {
     fn description(&self) -> &str {
         "potential grasp robustness: best PCR over admissible contact-state combinations"
     }
-    fn keys(&self) -> &[&str] {
-        PGR_KEYS
+    fn keys(&self) -> &[&'static dyn ParamKey] {
+        &PGR_KEYS
     }
     fn evaluate(&self, grasp: &GraspSystem, params: &MetricParams) -> Result<MetricValue, Error> {
         let nc = grasp.n_contacts();
-        let search = Search::parse(&params.pgr_search)?;
+        let search = PGR_SEARCH.get(params)?;
+        let mode = MODE.get(params)?;
+        let ks = KS.get(params)?;
         if nc > EXACT_MAX_CONTACTS {
             return Err(Error::input(
                 "parameters",
@@ -553,7 +523,7 @@ impl QualityMetric for Pgr {
             ));
         }
         let friction = if matches!(search, Search::H1(_)) {
-            match pcr(grasp, params) {
+            match pcr(grasp, params, mode) {
                 Ok((min, _)) => Some(margins(grasp, &min.lambda, params).2),
                 Err(s) => return Ok(MetricValue::singular(&s)),
             }
@@ -561,7 +531,7 @@ impl QualityMetric for Pgr {
             None
         };
         let combos = search.combinations(nc, friction.as_deref());
-        let def = Definition::of(params.mode, grasp, params);
+        let def = Definition::of(mode, grasp, ks);
         let prep = match Prepared::new(grasp, params, def) {
             Ok(p) => p,
             Err(s) => return Ok(MetricValue::singular(&s)),
@@ -575,8 +545,8 @@ impl QualityMetric for Pgr {
             .detail("admissible", r.admissible)
             .detail("evaluated", r.evaluated)
             .detail("visited", r.visited)
-            .detail("search", params.pgr_search.clone())
-            .detail("mode", mode_name(params.mode));
+            .detail("search", search.name())
+            .detail("mode", mode.name());
         if let Some(m) = &r.best_min {
             mv = mv
                 .detail("v", m.v)
@@ -586,7 +556,9 @@ impl QualityMetric for Pgr {
             mv = mv.detail("tried", json!(combos));
         }
         if r.best.is_none() {
-            mv.status = "no_admissible_combination".into();
+            mv.status = MetricStatus::NoAdmissibleCombination;
+        } else if r.best_min.as_ref().is_some_and(|m| !m.converged) {
+            mv.status = MetricStatus::NotConverged;
         }
         Ok(mv)
     }

@@ -10,19 +10,22 @@
 //! min-weight LP  max s  s.t.  Σ α_k w_k = 0, Σ α_k = 1, α_k ≥ s  has s* > 1e-9
 //! (solved by clarabel; s* < 0 measures how far the origin is outside).
 
+use crate::keys::{CONE_KEYS, EDGE_UNIT, NUM_EDGES};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
 };
 use handopt_core::linalg::rank;
-use handopt_core::{Error, GraspSystem, MetricParams, MetricValue, QualityMetric};
+use handopt_core::{
+    Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey, QualityMetric,
+};
 use nalgebra::DMatrix;
 
 /// Threshold on the min-weight LP optimum for force closure.
 pub const FC_MIN_WEIGHT: f64 = 1e-9;
 
 /// Primitive wrenches (one row each) of a grasp's contacts.
-pub fn primitive_wrenches(g: &GraspSystem, p: &MetricParams) -> DMatrix<f64> {
+pub fn primitive_wrenches(g: &GraspSystem, p: &MetricParams) -> Result<DMatrix<f64>, Error> {
     weighted_wrenches(g, p, None)
 }
 
@@ -32,8 +35,9 @@ pub fn weighted_wrenches(
     g: &GraspSystem,
     p: &MetricParams,
     normal_forces: Option<&[f64]>,
-) -> DMatrix<f64> {
-    let m = p.num_edges;
+) -> Result<DMatrix<f64>, Error> {
+    let m = NUM_EDGES.get(p)?;
+    let edge_unit = EDGE_UNIT.get(p)?;
     let rho = if g.torque_scale > 0.0 {
         g.torque_scale
     } else {
@@ -46,7 +50,7 @@ pub fn weighted_wrenches(
         for j in 0..m {
             let th = std::f64::consts::TAU * j as f64 / m as f64;
             let mut f = c.normal + (t1 * th.cos() + t2 * th.sin()) * p.mu;
-            if p.edge_unit {
+            if edge_unit {
                 f /= f.norm();
             }
             if let Some(fz) = normal_forces {
@@ -59,7 +63,7 @@ pub fn weighted_wrenches(
             }
         }
     }
-    w
+    Ok(w)
 }
 
 /// The min-weight LP optimum s* (None if the solver fails).
@@ -119,15 +123,15 @@ impl QualityMetric for ForceClosure {
     fn description(&self) -> &str {
         "force closure of the linearised friction cones: rank 6 and the origin strictly inside (min-weight LP)"
     }
-    fn keys(&self) -> &[&str] {
-        &["mu", "num_edges"]
+    fn keys(&self) -> &[&'static dyn ParamKey] {
+        &CONE_KEYS
     }
     fn evaluate(&self, g: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
-        let w = primitive_wrenches(g, p);
+        let w = primitive_wrenches(g, p)?;
         if w.nrows() == 0 {
             return Ok(MetricValue {
                 value: 0.0,
-                status: "empty".into(),
+                status: MetricStatus::Empty,
                 details: Default::default(),
             }
             .detail("rank", 0));
@@ -138,7 +142,7 @@ impl QualityMetric for ForceClosure {
                 .detail("rank", r)
                 .detail("min_weight", 0.0)
                 .detail("num_wrenches", w.nrows());
-            mv.status = "low_rank".into();
+            mv.status = MetricStatus::LowRank;
             return Ok(mv);
         }
         let s = min_weight(&w)

@@ -4,6 +4,7 @@
 //! compliant measures report it as having no controllable internal force.
 
 use crate::linear::SingleGrasp;
+use handopt_core::params::MAX_CONE_EDGES;
 use handopt_core::schema::{CONTACTS_SCHEMA, ContactsSpec, read_text};
 use handopt_core::{
     Actuation, Contact, ContactKind, Error, GraspSystem, LengthUnit, MetricParams, Problem,
@@ -110,11 +111,11 @@ impl ContactSet {
             });
         }
         if let Some(m) = s.num_edges {
-            if m < 3 {
+            if !(3..=MAX_CONE_EDGES).contains(&m) {
                 bad(
                     &mut p,
                     "num_edges".into(),
-                    format!("at least 3 edges, got {m}"),
+                    format!("from 3 to {MAX_CONE_EDGES} edges, got {m}"),
                 );
             }
         }
@@ -127,8 +128,10 @@ impl ContactSet {
             mu,
             ..MetricParams::default()
         };
-        params.num_edges = s.num_edges.unwrap_or(params.num_edges);
-        params.edge_unit = edge_unit;
+        if let Some(m) = s.num_edges {
+            params = params.with_setting("num_edges", m);
+        }
+        params = params.with_setting("edge_norm", if edge_unit { "unit" } else { "normal" });
         let grasp = GraspSystem {
             name: name.into(),
             g: GraspSystem::grasp_matrix(&contacts, &o),

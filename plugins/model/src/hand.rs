@@ -583,14 +583,8 @@ impl HandModel for TomlHand {
                 k += 1;
             }
         }
-        let params = MetricParams::with_values(
-            ps.mu,
-            ps.fmin_n,
-            ps.fmax_n,
-            ps.epsilon,
-            ps.w,
-            Some(ps.pgr_ks_n_per_m.unwrap_or(kn)),
-        );
+        let params = MetricParams::with_values(ps.mu, ps.fmin_n, ps.fmax_n, ps.epsilon, ps.w)
+            .with_setting("ks", ps.pgr_ks_n_per_m.unwrap_or(kn));
         let torque_scale = object.max_radius().unwrap_or_else(|| {
             contacts
                 .iter()

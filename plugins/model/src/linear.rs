@@ -187,7 +187,10 @@ impl LinearGrasp {
                 kind: ContactKind::HardFinger,
             });
         }
-        let params = MetricParams::with_values(s.mu, s.fmin, s.fmax, s.epsilon, s.w, s.ks);
+        let mut params = MetricParams::with_values(s.mu, s.fmin, s.fmax, s.epsilon, s.w);
+        if let Some(ks) = s.ks {
+            params = params.with_setting("ks", ks);
+        }
         let cq = kq.as_ref().and_then(|k| {
             let inv = spd_inverse(k);
             if inv.is_none() {
