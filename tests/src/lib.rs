@@ -5,7 +5,7 @@
 
 #![forbid(unsafe_code)]
 
-use handopt_core::schema::{
+use handopt_model::spec::{
     ContactSpec, FingerSpec, GraspParamsSpec, GraspSpec, HandSpec, JointSpec, Num, ObjectSpec,
     Posture, SynergySpec,
 };
@@ -174,7 +174,7 @@ pub fn hand_spec(case: &Value) -> HandSpec {
         contact_tolerance_m: None,
     };
     HandSpec {
-        schema: handopt_core::schema::HAND_SCHEMA.into(),
+        schema: handopt_model::spec::HAND_SCHEMA.into(),
         name: case["case"].as_str().unwrap_or("case").into(),
         description: String::new(),
         source: "reference case".into(),
@@ -243,4 +243,51 @@ pub fn temp_dir(tag: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("temp dir");
     d
+}
+
+/// Move the whole grasp rigidly (rotation R, translation t) in the world frame.
+pub fn moved(
+    g: &handopt_core::GraspSystem,
+    r: &nalgebra::Matrix3<f64>,
+    t: &nalgebra::Vector3<f64>,
+) -> handopt_core::GraspSystem {
+    let mut m = g.clone();
+    for c in &mut m.contacts {
+        c.point = r * c.point + t;
+        c.normal = r * c.normal;
+    }
+    m.object_center = r * g.object_center + t;
+    m.g = handopt_core::GraspSystem::grasp_matrix(&m.contacts, &m.object_center);
+    let nc = g.n_contacts();
+    let big = handopt_core::linalg::block_diag(&vec![
+        nalgebra::DMatrix::from_fn(3, 3, |i, j| r
+            [(i, j)]);
+        nc
+    ]);
+    m.j = &big * &g.j;
+    m.kc = &big * &g.kc * big.transpose();
+    // The wrench turns with the grasp.
+    let f = r * nalgebra::Vector3::new(g.params.w[0], g.params.w[1], g.params.w[2]);
+    let tq = r * nalgebra::Vector3::new(g.params.w[3], g.params.w[4], g.params.w[5]);
+    m.params.w = [f.x, f.y, f.z, tq.x, tq.y, tq.z];
+    m
+}
+
+/// The same grasp with its contacts listed in another order: contact k of
+/// the result is contact `perm[k]` of `g` (G columns, J rows, Kc blocks follow).
+pub fn permuted(g: &handopt_core::GraspSystem, perm: &[usize]) -> handopt_core::GraspSystem {
+    let mut m = g.clone();
+    m.contacts = perm.iter().map(|&i| g.contacts[i].clone()).collect();
+    m.g = handopt_core::GraspSystem::grasp_matrix(&m.contacts, &m.object_center);
+    let n = 3 * perm.len();
+    let p = nalgebra::DMatrix::from_fn(n, n, |r, c| {
+        if c == 3 * perm[r / 3] + r % 3 {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    m.j = &p * &g.j;
+    m.kc = &p * &g.kc * p.transpose();
+    m
 }

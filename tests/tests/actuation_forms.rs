@@ -55,7 +55,7 @@ contacts = [
 "#;
 
 fn tendon_grasp(design: &Design) -> GraspSystem {
-    let spec = handopt_core::schema::HandSpec::parse("test-hand", HAND).expect("valid");
+    let spec = handopt_model::spec::HandSpec::parse("test-hand", HAND).expect("valid");
     let hand = TomlHand::from_spec(spec, "test-hand").expect("valid");
     hand.grasp_system("pinch", design).unwrap()
 }

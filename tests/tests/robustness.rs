@@ -284,30 +284,6 @@ fn pcr_never_exceeds_pgr() {
     }
 }
 
-/// Move the whole grasp rigidly (rotation R, translation t) in the world frame.
-fn moved(g: &GraspSystem, r: &nalgebra::Matrix3<f64>, t: &nalgebra::Vector3<f64>) -> GraspSystem {
-    let mut m = g.clone();
-    for c in &mut m.contacts {
-        c.point = r * c.point + t;
-        c.normal = r * c.normal;
-    }
-    m.object_center = r * g.object_center + t;
-    m.g = GraspSystem::grasp_matrix(&m.contacts, &m.object_center);
-    let nc = g.n_contacts();
-    let big = handopt_core::linalg::block_diag(&vec![
-        nalgebra::DMatrix::from_fn(3, 3, |i, j| r
-            [(i, j)]);
-        nc
-    ]);
-    m.j = &big * &g.j;
-    m.kc = &big * &g.kc * big.transpose();
-    // The wrench turns with the grasp.
-    let f = r * nalgebra::Vector3::new(g.params.w[0], g.params.w[1], g.params.w[2]);
-    let tq = r * nalgebra::Vector3::new(g.params.w[3], g.params.w[4], g.params.w[5]);
-    m.params.w = [f.x, f.y, f.z, tq.x, tq.y, tq.z];
-    m
-}
-
 #[test]
 fn pcr_and_pgr_are_invariant_under_rigid_motion() {
     let r = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0).into_inner();

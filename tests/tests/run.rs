@@ -373,3 +373,113 @@ fn the_editor_definitions_declare_every_script_function() {
     }
     assert!(n >= 30, "only {n} functions listed");
 }
+
+/// A copy of the quick study and the hand it loads, in a fresh directory the
+/// test may edit.
+fn editable_study(tag: &str) -> (PathBuf, PathBuf) {
+    let d = temp_dir(tag);
+    let hand = d.join("hand.toml");
+    std::fs::copy(repo().join("hands/anthropomorphic16.toml"), &hand).unwrap();
+    let s = std::fs::read_to_string(repo().join("tests/fixtures/quick_study.rhai"))
+        .unwrap()
+        .replace("../../hands/anthropomorphic16.toml", "hand.toml");
+    let script = d.join("study.rhai");
+    std::fs::write(&script, s).unwrap();
+    (script, hand)
+}
+
+#[test]
+fn a_resume_after_a_crash_mid_line_continues_and_changed_inputs_are_refused() {
+    let (s, hand) = editable_study("crash");
+    let s = s.to_str().unwrap();
+    let whole = out("crash-whole");
+    assert_eq!(
+        run(&[s, "--seed", "4", "--out", whole.to_str().unwrap()]).0,
+        0
+    );
+    let part = out("crash-part");
+    let args = [
+        s,
+        "--seed",
+        "4",
+        "--out",
+        part.to_str().unwrap(),
+        "--interrupt-after",
+        "9",
+    ];
+    assert_eq!(run(&args).0, 0);
+    // SIGKILL in the middle of a write: the last line is cut.
+    let t = part.join("trace.jsonl");
+    let text = std::fs::read_to_string(&t).unwrap();
+    let last = text.trim_end().rsplit('\n').next().unwrap().to_string();
+    let cut = &text[..text.len() - last.len() / 2 - 1];
+    std::fs::write(&t, cut).unwrap();
+    // Resuming names no script; with one it is refused.
+    let (code, _, err) = run(&[s, "--resume", part.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("either a script or --resume"), "{err}");
+    // An edited hand file is refused by name.
+    let original = std::fs::read_to_string(&hand).unwrap();
+    std::fs::write(&hand, format!("{original}\n# edited\n")).unwrap();
+    let (code, _, err) = run(&["--resume", part.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("hand.toml") && err.contains("changed since the run started"),
+        "{err}"
+    );
+    std::fs::write(&hand, original).unwrap();
+    let (code, _, err) = run(&["--resume", part.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(trace(&part), trace(&whole));
+    assert_eq!(report(&part)["schema"], "handopt-run/1");
+}
+
+#[test]
+fn a_script_passes_the_documented_pgr_search_grammar() {
+    let s = write_script(
+        "rhai-search",
+        r#"let hand = load_hand("../../../hands/paradigmatic20.toml");
+let s = design_space();
+s.choice("k", [0.0, 0.1, 0.2]);
+fn objective(d, ctx) {
+    let exact = metric(ctx.hand, "tips5", "pgr", #{});
+    let h1 = metric(ctx.hand, "tips5", "pgr", #{}, #{ pgr_search: "h1:" + d.k });
+    let h4 = metric(ctx.hand, "tips5", "pgr", #{}, #{ pgr_search: "h3:2" });
+    #{ value: exact - h1, report: #{ exact: exact, h1: h1, h4: h4 } }
+}
+study(#{ space: s, objective: "objective", optimiser: grid(), budget: 3, context: #{ hand: hand } });
+"#,
+    );
+    let o = out("rhai-search");
+    let (code, _, err) = run(&[&s, "--out", o.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let r = report(&o);
+    assert_eq!(r["failures"], 0, "{r}");
+    let rep = &r["best"]["report"];
+    let (exact, h1, h4) = (
+        rep["exact"].as_f64().unwrap(),
+        rep["h1"].as_f64().unwrap(),
+        rep["h4"].as_f64().unwrap(),
+    );
+    assert!(
+        h1 <= exact * (1.0 + 1e-12) && h4 <= exact * (1.0 + 1e-12) && h4 > 0.0,
+        "{rep}"
+    );
+    // A key the metric does not read is refused from a script too.
+    let bad = write_script(
+        "rhai-badkey",
+        r#"let hand = load_hand("../../../hands/paradigmatic20.toml");
+let s = design_space();
+s.float("x", 0.0, 1.0);
+fn objective(d, ctx) { metric(ctx.hand, "tips5", "pcr", #{}, #{ pgr_search: "h4:1" }) }
+study(#{ space: s, objective: "objective", optimiser: grid(#{ points: 2 }), budget: 2, context: #{ hand: hand } });
+"#,
+    );
+    let o = out("rhai-badkey");
+    run(&[&bad, "--out", o.to_str().unwrap()]);
+    let t = std::fs::read_to_string(o.join("trace.jsonl")).unwrap();
+    assert!(
+        t.contains("pgr_search") && t.contains("\"values\":null"),
+        "{t}"
+    );
+}

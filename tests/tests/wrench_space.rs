@@ -2,9 +2,9 @@
 //! implementation in `tests/reference/qeps/` (its suggested tolerances).
 
 use handopt_core::QualityMetric;
-use handopt_core::schema::ContactsSpec;
 use handopt_metrics::gws;
 use handopt_metrics::wrench::{ForceClosure, primitive_wrenches};
+use handopt_model::spec::ContactsSpec;
 use handopt_model::{ContactSet, SingleGrasp};
 use handopt_tests::*;
 use serde_json::Value;

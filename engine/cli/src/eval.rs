@@ -2,7 +2,6 @@
 //! [--design FILE] [--json]`.
 
 use clap::Args;
-use handopt_core::schema::detect_schema;
 use handopt_core::{Design, Error, MetricParams, ParamKey, Registry};
 use serde_json::{Value, json};
 use std::io::Write;
@@ -53,9 +52,7 @@ pub struct EvalArgs {
 }
 
 pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(), Error> {
-    let schema = detect_schema(&a.file)?;
-    let loader = registry.hand_loader(&schema)?;
-    let hand = loader(&a.file, &schema)?;
+    let hand = registry.load_hand(&a.file)?;
     let design = match &a.design {
         Some(p) => Design::load(p)?,
         None => Design::new(),

@@ -2,8 +2,8 @@
 //! versions and its metrics, and run the conformance checks on SynGrasp's
 //! paradigmatic hand (embedded) and on a degenerate one-contact grasp.
 
-use handopt_core::schema::ContactsSpec;
 use handopt_core::{Error, GraspSystem, HandModel};
+use handopt_model::spec::ContactsSpec;
 use handopt_model::{ContactSet, TomlHand};
 use handopt_plugin::abi::{ABI_VERSION, SDK_VERSION};
 use std::io::Write;

@@ -177,12 +177,35 @@ impl DesignSpace {
     }
 }
 
-/// What an optimiser minimises: one or more objective values per design.
-pub trait Objective: Send + Sync {
-    /// Number of objective values returned by [`Objective::evaluate`].
-    fn n_objectives(&self) -> usize {
-        1
+/// A successful evaluation: objective values (minimised) and the
+/// objective's report (per-grasp numbers, for a run's outputs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scored {
+    /// Objective values (minimised).
+    pub values: Vec<f64>,
+    /// What the objective reported besides its values.
+    pub report: Option<serde_json::Value>,
+}
+
+impl From<Vec<f64>> for Scored {
+    fn from(values: Vec<f64>) -> Self {
+        Self {
+            values,
+            report: None,
+        }
     }
+}
+
+/// What an optimiser minimises: one or more objective values per design
+/// (a study script's objective function, or any closure). `Err` fails that
+/// evaluation with its reason; the run goes on.
+pub trait Objective: Sync {
     /// Evaluate a design.
-    fn evaluate(&self, design: &Design) -> Result<Vec<f64>, Error>;
+    fn evaluate(&self, design: &Design) -> Result<Scored, String>;
+}
+
+impl<F: Fn(&Design) -> Result<Scored, String> + Sync> Objective for F {
+    fn evaluate(&self, design: &Design) -> Result<Scored, String> {
+        self(design)
+    }
 }

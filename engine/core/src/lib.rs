@@ -16,7 +16,8 @@
 //! - [`Optimiser`] proposes designs from a [`DesignSpace`] (ask/tell on batches)
 //!   to minimise an [`Objective`].
 //! - [`Registry`] maps ids to metrics, hand loaders and optimisers.
-//! - [`schema`] holds the file formats; [`Error`] is for bad input and I/O.
+//! - [`input`] reads a file once and finds its schema (each hand model owns
+//!   its file formats); [`Error`] is for bad input and I/O.
 
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -25,13 +26,13 @@ mod design;
 mod error;
 pub mod fge;
 mod grasp;
+pub mod input;
 pub mod linalg;
 pub mod params;
 mod registry;
-pub mod schema;
 mod traits;
 
-pub use design::{Design, DesignSpace, Objective, Variable};
+pub use design::{Design, DesignSpace, Objective, Scored, Variable};
 pub use error::{Error, Problem};
 pub use grasp::{
     Actuation, Compliance, Contact, ContactKind, E_RTOL, GKG_RCOND_MIN, GraspSystem, LengthUnit,

@@ -2,6 +2,7 @@
 //! explicit `register(&mut Registry)` call each; loaded plugins add to it.
 
 use crate::Error;
+use crate::input::InputFile;
 use crate::traits::{HandModel, Optimiser, QualityMetric};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -31,7 +32,7 @@ impl std::fmt::Display for Provenance {
 }
 
 /// Loads a hand model from a file of one schema.
-pub type HandLoader = fn(&Path, &str) -> Result<Box<dyn HandModel>, Error>;
+pub type HandLoader = fn(&InputFile) -> Result<Box<dyn HandModel>, Error>;
 /// Makes an optimiser from its JSON configuration and the design space.
 pub type OptimiserFactory =
     fn(&serde_json::Value, &crate::DesignSpace) -> Result<Box<dyn Optimiser>, Error>;
@@ -119,14 +120,26 @@ impl Registry {
 
     /// Load any hand, linearised-grasp or contact-set file by its schema.
     pub fn load_hand(&self, path: &Path) -> Result<Box<dyn HandModel>, Error> {
-        let schema = crate::schema::detect_schema(path)?;
-        let loader = self.hand_loader(&schema)?;
-        loader(path, &schema)
+        let f = InputFile::read(path)?;
+        let loader = self.hand_loader(&f.schema).map_err(|e| match e {
+            Error::Unknown { known, .. } => Error::input(
+                f.name(),
+                "schema",
+                format!("one of {known}, got {:?}", f.schema),
+            ),
+            e => e,
+        })?;
+        loader(&f)
     }
 
     /// Schemas with a loader.
     pub fn schemas(&self) -> Vec<String> {
         self.hand_loaders.keys().cloned().collect()
+    }
+
+    /// The registered optimiser names (scripts get one constructor each).
+    pub fn optimiser_names(&self) -> Vec<String> {
+        self.optimisers.keys().cloned().collect()
     }
 
     /// An optimiser factory by name.

@@ -225,16 +225,16 @@ impl ArgminAdapter {
         let bounds: Vec<(f64, f64)> = space.variables.iter().map(Variable::bounds).collect();
         self.thread = Some(std::thread::spawn(move || {
             let why = match method {
-                Method::SimulatedAnnealing => SimulatedAnnealing::new_with_rng(
-                    cfg.t0,
-                    Rng::stream(cfg.seed, 1),
-                )
-                .and_then(|s| {
-                    Executor::new(bridge, s.with_reannealing_best(300))
-                        .configure(|st| st.param(start).max_iters(cfg.max_iters))
-                        .run()
-                        .map(|r| format!("{}", r.state.termination_status))
-                }),
+                Method::SimulatedAnnealing => {
+                    SimulatedAnnealing::new_with_rng(cfg.t0, Rng::stream(cfg.seed, 1)).and_then(
+                        |s| {
+                            Executor::new(bridge, s.with_reannealing_best(300))
+                                .configure(|st| st.param(start).max_iters(cfg.max_iters))
+                                .run()
+                                .map(|r| format!("{}", r.state.termination_status))
+                        },
+                    )
+                }
                 Method::NelderMead => {
                     let mut simplex = vec![start.clone()];
                     for (i, (lo, hi)) in bounds.iter().enumerate() {

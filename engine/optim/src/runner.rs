@@ -9,32 +9,14 @@
 //! trace holds is told from the record instead of recomputed, so the
 //! continued run is bit-identical to an uninterrupted one.
 
-use handopt_core::{Design, DesignSpace, Error, Optimiser};
+use handopt_core::{Design, DesignSpace, Error, Objective, Optimiser};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-/// A successful evaluation: objective values and the objective's report
-/// (per-grasp numbers, for the run's outputs).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Scored {
-    /// Objective values (minimised).
-    pub values: Vec<f64>,
-    /// What the objective reported besides its values.
-    pub report: Option<Value>,
-}
-
-impl From<Vec<f64>> for Scored {
-    fn from(values: Vec<f64>) -> Self {
-        Self {
-            values,
-            report: None,
-        }
-    }
-}
+pub use handopt_core::Scored;
 
 /// What the objective returns for one design.
 pub type Outcome = Result<Scored, String>;
@@ -145,15 +127,15 @@ pub trait Observer {
 /// The evaluation loop of a run, configured step by step:
 ///
 /// ```no_run
-/// # use handopt_optim::runner::{Executor, Outcome};
+/// # use handopt_optim::runner::Executor;
 /// # fn f(opt: &mut dyn handopt_core::Optimiser, space: &handopt_core::DesignSpace,
-/// #      objective: &(dyn Fn(&handopt_core::Design) -> Outcome + Sync)) {
+/// #      objective: &dyn handopt_core::Objective) {
 /// let summary = Executor::new(space, objective).budget(500).threads(2).run(opt);
 /// # }
 /// ```
 pub struct Executor<'a> {
     space: &'a DesignSpace,
-    objective: &'a (dyn Fn(&Design) -> Outcome + Sync),
+    objective: &'a dyn Objective,
     opts: RunOptions,
     replay: Vec<Recorded>,
     stop: Option<&'a AtomicBool>,
@@ -162,7 +144,7 @@ pub struct Executor<'a> {
 
 impl<'a> Executor<'a> {
     /// A run of `objective` over `space` with the default options.
-    pub fn new(space: &'a DesignSpace, objective: &'a (dyn Fn(&Design) -> Outcome + Sync)) -> Self {
+    pub fn new(space: &'a DesignSpace, objective: &'a dyn Objective) -> Self {
         Self {
             space,
             objective,
@@ -226,11 +208,36 @@ fn key(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()
 }
 
+/// Evaluate one design, timing it. A panic in the objective (a bug in a
+/// metric) fails this evaluation, not the run; non-finite values fail it too.
+fn evaluate_one(space: &DesignSpace, objective: &dyn Objective, x: &[f64]) -> (Outcome, f64) {
+    let t = Instant::now();
+    let d = space.design(x);
+    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| objective.evaluate(&d)));
+    let r = match caught.unwrap_or_else(|p| {
+        let what = p
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| p.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic".into());
+        Err(format!(
+            "internal error while evaluating this design: {what}"
+        ))
+    }) {
+        Ok(v) if v.values.iter().any(|x| !x.is_finite()) => Err(format!(
+            "the objective returned a non-finite value {:?}",
+            v.values
+        )),
+        r => r,
+    };
+    (r, t.elapsed().as_secs_f64())
+}
+
 /// Run an optimiser to its budget.
 pub fn run(
     opt: &mut dyn Optimiser,
     space: &DesignSpace,
-    objective: &(dyn Fn(&Design) -> Outcome + Sync),
+    objective: &dyn Objective,
     opts: &RunOptions,
     replay: &[Recorded],
     stop: &AtomicBool,
@@ -307,31 +314,7 @@ pub fn run(
         let todo: Vec<usize> = (0..new.len()).filter(|&k| outcomes[k].is_none()).collect();
         let computed: Vec<(Outcome, f64)> = pool.install(|| {
             todo.par_iter()
-                .map(|&k| {
-                    let t = Instant::now();
-                    let d = space.design(&asked[new[k]]);
-                    // A panic in one evaluation (a bug in a metric) fails that
-                    // evaluation, not the run.
-                    let caught =
-                        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| objective(&d)));
-                    let r = match caught.unwrap_or_else(|p| {
-                        let what = p
-                            .downcast_ref::<&str>()
-                            .map(|s| s.to_string())
-                            .or_else(|| p.downcast_ref::<String>().cloned())
-                            .unwrap_or_else(|| "a panic".into());
-                        Err(format!(
-                            "internal error while evaluating this design: {what}"
-                        ))
-                    }) {
-                        Ok(v) if v.values.iter().any(|x| !x.is_finite()) => Err(format!(
-                            "the objective returned a non-finite value {:?}",
-                            v.values
-                        )),
-                        r => r,
-                    };
-                    (r, t.elapsed().as_secs_f64())
-                })
+                .map(|&k| evaluate_one(space, objective, &asked[new[k]]))
                 .collect()
         });
         for (&k, (r, secs)) in todo.iter().zip(computed) {

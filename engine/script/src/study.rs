@@ -380,6 +380,7 @@ fn register(
     sink: Arc<Mutex<Option<Study>>>,
     inputs: Arc<Mutex<Vec<String>>>,
 ) {
+    let optimisers = registry.optimiser_names();
     // Hands.
     e.register_type_with_name::<HandRef>("Hand");
     {
@@ -596,21 +597,16 @@ fn register(
     e.register_get("size", |s: &mut SpaceRef| s.0.variables.len() as i64);
     // Optimisers.
     e.register_type_with_name::<OptimiserSpec>("Optimiser");
-    for name in [
-        "simulated_annealing",
-        "grid",
-        "nsga2",
-        "sweep",
-        "argmin_sa",
-        "nelder_mead",
-        "particle_swarm",
-    ] {
-        e.register_fn(name, move |cfg: Map| OptimiserSpec {
-            name: name.into(),
+    // One constructor per registered optimiser: the registry is the one list.
+    for name in optimisers {
+        let n2 = name.clone();
+        e.register_fn(&name, move |cfg: Map| OptimiserSpec {
+            name: n2.clone(),
             config: to_json(&Dynamic::from_map(cfg)),
         });
-        e.register_fn(name, move || OptimiserSpec {
-            name: name.into(),
+        let n3 = name.clone();
+        e.register_fn(&name, move || OptimiserSpec {
+            name: n3.clone(),
             config: Value::Object(Default::default()),
         });
     }

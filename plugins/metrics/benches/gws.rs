@@ -6,11 +6,11 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use handopt_core::GraspSystem;
-use handopt_core::schema::ContactsSpec;
 use handopt_metrics::gws;
 use handopt_metrics::hull::Point;
 use handopt_metrics::wrench::primitive_wrenches;
 use handopt_model::ContactSet;
+use handopt_model::spec::ContactsSpec;
 use serde_json::json;
 
 fn contacts(name: &str, cs: Vec<([f64; 3], [f64; 3])>, char_length: f64) -> GraspSystem {

@@ -3,10 +3,10 @@
 //! Run: `cargo bench -p handopt-metrics --bench robustness`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use handopt_core::schema::{ContactSpec, HandSpec};
 use handopt_core::{Design, GraspSystem, HandModel, QualityMetric};
 use handopt_metrics::robustness::{Mode, Pgr, pcr};
 use handopt_model::TomlHand;
+use handopt_model::spec::{ContactSpec, HandSpec};
 use std::path::Path;
 
 /// Contacts added in this order: five fingertips, then middle and proximal phalanges.

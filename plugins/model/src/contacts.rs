@@ -4,8 +4,9 @@
 //! compliant measures report it as having no controllable internal force.
 
 use crate::linear::SingleGrasp;
+use crate::spec::{CONTACTS_SCHEMA, ContactsSpec};
+use handopt_core::input::InputFile;
 use handopt_core::params::MAX_CONE_EDGES;
-use handopt_core::schema::{CONTACTS_SCHEMA, ContactsSpec, read_text};
 use handopt_core::{
     Actuation, Contact, ContactKind, Error, GraspSystem, LengthUnit, MetricParams, Problem,
 };
@@ -19,16 +20,21 @@ pub struct ContactSet;
 impl ContactSet {
     /// Load and check a contact-set file.
     pub fn load(path: &Path) -> Result<SingleGrasp, Error> {
-        let file = path.display().to_string();
-        let text = read_text(path)?;
-        let spec: ContactsSpec = serde_json::from_str(&text).map_err(|e| {
+        Self::from_input(&InputFile::read(path)?)
+    }
+
+    /// Check a contact-set file already read.
+    pub fn from_input(f: &InputFile) -> Result<SingleGrasp, Error> {
+        let file = f.name();
+        let spec: ContactsSpec = serde_json::from_str(&f.text).map_err(|e| {
             Error::input(
                 &file,
                 format!("line {}, column {}", e.line(), e.column()),
                 e.to_string(),
             )
         })?;
-        let name = path
+        let name = f
+            .path
             .file_stem()
             .map_or("contacts".into(), |s| s.to_string_lossy().into_owned());
         Self::from_spec(&file, &name, &spec)

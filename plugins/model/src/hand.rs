@@ -4,7 +4,8 @@
 
 use crate::kinematics::{Dh, chain_frames, origin, point_jacobian};
 use crate::object::Object;
-use handopt_core::schema::{ContactSpec, GraspParamsSpec, HandSpec, ObjectSpec, Posture};
+use crate::spec::{ContactSpec, GraspParamsSpec, HandSpec, ObjectSpec, Posture};
+use handopt_core::input::InputFile;
 use handopt_core::{
     Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, LengthUnit,
     MetricParams, Problem,
@@ -54,11 +55,14 @@ struct Located {
 impl TomlHand {
     /// Load and validate a hand file.
     pub fn load(path: &Path) -> Result<Self, Error> {
-        let spec = HandSpec::load(path)?;
-        let hand = TomlHand {
-            spec,
-            file: path.display().to_string(),
-        };
+        Self::from_input(&InputFile::read(path)?)
+    }
+
+    /// Validate a hand file already read.
+    pub fn from_input(f: &InputFile) -> Result<Self, Error> {
+        let file = f.name();
+        let spec = HandSpec::parse(&file, &f.text)?;
+        let hand = TomlHand { spec, file };
         // Build every grasp once so that geometric problems surface at load time.
         let problems = hand.check();
         if problems.is_empty() {
@@ -404,7 +408,7 @@ impl TomlHand {
         let spec = &self.spec;
         let names = spec.joint_names();
         let nq = names.len();
-        let value = |n: &handopt_core::schema::Num, key: &str| -> Result<f64, Error> {
+        let value = |n: &crate::spec::Num, key: &str| -> Result<f64, Error> {
             spec.resolve(n, design)
                 .ok_or_else(|| Error::input(&self.file, key, "a number or a known parameter"))
         };

@@ -7,6 +7,7 @@
 //!
 //! | file | role |
 //! |---|---|
+//! | `spec.rs` | the file schemas (`HandSpec`, `LinearGraspSpec`, `ContactsSpec`) and their validation |
 //! | `kinematics.rs` | DH transforms, chain frames, point Jacobians |
 //! | `object.rs` | sphere / cylinder / box / auto object: closest points, normals, ρ |
 //! | `hand.rs` | `TomlHand`: hand file → `GraspSystem` per grasp and design |
@@ -20,25 +21,26 @@ pub mod hand;
 pub mod kinematics;
 pub mod linear;
 pub mod object;
+pub mod spec;
 
 pub use contacts::ContactSet;
 pub use hand::{Scene, TomlHand};
 pub use linear::{LinearGrasp, SingleGrasp};
 
-use handopt_core::schema::{CONTACTS_SCHEMA, HAND_SCHEMA, LINEAR_SCHEMA};
+use handopt_core::input::InputFile;
 use handopt_core::{Error, HandModel, Registry};
-use std::path::Path;
+use spec::{CONTACTS_SCHEMA, HAND_SCHEMA, LINEAR_SCHEMA};
 
-fn load_hand(path: &Path, _schema: &str) -> Result<Box<dyn HandModel>, Error> {
-    Ok(Box::new(TomlHand::load(path)?))
+fn load_hand(f: &InputFile) -> Result<Box<dyn HandModel>, Error> {
+    Ok(Box::new(TomlHand::from_input(f)?))
 }
 
-fn load_linear(path: &Path, _schema: &str) -> Result<Box<dyn HandModel>, Error> {
-    Ok(Box::new(LinearGrasp::load(path)?))
+fn load_linear(f: &InputFile) -> Result<Box<dyn HandModel>, Error> {
+    Ok(Box::new(LinearGrasp::from_input(f)?))
 }
 
-fn load_contacts(path: &Path, _schema: &str) -> Result<Box<dyn HandModel>, Error> {
-    Ok(Box::new(ContactSet::load(path)?))
+fn load_contacts(f: &InputFile) -> Result<Box<dyn HandModel>, Error> {
+    Ok(Box::new(ContactSet::from_input(f)?))
 }
 
 /// Register the hand loaders of this crate.

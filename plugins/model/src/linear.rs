@@ -1,8 +1,9 @@
 //! Linearised-grasp files (`handopt-linear-grasp/1`, DESIGN 7.3): a grasp
 //! exported from SynGrasp or another tool, as matrices. One file, one grasp.
 
+use crate::spec::{LINEAR_SCHEMA, LinearGraspSpec};
+use handopt_core::input::InputFile;
 use handopt_core::linalg::{from_rows, spd_inverse};
-use handopt_core::schema::{LINEAR_SCHEMA, LinearGraspSpec, read_text};
 use handopt_core::{
     Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, LengthUnit,
     MetricParams, Problem,
@@ -94,9 +95,13 @@ fn shape(
 impl LinearGrasp {
     /// Load and check a linearised-grasp file.
     pub fn load(path: &Path) -> Result<SingleGrasp, Error> {
-        let file = path.display().to_string();
-        let text = read_text(path)?;
-        let spec: LinearGraspSpec = serde_json::from_str(&text).map_err(|e| {
+        Self::from_input(&InputFile::read(path)?)
+    }
+
+    /// Check a linearised-grasp file already read.
+    pub fn from_input(f: &InputFile) -> Result<SingleGrasp, Error> {
+        let file = f.name();
+        let spec: LinearGraspSpec = serde_json::from_str(&f.text).map_err(|e| {
             Error::input(
                 &file,
                 format!("line {}, column {}", e.line(), e.column()),
@@ -104,7 +109,8 @@ impl LinearGrasp {
             )
         })?;
         let name = spec.name.clone().unwrap_or_else(|| {
-            path.file_stem()
+            f.path
+                .file_stem()
                 .map_or("grasp".into(), |s| s.to_string_lossy().into_owned())
         });
         Self::from_spec(&file, &name, &spec)

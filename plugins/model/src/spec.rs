@@ -1,14 +1,16 @@
-//! The file formats: hand files (`handopt-hand/1`, TOML), linearised grasps
-//! (`handopt-linear-grasp/1`, JSON) and contact sets (`handopt-contacts/1`, JSON).
+//! The file formats of this hand model: hand files (`handopt-hand/1`, TOML),
+//! linearised grasps (`handopt-linear-grasp/1`, JSON) and contact sets
+//! (`handopt-contacts/1`, JSON). Core reads a file once and finds its schema
+//! ([`handopt_core::input::InputFile`]); the spec is parsed from that text here.
 //!
 //! Spec structs are kept separate from the internal model; unknown keys are
 //! rejected and [`HandSpec::validate`] reports every problem with its key path.
 //! The schema and units are documented in `hands/README.md`.
 
-use crate::error::{Error, Problem};
+use handopt_core::input::toml_problem;
+use handopt_core::{Error, Problem};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::path::Path;
 
 /// Schema id of hand files.
 pub const HAND_SCHEMA: &str = "handopt-hand/1";
@@ -261,69 +263,11 @@ fn problem(file: &str, key: impl Into<String>, message: impl Into<String>) -> Pr
     }
 }
 
-/// Turn a toml/serde error into a problem with its key path and line.
-fn toml_problem(file: &str, text: &str, e: &toml::de::Error) -> Problem {
-    let (line, col) = e
-        .span()
-        .map(|s| {
-            let before = &text[..s.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-            (line, col)
-        })
-        .unwrap_or((0, 0));
-    let msg = e.message().to_string();
-    if line > 0 {
-        problem(file, format!("line {line}, column {col}"), msg)
-    } else {
-        problem(file, "", msg)
-    }
-}
-
-/// Read a file's text, mapping I/O errors.
-pub fn read_text(path: &Path) -> Result<String, Error> {
-    std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    })
-}
-
-/// Which schema a file declares (`schema` key of a TOML or JSON file).
-pub fn detect_schema(path: &Path) -> Result<String, Error> {
-    let file = path.display().to_string();
-    let text = read_text(path)?;
-    let is_json = text.trim_start().starts_with('{');
-    let schema = if is_json {
-        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
-            Error::input(
-                &file,
-                format!("line {}", e.line()),
-                format!("not valid JSON: {e}"),
-            )
-        })?;
-        v.get("schema").and_then(|s| s.as_str()).map(str::to_string)
-    } else {
-        let v: toml::Table = toml::from_str(&text)
-            .map_err(|e| Error::Input(vec![toml_problem(&file, &text, &e)]))?;
-        v.get("schema").and_then(|s| s.as_str()).map(str::to_string)
-    };
-    schema.ok_or_else(|| {
-        Error::input(
-            &file,
-            "schema",
-            format!(
-                "a schema key: \"{HAND_SCHEMA}\", \"{LINEAR_SCHEMA}\" or \"{CONTACTS_SCHEMA}\""
-            ),
-        )
-    })
-}
-
 impl HandSpec {
-    /// Parse and validate a hand file. Every problem is reported at once.
-    pub fn load(path: &Path) -> Result<Self, Error> {
-        let file = path.display().to_string();
-        let text = read_text(path)?;
-        Self::parse(&file, &text)
+    /// Read, parse and validate a hand file.
+    pub fn load(path: &std::path::Path) -> Result<Self, Error> {
+        let text = handopt_core::input::read_text(path)?;
+        Self::parse(&path.display().to_string(), &text)
     }
 
     /// Parse and validate hand-file text (`file` names it in messages).
@@ -352,7 +296,7 @@ impl HandSpec {
     }
 
     /// Resolve a number or parameter reference.
-    pub fn resolve(&self, n: &Num, overrides: &crate::Design) -> Option<f64> {
+    pub fn resolve(&self, n: &Num, overrides: &handopt_core::Design) -> Option<f64> {
         match n {
             Num::Value(v) => Some(*v),
             Num::Param(p) => overrides.get(p).or_else(|| self.parameters.get(p).copied()),
@@ -523,8 +467,8 @@ impl HandSpec {
             } else if s.stiffness.iter().flatten().any(|x| !x.is_finite()) {
                 p.push(problem(file, "synergies.stiffness", "finite numbers"));
             } else {
-                let kz = crate::linalg::from_rows(&s.stiffness, nz);
-                if crate::linalg::spd_inverse(&kz).is_none() {
+                let kz = handopt_core::linalg::from_rows(&s.stiffness, nz);
+                if handopt_core::linalg::spd_inverse(&kz).is_none() {
                     p.push(problem(
                         file,
                         "synergies.stiffness",
