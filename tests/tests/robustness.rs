@@ -4,7 +4,9 @@
 
 use handopt_core::{Design, GraspSystem, HandModel, MetricParams, QualityMetric};
 use handopt_metrics::keys::{Mode, PGR_KEYS};
-use handopt_metrics::robustness::{Pgr, Search, combination_of, kept_components, pcr};
+use handopt_metrics::robustness::{
+    ContactState, Pgr, Search, combination_of, kept_components, pcr,
+};
 use handopt_model::{LinearGrasp, TomlHand};
 use handopt_tests::*;
 use serde_json::Value;
@@ -185,11 +187,11 @@ fn combination_order_is_syngrasps_permn() {
         .as_array()
         .unwrap();
     for (k, c) in combos.iter().enumerate() {
-        let want: Vec<u8> = c
+        let want: Vec<ContactState> = c
             .as_array()
             .unwrap()
             .iter()
-            .map(|x| x.as_u64().unwrap() as u8)
+            .map(|x| ContactState::from_number(x.as_u64().unwrap()).unwrap())
             .collect();
         assert_eq!(combination_of(k, 5), want);
     }
@@ -439,11 +441,11 @@ fn pgr_winners_on_the_bundled_grasps_control_every_internal_force() {
             .collect();
         let g = hand.grasp_system(&grasp, &Design::new()).unwrap();
         let mv = Pgr.evaluate(&g, &g.params).unwrap();
-        let best: Vec<u8> = mv.details["combination"]
+        let best: Vec<ContactState> = mv.details["combination"]
             .as_array()
             .unwrap()
             .iter()
-            .map(|x| x.as_u64().unwrap() as u8)
+            .map(|x| ContactState::from_number(x.as_u64().unwrap()).unwrap())
             .collect();
         let prep =
             Prepared::new(&g, &g.params, Definition::of(Mode::Consistent, &g, None)).unwrap();

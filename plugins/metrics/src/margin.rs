@@ -422,7 +422,7 @@ impl QualityMetric for PgrMargin {
         match best {
             Some((_, d, s, i, _)) => {
                 mv = mv
-                    .detail("combination", combos[i].clone())
+                    .detail("combination", serde_json::json!(combos[i]))
                     .detail("margin_n", d)
                     .detail("sigma_max_gkr", s);
             }

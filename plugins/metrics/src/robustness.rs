@@ -156,7 +156,7 @@ impl<'a> Prepared<'a> {
     /// (one contact's block), so G_C, C_C = S_Cᵀ C S_C and S_Cᵀ J T_a are
     /// gathered rather than multiplied; K_C is applied through a Cholesky
     /// factor of C_C, never formed.
-    pub fn combination(&self, states: &[u8]) -> Combo {
+    pub fn combination(&self, states: &[ContactState]) -> Combo {
         match self.reduce(states) {
             Err(rank) => Combo::Rejected { rank },
             Ok(r) => {
@@ -170,7 +170,7 @@ impl<'a> Prepared<'a> {
     }
 
     /// The reduced model of one combination, or the rank that rejects it.
-    pub fn reduce(&self, states: &[u8]) -> Result<Reduced, usize> {
+    pub fn reduce(&self, states: &[ContactState]) -> Result<Reduced, usize> {
         let m = kept_components(states);
         if m < 6 {
             // rank G_C ≤ m < 6.
@@ -181,7 +181,7 @@ impl<'a> Prepared<'a> {
         let mut kept = Vec::with_capacity(states.len());
         for (i, &s) in states.iter().enumerate() {
             match s {
-                1 => {
+                ContactState::Full => {
                     kept.push(Kept::Full {
                         at: comp.len(),
                         normal: self.grasp.contacts[i].normal,
@@ -192,7 +192,7 @@ impl<'a> Prepared<'a> {
                         comp.push(([3 * i, 3 * i + 1, 3 * i + 2], w, 3));
                     }
                 }
-                2 => {
+                ContactState::Normal => {
                     let d = match self.def.state2 {
                         State2::Normal => self.grasp.contacts[i].normal,
                         State2::WorldZ => Vector3::z(),
@@ -200,7 +200,7 @@ impl<'a> Prepared<'a> {
                     kept.push(Kept::Scalar { at: comp.len() });
                     comp.push(([3 * i, 3 * i + 1, 3 * i + 2], [d.x, d.y, d.z], 3));
                 }
-                _ => {}
+                ContactState::Detached => {}
             }
         }
         let gather_cols = |a: &DMatrix<f64>| -> DMatrix<f64> {
@@ -286,24 +286,60 @@ pub struct Reduced {
     pub g: DMatrix<f64>,
 }
 
+/// The state of one contact in a PGR combination; reports write it as the
+/// number of the literature (1, 2, 3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum ContactState {
+    /// 1: full contact, three force components.
+    Full = 1,
+    /// 2: the normal force only.
+    Normal = 2,
+    /// 3: detached.
+    Detached = 3,
+}
+
+impl ContactState {
+    /// From 1, 2 or 3.
+    pub fn from_number(n: u64) -> Option<Self> {
+        match n {
+            1 => Some(ContactState::Full),
+            2 => Some(ContactState::Normal),
+            3 => Some(ContactState::Detached),
+            _ => None,
+        }
+    }
+}
+
+impl serde::Serialize for ContactState {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u8(*self as u8)
+    }
+}
+
 /// Number of force components a combination keeps: 3 per full contact, 1 per
 /// normal-only contact.
-pub fn kept_components(states: &[u8]) -> usize {
+pub fn kept_components(states: &[ContactState]) -> usize {
     states
         .iter()
-        .map(|&s| match s {
-            1 => 3,
-            2 => 1,
-            _ => 0,
+        .map(|s| match s {
+            ContactState::Full => 3,
+            ContactState::Normal => 1,
+            ContactState::Detached => 0,
         })
         .sum()
 }
 
 /// Combination number k in SynGrasp's `permn` order (last contact fastest).
-pub fn combination_of(mut k: usize, nc: usize) -> Vec<u8> {
-    let mut s = vec![1u8; nc];
+pub fn combination_of(mut k: usize, nc: usize) -> Vec<ContactState> {
+    const BY_DIGIT: [ContactState; 3] = [
+        ContactState::Full,
+        ContactState::Normal,
+        ContactState::Detached,
+    ];
+    let mut s = vec![ContactState::Full; nc];
     for i in (0..nc).rev() {
-        s[i] = (k % 3) as u8 + 1;
+        s[i] = BY_DIGIT[k % 3];
         k /= 3;
     }
     s
@@ -311,9 +347,10 @@ pub fn combination_of(mut k: usize, nc: usize) -> Vec<u8> {
 
 impl Search {
     /// The combinations visited, in `permn` order.
-    pub fn combinations(&self, nc: usize, pcr_friction: Option<&[f64]>) -> Vec<Vec<u8>> {
+    pub fn combinations(&self, nc: usize, pcr_friction: Option<&[f64]>) -> Vec<Vec<ContactState>> {
+        use ContactState::{Detached, Full, Normal};
         let total = 3usize.pow(nc as u32);
-        let count = |c: &[u8], s: u8| c.iter().filter(|&&x| x == s).count();
+        let count = |c: &[ContactState], s: ContactState| c.iter().filter(|&&x| x == s).count();
         (0..total)
             .map(|k| combination_of(k, nc))
             .filter(|c| match self {
@@ -322,11 +359,13 @@ impl Search {
                     let sf = pcr_friction.expect("H1 needs the PCR forces");
                     c.iter()
                         .zip(sf)
-                        .all(|(&s, &f)| if f > -kg { s == 2 } else { true })
+                        .all(|(&s, &f)| if f > -kg { s == Normal } else { true })
                 }
-                Search::H2(k) => count(c, 1) == *k && count(c, 3) == nc - k,
-                Search::H3(k) => count(c, 1) == *k,
-                Search::H4(k) => count(c, 1) == *k && (count(c, 2) == *k || count(c, 2) == k + 1),
+                Search::H2(k) => count(c, Full) == *k && count(c, Detached) == nc - k,
+                Search::H3(k) => count(c, Full) == *k,
+                Search::H4(k) => {
+                    count(c, Full) == *k && (count(c, Normal) == *k || count(c, Normal) == k + 1)
+                }
             })
             .collect()
     }
@@ -338,7 +377,7 @@ pub struct PgrResult {
     /// PGR (0 when no combination is admissible)
     pub value: f64,
     /// winning combination
-    pub best: Option<Vec<u8>>,
+    pub best: Option<Vec<ContactState>>,
     /// its minimum
     pub best_min: Option<Minimum>,
     /// combinations evaluated (passed the rank test)
@@ -350,7 +389,7 @@ pub struct PgrResult {
 }
 
 /// Run a PGR search.
-pub fn pgr(prep: &Prepared, combos: &[Vec<u8>]) -> PgrResult {
+pub fn pgr(prep: &Prepared, combos: &[Vec<ContactState>]) -> PgrResult {
     let results: Vec<Option<(f64, Minimum)>> = combos
         .par_iter()
         .map(|c| match prep.combination(c) {
