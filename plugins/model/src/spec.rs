@@ -304,6 +304,13 @@ impl HandSpec {
     }
 
     /// Every problem of the file: shapes, signs, finiteness, references.
+    //
+    // Long (≈360 lines) for a reason: it is one flat list of independent
+    // checks in file order (fingers, joints, actuation, grasps), each pushing
+    // a problem with its key path, so messages come out in the order of the
+    // file. Splitting it per section is due with the hostile-input work
+    // (issue 10), which rewrites these checks to share their ranges with
+    // `--set`, `--design` and scripts.
     pub fn validate(&self, file: &str) -> Vec<Problem> {
         let mut out = Vec::new();
         let p = &mut out;
