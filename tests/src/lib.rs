@@ -131,6 +131,7 @@ pub fn hand_spec(case: &Value) -> HandSpec {
                     stiffness_nm_per_rad: Some(Num::Value(kq[k] * 1e-3)),
                     spring_nm_per_rad: None,
                     preload_rad: None,
+                    preload_bounds_rad: None,
                     link_radius_m: 0.0,
                 };
                 k += 1;

@@ -200,7 +200,34 @@ pub struct GraspSystem {
     pub params: MetricParams,
     /// Unit of the lengths in G, J, points.
     pub length_unit: LengthUnit,
+    /// The joints before contact (posture, springs' pre-loads), where the
+    /// hand model knows them (hand files; not linearised grasps).
+    pub joints: Option<JointState>,
 }
+
+/// The joint-level state of a grasp that the unbalanced-torque measure and
+/// the pre-load solver read (DESIGN 5.2).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointState {
+    /// The grasp's posture θ_g (rad), one per joint.
+    pub posture: Vec<f64>,
+    /// The springs' pre-load angles θ0 (rad) of this design, one per joint.
+    pub preload: Vec<f64>,
+    /// Bounds of each joint's pre-load (rad): the hand file's, or 0..0.8.
+    pub preload_bounds: Vec<(f64, f64)>,
+    /// The design parameter that sets each joint's pre-load, if any
+    /// (`theta0_imcp_rad`); reports name the pre-load by it.
+    pub preload_names: Vec<Option<String>>,
+    /// Finger index of each joint (tendons that span fingers break the
+    /// separable pre-load search).
+    pub finger: Vec<usize>,
+    /// Number of tendon columns of the tendon actuation's R; the columns
+    /// after them are direct drives (torque of either sign).
+    pub n_tendons: usize,
+}
+
+/// Default pre-load bounds (rad): the range of the article's tables.
+pub const PRELOAD_BOUNDS: (f64, f64) = (0.0, 0.8);
 
 /// Why a grasp cannot be analysed, or a property it lacks. These are answers,
 /// not errors.

@@ -22,6 +22,7 @@ pub mod gws;
 pub mod hull;
 pub mod keys;
 pub mod margin;
+pub mod nnls;
 pub mod robustness;
 pub mod wrench;
 

@@ -155,6 +155,7 @@ impl ContactSet {
             },
             params,
             length_unit: LengthUnit::M,
+            joints: None,
         };
         Ok(SingleGrasp::new(grasp, "a contact set"))
     }

@@ -7,8 +7,8 @@ use crate::object::Object;
 use crate::spec::{ContactSpec, GraspParamsSpec, HandSpec, ObjectSpec, Posture};
 use handopt_core::input::InputFile;
 use handopt_core::{
-    Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, LengthUnit,
-    MetricParams, Problem,
+    Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, JointState,
+    LengthUnit, MetricParams, PRELOAD_BOUNDS, Problem,
 };
 use nalgebra::{DMatrix, Matrix3, Matrix4, Vector3};
 use std::path::Path;
@@ -470,6 +470,32 @@ impl TomlHand {
         Ok(act)
     }
 
+    /// The joint-level state of grasp `gi` for a design.
+    fn joint_state(&self, gi: usize, design: &Design) -> JointState {
+        let joints = || self.spec.fingers.iter().flat_map(|f| f.joints.iter());
+        JointState {
+            posture: self.posture(gi),
+            preload: self.preloads(design),
+            preload_bounds: joints()
+                .map(|j| j.preload_bounds_rad.map_or(PRELOAD_BOUNDS, |b| (b[0], b[1])))
+                .collect(),
+            preload_names: joints()
+                .map(|j| match &j.preload_rad {
+                    Some(crate::spec::Num::Param(n)) => Some(n.clone()),
+                    _ => None,
+                })
+                .collect(),
+            finger: self
+                .spec
+                .fingers
+                .iter()
+                .enumerate()
+                .flat_map(|(fi, f)| std::iter::repeat_n(fi, f.joints.len()))
+                .collect(),
+            n_tendons: self.spec.tendons.len(),
+        }
+    }
+
     /// Spring pre-load angles θ0 (rad) for a design (0 where none is given).
     pub fn preloads(&self, design: &Design) -> Vec<f64> {
         self.spec
@@ -608,6 +634,7 @@ impl HandModel for TomlHand {
             actuation: self.actuation(design)?,
             params,
             length_unit: LengthUnit::M,
+            joints: Some(self.joint_state(gi, design)),
         })
     }
 }

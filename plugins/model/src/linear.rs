@@ -257,6 +257,7 @@ impl LinearGrasp {
             actuation: Actuation::Synergy { s: sm, kz, active },
             params,
             length_unit: unit,
+            joints: None,
         };
         Ok(SingleGrasp::new(grasp, "a linearised grasp"))
     }

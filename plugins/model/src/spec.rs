@@ -106,6 +106,9 @@ pub struct JointSpec {
     pub spring_nm_per_rad: Option<Num>,
     /// Spring pre-load angle θ0 (rad).
     pub preload_rad: Option<Num>,
+    /// Bounds [lower, upper] of the pre-load for `handopt preload` (rad;
+    /// default [0, 0.8], the range of the article's tables).
+    pub preload_bounds_rad: Option<[f64; 2]>,
     /// Phalanx radius (m): contacts on this link sit this far from its axis.
     #[serde(default)]
     pub link_radius_m: f64,
@@ -436,6 +439,15 @@ impl HandSpec {
                 }
                 if let Some(n) = &j.preload_rad {
                     check_num(p, format!("{jk}.preload_rad"), n, false, false);
+                }
+                if let Some([lo, hi]) = j.preload_bounds_rad {
+                    if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                        p.push(problem(
+                            file,
+                            format!("{jk}.preload_bounds_rad"),
+                            format!("[lower, upper] with lower ≤ upper, finite, got [{lo}, {hi}]"),
+                        ));
+                    }
                 }
             }
         }
