@@ -19,6 +19,7 @@ mod hand;
 mod picture;
 mod plot;
 mod plugins;
+mod preload;
 mod progress;
 mod run;
 
@@ -51,6 +52,8 @@ struct Cli {
 enum Command {
     /// Evaluate grasp-quality metrics of a hand file or a linearised grasp.
     Eval(eval::EvalArgs),
+    /// The spring pre-loads that minimise the unbalanced joint torque (step 2).
+    Preload(preload::PreloadArgs),
     /// Check or draw hand files.
     Hand {
         #[command(subcommand)]
@@ -127,6 +130,7 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Eval(a) => {
             load_plugins(&mut registry, &a.plugins, err).and_then(|_| eval::run(&registry, &a, out))
         }
+        Command::Preload(a) => preload::run(&registry, &a, out),
         Command::Bench(a) => load_plugins(&mut registry, &a.plugins, err)
             .and_then(|_| bench::run(&registry, &a, out)),
         Command::Plugins {

@@ -36,8 +36,7 @@ pub use design::{Design, DesignSpace, Objective, Scored, Variable};
 pub use error::{Error, Problem};
 pub use grasp::{
     Actuation, Compliance, Contact, ContactKind, E_RTOL, GKG_RCOND_MIN, GraspSystem, JointState,
-    LengthUnit, PRELOAD_BOUNDS,
-    Singularity, analyse_with, internal_force_basis, tangent_basis,
+    LengthUnit, PRELOAD_BOUNDS, Singularity, analyse_with, internal_force_basis, tangent_basis,
 };
 pub use params::{Key, MetricParams, ParamKey};
 pub use registry::{HandLoader, MetricEntry, OptimiserFactory, Provenance, Registry};

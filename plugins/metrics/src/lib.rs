@@ -11,6 +11,8 @@
 //! | `margin.rs` | `pcr_margin`, `pgr_margin` (SOCPs with clarabel) |
 //! | `wrench.rs` | primitive wrenches, `force_closure` (LP with clarabel) |
 //! | `hull.rs` | six-dimensional convex hulls: expanding polytope and quickhull |
+//! | `nnls.rs` | Lawson–Hanson non-negative least squares with free variables |
+//! | `unbalanced.rs` | `unbalanced_torque`, the pre-load solvers (convex QP/SOCP, exhaustive grid) |
 //! | `gws.rs` | `q_eps`, `gws_volume` (L1 and L∞ wrench spaces) |
 
 #![forbid(unsafe_code)]
@@ -24,6 +26,7 @@ pub mod keys;
 pub mod margin;
 pub mod nnls;
 pub mod robustness;
+pub mod unbalanced;
 pub mod wrench;
 
 use handopt_core::{Provenance, QualityMetric, Registry};
@@ -48,6 +51,7 @@ pub fn register(registry: &mut Registry) {
         Arc::new(wrench::ForceClosure),
         Arc::new(gws::QEps),
         Arc::new(gws::GwsVolume),
+        Arc::new(unbalanced::UnbalancedTorque),
     ];
     for m in all {
         registry

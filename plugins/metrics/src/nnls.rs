@@ -30,13 +30,25 @@ impl Nnls {
     }
 }
 
-/// Least squares on the columns `cols` of `a` (minimum norm).
+/// Least squares on the columns `cols` of `a`: Householder QR when they
+/// have full rank (the usual case, and fast), else the minimum-norm SVD
+/// solution.
 fn ls_on(a: &DMatrix<f64>, b: &DVector<f64>, cols: &[usize]) -> DVector<f64> {
     if cols.is_empty() {
         return DVector::zeros(0);
     }
     let sub = a.select_columns(cols);
     let eps = 1e-13 * sub.amax().max(f64::MIN_POSITIVE);
+    if sub.nrows() >= sub.ncols() {
+        let qr = sub.clone().qr();
+        let r = qr.r();
+        if r.diagonal().iter().all(|d| d.abs() > 1e3 * eps) {
+            let qtb = qr.q().transpose() * b;
+            if let Some(z) = r.solve_upper_triangular(&qtb) {
+                return z;
+            }
+        }
+    }
     sub.svd(true, true)
         .solve(b, eps)
         .unwrap_or_else(|_| DVector::zeros(cols.len()))
@@ -46,7 +58,8 @@ fn ls_on(a: &DMatrix<f64>, b: &DVector<f64>, cols: &[usize]) -> DVector<f64> {
 pub fn solve(a: &DMatrix<f64>, b: &DVector<f64>, nonneg: &[bool]) -> Nnls {
     let n = a.ncols();
     assert_eq!(nonneg.len(), n, "one flag per column");
-    let tol = 1e-12 * a.amax().max(f64::MIN_POSITIVE) * b.amax().max(1.0) * (a.nrows().max(1) as f64);
+    let tol =
+        1e-12 * a.amax().max(f64::MIN_POSITIVE) * b.amax().max(1.0) * (a.nrows().max(1) as f64);
     let mut passive: Vec<bool> = nonneg.iter().map(|c| !c).collect();
     let mut x = DVector::zeros(n);
     let cols = |p: &[bool]| -> Vec<usize> { (0..n).filter(|&i| p[i]).collect() };
@@ -179,7 +192,11 @@ mod tests {
         for case in 0..1400 {
             let n = 1 + rng.below(6);
             let wide = case >= 1200;
-            let m = if wide { 1 + rng.below(n) } else { n + rng.below(5) };
+            let m = if wide {
+                1 + rng.below(n)
+            } else {
+                n + rng.below(5)
+            };
             let a = DMatrix::from_fn(m, n, |_, _| rng.normal());
             let b = DVector::from_fn(m, |_, _| 3.0 * rng.normal());
             let nonneg: Vec<bool> = (0..n).map(|_| rng.below(4) != 0).collect();
@@ -219,7 +236,11 @@ mod tests {
             let b = DVector::from_column_slice(&tau);
             let s = solve(&r, &b, &[true]);
             let t = (r.column(0).dot(&b) / r.column(0).norm_squared()).max(0.0);
-            assert!((s.x[0] - t).abs() <= 1e-12 * t.max(1.0), "{} vs {t}", s.x[0]);
+            assert!(
+                (s.x[0] - t).abs() <= 1e-12 * t.max(1.0),
+                "{} vs {t}",
+                s.x[0]
+            );
             assert!(((&r * t - &b).norm() - s.norm()).abs() < 1e-14);
         }
     }

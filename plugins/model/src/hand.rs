@@ -7,8 +7,8 @@ use crate::object::Object;
 use crate::spec::{ContactSpec, GraspParamsSpec, HandSpec, ObjectSpec, Posture};
 use handopt_core::input::InputFile;
 use handopt_core::{
-    Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, JointState,
-    LengthUnit, MetricParams, PRELOAD_BOUNDS, Problem,
+    Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, JointState, LengthUnit,
+    MetricParams, PRELOAD_BOUNDS, Problem,
 };
 use nalgebra::{DMatrix, Matrix3, Matrix4, Vector3};
 use std::path::Path;
@@ -477,7 +477,10 @@ impl TomlHand {
             posture: self.posture(gi),
             preload: self.preloads(design),
             preload_bounds: joints()
-                .map(|j| j.preload_bounds_rad.map_or(PRELOAD_BOUNDS, |b| (b[0], b[1])))
+                .map(|j| {
+                    j.preload_bounds_rad
+                        .map_or(PRELOAD_BOUNDS, |b| (b[0], b[1]))
+                })
                 .collect(),
             preload_names: joints()
                 .map(|j| match &j.preload_rad {

@@ -1,0 +1,267 @@
+//! The unbalanced joint torque and the pre-load solvers (article step 2):
+//! closed form against NNLS, the convex optimum against the grid and its
+//! optimality conditions, the separable grid against the full grid, and
+//! `handopt preload` end to end.
+
+use handopt_core::{Design, GraspSystem, HandModel, QualityMetric};
+use handopt_metrics::unbalanced::{
+    Aggregate, TorqueModel, UnbalancedTorque, solve_convex, solve_grid, solve_qp,
+};
+use handopt_model::TomlHand;
+use handopt_tests::*;
+use nalgebra::DMatrix;
+use serde_json::Value;
+
+fn bundled() -> (Vec<GraspSystem>, TorqueModel) {
+    let hand = TomlHand::load(&repo().join("hands/anthropomorphic16.toml")).unwrap();
+    let gs: Vec<GraspSystem> = hand
+        .grasps()
+        .iter()
+        .map(|g| hand.grasp_system(g, &Design::new()).unwrap())
+        .collect();
+    let refs: Vec<&GraspSystem> = gs.iter().collect();
+    let m = TorqueModel::of(&refs).unwrap();
+    (gs, m)
+}
+
+/// A small deterministic generator.
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64) / ((1u64 << 53) as f64)
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+#[test]
+fn the_closed_form_equals_nnls_and_the_metric_on_the_bundled_hand() {
+    let (gs, m) = bundled();
+    assert!(m.separable() && m.columns_disjoint());
+    let mut rng = Lcg(3);
+    for _ in 0..50 {
+        let t: Vec<f64> = (0..m.k.len()).map(|_| rng.range(-0.5, 1.0)).collect();
+        for g in 0..m.grasps.len() {
+            let a = m.grasp(g, &t).value.powi(2);
+            let b = m.grasp_sq_closed_form(g, &t);
+            assert!((a - b).abs() <= 1e-12 * a.max(1e-12), "{a} vs {b}");
+        }
+    }
+    // The metric at the design's pre-loads (all 0 in the file).
+    for g in &gs {
+        let v = UnbalancedTorque.evaluate(g, &g.params).unwrap();
+        let t = m.grasp(
+            m.grasps.iter().position(|x| x.0 == g.name).unwrap(),
+            &m.preload,
+        );
+        assert_eq!(v.value, t.value);
+        assert!(v.value > 0.0);
+        assert_eq!(v.details["tensions"].as_array().unwrap().len(), 5);
+        assert!(
+            v.details["tensions"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|x| x.as_f64().unwrap() >= 0.0)
+        );
+        assert_eq!(v.details["residual"].as_array().unwrap().len(), 16);
+    }
+}
+
+/// F(θ0) = Σ q_g² is convex and C¹: at the box-constrained optimum its
+/// projected gradient vanishes.
+fn check_kkt(m: &TorqueModel, theta: &[f64]) {
+    let f = |t: &[f64]| {
+        (0..m.grasps.len())
+            .map(|g| m.grasp(g, t).value.powi(2))
+            .sum::<f64>()
+    };
+    let h = 1e-6;
+    for j in m.variables() {
+        let (lo, hi) = m.bounds[j];
+        let mut tp = theta.to_vec();
+        let mut tm = theta.to_vec();
+        tp[j] += h;
+        tm[j] -= h;
+        let d = (f(&tp) - f(&tm)) / (2.0 * h);
+        let tol = 1e-6;
+        if theta[j] <= lo + 1e-9 {
+            assert!(d >= -tol, "joint {j} at its lower bound with ∂F = {d}");
+        } else if theta[j] >= hi - 1e-9 {
+            assert!(d <= tol, "joint {j} at its upper bound with ∂F = {d}");
+        } else {
+            assert!(d.abs() <= tol, "joint {j} interior with ∂F = {d}");
+        }
+    }
+}
+
+#[test]
+fn the_convex_optimum_meets_kkt_and_is_never_worse_than_the_grid() {
+    let (_, m) = bundled();
+    let (cont, qc) = solve_convex(&m, Aggregate::L2).unwrap();
+    check_kkt(&m, &cont);
+    let qp = solve_qp(&m, Aggregate::L2, 0.01).unwrap();
+    let grid = solve_grid(&m, Aggregate::L2, 0.01).unwrap();
+    assert!(
+        qc <= grid.objective * (1.0 + 1e-9),
+        "continuous {qc} > grid {}",
+        grid.objective
+    );
+    assert!(
+        qp.objective <= grid.objective * (1.0 + 1e-9),
+        "qp {} > grid {}",
+        qp.objective,
+        grid.objective
+    );
+    // Every rounded pre-load is on the 0.01 grid and inside [0, 0.8].
+    for j in m.variables() {
+        let v = qp.theta0[j];
+        assert!(
+            (v * 100.0 - (v * 100.0).round()).abs() < 1e-9 && (0.0..=0.8).contains(&v),
+            "{v}"
+        );
+    }
+    // Pre-loading lowers the unbalanced torque from the unloaded springs.
+    assert!(qp.objective < m.objective(&m.preload, Aggregate::L2));
+}
+
+/// A random hand of two fingers with `n` joints each, one tendon per finger.
+fn random_model(rng: &mut Lcg, n: usize, grasps: usize) -> TorqueModel {
+    let nq = 2 * n;
+    let mut r = DMatrix::zeros(nq, 2);
+    for j in 0..nq {
+        r[(j, j / n)] = rng.range(0.005, 0.009);
+    }
+    TorqueModel {
+        r,
+        n_tendons: 2,
+        k: (0..nq).map(|_| rng.range(0.05, 0.1)).collect(),
+        joints: (0..nq).map(|j| format!("j{j}")).collect(),
+        finger: (0..nq).map(|j| j / n).collect(),
+        bounds: vec![(0.0, 0.8); nq],
+        names: vec![None; nq],
+        preload: vec![0.0; nq],
+        grasps: (0..grasps)
+            .map(|g| {
+                (
+                    format!("g{g}"),
+                    (0..nq).map(|_| rng.range(-0.2, 1.5)).collect(),
+                )
+            })
+            .collect(),
+    }
+}
+
+#[test]
+fn the_separable_grid_equals_the_full_grid_and_the_qp_is_never_worse() {
+    let mut rng = Lcg(11);
+    let step = 0.1;
+    for case in 0..20 {
+        let m = random_model(&mut rng, 2, 3);
+        // The full grid, enumerated here: 9⁴ points.
+        let axis: Vec<f64> = (0..=8).map(|i| i as f64 * step).collect();
+        let mut full = f64::INFINITY;
+        for a in &axis {
+            for b in &axis {
+                for c in &axis {
+                    for d in &axis {
+                        full = full.min(m.objective(&[*a, *b, *c, *d], Aggregate::L2));
+                    }
+                }
+            }
+        }
+        let sep = solve_grid(&m, Aggregate::L2, step).unwrap();
+        assert!(
+            (sep.objective - full).abs() <= 1e-12 * full.max(1e-12),
+            "case {case}: {} vs {full}",
+            sep.objective
+        );
+        for agg in [Aggregate::L2, Aggregate::Sum, Aggregate::Max] {
+            let g = solve_grid(&m, agg, step).unwrap();
+            let q = solve_qp(&m, agg, step).unwrap();
+            if agg == Aggregate::L2 {
+                // The rounding and polish alone reach the grid's optimum.
+                assert_eq!(q.grid_points, 0);
+            }
+            assert!(
+                q.objective <= g.objective * (1.0 + 1e-9) + 1e-15,
+                "case {case} {agg:?}: qp {} > grid {}",
+                q.objective,
+                g.objective
+            );
+            assert!(q.continuous.1 <= g.objective * (1.0 + 1e-9) + 1e-15);
+        }
+    }
+}
+
+#[test]
+fn preload_prints_the_contract_and_refuses_bad_arguments() {
+    let hand = repo().join("hands/anthropomorphic16.toml");
+    let h = hand.to_str().unwrap();
+    let (code, out, err) = cli(&["preload", h, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    for k in [
+        "method",
+        "aggregate",
+        "objective",
+        "objective_continuous",
+        "theta0",
+        "per_grasp",
+        "seconds",
+    ] {
+        assert!(v.get(k).is_some(), "{k} missing");
+    }
+    assert_eq!(v["method"], "qp");
+    assert_eq!(v["aggregate"], "l2");
+    let t = v["theta0"].as_object().unwrap();
+    assert_eq!(t.len(), 15);
+    assert!(t.contains_key("theta0_imcp_rad"));
+    let pg = v["per_grasp"].as_array().unwrap();
+    assert_eq!(pg.len(), 5);
+    let q: f64 = pg
+        .iter()
+        .map(|g| g["unbalanced_torque"].as_f64().unwrap().powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!((q - v["objective"].as_f64().unwrap()).abs() < 1e-12);
+    for (args, key) in [
+        (vec!["--step", "0"], "--step"),
+        (vec!["--aggregate", "median"], "--aggregate"),
+        (vec!["--method", "anneal"], "--method"),
+        (vec!["--method", "grid", "--aggregate", "max"], "--method"),
+    ] {
+        let mut a = vec!["preload", h];
+        a.extend(args.iter());
+        let (code, _, err) = cli(&a);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(key), "{args:?}: {err}");
+    }
+    // A linearised grasp has no posture.
+    let dir = temp_dir("preload-linear");
+    let lin = dir.join("g.json");
+    std::fs::write(
+        &lin,
+        linear_grasp_json(&load_case("underactuated1_tendon_S6")).to_string(),
+    )
+    .unwrap();
+    let (code, _, err) = cli(&["preload", lin.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("posture"), "{err}");
+    // Pre-load bounds with lower > upper are refused with their key.
+    let text = std::fs::read_to_string(&hand).unwrap().replacen(
+        "preload_rad = \"theta0_imcp_rad\"",
+        "preload_rad = \"theta0_imcp_rad\", preload_bounds_rad = [0.5, 0.2]",
+        1,
+    );
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, text).unwrap();
+    let (code, _, err) = cli(&["preload", bad.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("preload_bounds_rad"), "{err}");
+}
