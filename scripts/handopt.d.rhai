@@ -21,6 +21,13 @@ fn metric(hand: Hand, grasp: String, id: String, design: Map) -> f64;
 /// As above, with metric parameters (`--set` keys) in `params`.
 fn metric(hand: Hand, grasp: String, id: String, design: Map, params: Map) -> f64;
 
+// ---- design tools -------------------------------------------------------
+/// The spring pre-loads minimising the unbalanced joint torque for `design`
+/// (the article's step 2): `opts` may hold `method` ("qp" | "grid"),
+/// `aggregate` ("l2" | "sum" | "max"), `step` (rad), `grasps` (names).
+/// Returns the map of `handopt preload --json`: `objective`, `theta0`, ….
+fn preload(hand: Hand, design: Map, opts: Map) -> Map;
+
 // ---- statistics -------------------------------------------------------
 fn mean(xs: Array) -> f64;
 /// Population standard deviation.

@@ -5,11 +5,10 @@
 
 use clap::Args;
 use handopt_core::{Design, Error, GraspSystem, Registry};
-use handopt_metrics::unbalanced::{self, Aggregate, TorqueModel};
+use handopt_metrics::unbalanced;
 use serde_json::Value;
 use std::io::Write;
 use std::path::PathBuf;
-use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct PreloadArgs {
@@ -43,36 +42,19 @@ pub fn solve(
     aggregate: &str,
     step: f64,
 ) -> Result<Value, Error> {
-    let agg = Aggregate::parse(aggregate)
-        .map_err(|e| Error::input("preload", "--aggregate", format!("{e}, got {aggregate:?}")))?;
-    if !(step.is_finite() && step > 0.0) {
-        return Err(Error::input(
-            "preload",
-            "--step",
-            format!("a step > 0 (rad), got {step}"),
-        ));
-    }
-    let refs: Vec<&GraspSystem> = grasps.iter().collect();
-    let m = TorqueModel::of(&refs)?;
-    let t = Instant::now();
-    let p = match method {
-        "qp" => unbalanced::solve_qp(&m, agg, step)?,
-        "grid" => unbalanced::solve_grid(&m, agg, step)?,
-        _ => {
-            return Err(Error::input(
-                "preload",
-                "--method",
-                format!("qp or grid, got {method:?}"),
-            ));
+    let opts = serde_json::json!({"method": method, "aggregate": aggregate, "step": step});
+    unbalanced::preload_tool(grasps, &opts).map_err(|e| match e {
+        // Name the command-line flags.
+        Error::Input(mut ps) => {
+            for p in &mut ps {
+                if ["method", "aggregate", "step"].contains(&p.key.as_str()) {
+                    p.key = format!("--{}", p.key);
+                }
+            }
+            Error::Input(ps)
         }
-    };
-    Ok(unbalanced::report(
-        &m,
-        &p,
-        method,
-        agg,
-        t.elapsed().as_secs_f64(),
-    ))
+        e => e,
+    })
 }
 
 pub fn run(registry: &Registry, a: &PreloadArgs, out: &mut dyn Write) -> Result<(), Error> {

@@ -37,6 +37,12 @@ pub type HandLoader = fn(&InputFile) -> Result<Box<dyn HandModel>, Error>;
 pub type OptimiserFactory =
     fn(&serde_json::Value, &crate::DesignSpace) -> Result<Box<dyn Optimiser>, Error>;
 
+/// A design tool: from a design's grasps of one hand and a JSON map of
+/// options to a JSON report (e.g. `preload`: the optimal spring pre-loads).
+/// Scripts call each as `name(hand, design, opts)`.
+pub type GraspTool =
+    fn(&[crate::GraspSystem], &serde_json::Value) -> Result<serde_json::Value, Error>;
+
 /// A registered metric.
 #[derive(Clone)]
 pub struct MetricEntry {
@@ -52,6 +58,7 @@ pub struct Registry {
     metrics: BTreeMap<String, MetricEntry>,
     hand_loaders: BTreeMap<String, HandLoader>,
     optimisers: BTreeMap<String, OptimiserFactory>,
+    tools: BTreeMap<String, GraspTool>,
 }
 
 impl Registry {
@@ -135,6 +142,16 @@ impl Registry {
     /// Schemas with a loader.
     pub fn schemas(&self) -> Vec<String> {
         self.hand_loaders.keys().cloned().collect()
+    }
+
+    /// Register a design tool.
+    pub fn add_tool(&mut self, name: &str, tool: GraspTool) {
+        self.tools.insert(name.into(), tool);
+    }
+
+    /// The design tools by name.
+    pub fn tools(&self) -> impl Iterator<Item = (&String, &GraspTool)> {
+        self.tools.iter()
     }
 
     /// The registered optimiser names (scripts get one constructor each).

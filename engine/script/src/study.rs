@@ -157,6 +157,24 @@ pub fn to_json(d: &Dynamic) -> Value {
     Value::String(d.to_string())
 }
 
+/// JSON as a Rhai value (objects become maps, numbers floats or integers).
+pub fn from_json(v: &Value) -> Dynamic {
+    match v {
+        Value::Null => Dynamic::UNIT,
+        Value::Bool(b) => Dynamic::from_bool(*b),
+        Value::Number(n) => match n.as_i64() {
+            Some(i) if n.is_i64() => Dynamic::from_int(i),
+            _ => Dynamic::from_float(n.as_f64().unwrap_or(0.0)),
+        },
+        Value::String(s) => Dynamic::from(s.clone()),
+        Value::Array(a) => Dynamic::from_array(a.iter().map(from_json).collect()),
+        Value::Object(o) => {
+            let m: Map = o.iter().map(|(k, v)| (k.into(), from_json(v))).collect();
+            Dynamic::from_map(m)
+        }
+    }
+}
+
 fn design_of(map: &Map) -> Rhai<Design> {
     let mut d = Design::new();
     for (k, v) in map {
@@ -381,6 +399,8 @@ fn register(
     inputs: Arc<Mutex<Vec<String>>>,
 ) {
     let optimisers = registry.optimiser_names();
+    let tools: Vec<(String, handopt_core::GraspTool)> =
+        registry.tools().map(|(n, t)| (n.clone(), *t)).collect();
     // Hands.
     e.register_type_with_name::<HandRef>("Hand");
     {
@@ -459,6 +479,33 @@ fn register(
             metric(h, g, id, &d, &p)
         },
     );
+    // Design tools (`preload`, …): hand, design map, options map → a map.
+    for (name, tool) in tools {
+        let n2 = name.clone();
+        e.register_fn(
+            &name,
+            move |h: &mut HandRef, design: Map, opts: Map| -> Rhai<Dynamic> {
+                let d = design_of(&design)?;
+                let grasps: Vec<String> = match opts.get("grasps") {
+                    Some(g) => g
+                        .read_lock::<Array>()
+                        .ok_or_else(|| format!("{n2}: grasps must be an array of grasp names"))?
+                        .iter()
+                        .map(|x| x.to_string())
+                        .collect(),
+                    None => h.model.grasps(),
+                };
+                let systems = grasps
+                    .iter()
+                    .map(|g| h.model.grasp_system(g, &d))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|x| format!("{n2}: {x}"))?;
+                let json = to_json(&Dynamic::from_map(opts));
+                let r = tool(&systems, &json).map_err(|x| format!("{n2}: {x}"))?;
+                Ok(from_json(&r))
+            },
+        );
+    }
     // Statistics.
     fn mean(x: &[f64]) -> Rhai<f64> {
         if x.is_empty() {

@@ -58,4 +58,5 @@ pub fn register(registry: &mut Registry) {
             .add_metric(m, Provenance::BuiltIn("handopt-metrics"))
             .expect("built-in metric ids are unique");
     }
+    registry.add_tool("preload", unbalanced::preload_tool);
 }

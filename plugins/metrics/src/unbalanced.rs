@@ -180,10 +180,18 @@ impl TorqueModel {
         }
     }
 
-    /// Q(θ0) under an aggregate.
+    /// Q(θ0) under an aggregate (closed form when the actuator columns are
+    /// disjoint, as on hands with one tendon per finger; NNLS otherwise).
     pub fn objective(&self, theta0: &[f64], agg: Aggregate) -> f64 {
+        let closed = self.columns_disjoint();
         let q: Vec<f64> = (0..self.grasps.len())
-            .map(|g| self.grasp(g, theta0).value)
+            .map(|g| {
+                if closed {
+                    self.grasp_sq_closed_form(g, theta0).sqrt()
+                } else {
+                    self.grasp(g, theta0).value
+                }
+            })
             .collect();
         agg.of(&q)
     }
@@ -452,8 +460,17 @@ pub fn round_and_polish(m: &TorqueModel, theta: &[f64], step: f64, agg: Aggregat
     // For `max`, moves are compared by the grasps' torques sorted from the
     // largest down (lexicographic minimax), so a move that lowers one of
     // several tied maxima counts as progress.
+    let closed = m.columns_disjoint();
     let score = |t: &[f64]| -> Vec<f64> {
-        let mut q: Vec<f64> = (0..m.grasps.len()).map(|g| m.grasp(g, t).value).collect();
+        let mut q: Vec<f64> = (0..m.grasps.len())
+            .map(|g| {
+                if closed {
+                    m.grasp_sq_closed_form(g, t).sqrt()
+                } else {
+                    m.grasp(g, t).value
+                }
+            })
+            .collect();
         match agg {
             Aggregate::Max => {
                 q.sort_by(|a, b| b.total_cmp(a));
@@ -807,4 +824,62 @@ pub fn report(
         "grid_points": p.grid_points,
         "seconds": seconds,
     })
+}
+
+/// The `preload` design tool: options `method` (`qp` | `grid`), `aggregate`
+/// (`l2` | `sum` | `max`), `step` (rad); the report of [`report`].
+pub fn preload_tool(
+    grasps: &[GraspSystem],
+    opts: &serde_json::Value,
+) -> Result<serde_json::Value, Error> {
+    let text = |k: &str, d: &str| -> Result<String, Error> {
+        match opts.get(k) {
+            None | Some(serde_json::Value::Null) => Ok(d.into()),
+            Some(serde_json::Value::String(s)) => Ok(s.clone()),
+            Some(v) => Err(Error::input("preload", k, format!("a string, got {v}"))),
+        }
+    };
+    let method = text("method", "qp")?;
+    let aggregate = text("aggregate", "l2")?;
+    let step = match opts.get("step") {
+        None | Some(serde_json::Value::Null) => 0.01,
+        Some(v) => v
+            .as_f64()
+            .ok_or_else(|| Error::input("preload", "step", format!("a number, got {v}")))?,
+    };
+    if let Some(o) = opts.as_object() {
+        for k in o.keys() {
+            if !["method", "aggregate", "step", "grasps"].contains(&k.as_str()) {
+                return Err(Error::input(
+                    "preload",
+                    k,
+                    "one of method, aggregate, step, grasps",
+                ));
+            }
+        }
+    }
+    let agg = Aggregate::parse(&aggregate)
+        .map_err(|e| Error::input("preload", "aggregate", format!("{e}, got {aggregate:?}")))?;
+    if !(step.is_finite() && step > 0.0) {
+        return Err(Error::input(
+            "preload",
+            "step",
+            format!("a step > 0 (rad), got {step}"),
+        ));
+    }
+    let refs: Vec<&GraspSystem> = grasps.iter().collect();
+    let m = TorqueModel::of(&refs)?;
+    let t = std::time::Instant::now();
+    let p = match method.as_str() {
+        "qp" => solve_qp(&m, agg, step)?,
+        "grid" => solve_grid(&m, agg, step)?,
+        _ => {
+            return Err(Error::input(
+                "preload",
+                "method",
+                format!("qp or grid, got {method:?}"),
+            ));
+        }
+    };
+    Ok(report(&m, &p, &method, agg, t.elapsed().as_secs_f64()))
 }
