@@ -47,9 +47,21 @@ fn the_closed_form_equals_nnls_and_the_metric_on_the_bundled_hand() {
     for _ in 0..50 {
         let t: Vec<f64> = (0..m.k.len()).map(|_| rng.range(-0.5, 1.0)).collect();
         for g in 0..m.grasps.len() {
-            let a = m.grasp(g, &t).value.powi(2);
+            let q = &m.grasps[g].1;
+            let tau = nalgebra::DVector::from_fn(m.k.len(), |j, _| m.k[j] * (q[j] + t[j]));
+            let nonneg: Vec<bool> = (0..m.r.ncols()).map(|c| c < m.n_tendons).collect();
+            let by_nnls = handopt_metrics::nnls::solve(&m.r, &tau, &nonneg);
+            let a = by_nnls.norm().powi(2);
             let b = m.grasp_sq_closed_form(g, &t);
+            let c = m.grasp(g, &t);
             assert!((a - b).abs() <= 1e-12 * a.max(1e-12), "{a} vs {b}");
+            assert!((c.value - by_nnls.norm()).abs() <= 1e-12 * c.value.max(1e-12));
+            for (x, y) in c.tensions.iter().zip(by_nnls.x.iter()) {
+                assert!(
+                    (x - y).abs() <= 1e-9 * y.abs().max(1.0),
+                    "tension {x} vs {y}"
+                );
+            }
         }
     }
     // The metric at the design's pre-loads (all 0 in the file).

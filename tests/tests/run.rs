@@ -483,3 +483,81 @@ study(#{ space: s, objective: "objective", optimiser: grid(#{ points: 2 }), budg
         "{t}"
     );
 }
+
+#[test]
+fn the_article_pipeline_runs_steps_1_and_2_and_the_table_iv_design() {
+    let o = out("article");
+    let (code, _, err) = run(&[
+        &script("article.rhai"),
+        "--budget",
+        "16",
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r = report(&o);
+    let step2 = &r["finish"]["step2"];
+    assert_eq!(step2["method"], "qp");
+    let theta = step2["theta0"].as_object().unwrap();
+    assert_eq!(theta.len(), 15);
+    for (k, v) in theta {
+        let v = v.as_f64().unwrap();
+        assert!(
+            (0.0..=0.8).contains(&v) && (v * 100.0 - (v * 100.0).round()).abs() < 1e-9,
+            "{k} = {v}"
+        );
+    }
+    assert!(step2["objective"].as_f64().unwrap() > 0.0);
+    assert_eq!(step2["per_grasp"].as_array().unwrap().len(), 4);
+    let md = std::fs::read_to_string(o.join("report.md")).unwrap();
+    assert!(
+        md.contains("| pulley radius (mm) |") && md.contains("| pre-load θ0 (rad) |"),
+        "{md}"
+    );
+    // The same pre-loads as `handopt preload` on the best design.
+    let best = &r["best"]["design"];
+    let mut design = String::new();
+    for (k, v) in best.as_object().unwrap() {
+        let v = v.as_f64().unwrap();
+        if let Some(j) = k.strip_suffix("_mm") {
+            design.push_str(&format!("{j}_m = {}\n", v / 1000.0));
+        } else {
+            design.push_str(&format!("{k} = {v}\n"));
+        }
+    }
+    let d = temp_dir("article-design").join("best.toml");
+    std::fs::write(&d, design).unwrap();
+    let hand = repo().join("hands/anthropomorphic16.toml");
+    let mut args = vec![
+        "preload",
+        hand.to_str().unwrap(),
+        "--design",
+        d.to_str().unwrap(),
+        "--json",
+    ];
+    for g in ["power", "cylindrical", "precision", "pinch"] {
+        args.extend(["--grasp", g]);
+    }
+    let (code, stdout, err) = cli(&args);
+    assert_eq!(code, 0, "{err}");
+    let direct: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(direct["theta0"], step2["theta0"]);
+    // Table IV: the unbalanced torque as the objective, pre-loads solved inside.
+    let o4 = out("table4");
+    let (code, _, err) = run(&[
+        &script("article_table4.rhai"),
+        "--budget",
+        "24",
+        "--out",
+        o4.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r4 = report(&o4);
+    let q = r4["best"]["values"][0].as_f64().unwrap();
+    assert!((q - r4["finish"]["preload"]["objective"].as_f64().unwrap()).abs() < 1e-12);
+    assert!(
+        std::fs::read_to_string(o4.join("report.md"))
+            .unwrap()
+            .contains("Table IV")
+    );
+}

@@ -94,6 +94,7 @@ pub fn run(
     let (summary, history) = execute(&mut p, a, threads, err)?;
     let Prepared {
         dir,
+        script,
         study,
         manifest,
         replay,
@@ -110,11 +111,26 @@ pub fn run(
             return Err(Error::Script(msg));
         }
     };
-    let report = report_of(&study, &manifest, &summary, &history, replay.len(), threads);
+    let mut report = report_of(&study, &manifest, &summary, &history, replay.len(), threads);
+    if let Some((x, _)) = &summary.best {
+        report.finish = p_finish(&script, &study, x)?;
+    }
     dir.write_report(&report)?;
+    if let Some(f) = &report.finish {
+        if let Some(md) = f.get("markdown").and_then(|m| m.as_str()) {
+            dir.write_file("report.md", md.as_bytes())?;
+        }
+    }
     write_plots(&dir, &study, &manifest, &summary, &history)?;
     print_summary(out, &dir, &study, &summary, &report);
     Ok(())
+}
+
+/// The study's `finish` step on the best point (a script bug is exit 2).
+fn p_finish(script: &Script, study: &Study, x: &[f64]) -> Result<Option<Value>, Error> {
+    script
+        .finish(study, &study.space.design(x))
+        .map_err(Error::Script)
 }
 
 /// A new run: load the script, build the manifest, create the directory.
@@ -458,6 +474,7 @@ fn report_of(
         failures: s.failures,
         seconds: s.seconds,
         threads,
+        finish: None,
     }
 }
 

@@ -191,6 +191,9 @@ pub struct Report {
     pub seconds: f64,
     /// Worker threads.
     pub threads: usize,
+    /// What the study's `finish` function returned for the best design.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finish: Option<Value>,
 }
 
 /// FNV-1a, 64 bits: a content hash for manifests.

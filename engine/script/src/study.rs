@@ -69,6 +69,9 @@ pub struct Study {
     pub context: Dynamic,
     /// Hand files the script loaded (for the manifest).
     pub inputs: Vec<String>,
+    /// A function called once with the best design after the run, whose
+    /// map goes into the report (`finish`): the next step of a pipeline.
+    pub finish: Option<String>,
 }
 
 /// A compiled study script.
@@ -306,6 +309,31 @@ impl Script {
             out.push_str(&format!("\n  in function {}", chain.join(", called from ")));
         }
         out
+    }
+
+    /// Call the study's `finish` function with the best design and the
+    /// context; its result as JSON (None when the study has no `finish`).
+    pub fn finish(&self, study: &Study, design: &Design) -> Result<Option<Value>, String> {
+        let Some(name) = &study.finish else {
+            return Ok(None);
+        };
+        let mut m = Map::new();
+        for (k, v) in &design.0 {
+            m.insert(k.as_str().into(), Dynamic::from_float(*v));
+        }
+        let mut scope = self.constants.clone();
+        let opts = CallFnOptions::new().eval_ast(false).rewind_scope(true);
+        let out: Dynamic = self
+            .engine
+            .call_fn_with_options(
+                opts,
+                &mut scope,
+                &self.ast,
+                name,
+                (m, study.context.clone()),
+            )
+            .map_err(|e| self.explain_in(&e, Some(name)))?;
+        Ok(Some(to_json(&out)))
     }
 
     /// Evaluate the objective for one design.
@@ -712,6 +740,16 @@ fn register(
             objectives,
             context: get("context").unwrap_or(Dynamic::UNIT),
             inputs: Vec::new(),
+            finish: match get("finish") {
+                None => None,
+                Some(f) => Some(
+                    f.into_immutable_string()
+                        .map_err(
+                            |_| "study: `finish` must be the name of a function, e.g. \"finish\"",
+                        )?
+                        .to_string(),
+                ),
+            },
         });
         Ok(())
     });

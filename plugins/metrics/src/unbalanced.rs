@@ -166,11 +166,16 @@ impl TorqueModel {
         (0..self.r.ncols()).map(|c| c < self.n_tendons).collect()
     }
 
-    /// q_g for grasp `g` at pre-loads `theta0` (all joints).
+    /// q_g for grasp `g` at pre-loads `theta0` (all joints): by NNLS, or in
+    /// closed form per actuator when no two act on a common joint.
     pub fn grasp(&self, g: usize, theta0: &[f64]) -> GraspTorque {
         let q = &self.grasps[g].1;
         let tau = DVector::from_fn(self.k.len(), |j, _| self.k[j] * (q[j] + theta0[j]));
-        let s = nnls::solve(&self.r, &tau, &self.nonneg());
+        let s = if self.columns_disjoint() {
+            self.closed_form(&tau)
+        } else {
+            nnls::solve(&self.r, &tau, &self.nonneg())
+        };
         GraspTorque {
             value: s.norm(),
             tensions: s.x.iter().take(self.n_tendons).copied().collect(),
@@ -194,6 +199,31 @@ impl TorqueModel {
             })
             .collect();
         agg.of(&q)
+    }
+
+    /// The least-squares solution when the columns are disjoint: each
+    /// actuator's value is the projection rᵀτ / rᵀr (≥ 0 for a tendon).
+    fn closed_form(&self, tau: &DVector<f64>) -> nnls::Nnls {
+        let na = self.r.ncols();
+        let mut x = DVector::zeros(na);
+        let mut active = Vec::new();
+        for c in 0..na {
+            let col = self.r.column(c);
+            let rr = col.norm_squared();
+            let v = if rr > 0.0 { col.dot(tau) / rr } else { 0.0 };
+            if c < self.n_tendons && v <= 0.0 {
+                active.push(c);
+            } else {
+                x[c] = v;
+            }
+        }
+        let residual = &self.r * &x - tau;
+        nnls::Nnls {
+            x,
+            residual,
+            active,
+            iterations: 0,
+        }
     }
 
     /// Whether no two actuator columns act on a common joint: then the
