@@ -567,7 +567,8 @@ pub fn round_and_polish(m: &TorqueModel, theta: &[f64], step: f64, agg: Aggregat
 /// The continuous optimum is not a point: moving a finger's pre-loads along
 /// d = K⁻¹ r (r its tendon's moment arms) raises τ_s by r·s, which the
 /// tendon takes up, so no grasp's torque changes while the tensions stay
-/// ≥ 0. Round points along that segment and keep the best for this finger.
+/// ≥ 0. Round points along that segment and keep the best for this finger
+/// (of equal ones, the smallest total pre-load).
 fn slide_along_tendon(
     m: &TorqueModel,
     x: &mut [f64],
@@ -599,6 +600,9 @@ fn slide_along_tendon(
         return;
     }
     let n = (((s_hi - s_lo) * dmax / step).ceil() as usize * 2).clamp(1, 2000);
+    // Ties (Q equal to round-off) go to the smaller total pre-load: the
+    // least spring wind-up that reaches the optimum.
+    let total = |y: &[f64]| grp.iter().map(|&j| y[j]).sum::<f64>();
     let mut best = (m.objective(x, agg), x.to_vec());
     for i in 0..=n {
         let sv = s_lo + (s_hi - s_lo) * i as f64 / n as f64;
@@ -609,7 +613,8 @@ fn slide_along_tendon(
             y[j] = round_grid((lo + ((v - lo) / step).round() * step).clamp(lo, hi), step);
         }
         let q = m.objective(&y, agg);
-        if q < best.0 {
+        let tie = (q - best.0).abs() <= 1e-12 * best.0.max(1e-300);
+        if (q < best.0 && !tie) || (tie && total(&y) < total(&best.1)) {
             best = (q, y);
         }
     }
