@@ -74,6 +74,7 @@ fn finish(best, ctx) {
     for i in 0..grasps().len() { md += "| " + grasps()[i] + " | " + fixed(pgrs[i], 4) + " |\n"; }
     md += "\n| grasp | unbalanced torque (N·m) |\n|---|---|\n";
     for g in pre.per_grasp { md += "| " + g.grasp + " | " + fixed(g.unbalanced_torque, 5) + " |\n"; }
+    md += "\nValidation in a physics engine (the article's closing simulation and force-weighted Q_eps): not in handopt yet.\n";
     #{ step2: pre, pgr: pgrs, markdown: md }
 }
 

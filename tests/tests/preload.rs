@@ -254,6 +254,23 @@ fn preload_prints_the_contract_and_refuses_bad_arguments() {
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.contains(key), "{args:?}: {err}");
     }
+    // A grid too fine to finish is refused with its size.
+    let (code, _, err) = cli(&["preload", h, "--method", "grid", "--step", "0.00001"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--step") && err.contains("points per finger"),
+        "{err}"
+    );
+    // Without springs the pre-loads do not matter: said so.
+    let nospring = std::fs::read_to_string(&hand)
+        .unwrap()
+        .replace("spring_nm_per_rad = \"k_spring_nm_per_rad\", ", "");
+    let dir0 = temp_dir("preload-nospring");
+    let ns = dir0.join("h.toml");
+    std::fs::write(&ns, nospring).unwrap();
+    let (code, _, err) = cli(&["preload", ns.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("does not depend on the pre-loads"), "{err}");
     // A linearised grasp has no posture.
     let dir = temp_dir("preload-linear");
     let lin = dir.join("g.json");
