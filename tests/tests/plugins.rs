@@ -243,7 +243,13 @@ fn a_panicking_plugin_metric_fails_evaluations_not_the_run() {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    assert_eq!(code, 0, "{out}{err}");
+    // Every evaluation failed: the run is complete (report written) and says
+    // so with a non-zero exit and the first reason.
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        err.contains("every evaluation failed") && err.contains("panic"),
+        "{err}"
+    );
     let r: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(r["evaluations"], 6);

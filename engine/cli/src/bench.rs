@@ -23,6 +23,9 @@ pub struct BenchArgs {
     /// Load metric plugins from these libraries (repeatable).
     #[arg(long = "plugin", value_name = "LIB")]
     pub plugins: Vec<PathBuf>,
+    /// PGR definition timed: consistent (default) or syngrasp.
+    #[arg(long)]
+    pub mode: Option<String>,
     /// Timed evaluations per grasp and metric.
     #[arg(long, default_value_t = 20)]
     pub repeat: usize,
@@ -45,6 +48,15 @@ pub fn run(registry: &Registry, a: &BenchArgs, out: &mut dyn Write) -> Result<()
     if a.repeat == 0 {
         return Err(Error::input("--repeat", "", "at least 1"));
     }
+    if let Some(m) = &a.mode {
+        if m != "consistent" && m != "syngrasp" {
+            return Err(Error::input(
+                "--mode",
+                "",
+                format!("consistent or syngrasp, got {m:?}"),
+            ));
+        }
+    }
     let hand = registry.load_hand(&a.file)?;
     let grasps = if a.grasp.is_empty() {
         hand.grasps()
@@ -63,12 +75,19 @@ pub fn run(registry: &Registry, a: &BenchArgs, out: &mut dyn Write) -> Result<()
         let gs = hand.grasp_system(g, &Default::default())?;
         for id in &metrics {
             let m = registry.metric(id)?;
+            let mut params = gs.params.clone();
+            if let Some(mode) = &a.mode {
+                // Only the metrics that have a mode take it.
+                if m.metric.keys().iter().any(|k| k.name() == "mode") {
+                    params.set("mode", mode, m.metric.keys())?;
+                }
+            }
             // Warm-up (also fills caches such as pgr_margin's bounds).
-            let first = m.metric.evaluate(&gs, &gs.params);
+            let first = m.metric.evaluate(&gs, &params);
             let mut t: Vec<f64> = (0..a.repeat)
                 .map(|_| {
                     let s = Instant::now();
-                    let _ = m.metric.evaluate(&gs, &gs.params);
+                    let _ = m.metric.evaluate(&gs, &params);
                     s.elapsed().as_secs_f64()
                 })
                 .collect();

@@ -81,6 +81,13 @@ pub fn run(
     out: &mut dyn Write,
     err: &mut dyn Write,
 ) -> Result<(), Error> {
+    if a.budget == Some(0) {
+        return Err(Error::input(
+            "handopt run",
+            "--budget",
+            "at least 1 evaluation, got 0",
+        ));
+    }
     CTRL_C.store(false, Ordering::SeqCst);
     let _ = ctrlc::set_handler(|| CTRL_C.store(true, Ordering::SeqCst));
     let p = match &a.resume {
@@ -123,6 +130,13 @@ pub fn run(
     }
     write_plots(&dir, &study, &manifest, &summary, &history)?;
     print_summary(out, &dir, &study, &summary, &report);
+    if summary.evaluations > 0 && summary.failures == summary.evaluations {
+        return Err(Error::Failed(format!(
+            "every evaluation failed ({}); the first: {}",
+            summary.evaluations,
+            history.first_error.as_deref().unwrap_or("(from the trace)")
+        )));
+    }
     Ok(())
 }
 
@@ -308,6 +322,8 @@ struct History {
     best: Option<(f64, Vec<f64>)>,
     /// Point and outcome of each evaluation.
     all: Vec<(Vec<f64>, Option<Scored>)>,
+    /// Why the first failed evaluation failed.
+    first_error: Option<String>,
 }
 
 impl History {
@@ -323,6 +339,9 @@ impl History {
 impl Observer for History {
     fn observe(&mut self, e: &Evaluation) -> Result<(), Error> {
         let v = e.result.as_ref().ok().map(|s| s.values[0]);
+        if let Err(m) = &e.result {
+            self.first_error.get_or_insert_with(|| m.clone());
+        }
         self.values.push(v);
         self.all
             .push((e.x.clone(), e.result.as_ref().ok().cloned()));

@@ -150,9 +150,15 @@ pub static MU: PhysicsKey = PhysicsKey {
 /// f_min.
 pub static FMIN: PhysicsKey = PhysicsKey {
     name: "fmin",
-    doc: "minimum normal force in N (default 1)",
+    doc: "minimum normal force in N, ≥ 0 (default 1)",
     store: |p, v| {
-        p.fmin = parse_number(v)?;
+        p.fmin = parse_number(v).and_then(|x| {
+            if x >= 0.0 {
+                Ok(x)
+            } else {
+                Err("a force ≥ 0".into())
+            }
+        })?;
         Ok(())
     },
 };

@@ -154,6 +154,15 @@ fn call_error(buf: &[u8], len: usize) -> String {
 /// (JSON, usually `{}`). The library stays loaded for the process's life.
 pub fn load(path: &Path, config: &str) -> Result<Plugin, LoadError> {
     let shown = path.display().to_string();
+    // dlopen reads a name without `/` as a library to search for, not a
+    // file: a file of that name here is what the user means.
+    let local;
+    let path = if !shown.contains('/') && path.is_file() {
+        local = Path::new(".").join(path);
+        local.as_path()
+    } else {
+        path
+    };
     // SAFETY: loading a library runs its initialisers; that is what the user
     // asked for by naming it. It is never unloaded.
     let lib = unsafe { libloading::Library::new(path) }.map_err(|e| LoadError::Open {

@@ -103,6 +103,12 @@ fn is_fatal(e: &EvalAltResult) -> bool {
     }
 }
 
+/// An error that is a bug in the script whatever the design (an unknown
+/// metric or grasp): it stops the run with its position, exit status 2.
+fn script_bug(msg: String) -> Box<EvalAltResult> {
+    Box::new(EvalAltResult::ErrorSystem(msg.clone(), msg.into()))
+}
+
 /// One objective evaluation.
 #[derive(Clone, Debug)]
 pub struct Scored {
@@ -383,6 +389,15 @@ impl Script {
                 value.type_name()
             )));
         };
+        if values.len() != study.objectives.len() {
+            return Err(bug(format!(
+                "{}: the objective returned {} values but the study declares {} objective(s) ({}); set `objectives: [...]` in study(#{{…}}) to name each value",
+                self.path,
+                values.len(),
+                study.objectives.len(),
+                study.objectives.join(", ")
+            )));
+        }
         if let Some(bad) = values.iter().find(|x| !x.is_finite()) {
             return Err(ScoreError {
                 fatal: false,
@@ -468,7 +483,13 @@ fn register(
         move |h: &HandRef, grasp: &str, id: &str, design: &Map, params: &Map| -> Rhai<f64> {
             let m = registry
                 .metric(id)
-                .map_err(|x| format!("metric(\"{id}\"): {x}"))?;
+                .map_err(|x| script_bug(format!("metric(\"{id}\"): {x}")))?;
+            if !h.model.grasps().iter().any(|g| g == grasp) {
+                return Err(script_bug(format!(
+                    "metric(\"{id}\"): unknown grasp \"{grasp}\"; the hand has {}",
+                    h.model.grasps().join(", ")
+                )));
+            }
             let d = design_of(design)?;
             let g = h
                 .model
@@ -691,6 +712,11 @@ fn register(
     });
     // The study.
     e.register_fn("study", move |m: Map| -> Rhai<()> {
+        if sink.lock().expect("study sink").is_some() {
+            return err(
+                "study: called twice; a script declares one study (chain steps with `finish`)",
+            );
+        }
         let get = |k: &str| m.get(k).cloned();
         let space = get("space")
             .and_then(|d| d.try_cast::<SpaceRef>())

@@ -143,6 +143,24 @@ pub fn cost(
     (v / n, g / n, h / n)
 }
 
+/// Whether every contact constraint holds strictly at λ (σ < 0 for each):
+/// the barrier's minimiser is then a force distribution the grasp can
+/// really have; otherwise the value measures how badly they fail, and the
+/// metrics report the status `infeasible`.
+pub fn all_hold(lambda: &DVector<f64>, kept: &[Kept], lim: &Limits) -> bool {
+    kept.iter().all(|k| match *k {
+        Kept::Full { at, normal } => {
+            let l = Vector3::new(lambda[at], lambda[at + 1], lambda[at + 2]);
+            let (sf, sm, sx) = sigmas(&l, &normal, lim);
+            sf < 0.0 && sm < 0.0 && sx < 0.0
+        }
+        Kept::Scalar { at } => {
+            let s = lambda[at];
+            lim.fmin - s < 0.0 && s.abs() - lim.fmax < 0.0
+        }
+    })
+}
+
 /// Result of minimising V over y.
 #[derive(Clone, Debug)]
 pub struct Minimum {

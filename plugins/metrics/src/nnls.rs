@@ -1,7 +1,9 @@
 //! Non-negative least squares with free variables, by the active-set method
 //! of Lawson and Hanson (Solving Least Squares Problems, 1974, ch. 23):
 //!
-//!     min ½‖A x − b‖²  subject to  x_i ≥ 0 for i ∈ N,  x_i free otherwise.
+//! ```text
+//! min ½‖A x − b‖²  subject to  x_i ≥ 0 for i ∈ N,  x_i free otherwise.
+//! ```
 //!
 //! Exact up to round-off: the passive set grows by the variable with the
 //! largest positive gradient until the KKT conditions hold (w = Aᵀ(b − A x)

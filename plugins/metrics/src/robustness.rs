@@ -169,6 +169,15 @@ impl<'a> Prepared<'a> {
         }
     }
 
+    /// Whether every kept constraint of combination `states` holds strictly at
+    /// its minimiser's forces `lambda` (as `Minimum::lambda`).
+    pub fn constraints_hold(&self, states: &[ContactState], lambda: &DVector<f64>) -> bool {
+        match self.reduce(states) {
+            Ok(r) => crate::barrier::all_hold(lambda, &r.kept, &self.lim),
+            Err(_) => false,
+        }
+    }
+
     /// The reduced model of one combination, or the rank that rejects it.
     pub fn reduce(&self, states: &[ContactState]) -> Result<Reduced, usize> {
         let m = kept_components(states);
@@ -523,6 +532,10 @@ impl QualityMetric for Pcr {
                     .detail("mode", mode.name());
                 if !min.converged {
                     mv.status = MetricStatus::NotConverged;
+                } else if !all {
+                    // No internal force keeps every constraint: the value
+                    // (often ~1e-12) measures the violation, not robustness.
+                    mv.status = MetricStatus::Infeasible;
                 }
                 Ok(mv)
             }
@@ -598,6 +611,10 @@ impl QualityMetric for Pgr {
             mv.status = MetricStatus::NoAdmissibleCombination;
         } else if r.best_min.as_ref().is_some_and(|m| !m.converged) {
             mv.status = MetricStatus::NotConverged;
+        } else if let (Some(b), Some(m)) = (&r.best, &r.best_min) {
+            if !prep.constraints_hold(b, &m.lambda) {
+                mv.status = MetricStatus::Infeasible;
+            }
         }
         Ok(mv)
     }

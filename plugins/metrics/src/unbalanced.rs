@@ -3,8 +3,10 @@
 //!
 //! For grasp g at posture θ_g and pre-loads θ0,
 //!
-//!     q_g(θ0) = min over t ≥ 0 (tendon tensions), u free (direct drives)
-//!               of ‖ R t + D u − τ_s ‖₂,     τ_s,j = k_j (θ_g,j + θ0_j),
+//! ```text
+//! q_g(θ0) = min over t ≥ 0 (tendon tensions), u free (direct drives)
+//!           of ‖ R t + D u − τ_s ‖₂,     τ_s,j = k_j (θ_g,j + θ0_j),
+//! ```
 //!
 //! with R the tendons' moment arms (pulley radii), D the direct drives and
 //! k_j the joint springs (N·m). The overall measure is Q(θ0) = ‖(q_1 … q_G)‖

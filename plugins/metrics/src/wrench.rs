@@ -63,6 +63,15 @@ pub fn weighted_wrenches(
             }
         }
     }
+    // Overflowing coordinates (a contact at 1e308) would make the hulls
+    // spin on infinities: refuse them here, for every wrench metric.
+    if w.iter().any(|x| !x.is_finite()) {
+        return Err(Error::input(
+            &g.name,
+            "contacts",
+            "contact points and normals whose wrenches are finite (a coordinate overflows)",
+        ));
+    }
     Ok(w)
 }
 

@@ -17,6 +17,9 @@ use std::path::Path;
 #[derive(Clone, Copy, Debug)]
 pub struct ContactSet;
 
+/// How far (in torque scales ρ) a contact may lie from the reference point.
+pub const MAX_REACH: f64 = 1e3;
+
 impl ContactSet {
     /// Load and check a contact-set file.
     pub fn load(path: &Path) -> Result<SingleGrasp, Error> {
@@ -87,11 +90,25 @@ impl ContactSet {
                     format!("a unit inward normal, got norm {}", n.norm()),
                 );
             }
+            let o = Vector3::new(s.torque_ref[0], s.torque_ref[1], s.torque_ref[2]);
+            let r = (Vector3::new(c.p[0], c.p[1], c.p[2]) - o).norm();
             if !c.p.iter().all(|x| x.is_finite()) {
                 bad(
                     &mut p,
                     format!("contacts[{i}].p"),
                     "finite coordinates".into(),
+                );
+            } else if r.is_nan() || r > MAX_REACH * s.char_length {
+                // A contact this far from the torque reference, measured in
+                // torque scales, is a typo or a unit mix-up; its torques
+                // would swamp (or overflow) every other wrench.
+                bad(
+                    &mut p,
+                    format!("contacts[{i}].p"),
+                    format!(
+                        "a point within {MAX_REACH} × char_length ({}) of torque_ref, got {r:.3e} away",
+                        MAX_REACH * s.char_length
+                    ),
                 );
             }
             if !(c.mu.is_finite() && c.mu >= 0.0) {

@@ -96,6 +96,16 @@ impl TomlHand {
         let mut out = Vec::new();
         let design = Design::new();
         for (gi, g) in self.spec.grasps.iter().enumerate() {
+            // f_min < f_max where the grasp's values and the defaults combine.
+            let ps = self.params_spec(gi);
+            let (fmin, fmax) = (ps.fmin_n.unwrap_or(1.0), ps.fmax_n.unwrap_or(30.0));
+            if fmin >= fmax {
+                out.push(Problem {
+                    file: self.file.clone(),
+                    key: format!("grasps[{gi}].params.fmin_n"),
+                    message: format!("fmin_n < fmax_n (with [defaults]), got {fmin} and {fmax}"),
+                });
+            }
             let q = self.posture(gi);
             for (k, name) in self.spec.joint_names().iter().enumerate() {
                 let (lo, hi) = self.limits(k);
@@ -432,7 +442,22 @@ impl TomlHand {
                     .iter()
                     .position(|n| n == jn)
                     .expect("validated joint name");
-                r[(k, ti)] = value(rad, &format!("tendons[{ti}].radii_m.{jn}"))?;
+                let key = format!("tendons[{ti}].radii_m.{jn}");
+                let v = value(rad, &key)?;
+                // A pulley radius ≤ 0 is no pulley, whether it comes from the
+                // file, a design file, `--design` or a script's design map.
+                if !(v.is_finite() && v > 0.0) {
+                    let by = match rad {
+                        crate::spec::Num::Param(n) => format!(" (parameter {n})"),
+                        crate::spec::Num::Value(_) => String::new(),
+                    };
+                    return Err(Error::input(
+                        &self.file,
+                        key,
+                        format!("a pulley radius > 0 in metres{by}, got {v}"),
+                    ));
+                }
+                r[(k, ti)] = v;
             }
         }
         for (ai, a) in spec.actuators.iter().enumerate() {

@@ -126,6 +126,41 @@ impl LinearGrasp {
                 message: format!("\"{LINEAR_SCHEMA}\", got {:?}", s.schema),
             });
         }
+        let bad = |key: &str, message: String| Problem {
+            file: file.into(),
+            key: key.into(),
+            message,
+        };
+        // The same ranges as hand files and `--set`.
+        if let Some(mu) = s.mu {
+            if !(mu.is_finite() && mu >= 0.0) {
+                p.push(bad("mu", format!("a friction coefficient ≥ 0, got {mu}")));
+            }
+        }
+        for (k, v) in [
+            ("fmax", s.fmax),
+            ("epsilon", s.epsilon),
+            ("ks", s.ks),
+            ("torque_scale", s.torque_scale),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    p.push(bad(k, format!("a number > 0, got {v}")));
+                }
+            }
+        }
+        if let Some(f) = s.fmin {
+            if !(f.is_finite() && f >= 0.0) {
+                p.push(bad("fmin", format!("a force ≥ 0, got {f}")));
+            }
+        }
+        let (fmin, fmax) = (s.fmin.unwrap_or(1.0), s.fmax.unwrap_or(30.0));
+        if fmin >= fmax {
+            p.push(bad(
+                "fmin",
+                format!("fmin < fmax, got fmin = {fmin} and fmax = {fmax}"),
+            ));
+        }
         let nc = s.normals.len();
         let nl = 3 * nc;
         if s.contact_points.len() != nc {
@@ -185,6 +220,19 @@ impl LinearGrasp {
                     key: format!("contact_points[{i}]"),
                     message: "finite coordinates".into(),
                 });
+            } else if let Some(rho) = s.torque_scale.filter(|r| *r > 0.0) {
+                let o = Vector3::new(s.object_center[0], s.object_center[1], s.object_center[2]);
+                let r = (pt - o).norm();
+                if r.is_nan() || r > crate::contacts::MAX_REACH * rho {
+                    p.push(Problem {
+                        file: file.into(),
+                        key: format!("contact_points[{i}]"),
+                        message: format!(
+                            "a point within {} × torque_scale of object_center, got {r:.3e} away",
+                            crate::contacts::MAX_REACH
+                        ),
+                    });
+                }
             }
             contacts.push(Contact {
                 label: format!("c{}", i + 1),

@@ -806,8 +806,12 @@ fn validate_params(file: &str, key: &str, s: &GraspParamsSpec, p: &mut Vec<Probl
         }
     }
     if let Some(f) = s.fmin_n {
-        if !f.is_finite() {
-            p.push(problem(file, format!("{key}.fmin_n"), "a finite force"));
+        if !(f.is_finite() && f >= 0.0) {
+            p.push(problem(
+                file,
+                format!("{key}.fmin_n"),
+                format!("a force ≥ 0, got {f}"),
+            ));
         }
     }
     if let Some(w) = s.w {

@@ -1,0 +1,248 @@
+//! Regression tests for defects found by a hostile-input trial (issue 10):
+//! each reproduces the defect and asserts the fix.
+
+use handopt_tests::*;
+use serde_json::Value;
+
+fn hand() -> String {
+    repo()
+        .join("hands/anthropomorphic16.toml")
+        .display()
+        .to_string()
+}
+
+fn linear_with(edit: impl Fn(&mut Value), tag: &str) -> String {
+    let mut v = linear_grasp_json(&load_case("paradigmatic_3tips_syn3"));
+    edit(&mut v);
+    let p = temp_dir(tag).join("g.json");
+    std::fs::write(&p, v.to_string()).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn a_linear_grasp_with_zero_torque_scale_or_negative_mu_is_refused() {
+    for (key, value, words) in [
+        ("torque_scale", 0.0, "a number > 0"),
+        ("torque_scale", -1.0, "a number > 0"),
+        ("mu", -0.5, "friction coefficient ≥ 0"),
+        ("fmin", -1.0, "a force ≥ 0"),
+        ("fmin", 40.0, "fmin < fmax"),
+    ] {
+        let f = linear_with(|v| v[key] = value.into(), &format!("lin-{key}"));
+        let (code, _, err) = cli(&["eval", &f, "--metric", "pcr"]);
+        assert_eq!(code, 2, "{key} = {value}: {err}");
+        assert!(
+            err.contains("g.json") && err.contains(key) && err.contains(words),
+            "{key}: {err}"
+        );
+    }
+}
+
+#[test]
+fn fmin_above_fmax_and_negative_fmin_are_refused_by_validate_and_set() {
+    let text = std::fs::read_to_string(hand())
+        .unwrap()
+        .replace("fmin_n = 1.0", "fmin_n = 35.0");
+    let p = temp_dir("fmin").join("h.toml");
+    std::fs::write(&p, text).unwrap();
+    let (code, out, err) = cli(&["hand", "validate", p.to_str().unwrap()]);
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(
+        err.contains("h.toml") && err.contains("fmin_n < fmax_n"),
+        "{err}"
+    );
+    let (code, _, err) = cli(&["eval", &hand(), "--metric", "pcr", "--set", "fmin=-1"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("fmin") && err.contains("≥ 0"), "{err}");
+}
+
+#[test]
+fn pulley_radii_at_or_below_zero_are_refused_from_a_design_file() {
+    let d = temp_dir("radius").join("d.toml");
+    std::fs::write(&d, "r_imcp_m = -0.01\n").unwrap();
+    let (code, _, err) = cli(&[
+        "eval",
+        &hand(),
+        "--metric",
+        "pcr",
+        "--design",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("r_imcp_m") && err.contains("pulley radius > 0"),
+        "{err}"
+    );
+    // …and from a study's design map: every evaluation fails, the run says so.
+    let s = temp_dir("radius-script").join("s.rhai");
+    std::fs::write(
+        &s,
+        r#"let hand = load_hand("../../../hands/anthropomorphic16.toml");
+let sp = design_space();
+sp.integer("r", -9, -5, 1);
+fn objective(d, ctx) { metric(ctx.hand, "pinch", "pcr", #{ r_imcp_m: d.r / 1000.0 }) }
+study(#{ space: sp, objective: "objective", optimiser: grid(), budget: 5, context: #{ hand: hand } });
+"#,
+    )
+    .unwrap();
+    let o = temp_dir("radius-run").join("run");
+    let (code, _, err) = cli(&["run", s.to_str().unwrap(), "--out", o.to_str().unwrap()]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("every evaluation failed") && err.contains("pulley radius > 0"),
+        "{err}"
+    );
+}
+
+#[test]
+fn num_edges_is_bounded_in_files_and_set() {
+    let (code, _, err) = cli(&[
+        "eval",
+        &hand(),
+        "--grasp",
+        "pinch",
+        "--metric",
+        "q_eps",
+        "--set",
+        "num_edges=1000000",
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("num_edges") && err.contains("from 3 to 64"),
+        "{err}"
+    );
+}
+
+#[test]
+fn study_script_misuse_is_refused() {
+    let dir = temp_dir("misuse");
+    let write = |name: &str, body: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, body).unwrap();
+        p.display().to_string()
+    };
+    let head = "let hand = load_hand(\"../../../hands/anthropomorphic16.toml\");\nlet sp = design_space();\nsp.float(\"k\", 0.05, 0.1);\n";
+    let tail = "study(#{ space: sp, objective: \"objective\", optimiser: grid(#{ points: 2 }), budget: 2, context: #{ hand: hand } });\n";
+    let cases = [
+        (
+            "twice.rhai",
+            format!("{head}fn objective(d, ctx) {{ d.k }}\n{tail}{tail}"),
+            "called twice",
+            2,
+        ),
+        (
+            "values.rhai",
+            format!("{head}fn objective(d, ctx) {{ [d.k, d.k, d.k] }}\n{tail}"),
+            "returned 3 values",
+            2,
+        ),
+        (
+            "metric.rhai",
+            format!(
+                "{head}fn objective(d, ctx) {{ metric(ctx.hand, \"pinch\", \"pgrr\", #{{}}) }}\n{tail}"
+            ),
+            "pgrr",
+            2,
+        ),
+        (
+            "grasp.rhai",
+            format!(
+                "{head}fn objective(d, ctx) {{ metric(ctx.hand, \"pinchh\", \"pcr\", #{{}}) }}\n{tail}"
+            ),
+            "unknown grasp",
+            2,
+        ),
+    ];
+    for (name, body, words, want) in cases {
+        let s = write(name, &body);
+        let o = dir.join(format!("{name}-run"));
+        let (code, _, err) = cli(&["run", &s, "--out", o.to_str().unwrap()]);
+        assert_eq!(code, want, "{name}: {err}");
+        assert!(err.contains(words), "{name}: {err}");
+    }
+    let s = write(
+        "ok.rhai",
+        &format!("{head}fn objective(d, ctx) {{ d.k }}\n{tail}"),
+    );
+    let (code, _, err) = cli(&["run", &s, "--budget", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--budget"), "{err}");
+}
+
+#[test]
+fn bench_takes_a_mode() {
+    let h = repo().join("hands/paradigmatic20.toml");
+    let run = |mode: &str| -> Value {
+        let (code, out, err) = cli(&[
+            "bench",
+            h.to_str().unwrap(),
+            "--grasp",
+            "tips5",
+            "--metric",
+            "pgr",
+            "--repeat",
+            "1",
+            "--mode",
+            mode,
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        serde_json::from_str(&out).unwrap()
+    };
+    // The reference case's two definitions: 29.86 (syngrasp) and 59.75 (consistent).
+    let s = run("syngrasp")["results"][0]["value"].as_f64().unwrap();
+    let c = run("consistent")["results"][0]["value"].as_f64().unwrap();
+    assert!(
+        (s - 29.86).abs() < 0.01 && (c - 59.75).abs() < 0.01,
+        "{s} {c}"
+    );
+    let (code, _, _) = cli(&["bench", h.to_str().unwrap(), "--mode", "other"]);
+    assert_eq!(code, 2);
+}
+
+#[test]
+fn a_tiny_pcr_of_an_infeasible_grasp_is_not_labelled_ok() {
+    // The five-fingertip reference case: PCR ≈ 0 because no internal force
+    // keeps every contact constraint (pcr_margin says infeasible too).
+    let h = repo().join("hands/paradigmatic20.toml");
+    let (code, out, err) = cli(&[
+        "eval",
+        h.to_str().unwrap(),
+        "--grasp",
+        "tips5",
+        "--metric",
+        "pcr",
+        "--metric",
+        "pcr_margin",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let r = v["results"].as_array().unwrap();
+    assert_eq!(r[1]["details"]["status"], "infeasible");
+    assert!(r[0]["value"].as_f64().unwrap() < 1e-3);
+    assert_eq!(r[0]["details"]["status"], "infeasible", "{}", r[0]);
+    assert_eq!(r[0]["details"]["all_constraints_hold"], false);
+}
+
+/// Found by the fuzz tests: a contact coordinate of 1e308 made q_eps and
+/// force_closure spin forever on overflowed wrenches.
+#[test]
+fn a_contact_at_1e308_is_refused_not_a_hang() {
+    let cases: Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("tests/reference/qeps/structured.json")).unwrap(),
+    )
+    .unwrap();
+    let mut doc = cases["cases"][0]["inputs"].clone();
+    doc["schema"] = "handopt-contacts/1".into();
+    doc.as_object_mut().unwrap().remove("torque_scale");
+    doc["contacts"][1]["p"][1] = 1e308.into();
+    let p = temp_dir("far-contact").join("c.json");
+    std::fs::write(&p, doc.to_string()).unwrap();
+    let (code, _, err) = cli(&["eval", p.to_str().unwrap(), "--metric", "q_eps"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("contacts[1].p") && err.contains("char_length"),
+        "{err}"
+    );
+}
