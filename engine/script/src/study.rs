@@ -317,27 +317,36 @@ impl Script {
         out
     }
 
-    /// Call the study's `finish` function with the best design and the
-    /// context; its result as JSON (None when the study has no `finish`).
-    pub fn finish(&self, study: &Study, design: &Design) -> Result<Option<Value>, String> {
-        let Some(name) = &study.finish else {
-            return Ok(None);
-        };
+    /// Call script function `name` with a design map and the study's context.
+    fn call_with_design(
+        &self,
+        name: &str,
+        study: &Study,
+        design: &Design,
+    ) -> Result<Dynamic, Box<EvalAltResult>> {
         let mut m = Map::new();
         for (k, v) in &design.0 {
             m.insert(k.as_str().into(), Dynamic::from_float(*v));
         }
         let mut scope = self.constants.clone();
         let opts = CallFnOptions::new().eval_ast(false).rewind_scope(true);
-        let out: Dynamic = self
-            .engine
-            .call_fn_with_options(
-                opts,
-                &mut scope,
-                &self.ast,
-                name,
-                (m, study.context.clone()),
-            )
+        self.engine.call_fn_with_options(
+            opts,
+            &mut scope,
+            &self.ast,
+            name,
+            (m, study.context.clone()),
+        )
+    }
+
+    /// Call the study's `finish` function with the best design and the
+    /// context; its result as JSON (None when the study has no `finish`).
+    pub fn finish(&self, study: &Study, design: &Design) -> Result<Option<Value>, String> {
+        let Some(name) = &study.finish else {
+            return Ok(None);
+        };
+        let out = self
+            .call_with_design(name, study, design)
             .map_err(|e| self.explain_in(&e, Some(name)))?;
         Ok(Some(to_json(&out)))
     }
@@ -348,21 +357,8 @@ impl Script {
             fatal: true,
             message,
         };
-        let mut m = Map::new();
-        for (k, v) in &design.0 {
-            m.insert(k.as_str().into(), Dynamic::from_float(*v));
-        }
-        let mut scope = self.constants.clone();
-        let opts = CallFnOptions::new().eval_ast(false).rewind_scope(true);
-        let out: Dynamic = self
-            .engine
-            .call_fn_with_options(
-                opts,
-                &mut scope,
-                &self.ast,
-                &study.objective,
-                (m, study.context.clone()),
-            )
+        let out = self
+            .call_with_design(&study.objective, study, design)
             .map_err(|e| ScoreError {
                 fatal: is_fatal(&e),
                 message: self.explain_in(&e, Some(&study.objective)),

@@ -796,22 +796,19 @@ fn validate_params(file: &str, key: &str, s: &GraspParamsSpec, p: &mut Vec<Probl
             }
         }
     }
-    if let Some(mu) = s.mu {
-        if !(mu.is_finite() && mu >= 0.0) {
-            p.push(problem(
-                file,
-                format!("{key}.mu"),
-                format!("a friction coefficient ≥ 0, got {mu}"),
-            ));
-        }
-    }
-    if let Some(f) = s.fmin_n {
-        if !(f.is_finite() && f >= 0.0) {
-            p.push(problem(
-                file,
-                format!("{key}.fmin_n"),
-                format!("a force ≥ 0, got {f}"),
-            ));
+    let nonneg = [
+        ("mu", s.mu, "a friction coefficient ≥ 0"),
+        ("fmin_n", s.fmin_n, "a force ≥ 0"),
+    ];
+    for (k, v, what) in nonneg {
+        if let Some(v) = v {
+            if !(v.is_finite() && v >= 0.0) {
+                p.push(problem(
+                    file,
+                    format!("{key}.{k}"),
+                    format!("{what}, got {v}"),
+                ));
+            }
         }
     }
     if let Some(w) = s.w {
