@@ -246,3 +246,23 @@ fn a_contact_at_1e308_is_refused_not_a_hang() {
         "{err}"
     );
 }
+
+/// `loop { a.push(1) }` ran 450 s to Rhai's array limit (each push re-checks
+/// the size: quadratic); the limit is now 2^16 elements, reached in ~1.5 s.
+#[test]
+fn an_endless_array_push_stops_at_the_array_limit() {
+    for (tag, body) in [
+        ("push-top", "let a = [];\nloop { a.push(1); }\n".to_string()),
+        (
+            "push-objective",
+            "let sp = design_space();\nsp.float(\"x\", 0.0, 1.0);\nfn objective(d, ctx) { let a = []; loop { a.push(d.x); } }\nstudy(#{ space: sp, objective: \"objective\", optimiser: grid(#{ points: 2 }), budget: 2 });\n".to_string(),
+        ),
+    ] {
+        let s = temp_dir(tag).join("s.rhai");
+        std::fs::write(&s, body).unwrap();
+        let o = temp_dir(tag).join("run");
+        let (code, _, err) = cli(&["run", s.to_str().unwrap(), "--out", o.to_str().unwrap()]);
+        assert_eq!(code, 2, "{tag}: {err}");
+        assert!(err.contains("s.rhai:") && err.contains("too large"), "{tag}: {err}");
+    }
+}

@@ -22,8 +22,11 @@ pub mod limits {
     pub const MAX_EXPR_DEPTH: (usize, usize) = (128, 64);
     /// Maximum string length.
     pub const MAX_STRING: usize = 1 << 20;
-    /// Maximum array length.
-    pub const MAX_ARRAY: usize = 1 << 20;
+    /// Maximum array length. Rhai re-checks the size of the data on every
+    /// change, so filling an array to its limit costs the square of it:
+    /// 2^20 took 450 s for `loop { a.push(1) }`, 2^16 stops it in seconds.
+    /// Studies hold lists of grasps, radii and values: far shorter.
+    pub const MAX_ARRAY: usize = 1 << 16;
     /// Maximum map size.
     pub const MAX_MAP: usize = 1 << 16;
 }
