@@ -90,14 +90,13 @@ pub fn run(
     }
     CTRL_C.store(false, Ordering::SeqCst);
     let _ = ctrlc::set_handler(|| CTRL_C.store(true, Ordering::SeqCst));
-    let p = match &a.resume {
+    let mut p = match &a.resume {
         Some(dir) => prepare_resume(registry, a, dir, err)?,
         None => prepare_new(registry, a, err)?,
     };
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let mut p = p;
     let (summary, history) = execute(&mut p, a, threads, err)?;
     let Prepared {
         dir,
@@ -119,16 +118,18 @@ pub fn run(
         }
     };
     let mut report = report_of(&study, &manifest, &summary, &history, replay.len(), threads);
-    if let Some((x, _)) = &summary.best {
-        report.finish = p_finish(&script, &study, x)?;
-    }
+    // The report first, so a failing `finish` loses nothing of the run.
     dir.write_report(&report)?;
-    if let Some(f) = &report.finish {
-        if let Some(md) = f.get("markdown").and_then(|m| m.as_str()) {
-            dir.write_file("report.md", md.as_bytes())?;
+    write_plots(&dir, &study, &manifest, &summary, &history)?;
+    if let Some((x, _)) = &summary.best {
+        report.finish = finish_step(&script, &study, x)?;
+        if let Some(f) = &report.finish {
+            dir.write_report(&report)?;
+            if let Some(md) = f.get("markdown").and_then(|m| m.as_str()) {
+                dir.write_file("report.md", md.as_bytes())?;
+            }
         }
     }
-    write_plots(&dir, &study, &manifest, &summary, &history)?;
     print_summary(out, &dir, &study, &summary, &report);
     if summary.evaluations > 0 && summary.failures == summary.evaluations {
         return Err(Error::Failed(format!(
@@ -141,7 +142,7 @@ pub fn run(
 }
 
 /// The study's `finish` step on the best point (a script bug is exit 2).
-fn p_finish(script: &Script, study: &Study, x: &[f64]) -> Result<Option<Value>, Error> {
+fn finish_step(script: &Script, study: &Study, x: &[f64]) -> Result<Option<Value>, Error> {
     script
         .finish(study, &study.space.design(x))
         .map_err(Error::Script)
