@@ -152,8 +152,8 @@ fn unknown_parameter_reference_and_joint_without_drive() {
     expect_bad(
         &text,
         "undriven",
-        "tendons",
-        "neither a spring nor a tendon",
+        "spring_nm_per_rad",
+        "a2 has no spring (0) and the tendons do not hold it",
     );
 }
 

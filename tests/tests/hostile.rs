@@ -22,10 +22,10 @@ fn linear_with(edit: impl Fn(&mut Value), tag: &str) -> String {
 #[test]
 fn a_linear_grasp_with_zero_torque_scale_or_negative_mu_is_refused() {
     for (key, value, words) in [
-        ("torque_scale", 0.0, "a number > 0"),
-        ("torque_scale", -1.0, "a number > 0"),
-        ("mu", -0.5, "friction coefficient ≥ 0"),
-        ("fmin", -1.0, "a force ≥ 0"),
+        ("torque_scale", 0.0, "a length in m, 0 < x"),
+        ("torque_scale", -1.0, "a length in m, 0 < x"),
+        ("mu", -0.5, "a friction coefficient, 0 ≤ x ≤ 10"),
+        ("fmin", -1.0, "a force in N, 0 ≤ x"),
         ("fmin", 40.0, "fmin < fmax"),
     ] {
         let f = linear_with(|v| v[key] = value.into(), &format!("lin-{key}"));
@@ -53,7 +53,7 @@ fn fmin_above_fmax_and_negative_fmin_are_refused_by_validate_and_set() {
     );
     let (code, _, err) = cli(&["eval", &hand(), "--metric", "pcr", "--set", "fmin=-1"]);
     assert_eq!(code, 2);
-    assert!(err.contains("fmin") && err.contains("≥ 0"), "{err}");
+    assert!(err.contains("fmin") && err.contains("0 ≤ x"), "{err}");
 }
 
 #[test]
@@ -70,7 +70,7 @@ fn pulley_radii_at_or_below_zero_are_refused_from_a_design_file() {
     ]);
     assert_eq!(code, 2, "{err}");
     assert!(
-        err.contains("r_imcp_m") && err.contains("pulley radius > 0"),
+        err.contains("r_imcp_m") && err.contains("pulley radius in metres, > 0"),
         "{err}"
     );
     // …and from a study's design map: every evaluation fails, the run says so.
@@ -89,7 +89,7 @@ study(#{ space: sp, objective: "objective", optimiser: grid(), budget: 5, contex
     let (code, _, err) = cli(&["run", s.to_str().unwrap(), "--out", o.to_str().unwrap()]);
     assert_eq!(code, 1, "{err}");
     assert!(
-        err.contains("every evaluation failed") && err.contains("pulley radius > 0"),
+        err.contains("every evaluation failed") && err.contains("pulley radius in metres, > 0"),
         "{err}"
     );
 }
@@ -265,4 +265,130 @@ fn an_endless_array_push_stops_at_the_array_limit() {
         assert_eq!(code, 2, "{tag}: {err}");
         assert!(err.contains("s.rhai:") && err.contains("too large"), "{tag}: {err}");
     }
+}
+
+/// The bundled hand with `extra` more contacts on the power grasp (9 + extra).
+fn power_with_more_contacts(extra: usize, tag: &str) -> String {
+    // Palm points along the cylinder's top line, on its surface.
+    let more: String = (0..extra)
+        .map(|i| {
+            let x = 0.005 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 };
+            format!("  {{ palm_point_m = [{x}, 0.063, -0.012] }},\n")
+        })
+        .collect();
+    let text = std::fs::read_to_string(hand()).unwrap().replace(
+        "  { link = \"thumb_dip\", at = 0.548 },\n",
+        &format!("  {{ link = \"thumb_dip\", at = 0.548 }},\n{more}"),
+    );
+    let p = temp_dir(tag).join("h.toml");
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+/// Issue 10 item 4: exact PGR at 16 contacts grew past 3.3 GB for ~16 min,
+/// and a refusal (100 contacts) aborted the other metrics of the same eval.
+#[test]
+fn a_pgr_search_over_budget_is_refused_with_an_estimate_and_other_metrics_still_run() {
+    for (extra, words) in [
+        (4, "1594323 combinations for 13 contacts"),
+        (8, "43046721 combinations for 17 contacts"),
+    ] {
+        let f = power_with_more_contacts(extra, &format!("pgr-big-{extra}"));
+        let (code, out, err) = cli(&[
+            "eval",
+            &f,
+            "--grasp",
+            "power",
+            "--metric",
+            "pgr",
+            "--metric",
+            "pgr_margin",
+            "--metric",
+            "q_eps",
+        ]);
+        assert_eq!(code, 0, "{out}{err}");
+        let refused = out.lines().filter(|l| l.ends_with("refused")).count();
+        assert_eq!(refused, 2, "{out}");
+        assert!(
+            out.lines()
+                .any(|l| l.contains("q_eps") && l.ends_with("ok")),
+            "{out}"
+        );
+        if extra == 4 {
+            assert!(
+                out.contains(words) && out.contains("--set max_combinations=1594323"),
+                "{out}"
+            );
+        } else {
+            assert!(out.contains("at most 16 contacts"), "{out}");
+        }
+    }
+    // The override lets it run (here: a small budget refuses the 9-contact grasp).
+    let (code, out, _) = cli(&[
+        "eval",
+        &hand(),
+        "--grasp",
+        "power",
+        "--metric",
+        "pgr",
+        "--set",
+        "max_combinations=100",
+        "--json",
+    ]);
+    assert_eq!(code, 0);
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["results"][0]["details"]["status"], "refused");
+    assert!(
+        v["results"][0]["details"]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("19683")
+    );
+    let (code, _, err) = cli(&[
+        "eval",
+        &hand(),
+        "--metric",
+        "pgr",
+        "--set",
+        "max_combinations=0",
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("max_combinations") && err.contains("≥ 1"),
+        "{err}"
+    );
+}
+
+/// A refused metric inside a study is not a silent 0: the study stops (exit 2).
+#[test]
+fn a_refused_metric_stops_a_study() {
+    let dir = temp_dir("refused-study");
+    let script = dir.join("s.rhai");
+    std::fs::write(
+        &script,
+        format!(
+            r#"let hand = load_hand("{}");
+let sp = design_space();
+sp.float("k", 0.05, 0.1);
+fn objective(d, ctx) {{ metric(ctx.hand, "power", "pgr", #{{ k_spring_nm_per_rad: d.k }}, #{{ max_combinations: 10 }}) }}
+study(#{{ space: sp, objective: "objective", optimiser: grid(#{{ points: 2 }}), budget: 2, context: #{{ hand: hand }} }});
+"#,
+            hand()
+        ),
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let (code, o, err) = cli(&[
+        "run",
+        script.to_str().unwrap(),
+        "--budget",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{o}{err}");
+    assert!(
+        err.contains("refused") && err.contains("max_combinations"),
+        "{err}"
+    );
 }

@@ -261,7 +261,8 @@ fn preload_prints_the_contract_and_refuses_bad_arguments() {
         err.contains("--step") && err.contains("points per finger"),
         "{err}"
     );
-    // Without springs the pre-loads do not matter: said so.
+    // Without springs the tendons alone cannot hold three joints per finger
+    // (K_hand is singular): refused at load, naming the joints.
     let nospring = std::fs::read_to_string(&hand)
         .unwrap()
         .replace("spring_nm_per_rad = \"k_spring_nm_per_rad\", ", "");
@@ -270,7 +271,10 @@ fn preload_prints_the_contract_and_refuses_bad_arguments() {
     std::fs::write(&ns, nospring).unwrap();
     let (code, _, err) = cli(&["preload", ns.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("does not depend on the pre-loads"), "{err}");
+    assert!(
+        err.contains("index_pip") && err.contains("have no spring"),
+        "{err}"
+    );
     // A linearised grasp has no posture.
     let dir = temp_dir("preload-linear");
     let lin = dir.join("g.json");

@@ -476,12 +476,10 @@ study(#{ space: s, objective: "objective", optimiser: grid(#{ points: 2 }), budg
 "#,
     );
     let o = out("rhai-badkey");
-    run(&[&bad, "--out", o.to_str().unwrap()]);
-    let t = std::fs::read_to_string(o.join("trace.jsonl")).unwrap();
-    assert!(
-        t.contains("pgr_search") && t.contains("\"values\":null"),
-        "{t}"
-    );
+    // …as a script bug (the same for every design): exit 2 with the position.
+    let (code, _, err) = run(&[&bad, "--out", o.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("pgr_search") && err.contains(":4:"), "{err}");
 }
 
 #[test]

@@ -109,7 +109,10 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
         }
         params.validate()?;
         for m in &metrics {
-            let mv = m.evaluate(&grasp, &params)?;
+            let mv = m.evaluate(&grasp, &params).map_err(|e| match e {
+                Error::Input(_) => e,
+                e => Error::Failed(format!("metric {} on grasp {gname}: {e}", m.id())),
+            })?;
             if !mv.value.is_finite() {
                 return Err(Error::Failed(format!(
                     "metric {} gave a non-finite value on grasp {gname}",
@@ -144,6 +147,15 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
                 r["value"].as_f64().unwrap_or(0.0),
                 r["details"]["status"].as_str().unwrap_or("")
             );
+        }
+        // Why a value is missing, below the table (e.g. a refused search).
+        for r in &results {
+            if r["details"]["status"] != "ok" {
+                if let Some(why) = r["details"]["reason"].as_str() {
+                    let (g, m) = (r["grasp"].as_str(), r["metric"].as_str());
+                    let _ = writeln!(out, "  {} {}: {why}", g.unwrap_or(""), m.unwrap_or(""));
+                }
+            }
         }
     }
     Ok(())

@@ -89,3 +89,31 @@ impl Error {
         )
     }
 }
+
+/// A number for a message: plain when short, else in scientific notation
+/// (so 1e308 is not printed with 309 digits).
+pub fn short(x: f64) -> String {
+    let plain = format!("{x}");
+    let mid = x == 0.0 || (1e-4..1e6).contains(&x.abs());
+    if plain.len() <= 12 && (mid || !x.is_finite()) {
+        plain
+    } else {
+        format!("{x:e}")
+    }
+}
+
+#[cfg(test)]
+mod short_tests {
+    #[test]
+    fn long_numbers_are_scientific() {
+        assert_eq!(super::short(0.25), "0.25");
+        assert_eq!(super::short(-3.0), "-3");
+        assert_eq!(super::short(1e308), "1e308");
+        assert_eq!(super::short(1.5e-20), "1.5e-20");
+        assert_eq!(super::short(f64::NAN), "NaN");
+        assert_eq!(super::short(1e6), "1e6");
+        assert_eq!(super::short(-1e6), "-1e6");
+        assert_eq!(super::short(1e6), "1e6");
+        assert_eq!(super::short(-1e6), "-1e6");
+    }
+}

@@ -74,7 +74,19 @@ pub fn read_text(path: &Path) -> Result<String, Error> {
 /// Which schema a text declares (`schema` key of a TOML or JSON document),
 /// and whether it is JSON.
 fn detect(file: &str, text: &str) -> Result<(String, bool), Error> {
-    let is_json = text.trim_start().starts_with('{');
+    // JSON when it looks like JSON or is named so; a JSON value that is not
+    // an object ([1, 2], null) gets a JSON message, not a TOML parse error.
+    let parsed = serde_json::from_str::<serde_json::Value>(text).ok();
+    let is_json = parsed.is_some()
+        || text.trim_start().starts_with(['{', '['])
+        || file.to_ascii_lowercase().ends_with(".json");
+    if parsed.as_ref().is_some_and(|v| !v.is_object()) {
+        return Err(Error::input(
+            file,
+            "",
+            "a JSON object with a schema key, got a JSON value that is not an object",
+        ));
+    }
     let schema = if is_json {
         let v: serde_json::Value = serde_json::from_str(text).map_err(|e| {
             Error::input(

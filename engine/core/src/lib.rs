@@ -33,7 +33,7 @@ mod registry;
 mod traits;
 
 pub use design::{Design, DesignSpace, Objective, Scored, Variable};
-pub use error::{Error, Problem};
+pub use error::{Error, Problem, short};
 pub use grasp::{
     Actuation, Compliance, Contact, ContactKind, E_RTOL, GKG_RCOND_MIN, GraspSystem, JointState,
     LengthUnit, PRELOAD_BOUNDS, Singularity, analyse_with, internal_force_basis, tangent_basis,

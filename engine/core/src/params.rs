@@ -91,22 +91,121 @@ impl<T> ParamKey for Key<T> {
     }
 }
 
-/// A key of the shared physics, stored in its field.
+/// The valid range of a number, one table for every entry point (grasp
+/// files, `--set`, designs, scripts) and for the final check before a
+/// metric runs ([`MetricParams::validate`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Range {
+    /// What the number is ("a friction coefficient").
+    pub what: &'static str,
+    /// Lower bound.
+    pub lo: f64,
+    /// Whether the lower bound is excluded.
+    pub lo_open: bool,
+    /// Upper bound (included).
+    pub hi: f64,
+}
+
+impl Range {
+    /// `x` if it is finite and in range, else what was expected.
+    pub fn check(&self, x: f64) -> Result<f64, String> {
+        let above = if self.lo_open {
+            x > self.lo
+        } else {
+            x >= self.lo
+        };
+        if x.is_finite() && above && x <= self.hi {
+            Ok(x)
+        } else {
+            Err(format!("{}, got {}", self.describe(), crate::short(x)))
+        }
+    }
+
+    /// "a friction coefficient, 0 ≤ x ≤ 10".
+    pub fn describe(&self) -> String {
+        let op = if self.lo_open { "<" } else { "≤" };
+        format!(
+            "{}, {} {op} x ≤ {}",
+            self.what,
+            crate::short(self.lo),
+            crate::short(self.hi)
+        )
+    }
+}
+
+/// μ: no real contact pair exceeds about 2; above 10 the friction cone is
+/// numerically a half-space and the cone solvers lose accuracy (μ = 1e308
+/// stopped clarabel with a numerical error).
+pub const MU_RANGE: Range = Range {
+    what: "a friction coefficient",
+    lo: 0.0,
+    lo_open: false,
+    hi: 10.0,
+};
+/// f_min in N (a hand's contact forces are far below 10⁶ N; larger values
+/// only break the barrier's scaling).
+pub const FMIN_RANGE: Range = Range {
+    what: "a force in N",
+    lo: 0.0,
+    lo_open: false,
+    hi: 1e6,
+};
+/// f_max in N.
+pub const FMAX_RANGE: Range = Range {
+    what: "a force in N",
+    lo: 0.0,
+    lo_open: true,
+    hi: 1e6,
+};
+/// ε, the barrier switch of the PCR/PGR cost.
+pub const EPSILON_RANGE: Range = Range {
+    what: "a barrier switch",
+    lo: 0.0,
+    lo_open: true,
+    hi: 1.0,
+};
+/// A component of the external wrench (N or N·m).
+pub const W_RANGE: Range = Range {
+    what: "a wrench component in N or N·m",
+    lo: -1e6,
+    lo_open: false,
+    hi: 1e6,
+};
+/// A stiffness of the contact model (N/m): far above any real contact, low
+/// enough that the compliance sums cannot overflow.
+pub const STIFFNESS_RANGE: Range = Range {
+    what: "a stiffness",
+    lo: 0.0,
+    lo_open: true,
+    hi: 1e12,
+};
+
+/// A key of the shared physics, stored in its field(s) of [`MetricParams`].
 pub struct PhysicsKey {
     name: &'static str,
     doc: &'static str,
-    store: fn(&mut MetricParams, &str) -> Result<(), String>,
+    /// Each stored number's range.
+    pub range: Range,
+    /// How many numbers (1, or 6 for `w`).
+    len: usize,
+    field: fn(&MetricParams) -> &[f64],
+    field_mut: fn(&mut MetricParams) -> &mut [f64],
 }
 
-impl ParamKey for PhysicsKey {
-    fn name(&self) -> &'static str {
-        self.name
+impl PhysicsKey {
+    /// The values of this key in `params`.
+    pub fn values<'a>(&self, params: &'a MetricParams) -> &'a [f64] {
+        (self.field)(params)
     }
-    fn doc(&self) -> &'static str {
-        self.doc
-    }
-    fn store(&self, params: &mut MetricParams, value: &str) -> Result<(), String> {
-        (self.store)(params, value)
+
+    /// Check values against the range (`Err` says what was expected).
+    pub fn check(&self, values: &[f64]) -> Result<(), String> {
+        if values.len() != self.len {
+            return Err(format!("{} comma-separated numbers", self.len));
+        }
+        values
+            .iter()
+            .try_for_each(|&x| self.range.check(x).map(|_| ()))
     }
 }
 
@@ -132,72 +231,74 @@ pub fn parse_positive(v: &str) -> Result<f64, String> {
     }
 }
 
-/// μ ≥ 0.
+/// μ.
 pub static MU: PhysicsKey = PhysicsKey {
     name: "mu",
-    doc: "friction coefficient μ ≥ 0 (default 0.8)",
-    store: |p, v| {
-        p.mu = parse_number(v).and_then(|x| {
-            if x >= 0.0 {
-                Ok(x)
-            } else {
-                Err("a friction coefficient ≥ 0".into())
-            }
-        })?;
-        Ok(())
-    },
+    doc: "friction coefficient μ, 0 ≤ μ ≤ 10 (default 0.8)",
+    range: MU_RANGE,
+    len: 1,
+    field: |p| std::slice::from_ref(&p.mu),
+    field_mut: |p| std::slice::from_mut(&mut p.mu),
 };
 /// f_min.
 pub static FMIN: PhysicsKey = PhysicsKey {
     name: "fmin",
-    doc: "minimum normal force in N, ≥ 0 (default 1)",
-    store: |p, v| {
-        p.fmin = parse_number(v).and_then(|x| {
-            if x >= 0.0 {
-                Ok(x)
-            } else {
-                Err("a force ≥ 0".into())
-            }
-        })?;
-        Ok(())
-    },
+    doc: "minimum normal force in N, 0 ≤ fmin ≤ 1e6, fmin < fmax (default 1)",
+    range: FMIN_RANGE,
+    len: 1,
+    field: |p| std::slice::from_ref(&p.fmin),
+    field_mut: |p| std::slice::from_mut(&mut p.fmin),
 };
-/// f_max > 0.
+/// f_max.
 pub static FMAX: PhysicsKey = PhysicsKey {
     name: "fmax",
-    doc: "maximum force magnitude in N, > 0 (default 30)",
-    store: |p, v| {
-        p.fmax = parse_positive(v).map_err(|_| "a force > 0".to_string())?;
-        Ok(())
-    },
+    doc: "maximum force magnitude in N, 0 < fmax ≤ 1e6 (default 30)",
+    range: FMAX_RANGE,
+    len: 1,
+    field: |p| std::slice::from_ref(&p.fmax),
+    field_mut: |p| std::slice::from_mut(&mut p.fmax),
 };
-/// ε > 0.
+/// ε.
 pub static EPSILON: PhysicsKey = PhysicsKey {
     name: "epsilon",
-    doc: "barrier switch of the PCR/PGR cost, > 0 (default 1e-3)",
-    store: |p, v| {
-        p.epsilon = parse_positive(v)?;
-        Ok(())
-    },
+    doc: "barrier switch of the PCR/PGR cost, 0 < ε ≤ 1 (default 1e-3)",
+    range: EPSILON_RANGE,
+    len: 1,
+    field: |p| std::slice::from_ref(&p.epsilon),
+    field_mut: |p| std::slice::from_mut(&mut p.epsilon),
 };
 /// The external wrench.
 pub static W: PhysicsKey = PhysicsKey {
     name: "w",
-    doc: "external wrench [f (N); m (N·m)], six comma-separated numbers (default 0)",
-    store: |p, v| {
-        let parts: Vec<&str> = v.split(',').collect();
-        if parts.len() != 6 {
-            return Err("six comma-separated numbers".into());
-        }
-        for (i, x) in parts.iter().enumerate() {
-            p.w[i] = parse_number(x)?;
-        }
-        Ok(())
-    },
+    doc: "external wrench [f (N); m (N·m)], six comma-separated numbers, each within ±1e6 (default 0)",
+    range: W_RANGE,
+    len: 6,
+    field: |p| &p.w[..],
+    field_mut: |p| &mut p.w[..],
 };
+
+impl ParamKey for PhysicsKey {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn doc(&self) -> &'static str {
+        self.doc
+    }
+    fn store(&self, params: &mut MetricParams, value: &str) -> Result<(), String> {
+        let values = value
+            .split(',')
+            .map(parse_number)
+            .collect::<Result<Vec<f64>, String>>()?;
+        self.check(&values)?;
+        (self.field_mut)(params).copy_from_slice(&values);
+        Ok(())
+    }
+}
 
 /// The shared physics keys, in documentation order.
 pub static PHYSICS: [&dyn ParamKey; 5] = [&MU, &FMIN, &FMAX, &EPSILON, &W];
+/// The same keys, typed (with their ranges).
+pub static PHYSICS_KEYS: [&PhysicsKey; 5] = [&MU, &FMIN, &FMAX, &EPSILON, &W];
 
 impl MetricParams {
     /// Set `key` from its textual value, where `known` are the keys of the
@@ -249,13 +350,18 @@ impl MetricParams {
 
     /// Check the combination of values (f_min < f_max).
     pub fn validate(&self) -> Result<(), Error> {
+        for key in PHYSICS_KEYS {
+            key.check(key.values(self))
+                .map_err(|e| Error::input("parameters", key.name, e))?;
+        }
         if self.fmin >= self.fmax {
             return Err(Error::input(
                 "parameters",
                 "fmin",
                 format!(
                     "fmin < fmax, got fmin = {} and fmax = {}",
-                    self.fmin, self.fmax
+                    crate::short(self.fmin),
+                    crate::short(self.fmax)
                 ),
             ));
         }

@@ -122,6 +122,18 @@ impl MetricValue {
         }
     }
 
+    /// Value 0, status `refused`, with the reason (too large to compute;
+    /// the reason says how to allow it).
+    pub fn refused(reason: impl Into<String>) -> Self {
+        let mut details = Map::new();
+        details.insert("reason".into(), Value::String(reason.into()));
+        Self {
+            value: 0.0,
+            status: MetricStatus::Refused,
+            details,
+        }
+    }
+
     /// Add a detail.
     pub fn detail(mut self, key: &str, value: impl Into<Value>) -> Self {
         self.details.insert(key.into(), value.into());

@@ -496,13 +496,28 @@ fn register(
                 let text = number(v)
                     .map(|x| x.to_string())
                     .unwrap_or_else(|| v.to_string());
+                // The same for every design: a script bug, not a failed evaluation.
                 p.set(k, &text, m.metric.keys())
-                    .map_err(|x| format!("metric(\"{id}\") parameter {k}: {x}"))?;
+                    .map_err(|x| script_bug(format!("metric(\"{id}\") parameter {k}: {x}")))?;
             }
+            p.validate()
+                .map_err(|x| script_bug(format!("metric(\"{id}\"): {x}")))?;
             let r = m
                 .metric
                 .evaluate(&g, &p)
                 .map_err(|x| format!("metric(\"{id}\") on grasp \"{grasp}\": {x}"))?;
+            if r.status == handopt_core::MetricStatus::Refused {
+                // Too large for every design alike: a 0 would be a silent
+                // wrong answer, so the study stops with the reason.
+                let why = r
+                    .details
+                    .get("reason")
+                    .and_then(|v| v.as_str())
+                    .unwrap_or("");
+                return Err(script_bug(format!(
+                    "metric(\"{id}\") on grasp \"{grasp}\" refused: {why}"
+                )));
+            }
             if !r.value.is_finite() {
                 return err(format!(
                     "metric(\"{id}\") on grasp \"{grasp}\" returned {}",

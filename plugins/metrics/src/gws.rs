@@ -111,7 +111,8 @@ pub fn evaluate_points(pts: &[Point], want_volume: bool) -> Gws {
                         method: if joggle == 0.0 { method } else { name },
                     };
                 }
-                Err(Degenerate::NotConvex(_)) => continue,
+                Err(Degenerate::NotConvex(_) | Degenerate::Unlinked) => continue,
+                Err(Degenerate::TooMany(_)) => break,
                 Err(_) => return Gws::degenerate(MetricStatus::Flat, r, pts.len()),
             }
         }

@@ -52,7 +52,16 @@ pub enum Degenerate {
     /// Round-off broke the hull: two neighbouring facets fold inwards by more
     /// than the check tolerance (retry with merged points).
     NotConvex(f64),
+    /// Round-off left a new facet's ridge without a neighbour (a horizon that
+    /// is not a closed manifold); retry with merged points, as for NotConvex.
+    Unlinked,
+    /// More points than facet links can index (u32).
+    TooMany(usize),
 }
+
+/// "No neighbour yet" in `Cell::nb`; never indexed: a facet still holding it
+/// after its ridges are linked is [`Degenerate::Unlinked`].
+const NONE: u32 = u32::MAX;
 
 /// The nearest facet found by [`nearest_facet`].
 #[derive(Clone, Debug)]
@@ -202,6 +211,9 @@ impl<'a> Builder<'a> {
         if pts.is_empty() {
             return Err(Degenerate::Empty);
         }
+        if pts.len() >= NONE as usize {
+            return Err(Degenerate::TooMany(pts.len()));
+        }
         let scale = pts
             .iter()
             .map(|p| dot(p, p).sqrt())
@@ -314,7 +326,7 @@ impl<'a> Builder<'a> {
 
     /// Add point `p`, which is beyond facet `from`. Returns the new facets
     /// and the points of the removed facets' outside sets.
-    fn add(&mut self, p: usize, from: u32) -> (Vec<u32>, Vec<u32>) {
+    fn add(&mut self, p: usize, from: u32) -> Result<(Vec<u32>, Vec<u32>), Degenerate> {
         self.stamp += 1;
         let stamp = self.stamp;
         let mut stack = vec![from];
@@ -391,7 +403,7 @@ impl<'a> Builder<'a> {
         for (f, k, g, n, off) in horizon {
             let mut v = self.cells[f as usize].v;
             v[k] = p as u32;
-            let mut nb = [u32::MAX; D];
+            let mut nb = [NONE; D];
             nb[k] = g;
             let id = self.push_cell_with(v, nb, n, off);
             // Re-point g's link from f to the new facet.
@@ -422,6 +434,12 @@ impl<'a> Builder<'a> {
             }
             created.push(id);
         }
+        if created
+            .iter()
+            .any(|&id| self.cells[id as usize].nb.contains(&NONE))
+        {
+            return Err(Degenerate::Unlinked);
+        }
         let mut orphans = Vec::new();
         for &f in &vis {
             let c = &mut self.cells[f as usize];
@@ -429,7 +447,7 @@ impl<'a> Builder<'a> {
             orphans.append(&mut c.outside);
             self.visible[f as usize] = false;
         }
-        (created, orphans)
+        Ok((created, orphans))
     }
 
     /// |Σ area·normal| and Σ area over the live facets (zero and the
@@ -508,7 +526,7 @@ pub fn nearest_facet(points: &[Point]) -> Result<Nearest, Degenerate> {
         let n = b.cells[f as usize].n;
         let (p, h) = b.support(&n);
         if h - b.cells[f as usize].off > b.tol && !b.used[p] {
-            let (created, _) = b.add(p, f);
+            let (created, _) = b.add(p, f)?;
             used += 1;
             for id in created {
                 heap.push(ByOffset(b.cells[id as usize].off, id));
@@ -586,7 +604,7 @@ fn build_full(points: &[Point]) -> Result<Hull, Degenerate> {
                 best = (q, d);
             }
         }
-        let (created, mut orphans) = b.add(best.0 as usize, f);
+        let (created, mut orphans) = b.add(best.0 as usize, f)?;
         orphans.retain(|&q| q != best.0);
         assign(&mut b, &created, orphans, &mut todo);
     }
@@ -723,5 +741,45 @@ mod tests {
             .collect();
         assert_eq!(full_hull(&pts).unwrap_err(), Degenerate::Flat(2));
         assert_eq!(nearest_facet(&[]).unwrap_err(), Degenerate::Empty);
+    }
+
+    /// Issue 10 item 1: densely sampled friction cones (points on ellipses in
+    /// 6-D, nearly coplanar in every facet) once left a ridge unlinked and
+    /// the builder indexed with u32::MAX. Now a broken link is an error the
+    /// caller retries, never an index.
+    #[test]
+    fn dense_cone_edges_never_index_an_unlinked_ridge() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for edges in [64, 100] {
+            let mut pts = Vec::new();
+            for _ in 0..4 {
+                let a: [[f64; 3]; D] = std::array::from_fn(|_| [rnd(), rnd(), rnd()]);
+                for e in 0..edges {
+                    let t = std::f64::consts::TAU * e as f64 / edges as f64;
+                    let f = [0.5 * t.cos(), 0.5 * t.sin(), 1.0];
+                    pts.push(std::array::from_fn(|r| {
+                        a[r][0] * f[0] + a[r][1] * f[1] + a[r][2] * f[2]
+                    }));
+                }
+            }
+            for r in [
+                full_hull(&pts).map(|h| h.q_signed),
+                nearest_facet(&pts).map(|n| n.facet.offset),
+            ] {
+                match r {
+                    Ok(q) => assert!(q.is_finite()),
+                    Err(e) => assert!(
+                        matches!(e, Degenerate::NotConvex(_) | Degenerate::Unlinked),
+                        "{e:?}"
+                    ),
+                }
+            }
+        }
     }
 }

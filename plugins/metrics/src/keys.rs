@@ -108,6 +108,22 @@ pub static PGR_SEARCH: Key<Search> = Key {
     default: || Search::Exact,
 };
 
+/// Default of `max_combinations`: 3^12 = 531 441, the exact search of 12
+/// contacts, about 10 s for `pgr` and 90 s for `pgr_margin` on 2 cores.
+pub const DEFAULT_MAX_COMBINATIONS: u64 = 531_441;
+
+/// `max_combinations`: the most contact-state combinations a PGR search may
+/// visit before it is refused with an estimate of its time.
+pub static MAX_COMBINATIONS: Key<u64> = Key {
+    name: "max_combinations",
+    doc: "most contact-state combinations a PGR search visits, ≥ 1 (default 531441 = 3^12); larger searches are refused with a time estimate",
+    parse: |v| match v.trim().parse::<u64>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err("a whole number ≥ 1".into()),
+    },
+    default: || DEFAULT_MAX_COMBINATIONS,
+};
+
 use handopt_core::params::MAX_CONE_EDGES as MAX_EDGES;
 
 /// `num_edges`: friction-cone edges of the wrench-space metrics.
@@ -167,12 +183,30 @@ pub static GWS: Key<GwsNorm> = Key {
 /// Keys of PCR.
 pub static PCR_KEYS: [&dyn ParamKey; 6] = [&MU, &FMIN, &FMAX, &EPSILON, &W, &MODE];
 /// Keys of PGR.
-pub static PGR_KEYS: [&dyn ParamKey; 8] =
-    [&MU, &FMIN, &FMAX, &EPSILON, &W, &MODE, &KS, &PGR_SEARCH];
+pub static PGR_KEYS: [&dyn ParamKey; 9] = [
+    &MU,
+    &FMIN,
+    &FMAX,
+    &EPSILON,
+    &W,
+    &MODE,
+    &KS,
+    &PGR_SEARCH,
+    &MAX_COMBINATIONS,
+];
 /// Keys of the PCR margin.
 pub static PCR_MARGIN_KEYS: [&dyn ParamKey; 5] = [&MU, &FMIN, &FMAX, &W, &MODE];
 /// Keys of the PGR margin.
-pub static PGR_MARGIN_KEYS: [&dyn ParamKey; 7] = [&MU, &FMIN, &FMAX, &W, &MODE, &KS, &PGR_SEARCH];
+pub static PGR_MARGIN_KEYS: [&dyn ParamKey; 8] = [
+    &MU,
+    &FMIN,
+    &FMAX,
+    &W,
+    &MODE,
+    &KS,
+    &PGR_SEARCH,
+    &MAX_COMBINATIONS,
+];
 /// Keys of force closure.
 pub static CONE_KEYS: [&dyn ParamKey; 3] = [&MU, &NUM_EDGES, &EDGE_UNIT];
 /// Keys of Q_eps and the wrench-space volume.
@@ -185,6 +219,7 @@ pub fn all() -> Vec<&'static dyn ParamKey> {
         &MODE as &dyn ParamKey,
         &KS,
         &PGR_SEARCH,
+        &MAX_COMBINATIONS,
         &NUM_EDGES,
         &EDGE_UNIT,
         &GWS,

@@ -18,7 +18,9 @@
 //! status `infeasible` when d* < 0 (the signed margin is in the details).
 
 use crate::barrier::Kept;
-use crate::keys::{KS, MODE, Mode, PCR_MARGIN_KEYS, PGR_MARGIN_KEYS, PGR_SEARCH, Search};
+use crate::keys::{
+    KS, MAX_COMBINATIONS, MODE, Mode, PCR_MARGIN_KEYS, PGR_MARGIN_KEYS, PGR_SEARCH, Search,
+};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT,
@@ -228,8 +230,14 @@ impl QualityMetric for PcrMargin {
 #[derive(Clone, Copy, Debug)]
 pub struct PgrMargin;
 
+/// CPU time of one combination's bound (an SOCP), measured on the bundled
+/// hand's 9-contact power grasp (2.95 s for 3^9 on 2 cores, rounded up); used
+/// only for the estimate of a refusal.
+const MARGIN_CPU_SECONDS: f64 = 3.5e-4;
+
 /// Per-geometry bounds: (U, combination index, d̄), sorted by U descending.
 struct Bounds {
+    combinations: usize,
     cands: Vec<(f64, usize, f64)>,
     admissible: usize,
     socps: usize,
@@ -290,23 +298,24 @@ impl QualityMetric for PgrMargin {
         &PGR_MARGIN_KEYS
     }
     fn evaluate(&self, grasp: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
-        use crate::robustness::{Definition, EXACT_MAX_CONTACTS, Prepared};
+        use crate::robustness::{Definition, Prepared, combination_of, too_large};
         use handopt_core::linalg::null_basis;
         use rayon::prelude::*;
         let nc = grasp.n_contacts();
         let search = PGR_SEARCH.get(p)?;
         let mode = MODE.get(p)?;
         let ks = KS.get(p)?;
-        if nc > EXACT_MAX_CONTACTS || matches!(search, Search::H1(_)) {
+        if matches!(search, Search::H1(_)) {
             return Err(Error::input(
                 "parameters",
                 "pgr_search",
-                format!(
-                    "pgr_margin supports exact, h2, h3 and h4 searches up to {EXACT_MAX_CONTACTS} contacts"
-                ),
+                "exact, h2, h3 or h4 for pgr_margin (h1 needs the PCR forces of the barrier form)",
             ));
         }
-        let combos = search.combinations(nc, None);
+        let budget = MAX_COMBINATIONS.get(p)?;
+        if let Some(why) = too_large("pgr_margin", &search, nc, None, budget, MARGIN_CPU_SECONDS) {
+            return Ok(MetricValue::refused(why));
+        }
         let prep = match Prepared::new(grasp, p, Definition::of(mode, grasp, ks)) {
             Ok(x) => x,
             Err(s) => return Ok(MetricValue::singular(&s)),
@@ -324,11 +333,10 @@ impl QualityMetric for PgrMargin {
             Some(b) => b,
             None => {
                 type Row = Option<Result<(f64, usize, f64), String>>;
-                let rows: Vec<Row> = combos
-                    .par_iter()
-                    .enumerate()
+                let rows: Vec<Row> = search
+                    .visit(nc, None)
                     .map(|(i, c)| {
-                        let r = prep.reduce(c).ok()?;
+                        let r = prep.reduce(&c).ok()?;
                         let smin = singular_values(&scaled_rows(&r.g, rho)).last().copied()?;
                         let nb = null_basis(&r.g);
                         Some(
@@ -337,6 +345,7 @@ impl QualityMetric for PgrMargin {
                         )
                     })
                     .collect();
+                let visited_all = rows.len();
                 let admissible = rows.iter().filter(|r| r.is_some()).count();
                 let mut cands = Vec::new();
                 for r in rows.into_iter().flatten() {
@@ -347,6 +356,7 @@ impl QualityMetric for PgrMargin {
                 }
                 cands.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
                 let b = Arc::new(Bounds {
+                    combinations: visited_all,
                     cands,
                     admissible,
                     socps: admissible,
@@ -381,7 +391,7 @@ impl QualityMetric for PgrMargin {
                     if best.as_ref().is_some_and(|b| u <= b.0) {
                         return None;
                     }
-                    let r = prep.reduce(&combos[i]).ok()?;
+                    let r = prep.reduce(&combination_of(i, nc)).ok()?;
                     let mut gkr = r.gkr.clone();
                     for col in 3..6 {
                         gkr.column_mut(col).scale_mut(rho);
@@ -416,13 +426,13 @@ impl QualityMetric for PgrMargin {
             .detail("socp_solved", solved)
             .detail("bounds_reused", reused)
             .detail("bound_socps", if reused { 0 } else { bounds.socps })
-            .detail("combinations", combos.len())
+            .detail("combinations", bounds.combinations)
             .detail("search", search.name())
             .detail("torque_scale", rho);
         match best {
             Some((_, d, s, i, _)) => {
                 mv = mv
-                    .detail("combination", serde_json::json!(combos[i]))
+                    .detail("combination", serde_json::json!(combination_of(i, nc)))
                     .detail("margin_n", d)
                     .detail("sigma_max_gkr", s);
             }

@@ -22,7 +22,7 @@
 //!   is 29.86 in `syngrasp` mode and 59.75 in `consistent` mode).
 
 use crate::barrier::{Kept, Limits, Minimum, NewtonSettings, minimise, minimise_with};
-use crate::keys::{KS, MODE, PCR_KEYS, PGR_KEYS, PGR_SEARCH};
+use crate::keys::{KS, MAX_COMBINATIONS, MODE, PCR_KEYS, PGR_KEYS, PGR_SEARCH};
 pub use crate::keys::{Mode, Search};
 use handopt_core::linalg::{pinv, rank, spd_inverse};
 use handopt_core::{
@@ -355,28 +355,122 @@ pub fn combination_of(mut k: usize, nc: usize) -> Vec<ContactState> {
 }
 
 impl Search {
-    /// The combinations visited, in `permn` order.
-    pub fn combinations(&self, nc: usize, pcr_friction: Option<&[f64]>) -> Vec<Vec<ContactState>> {
+    /// Whether combination `c` is one this search visits. `pcr_friction` is
+    /// the PCR friction margin per contact (H1 only).
+    pub fn admits(&self, c: &[ContactState], pcr_friction: Option<&[f64]>) -> bool {
         use ContactState::{Detached, Full, Normal};
-        let total = 3usize.pow(nc as u32);
-        let count = |c: &[ContactState], s: ContactState| c.iter().filter(|&&x| x == s).count();
-        (0..total)
-            .map(|k| combination_of(k, nc))
-            .filter(|c| match self {
-                Search::Exact => true,
-                Search::H1(kg) => {
-                    let sf = pcr_friction.expect("H1 needs the PCR forces");
-                    c.iter()
-                        .zip(sf)
-                        .all(|(&s, &f)| if f > -kg { s == Normal } else { true })
-                }
-                Search::H2(k) => count(c, Full) == *k && count(c, Detached) == nc - k,
-                Search::H3(k) => count(c, Full) == *k,
-                Search::H4(k) => {
-                    count(c, Full) == *k && (count(c, Normal) == *k || count(c, Normal) == k + 1)
-                }
-            })
-            .collect()
+        let count = |s: ContactState| c.iter().filter(|&&x| x == s).count();
+        match self {
+            Search::Exact => true,
+            Search::H1(kg) => match pcr_friction {
+                Some(sf) => c
+                    .iter()
+                    .zip(sf)
+                    .all(|(&s, &f)| if f > -kg { s == Normal } else { true }),
+                None => false,
+            },
+            Search::H2(k) => count(Full) == *k && count(Detached) == c.len() - k,
+            Search::H3(k) => count(Full) == *k,
+            Search::H4(k) => count(Full) == *k && (count(Normal) == *k || count(Normal) == k + 1),
+        }
+    }
+
+    /// How many combinations of `nc` contacts this search visits, by
+    /// counting (no enumeration); saturates at `u128::MAX`.
+    pub fn count(&self, nc: usize, pcr_friction: Option<&[f64]>) -> u128 {
+        let pow = |b: u128, e: usize| b.checked_pow(e as u32).unwrap_or(u128::MAX);
+        let mul = |a: u128, b: u128| a.saturating_mul(b);
+        match self {
+            Search::Exact => pow(3, nc),
+            Search::H1(kg) => {
+                let free = pcr_friction.map_or(0, |sf| sf.iter().filter(|&&f| f <= -kg).count());
+                pow(3, free)
+            }
+            Search::H2(k) => binomial(nc, *k),
+            Search::H3(k) => mul(binomial(nc, *k), pow(2, nc.saturating_sub(*k))),
+            Search::H4(k) => {
+                let rest = nc.saturating_sub(*k);
+                mul(
+                    binomial(nc, *k),
+                    binomial(rest, *k).saturating_add(binomial(rest, k + 1)),
+                )
+            }
+        }
+    }
+
+    /// The combinations visited, by their number in `permn` order (streamed:
+    /// nothing is held but the current one).
+    pub fn visit(
+        &self,
+        nc: usize,
+        pcr_friction: Option<&[f64]>,
+    ) -> impl ParallelIterator<Item = (usize, Vec<ContactState>)> {
+        (0..3usize.pow(nc as u32))
+            .into_par_iter()
+            .map(move |k| (k, combination_of(k, nc)))
+            .filter(move |(_, c)| self.admits(c, pcr_friction))
+    }
+}
+
+/// n choose k, saturating.
+fn binomial(n: usize, k: usize) -> u128 {
+    if k > n {
+        return 0;
+    }
+    let k = k.min(n - k);
+    let mut r: u128 = 1;
+    for i in 0..k {
+        // r · (n − i) / (i + 1) stays whole at every step.
+        r = match r.checked_mul((n - i) as u128) {
+            Some(x) => x / (i as u128 + 1),
+            None => return u128::MAX,
+        };
+    }
+    r
+}
+
+/// Largest contact count whose combinations are enumerated (3^16 ≈ 43 M
+/// numbers, filtered in about a second); heuristics visit a subset of them.
+pub const ENUMERATE_MAX_CONTACTS: usize = 16;
+
+/// A PGR search too large to run under the `max_combinations` budget: why,
+/// with the estimated time, and how to allow it. `None` when it may run.
+/// `cpu_seconds_each` is the measured cost of one combination on one core.
+pub fn too_large(
+    metric: &str,
+    search: &Search,
+    nc: usize,
+    pcr_friction: Option<&[f64]>,
+    budget: u64,
+    cpu_seconds_each: f64,
+) -> Option<String> {
+    if nc > ENUMERATE_MAX_CONTACTS {
+        return Some(format!(
+            "{metric} enumerates 3^{nc} contact-state combinations for {nc} contacts; at most {ENUMERATE_MAX_CONTACTS} contacts are supported"
+        ));
+    }
+    let n = search.count(nc, pcr_friction);
+    if n <= budget as u128 {
+        return None;
+    }
+    let threads = rayon::current_num_threads().max(1) as f64;
+    let secs = n as f64 * cpu_seconds_each / threads;
+    Some(format!(
+        "{metric} with search {} visits {n} combinations for {nc} contacts, about {} on {threads} threads; the limit is max_combinations = {budget} (allow it with --set max_combinations={n}, or use a heuristic search, e.g. pgr_search=h4)",
+        search.name(),
+        human_seconds(secs),
+    ))
+}
+
+fn human_seconds(s: f64) -> String {
+    if s < 1.0 {
+        "under 1 s".into()
+    } else if s < 120.0 {
+        format!("{s:.0} s")
+    } else if s < 7200.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
     }
 }
 
@@ -389,40 +483,67 @@ pub struct PgrResult {
     pub best: Option<Vec<ContactState>>,
     /// its minimum
     pub best_min: Option<Minimum>,
-    /// combinations evaluated (passed the rank test)
-    pub evaluated: usize,
-    /// combinations admissible
+    /// combinations admissible (passed the rank test) and minimised
     pub admissible: usize,
     /// combinations visited
     pub visited: usize,
 }
 
-/// Run a PGR search.
-pub fn pgr(prep: &Prepared, combos: &[Vec<ContactState>]) -> PgrResult {
-    let results: Vec<Option<(f64, Minimum)>> = combos
-        .par_iter()
-        .map(|c| match prep.combination(c) {
-            Combo::Rejected { .. } => None,
-            Combo::Evaluated { min, .. } => Some((1.0 / min.v, min)),
-        })
-        .collect();
-    let mut best: Option<(usize, f64)> = None;
-    let mut admissible = 0;
-    for (i, r) in results.iter().enumerate() {
-        if let Some((v, _)) = r {
-            admissible += 1;
-            if best.is_none_or(|(_, b)| *v > b) {
-                best = Some((i, *v));
-            }
+/// The best of a stream of combinations: the largest value, the smallest
+/// number among ties (so the answer does not depend on the thread count).
+#[derive(Clone, Debug, Default)]
+struct Best {
+    best: Option<(f64, usize, Vec<ContactState>, Minimum)>,
+    admissible: usize,
+    visited: usize,
+}
+
+impl Best {
+    fn merge(self, o: Best) -> Best {
+        let best = match (self.best, o.best) {
+            (Some(a), Some(b)) => Some(if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
+                b
+            } else {
+                a
+            }),
+            (a, b) => a.or(b),
+        };
+        Best {
+            best,
+            admissible: self.admissible + o.admissible,
+            visited: self.visited + o.visited,
         }
     }
+}
+
+/// Run a PGR search, streaming its combinations: memory does not grow with
+/// their number.
+pub fn pgr(prep: &Prepared, search: &Search, pcr_friction: Option<&[f64]>) -> PgrResult {
+    let nc = prep.grasp.n_contacts();
+    let r = search
+        .visit(nc, pcr_friction)
+        .map(|(k, c)| {
+            let mut one = Best {
+                visited: 1,
+                ..Best::default()
+            };
+            if let Combo::Evaluated { min, .. } = prep.combination(&c) {
+                one.admissible = 1;
+                one.best = Some((1.0 / min.v, k, c, min));
+            }
+            one
+        })
+        .reduce(Best::default, Best::merge);
+    let (value, best, best_min) = match r.best {
+        Some((v, _, c, m)) => (v, Some(c), Some(m)),
+        None => (0.0, None, None),
+    };
     PgrResult {
-        value: best.map_or(0.0, |b| b.1),
-        best: best.map(|b| combos[b.0].clone()),
-        best_min: best.and_then(|b| results[b.0].as_ref().map(|r| r.1.clone())),
-        evaluated: admissible,
-        admissible,
-        visited: combos.len(),
+        value,
+        best,
+        best_min,
+        admissible: r.admissible,
+        visited: r.visited,
     }
 }
 
@@ -547,8 +668,14 @@ impl QualityMetric for Pcr {
 #[derive(Clone, Copy, Debug)]
 pub struct Pgr;
 
-/// Largest contact count for which an exact search runs (3^16 ≈ 43 M combinations).
-pub const EXACT_MAX_CONTACTS: usize = 16;
+/// A heuristic search lists the combinations it tried when there are at
+/// most this many.
+const TRIED_LISTED: usize = 1000;
+
+/// CPU time of one PGR combination (rank test + barrier minimisation),
+/// measured on the bundled hand's 9-contact power grasp (0.32 s for 3^9 on
+/// 2 cores, rounded up); used only for the estimate of a refusal.
+const PGR_CPU_SECONDS: f64 = 4e-5;
 
 impl QualityMetric for Pgr {
     fn id(&self) -> &str {
@@ -565,15 +692,6 @@ impl QualityMetric for Pgr {
         let search = PGR_SEARCH.get(params)?;
         let mode = MODE.get(params)?;
         let ks = KS.get(params)?;
-        if nc > EXACT_MAX_CONTACTS {
-            return Err(Error::input(
-                "parameters",
-                "pgr_search",
-                format!(
-                    "at most {EXACT_MAX_CONTACTS} contacts for PGR (3^{nc} combinations); this grasp has {nc}"
-                ),
-            ));
-        }
         let friction = if matches!(search, Search::H1(_)) {
             match pcr(grasp, params, mode) {
                 Ok((min, _)) => Some(margins(grasp, &min.lambda, params).2),
@@ -582,20 +700,30 @@ impl QualityMetric for Pgr {
         } else {
             None
         };
-        let combos = search.combinations(nc, friction.as_deref());
+        let budget = MAX_COMBINATIONS.get(params)?;
+        if let Some(why) = too_large(
+            "pgr",
+            &search,
+            nc,
+            friction.as_deref(),
+            budget,
+            PGR_CPU_SECONDS,
+        ) {
+            return Ok(MetricValue::refused(why));
+        }
         let def = Definition::of(mode, grasp, ks);
         let prep = match Prepared::new(grasp, params, def) {
             Ok(p) => p,
             Err(s) => return Ok(MetricValue::singular(&s)),
         };
-        let r = pgr(&prep, &combos);
+        let r = pgr(&prep, &search, friction.as_deref());
         let mut mv = MetricValue::ok(r.value)
             .detail(
                 "combination",
                 r.best.clone().map_or(Value::Null, |b| json!(b)),
             )
             .detail("admissible", r.admissible)
-            .detail("evaluated", r.evaluated)
+            .detail("evaluated", r.admissible)
             .detail("visited", r.visited)
             .detail("search", search.name())
             .detail("mode", mode.name());
@@ -604,8 +732,12 @@ impl QualityMetric for Pgr {
                 .detail("v", m.v)
                 .detail("lambda", m.lambda.iter().copied().collect::<Vec<_>>());
         }
-        if !matches!(search, Search::Exact) {
-            mv = mv.detail("tried", json!(combos));
+        if !matches!(search, Search::Exact) && r.visited <= TRIED_LISTED {
+            let tried: Vec<Vec<ContactState>> = search
+                .visit(nc, friction.as_deref())
+                .map(|(_, c)| c)
+                .collect();
+            mv = mv.detail("tried", json!(tried));
         }
         if r.best.is_none() {
             mv.status = MetricStatus::NoAdmissibleCombination;
@@ -617,5 +749,51 @@ impl QualityMetric for Pgr {
             }
         }
         Ok(mv)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_counted_combinations_are_the_visited_ones() {
+        let friction = [-0.5, 0.2, -0.01, -3.0, 0.0, -0.2, 1.0];
+        for nc in 0..=7 {
+            let sf = &friction[..nc];
+            let searches = [
+                Search::Exact,
+                Search::H1(0.0),
+                Search::H1(0.1),
+                Search::H2(2),
+                Search::H2(4),
+                Search::H3(2),
+                Search::H4(1),
+                Search::H4(2),
+                Search::H4(3),
+            ];
+            for s in searches {
+                let visited = s.visit(nc, Some(sf)).count() as u128;
+                assert_eq!(
+                    s.count(nc, Some(sf)),
+                    visited,
+                    "{} at {nc} contacts",
+                    s.name()
+                );
+            }
+        }
+        assert_eq!(Search::Exact.count(200, None), u128::MAX);
+        assert_eq!(binomial(100, 50), 100_891_344_545_564_193_334_812_497_256);
+    }
+
+    #[test]
+    fn a_search_over_its_budget_is_refused_with_an_estimate_and_the_override() {
+        let why = too_large("pgr", &Search::Exact, 13, None, 531_441, 4e-5).unwrap();
+        assert!(why.contains("1594323 combinations"), "{why}");
+        assert!(why.contains("--set max_combinations=1594323"), "{why}");
+        assert!(too_large("pgr", &Search::Exact, 12, None, 531_441, 4e-5).is_none());
+        assert!(too_large("pgr", &Search::H2(3), 16, None, 531_441, 4e-5).is_none());
+        let why = too_large("pgr", &Search::H2(3), 17, None, u64::MAX, 4e-5).unwrap();
+        assert!(why.contains("at most 16 contacts"), "{why}");
     }
 }

@@ -64,7 +64,7 @@ impl ContactSet {
             bad(
                 &mut p,
                 "char_length".into(),
-                format!("a length > 0, got {}", s.char_length),
+                format!("a length > 0, got {}", handopt_core::short(s.char_length)),
             );
         }
         let edge_unit = match s.edge_norm.as_deref() {
@@ -111,12 +111,8 @@ impl ContactSet {
                     ),
                 );
             }
-            if !(c.mu.is_finite() && c.mu >= 0.0) {
-                bad(
-                    &mut p,
-                    format!("contacts[{i}].mu"),
-                    format!("a friction coefficient ≥ 0, got {}", c.mu),
-                );
+            if let Err(e) = handopt_core::params::MU_RANGE.check(c.mu) {
+                bad(&mut p, format!("contacts[{i}].mu"), e);
             } else if c.mu != mu {
                 bad(
                     &mut p,

@@ -8,10 +8,18 @@ use crate::spec::{ContactSpec, GraspParamsSpec, HandSpec, ObjectSpec, Posture};
 use handopt_core::input::InputFile;
 use handopt_core::{
     Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, JointState, LengthUnit,
-    MetricParams, PRELOAD_BOUNDS, Problem,
+    MetricParams, PRELOAD_BOUNDS, Problem, short,
 };
 use nalgebra::{DMatrix, Matrix3, Matrix4, Vector3};
 use std::path::Path;
+
+/// Largest pulley radius accepted (m): a hand's pulleys are millimetres;
+/// beyond this a value is a unit mistake, and 1e308 would overflow K_hand.
+pub const MAX_PULLEY_RADIUS_M: f64 = 1.0;
+
+/// Largest stiffness accepted (tendon N/m, spring N·m/rad): far above any
+/// real tendon or spring, low enough that R K_t Rᵀ cannot overflow.
+pub const MAX_STIFFNESS: f64 = 1e12;
 
 /// Default contact stiffness (N/m): SynGrasp's Kc = I in N/mm.
 pub const DEFAULT_CONTACT_STIFFNESS: f64 = 1000.0;
@@ -115,7 +123,7 @@ impl TomlHand {
                         key: format!("grasps[{gi}].posture_rad.{name}"),
                         message: format!(
                             "an angle within the joint limits [{lo}, {hi}], got {}",
-                            q[k]
+                            short(q[k])
                         ),
                     });
                 }
@@ -148,13 +156,20 @@ impl TomlHand {
                     message: e.to_string(),
                 }),
             }
-            if let Err(e) = self.actuation(&design) {
-                out.push(Problem {
-                    file: self.file.clone(),
-                    key: "actuation".into(),
-                    message: e.to_string(),
-                });
-                break;
+            match self.actuation(&design) {
+                Ok(_) => {}
+                Err(Error::Input(mut p)) => {
+                    out.append(&mut p);
+                    break;
+                }
+                Err(e) => {
+                    out.push(Problem {
+                        file: self.file.clone(),
+                        key: "actuation".into(),
+                        message: e.to_string(),
+                    });
+                    break;
+                }
             }
         }
         out
@@ -446,7 +461,7 @@ impl TomlHand {
                 let v = value(rad, &key)?;
                 // A pulley radius ≤ 0 is no pulley, whether it comes from the
                 // file, a design file, `--design` or a script's design map.
-                if !(v.is_finite() && v > 0.0) {
+                if !(v.is_finite() && v > 0.0 && v <= MAX_PULLEY_RADIUS_M) {
                     let by = match rad {
                         crate::spec::Num::Param(n) => format!(" (parameter {n})"),
                         crate::spec::Num::Value(_) => String::new(),
@@ -454,7 +469,10 @@ impl TomlHand {
                     return Err(Error::input(
                         &self.file,
                         key,
-                        format!("a pulley radius > 0 in metres{by}, got {v}"),
+                        format!(
+                            "a pulley radius in metres, > 0 and ≤ {MAX_PULLEY_RADIUS_M} (a hand's pulleys are millimetres){by}, got {}",
+                            short(v)
+                        ),
                     ));
                 }
                 r[(k, ti)] = v;
@@ -481,18 +499,54 @@ impl TomlHand {
             }
         }
         for v in kt.iter().chain(&ks) {
-            if !v.is_finite() || *v < 0.0 {
+            if !(v.is_finite() && (0.0..=MAX_STIFFNESS).contains(v)) {
                 return Err(Error::input(
                     &self.file,
                     "design",
-                    format!("stiffnesses ≥ 0, got {v}"),
+                    format!("stiffnesses ≥ 0 and ≤ {MAX_STIFFNESS:e}, got {}", short(*v)),
                 ));
             }
         }
+        self.springs_or_tendons_hold(&names, &r, &ks)?;
         let act = Actuation::Tendon { r, kt, ks };
         act.compliance()
             .map_err(|s| Error::input(&self.file, "tendons", s.reason()))?;
         Ok(act)
+    }
+
+    /// K_hand = K_s + R K_t Rᵀ is positive definite exactly when the joints
+    /// without a spring are held by independent tendon directions: the rows
+    /// of R for those joints have full rank. Otherwise name them.
+    fn springs_or_tendons_hold(
+        &self,
+        names: &[String],
+        r: &DMatrix<f64>,
+        ks: &[f64],
+    ) -> Result<(), Error> {
+        let free: Vec<usize> = (0..ks.len()).filter(|&j| ks[j] == 0.0).collect();
+        if free.is_empty() {
+            return Ok(());
+        }
+        let rz = DMatrix::from_fn(free.len(), r.ncols(), |a, c| r[(free[a], c)]);
+        // Motions x of the spring-free joints no tendon resists: Rᵀ x = 0.
+        let loose = handopt_core::linalg::null_basis(&rz.transpose());
+        if loose.ncols() == 0 {
+            return Ok(());
+        }
+        let list: Vec<&str> = (0..free.len())
+            .filter(|&a| loose.row(a).iter().any(|x| x.abs() > 1e-9))
+            .map(|a| names[free[a]].as_str())
+            .collect();
+        Err(Error::input(
+            &self.file,
+            "fingers.joints.spring_nm_per_rad",
+            format!(
+                "a spring > 0 on enough joints: {} {} no spring (0) and the tendons do not hold {} independently (K_hand = K_s + R K_t Rᵀ is singular)",
+                list.join(", "),
+                if list.len() == 1 { "has" } else { "have" },
+                if list.len() == 1 { "it" } else { "them" }
+            ),
+        ))
     }
 
     /// The joint-level state of grasp `gi` for a design.
@@ -629,11 +683,11 @@ impl HandModel for TomlHand {
             for jt in &f.joints {
                 if let Some(n) = &jt.stiffness_nm_per_rad {
                     let v = self.spec.resolve(n, design).unwrap_or(f64::INFINITY);
-                    if !(v.is_finite() && v > 0.0) {
+                    if !(v.is_finite() && v > 0.0 && v <= MAX_STIFFNESS) {
                         return Err(Error::input(
                             &self.file,
                             format!("{}.stiffness_nm_per_rad", jt.name),
-                            format!("a stiffness > 0, got {v}"),
+                            format!("a stiffness > 0, got {}", short(v)),
                         ));
                     }
                     cq[(k, k)] = 1.0 / v;

@@ -72,12 +72,19 @@ fn shape(
     c: usize,
     p: &mut Vec<Problem>,
 ) -> Option<DMatrix<f64>> {
-    if rows.len() != r || rows.iter().any(|row| row.len() != c) {
-        let got_c = rows.first().map_or(0, |x| x.len());
+    let ragged = rows.iter().position(|row| row.len() != c);
+    if rows.len() != r || ragged.is_some() {
+        let message = match ragged {
+            Some(i) if rows.len() == r => format!(
+                "a {r} × {c} matrix (rows), but row {i} has {} entries",
+                rows[i].len()
+            ),
+            _ => format!("a {r} × {c} matrix (rows), got {} rows", rows.len()),
+        };
         p.push(Problem {
             file: file.into(),
             key: key.into(),
-            message: format!("a {r} × {c} matrix (rows), got {} × {got_c}", rows.len()),
+            message,
         });
         return None;
     }
@@ -132,33 +139,43 @@ impl LinearGrasp {
             message,
         };
         // The same ranges as hand files and `--set`.
-        if let Some(mu) = s.mu {
-            if !(mu.is_finite() && mu >= 0.0) {
-                p.push(bad("mu", format!("a friction coefficient ≥ 0, got {mu}")));
-            }
-        }
-        for (k, v) in [
-            ("fmax", s.fmax),
-            ("epsilon", s.epsilon),
-            ("ks", s.ks),
-            ("torque_scale", s.torque_scale),
-        ] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    p.push(bad(k, format!("a number > 0, got {v}")));
+        {
+            use handopt_core::params::{
+                EPSILON_RANGE, FMAX_RANGE, FMIN_RANGE, MU_RANGE, Range, STIFFNESS_RANGE,
+            };
+            const SCALE: Range = Range {
+                what: "a length in m",
+                lo: 0.0,
+                lo_open: true,
+                hi: 1e3,
+            };
+            for (k, v, range) in [
+                ("mu", s.mu, MU_RANGE),
+                ("fmin", s.fmin, FMIN_RANGE),
+                ("fmax", s.fmax, FMAX_RANGE),
+                ("epsilon", s.epsilon, EPSILON_RANGE),
+                ("ks", s.ks, STIFFNESS_RANGE),
+                ("torque_scale", s.torque_scale, SCALE),
+            ] {
+                if let Some(Err(e)) = v.map(|v| range.check(v)) {
+                    p.push(bad(k, e));
                 }
             }
-        }
-        if let Some(f) = s.fmin {
-            if !(f.is_finite() && f >= 0.0) {
-                p.push(bad("fmin", format!("a force ≥ 0, got {f}")));
+            for (i, &x) in s.w.iter().flatten().enumerate() {
+                if let Err(e) = handopt_core::params::W_RANGE.check(x) {
+                    p.push(bad(&format!("w[{i}]"), e));
+                }
             }
         }
         let (fmin, fmax) = (s.fmin.unwrap_or(1.0), s.fmax.unwrap_or(30.0));
         if fmin >= fmax {
             p.push(bad(
                 "fmin",
-                format!("fmin < fmax, got fmin = {fmin} and fmax = {fmax}"),
+                format!(
+                    "fmin < fmax, got fmin = {} and fmax = {}",
+                    handopt_core::short(fmin),
+                    handopt_core::short(fmax)
+                ),
             ));
         }
         let nc = s.normals.len();

@@ -8,7 +8,7 @@
 //! The schema and units are documented in `hands/README.md`.
 
 use handopt_core::input::toml_problem;
-use handopt_core::{Error, Problem};
+use handopt_core::{Error, Problem, short};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -333,11 +333,23 @@ impl HandSpec {
             |p: &mut Vec<Problem>, key: String, n: &Num, nonneg: bool, positive: bool| match n {
                 Num::Value(v) => {
                     if !v.is_finite() {
-                        p.push(problem(file, key, format!("a finite number, got {v}")));
+                        p.push(problem(
+                            file,
+                            key,
+                            format!("a finite number, got {}", short(*v)),
+                        ));
                     } else if positive && *v <= 0.0 {
-                        p.push(problem(file, key, format!("a number > 0, got {v}")));
+                        p.push(problem(
+                            file,
+                            key,
+                            format!("a number > 0, got {}", short(*v)),
+                        ));
                     } else if nonneg && *v < 0.0 {
-                        p.push(problem(file, key, format!("a number ≥ 0, got {v}")));
+                        p.push(problem(
+                            file,
+                            key,
+                            format!("a number ≥ 0, got {}", short(*v)),
+                        ));
                     }
                 }
                 Num::Param(name) => match self.parameters.get(name) {
@@ -351,12 +363,12 @@ impl HandSpec {
                     Some(v) if positive && *v <= 0.0 => p.push(problem(
                         file,
                         format!("parameters.{name}"),
-                        format!("a number > 0 (used by {key}), got {v}"),
+                        format!("a number > 0 (used by {key}), got {}", short(*v)),
                     )),
                     Some(v) if nonneg && *v < 0.0 => p.push(problem(
                         file,
                         format!("parameters.{name}"),
-                        format!("a number ≥ 0 (used by {key}), got {v}"),
+                        format!("a number ≥ 0 (used by {key}), got {}", short(*v)),
                     )),
                     _ => {}
                 },
@@ -414,7 +426,7 @@ impl HandSpec {
                         p.push(problem(
                             file,
                             format!("{jk}.{k}"),
-                            format!("a finite number, got {v}"),
+                            format!("a finite number, got {}", short(v)),
                         ));
                     }
                 }
@@ -777,43 +789,41 @@ fn validate_object(file: &str, key: &str, o: &ObjectSpec, p: &mut Vec<Problem>) 
 }
 
 fn validate_params(file: &str, key: &str, s: &GraspParamsSpec, p: &mut Vec<Problem>) {
-    let pos = [
-        ("fmax_n", s.fmax_n),
-        ("epsilon", s.epsilon),
-        ("contact_normal_n_per_m", s.contact_normal_n_per_m),
-        ("contact_tangential_n_per_m", s.contact_tangential_n_per_m),
-        ("pgr_ks_n_per_m", s.pgr_ks_n_per_m),
-        ("contact_tolerance_m", s.contact_tolerance_m),
-    ];
-    for (k, v) in pos {
-        if let Some(v) = v {
-            if !(v.is_finite() && v > 0.0) {
-                p.push(problem(
-                    file,
-                    format!("{key}.{k}"),
-                    format!("a number > 0, got {v}"),
-                ));
-            }
-        }
-    }
-    let nonneg = [
-        ("mu", s.mu, "a friction coefficient ≥ 0"),
-        ("fmin_n", s.fmin_n, "a force ≥ 0"),
-    ];
-    for (k, v, what) in nonneg {
-        if let Some(v) = v {
-            if !(v.is_finite() && v >= 0.0) {
-                p.push(problem(
-                    file,
-                    format!("{key}.{k}"),
-                    format!("{what}, got {v}"),
-                ));
-            }
-        }
-    }
-    if let Some(w) = s.w {
-        if w.iter().any(|x| !x.is_finite()) {
-            p.push(problem(file, format!("{key}.w"), "six finite numbers"));
+    use handopt_core::params::{
+        EPSILON_RANGE, FMAX_RANGE, FMIN_RANGE, MU_RANGE, Range, STIFFNESS_RANGE, W_RANGE,
+    };
+    // The same ranges as `--set`, scripts and the check before a metric runs.
+    const TOLERANCE: Range = Range {
+        what: "a distance in m",
+        lo: 0.0,
+        lo_open: true,
+        hi: 1.0,
+    };
+    let w = s.w.unwrap_or_default();
+    let checks = [
+        ("mu", s.mu, MU_RANGE),
+        ("fmin_n", s.fmin_n, FMIN_RANGE),
+        ("fmax_n", s.fmax_n, FMAX_RANGE),
+        ("epsilon", s.epsilon, EPSILON_RANGE),
+        (
+            "contact_normal_n_per_m",
+            s.contact_normal_n_per_m,
+            STIFFNESS_RANGE,
+        ),
+        (
+            "contact_tangential_n_per_m",
+            s.contact_tangential_n_per_m,
+            STIFFNESS_RANGE,
+        ),
+        ("pgr_ks_n_per_m", s.pgr_ks_n_per_m, STIFFNESS_RANGE),
+        ("contact_tolerance_m", s.contact_tolerance_m, TOLERANCE),
+    ]
+    .into_iter()
+    .map(|(k, v, r)| (k.to_string(), v, r))
+    .chain((0..6).map(|i| (format!("w[{i}]"), s.w.map(|_| w[i]), W_RANGE)));
+    for (k, v, range) in checks {
+        if let Some(Err(e)) = v.map(|v| range.check(v)) {
+            p.push(problem(file, format!("{key}.{k}"), e));
         }
     }
 }
