@@ -221,3 +221,68 @@ fn messages_name_what_is_wrong_once_and_briefly() {
     assert!(err.contains("mu") && err.contains("≤ 10"), "{err}");
     let _: Value = Value::Null;
 }
+
+/// Design values (radii, stiffnesses, pre-loads) are checked the same way
+/// from a design file and from a script's design map.
+#[test]
+fn design_values_out_of_range_are_refused_from_design_files_and_scripts() {
+    let hand = repo().join("hands/anthropomorphic16.toml");
+    for (key, value, words) in [
+        (
+            "r_imcp_m",
+            "-0.01",
+            "a pulley radius in metres, > 0 and ≤ 1",
+        ),
+        ("r_imcp_m", "2.0", "a pulley radius in metres, > 0 and ≤ 1"),
+        ("k_spring_nm_per_rad", "-1.0", "a stiffness, 0 ≤ k ≤ 1e12"),
+        (
+            "theta0_imcp_rad",
+            "-2.0",
+            "within preload_bounds_rad [0, 0.8]",
+        ),
+        ("theta0_imcp_rad", "1e308", "got 1e308"),
+    ] {
+        let dir = temp_dir(&format!("design-range-{key}"));
+        let d = dir.join("d.toml");
+        std::fs::write(&d, format!("{key} = {value}\n")).unwrap();
+        let (code, _, err) = cli(&[
+            "eval",
+            hand.to_str().unwrap(),
+            "--grasp",
+            "pinch",
+            "--metric",
+            "unbalanced_torque",
+            "--design",
+            d.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2, "--design {key} = {value}: {err}");
+        assert!(
+            err.contains(key) && err.contains(words),
+            "--design {key}: {err}"
+        );
+        let script = dir.join("s.rhai");
+        std::fs::write(
+            &script,
+            format!(
+                "let hand = load_hand(\"{}\");\nlet sp = design_space();\nsp.float(\"x\", 0.0, 1.0);\nfn objective(d, ctx) {{ metric(ctx.hand, \"pinch\", \"unbalanced_torque\", #{{ {key}: {value} }}) }}\nstudy(#{{ space: sp, objective: \"objective\", optimiser: grid(#{{ points: 2 }}), budget: 2, context: #{{ hand: hand }} }});\n",
+                hand.display()
+            ),
+        )
+        .unwrap();
+        let out = dir.join("run");
+        let (code, _, err) = cli(&[
+            "run",
+            script.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            code, 1,
+            "script {key} = {value}: every evaluation fails: {err}"
+        );
+        assert!(
+            err.contains(key) && err.contains(words),
+            "script {key}: {err}"
+        );
+    }
+}

@@ -437,6 +437,22 @@ impl TomlHand {
             spec.resolve(n, design)
                 .ok_or_else(|| Error::input(&self.file, key, "a number or a known parameter"))
         };
+        // A stiffness, named by its parameter when a design sets it.
+        let stiffness = |n: &crate::spec::Num, key: &str| -> Result<f64, Error> {
+            let v = value(n, key)?;
+            if v.is_finite() && (0.0..=MAX_STIFFNESS).contains(&v) {
+                return Ok(v);
+            }
+            let key = match n {
+                crate::spec::Num::Param(p) => p.clone(),
+                crate::spec::Num::Value(_) => key.to_string(),
+            };
+            Err(Error::input(
+                &self.file,
+                key,
+                format!("a stiffness, 0 ≤ k ≤ {MAX_STIFFNESS:e}, got {}", short(v)),
+            ))
+        };
         if let Some(s) = &spec.synergies {
             let nz = s.matrix[0].len();
             let sm = handopt_core::linalg::from_rows(&s.matrix, nz);
@@ -448,7 +464,7 @@ impl TomlHand {
         let mut r = DMatrix::zeros(nq, na);
         let mut kt = Vec::with_capacity(na);
         for (ti, t) in spec.tendons.iter().enumerate() {
-            kt.push(value(
+            kt.push(stiffness(
                 &t.stiffness_n_per_m,
                 &format!("tendons[{ti}].stiffness_n_per_m"),
             )?);
@@ -479,7 +495,7 @@ impl TomlHand {
             }
         }
         for (ai, a) in spec.actuators.iter().enumerate() {
-            kt.push(value(
+            kt.push(stiffness(
                 &a.stiffness_nm_per_rad,
                 &format!("actuators[{ai}].stiffness_nm_per_rad"),
             )?);
@@ -493,18 +509,11 @@ impl TomlHand {
         for (fi, f) in spec.fingers.iter().enumerate() {
             for (ji, j) in f.joints.iter().enumerate() {
                 ks.push(match &j.spring_nm_per_rad {
-                    Some(n) => value(n, &format!("fingers[{fi}].joints[{ji}].spring_nm_per_rad"))?,
+                    Some(n) => {
+                        stiffness(n, &format!("fingers[{fi}].joints[{ji}].spring_nm_per_rad"))?
+                    }
                     None => 0.0,
                 });
-            }
-        }
-        for v in kt.iter().chain(&ks) {
-            if !(v.is_finite() && (0.0..=MAX_STIFFNESS).contains(v)) {
-                return Err(Error::input(
-                    &self.file,
-                    "design",
-                    format!("stiffnesses ≥ 0 and ≤ {MAX_STIFFNESS:e}, got {}", short(*v)),
-                ));
             }
         }
         self.springs_or_tendons_hold(&names, &r, &ks)?;
@@ -550,17 +559,38 @@ impl TomlHand {
     }
 
     /// The joint-level state of grasp `gi` for a design.
-    fn joint_state(&self, gi: usize, design: &Design) -> JointState {
+    fn joint_state(&self, gi: usize, design: &Design) -> Result<JointState, Error> {
         let joints = || self.spec.fingers.iter().flat_map(|f| f.joints.iter());
-        JointState {
+        let preload = self.preloads(design);
+        let preload_bounds: Vec<(f64, f64)> = joints()
+            .map(|j| {
+                j.preload_bounds_rad
+                    .map_or(PRELOAD_BOUNDS, |b| (b[0], b[1]))
+            })
+            .collect();
+        // A pre-load outside its bounds is refused however it enters (file,
+        // design file, `--design`, a script's design map).
+        for ((j, &v), &(lo, hi)) in joints().zip(&preload).zip(&preload_bounds) {
+            if !(v.is_finite() && v >= lo - 1e-12 && v <= hi + 1e-12) {
+                let key = match &j.preload_rad {
+                    Some(crate::spec::Num::Param(n)) => n.clone(),
+                    _ => format!("{}.preload_rad", j.name),
+                };
+                return Err(Error::input(
+                    &self.file,
+                    key,
+                    format!(
+                        "a pre-load angle within preload_bounds_rad [{lo}, {hi}] of joint {}, got {}",
+                        j.name,
+                        short(v)
+                    ),
+                ));
+            }
+        }
+        Ok(JointState {
             posture: self.posture(gi),
-            preload: self.preloads(design),
-            preload_bounds: joints()
-                .map(|j| {
-                    j.preload_bounds_rad
-                        .map_or(PRELOAD_BOUNDS, |b| (b[0], b[1]))
-                })
-                .collect(),
+            preload,
+            preload_bounds,
             preload_names: joints()
                 .map(|j| match &j.preload_rad {
                     Some(crate::spec::Num::Param(n)) => Some(n.clone()),
@@ -575,7 +605,7 @@ impl TomlHand {
                 .flat_map(|(fi, f)| std::iter::repeat_n(fi, f.joints.len()))
                 .collect(),
             n_tendons: self.spec.tendons.len(),
-        }
+        })
     }
 
     /// Spring pre-load angles θ0 (rad) for a design (0 where none is given).
@@ -716,7 +746,7 @@ impl HandModel for TomlHand {
             actuation: self.actuation(design)?,
             params,
             length_unit: LengthUnit::M,
-            joints: Some(self.joint_state(gi, design)),
+            joints: Some(self.joint_state(gi, design)?),
         })
     }
 }
