@@ -78,3 +78,8 @@ fn optimiser(name: String, options: Map) -> Optimiser;
 /// `objective(design, context)` and returns a number, an array of numbers
 /// or #{ value, report }.
 fn study(options: Map);
+/// Declare a comparison instead (handopt compare): #{ space, objectives:
+/// #{ label: "fn name", … }, optimiser, budget, context, hand, grasps,
+/// hand_design: "fn name" }; every objective runs under the same optimiser,
+/// budget and seeds, and the best designs are scored on one panel.
+fn compare(options: Map);

@@ -14,6 +14,7 @@
 #![forbid(unsafe_code)]
 
 mod bench;
+mod compare;
 mod eval;
 mod hand;
 mod picture;
@@ -63,6 +64,9 @@ enum Command {
     Metrics,
     /// Run a study script (.rhai): optimise, trace, report, plot.
     Run(run::RunArgs),
+    /// Compare objectives of a comparison script: same optimiser, budget and
+    /// seeds for each, best designs cross-scored on one panel (shardable).
+    Compare(compare::CompareArgs),
     /// Time metrics on a hand's grasps (built-in and plugin metrics alike).
     Bench(bench::BenchArgs),
     /// List the functions study scripts can call (signatures).
@@ -152,6 +156,7 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         } => hand::show(&file, &grasp, &pic, out),
         Command::Metrics => list_metrics(&registry, out),
         Command::Run(a) => run::run(&registry, &a, out, err),
+        Command::Compare(a) => compare::run(&registry, &a, out, err),
         Command::ScriptFunctions => {
             let mut sigs = handopt_script::study::signatures(std::sync::Arc::new(registry.clone()));
             sigs.sort();

@@ -6,6 +6,9 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+/// (median, min, max) per evaluation.
+pub type Band = Vec<(f64, f64, f64)>;
+
 /// Named series of (x, y) points.
 pub type Series = Vec<(String, Vec<(f64, f64)>)>;
 
@@ -317,14 +320,143 @@ fn sensitivity_panel(area: &Area, name: &str, series: &Series) -> Result<(), Str
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col.stroke_width(2)));
     }
     if !series.is_empty() {
-        c.configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 10))
-            .draw()
-            .map_err(err)?;
+        legend(&mut c, 10)?;
     }
     Ok(())
+}
+
+/// The series' legend, boxed, at the chart's upper right.
+fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    c: &mut ChartContext<'a, DB, CT>,
+    size: u32,
+) -> Result<(), String> {
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", size))
+        .draw()
+        .map_err(err)
+}
+
+/// One panel per compared objective: the best-so-far value over evaluations,
+/// median over seeds (line) and min–max band (shaded). Objectives have their
+/// own scales, so each has its own axes.
+pub fn bands(panels: &[(String, Band)]) -> String {
+    let cols = 2usize;
+    let rows = panels.len().div_ceil(cols).max(1);
+    render(1000, 280 * rows as u32, |root| {
+        let cells = root.split_evenly((rows, cols));
+        for (k, (cell, (name, band))) in cells.iter().zip(panels).enumerate() {
+            band_panel(cell, name, band, colour(k))?;
+        }
+        Ok(())
+    })
+}
+
+fn band_panel(
+    area: &Area,
+    name: &str,
+    band: &[(f64, f64, f64)],
+    col: RGBColor,
+) -> Result<(), String> {
+    let n = band.len().max(2) as f64;
+    let (y0, y1) = range(band.iter().flat_map(|b| [b.1, b.2]));
+    let mut c = ChartBuilder::on(area)
+        .caption(format!("objective {name} (minimised)"), ("sans-serif", 14))
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(70)
+        .build_cartesian_2d(1f64..n, y0..y1)
+        .map_err(err)?;
+    c.configure_mesh()
+        .x_desc("evaluation")
+        .y_desc("best so far")
+        .label_style(("sans-serif", 11))
+        .draw()
+        .map_err(err)?;
+    let upper: Vec<(f64, f64)> = band
+        .iter()
+        .enumerate()
+        .map(|(i, b)| ((i + 1) as f64, b.2))
+        .collect();
+    let lower: Vec<(f64, f64)> = band
+        .iter()
+        .enumerate()
+        .rev()
+        .map(|(i, b)| ((i + 1) as f64, b.1))
+        .collect();
+    let poly: Vec<(f64, f64)> = upper
+        .into_iter()
+        .chain(lower)
+        .filter(|p| p.1.is_finite())
+        .collect();
+    c.draw_series(std::iter::once(Polygon::new(poly, col.mix(0.2).filled())))
+        .map_err(err)?
+        .label("min–max over seeds")
+        .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 16, y + 4)], col.mix(0.2).filled()));
+    let med: Vec<(f64, f64)> = band
+        .iter()
+        .enumerate()
+        .map(|(i, b)| ((i + 1) as f64, b.0))
+        .filter(|p| p.1.is_finite())
+        .collect();
+    c.draw_series(LineSeries::new(med, col.stroke_width(2)))
+        .map_err(err)?
+        .label("median over seeds")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col.stroke_width(2)));
+    legend(&mut c, 10)
+}
+
+/// Bars grouped by category (e.g. grasp), one colour per series (e.g.
+/// objective), with a legend.
+pub fn grouped_bars(
+    title: &str,
+    groups: &[String],
+    series: &[(String, Vec<f64>)],
+    y_desc: &str,
+) -> String {
+    let ng = groups.len().max(1);
+    let ns = series.len().max(1);
+    let vals = series.iter().flat_map(|s| s.1.iter().copied());
+    let hi = vals.clone().fold(0.0f64, f64::max);
+    let lo = vals.fold(0.0f64, f64::min);
+    let (lo, hi) = if hi > lo { (lo, hi * 1.45) } else { (0.0, 1.0) };
+    render(900, 380, |root| {
+        let mut c = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 15))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0f64..ng as f64, lo..hi)
+            .map_err(err)?;
+        c.configure_mesh()
+            .disable_x_mesh()
+            .x_labels(0)
+            .x_desc("grasp")
+            .y_desc(y_desc)
+            .draw()
+            .map_err(err)?;
+        for (gi, g) in groups.iter().enumerate() {
+            c.draw_series(std::iter::once(Text::new(
+                g.clone(),
+                (gi as f64 + 0.4, lo),
+                ("sans-serif", 12),
+            )))
+            .map_err(err)?;
+        }
+        let w = 0.8 / ns as f64;
+        for (si, (name, v)) in series.iter().enumerate() {
+            let col = colour(si);
+            c.draw_series(v.iter().enumerate().map(|(gi, &y)| {
+                let x0 = gi as f64 + 0.1 + si as f64 * w;
+                Rectangle::new([(x0, 0.0), (x0 + w * 0.9, y)], col.filled())
+            }))
+            .map_err(err)?
+            .label(name.as_str())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 12, y + 4)], col.filled()));
+        }
+        legend(&mut c, 11)
+    })
 }
 
 #[cfg(test)]

@@ -51,6 +51,10 @@ pub struct RunArgs {
     /// loads the ones its manifest lists).
     #[arg(long = "plugin", value_name = "LIB")]
     pub plugins: Vec<PathBuf>,
+    /// For a comparison script (`compare(#{…})`): run only this objective,
+    /// as an ordinary run (`handopt compare` runs each this way).
+    #[arg(long, value_name = "LABEL")]
+    pub unit: Option<String>,
     /// Testing aid: behave as if Ctrl-C came after N evaluations.
     #[arg(long, hide = true)]
     pub interrupt_after: Option<usize>,
@@ -159,8 +163,8 @@ fn prepare_new(registry: &Registry, a: &RunArgs, err: &mut dyn Write) -> Result<
     })?;
     let source = std::fs::read(&script_path).map_err(io(&script_path))?;
     let registry = with_plugins(registry, &a.plugins, err)?;
-    let (script, mut study) =
-        Script::load(&script_path, registry.clone()).map_err(Error::Script)?;
+    let (script, study) = Script::load(&script_path, registry.clone()).map_err(Error::Script)?;
+    let mut study = select_unit(&script_path, study, a.unit.as_deref())?;
     if let Some(b) = a.budget {
         study.budget = b;
     }
@@ -188,6 +192,7 @@ fn prepare_new(registry: &Registry, a: &RunArgs, err: &mut dyn Write) -> Result<
             .iter()
             .map(|p| FileHash::of(Path::new(p)))
             .collect::<Result<_, _>>()?,
+        unit: a.unit.clone(),
     };
     let dir = match &a.out {
         Some(d) => RunDir::create(d, &manifest)?,
@@ -280,8 +285,8 @@ fn prepare_resume(
         }
     }
     let registry = with_plugins(registry, &plugins, err)?;
-    let (script, mut study) =
-        Script::load(&script_path, registry.clone()).map_err(Error::Script)?;
+    let (script, study) = Script::load(&script_path, registry.clone()).map_err(Error::Script)?;
+    let mut study = select_unit(&script_path, study, manifest.unit.as_deref())?;
     study.budget = a.budget.unwrap_or(manifest.budget);
     Ok(Prepared {
         dir: rundir,
@@ -292,6 +297,27 @@ fn prepare_resume(
         replay,
         resumed: true,
     })
+}
+
+/// A comparison script runs one objective at a time (`--unit LABEL`); a
+/// plain study takes no `--unit`.
+fn select_unit(script: &Path, study: Study, unit: Option<&str>) -> Result<Study, Error> {
+    let bad = |m: String| Error::input(script.display().to_string(), "--unit", m);
+    match (unit, &study.compare) {
+        (None, None) => Ok(study),
+        (Some(l), Some(_)) => study.unit(l).map_err(bad),
+        (Some(_), None) => Err(bad(
+            "only for a comparison script (compare(#{…})); this one calls study()".into(),
+        )),
+        (None, Some(c)) => Err(bad(format!(
+            "a comparison script: run it with handopt compare, or one objective with --unit ({})",
+            c.objectives
+                .iter()
+                .map(|o| o.0.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))),
+    }
 }
 
 fn with_plugins(

@@ -106,6 +106,9 @@ pub struct Manifest {
     /// Files the script read (hands).
     #[serde(default)]
     pub inputs: Vec<FileHash>,
+    /// For a comparison script: the objective this run optimises (its label).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unit: Option<String>,
 }
 
 /// One line of `trace.jsonl`.
@@ -475,6 +478,7 @@ mod tests {
             objectives: vec!["f".into()],
             plugins: vec![],
             inputs: vec![],
+            unit: None,
         }
     }
 

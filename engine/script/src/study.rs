@@ -72,6 +72,48 @@ pub struct Study {
     /// A function called once with the best design after the run, whose
     /// map goes into the report (`finish`): the next step of a pipeline.
     pub finish: Option<String>,
+    /// Set by `compare(#{…})`: the objectives compared, label → function.
+    pub compare: Option<Comparison>,
+}
+
+/// What `compare(#{…})` adds to a study: several objectives over one
+/// design space, cross-scored on one hand.
+#[derive(Clone)]
+pub struct Comparison {
+    /// (label, function name), in label order.
+    pub objectives: Vec<(String, String)>,
+    /// The hand the best designs are cross-scored on.
+    pub hand: Arc<dyn HandModel>,
+    /// Its grasps to score (default all).
+    pub grasps: Vec<String>,
+    /// `fn(design, context)` giving the hand file's parameters of a design
+    /// (default: the design itself).
+    pub hand_design: Option<String>,
+}
+
+impl Study {
+    /// The ordinary study of one compared objective.
+    pub fn unit(&self, label: &str) -> Result<Study, String> {
+        let c = self
+            .compare
+            .as_ref()
+            .ok_or("not a comparison script (it calls study, not compare)")?;
+        let (_, f) = c
+            .objectives
+            .iter()
+            .find(|(l, _)| l == label)
+            .ok_or_else(|| {
+                let labels: Vec<&str> = c.objectives.iter().map(|o| o.0.as_str()).collect();
+                format!(
+                    "no objective \"{label}\"; the comparison has {}",
+                    labels.join(", ")
+                )
+            })?;
+        let mut s = self.clone();
+        s.objective = f.clone();
+        s.objectives = vec![label.to_string()];
+        Ok(s)
+    }
 }
 
 /// A compiled study script.
@@ -261,15 +303,31 @@ impl Script {
             .take()
             .ok_or_else(|| format!("{shown}: the script never called study(#{{ space: …, objective: \"…\", optimiser: … }})"))?;
         study.inputs = inputs.lock().expect("inputs lock").clone();
-        let has_fn = script
-            .ast
-            .iter_functions()
-            .any(|f| f.name == study.objective && f.params.len() == 2);
-        if !has_fn {
-            return Err(format!(
-                "{shown}: study objective \"{}\" must name a function of two parameters, fn {}(design, context)",
-                study.objective, study.objective
-            ));
+        let has_fn = |name: &str| {
+            script
+                .ast
+                .iter_functions()
+                .any(|f| f.name == name && f.params.len() == 2)
+        };
+        let mut wanted = vec![("study objective".to_string(), study.objective.clone())];
+        if let Some(c) = &study.compare {
+            wanted = c
+                .objectives
+                .iter()
+                .map(|(l, f)| (format!("compare objective {l}"), f.clone()))
+                .chain(
+                    c.hand_design
+                        .iter()
+                        .map(|f| ("compare hand_design".into(), f.clone())),
+                )
+                .collect();
+        }
+        for (what, f) in wanted {
+            if !has_fn(&f) {
+                return Err(format!(
+                    "{shown}: {what} \"{f}\" must name a function of two parameters, fn {f}(design, context)"
+                ));
+            }
         }
         Ok((script, study))
     }
@@ -349,6 +407,22 @@ impl Script {
             .call_with_design(name, study, design)
             .map_err(|e| self.explain_in(&e, Some(name)))?;
         Ok(Some(to_json(&out)))
+    }
+
+    /// The hand file's parameters of a design: the comparison's
+    /// `hand_design` function applied to it, or the design itself.
+    pub fn hand_design(&self, study: &Study, design: &Design) -> Result<Design, String> {
+        let Some(f) = study.compare.as_ref().and_then(|c| c.hand_design.as_ref()) else {
+            return Ok(design.clone());
+        };
+        let out = self
+            .call_with_design(f, study, design)
+            .map_err(|e| self.explain_in(&e, Some(f)))?;
+        let map = out
+            .read_lock::<Map>()
+            .ok_or_else(|| format!("{}: {f} must return a map of parameters", self.path))?
+            .clone();
+        design_of(&map).map_err(|e| format!("{}: {f}: {e}", self.path))
     }
 
     /// Evaluate the objective for one design.
@@ -721,42 +795,16 @@ fn register(
         name: name.into(),
         config: to_json(&Dynamic::from_map(cfg)),
     });
-    // The study.
+    // The study, or a comparison of several objectives (one or the other).
+    let sink2 = sink.clone();
     e.register_fn("study", move |m: Map| -> Rhai<()> {
-        if sink.lock().expect("study sink").is_some() {
-            return err(
-                "study: called twice; a script declares one study (chain steps with `finish`)",
-            );
-        }
-        let get = |k: &str| m.get(k).cloned();
-        let space = get("space")
-            .and_then(|d| d.try_cast::<SpaceRef>())
-            .ok_or("study: `space` must be a design_space()")?;
-        if space.0.variables.is_empty() {
-            return err("study: the design space has no variables");
-        }
-        let objective = get("objective")
+        let objective = m
+            .get("objective")
+            .cloned()
             .and_then(|d| d.into_immutable_string().ok())
             .ok_or("study: `objective` must be the name of a function, e.g. \"objective\"")?
             .to_string();
-        let optimiser = get("optimiser")
-            .and_then(|d| d.try_cast::<OptimiserSpec>())
-            .ok_or("study: `optimiser` must be e.g. simulated_annealing(#{ budget: 200 })")?;
-        let budget = match get("budget") {
-            Some(b) => b
-                .as_int()
-                .map_err(|_| "study: `budget` must be an integer")?,
-            None => optimiser
-                .config
-                .get("budget")
-                .and_then(|b| b.as_f64())
-                .map(|b| b as i64)
-                .unwrap_or(200),
-        };
-        if budget < 1 {
-            return err("study: `budget` must be at least 1");
-        }
-        let objectives = match get("objectives") {
+        let objectives = match m.get("objectives").cloned() {
             Some(a) => a
                 .into_array()
                 .map_err(|_| "study: `objectives` must be an array of names")?
@@ -765,31 +813,151 @@ fn register(
                 .collect(),
             None => vec!["objective".to_string()],
         };
-        let mut optimiser = optimiser;
-        if let Value::Object(o) = &mut optimiser.config {
-            o.remove("budget");
-        }
-        *sink.lock().expect("study sink") = Some(Study {
-            space: space.0,
-            objective,
-            optimiser,
-            budget: budget as usize,
-            objectives,
-            context: get("context").unwrap_or(Dynamic::UNIT),
-            inputs: Vec::new(),
-            finish: match get("finish") {
-                None => None,
-                Some(f) => Some(
-                    f.into_immutable_string()
-                        .map_err(
-                            |_| "study: `finish` must be the name of a function, e.g. \"finish\"",
-                        )?
-                        .to_string(),
-                ),
-            },
-        });
-        Ok(())
+        let study = study_of(&m, "study", objective, objectives, None)?;
+        declare(&sink, study)
     });
+    e.register_fn("compare", move |m: Map| -> Rhai<()> {
+        let c = comparison_of(&m)?;
+        let (label, f) = c.objectives[0].clone();
+        let study = study_of(&m, "compare", f, vec![label], Some(c))?;
+        declare(&sink2, study)
+    });
+}
+
+/// Store the script's one study.
+fn declare(sink: &Mutex<Option<Study>>, study: Study) -> Rhai<()> {
+    let mut s = sink.lock().expect("study sink");
+    if s.is_some() {
+        return err(
+            "study: called twice; a script declares one study or comparison (chain steps with `finish`)",
+        );
+    }
+    *s = Some(study);
+    Ok(())
+}
+
+/// The keys `study` and `compare` share: space, optimiser, budget, context, finish.
+fn study_of(
+    m: &Map,
+    what: &str,
+    objective: String,
+    objectives: Vec<String>,
+    compare: Option<Comparison>,
+) -> Rhai<Study> {
+    let get = |k: &str| m.get(k).cloned();
+    let space = get("space")
+        .and_then(|d| d.try_cast::<SpaceRef>())
+        .ok_or(format!("{what}: `space` must be a design_space()"))?;
+    if space.0.variables.is_empty() {
+        return err(format!("{what}: the design space has no variables"));
+    }
+    let mut optimiser = get("optimiser")
+        .and_then(|d| d.try_cast::<OptimiserSpec>())
+        .ok_or(format!(
+            "{what}: `optimiser` must be e.g. simulated_annealing(#{{ budget: 200 }})"
+        ))?;
+    let budget = match get("budget") {
+        Some(b) => b
+            .as_int()
+            .map_err(|_| format!("{what}: `budget` must be an integer"))?,
+        None => optimiser
+            .config
+            .get("budget")
+            .and_then(|b| b.as_f64())
+            .map(|b| b as i64)
+            .unwrap_or(200),
+    };
+    if budget < 1 {
+        return err(format!("{what}: `budget` must be at least 1"));
+    }
+    if let Value::Object(o) = &mut optimiser.config {
+        o.remove("budget");
+    }
+    let finish = match get("finish") {
+        None => None,
+        Some(f) => Some(
+            f.into_immutable_string()
+                .map_err(|_| {
+                    format!("{what}: `finish` must be the name of a function, e.g. \"finish\"")
+                })?
+                .to_string(),
+        ),
+    };
+    Ok(Study {
+        space: space.0,
+        objective,
+        optimiser,
+        budget: budget as usize,
+        objectives,
+        context: get("context").unwrap_or(Dynamic::UNIT),
+        inputs: Vec::new(),
+        finish,
+        compare,
+    })
+}
+
+/// `compare`'s own keys: objectives (label → function), hand, grasps, hand_design.
+fn comparison_of(m: &Map) -> Rhai<Comparison> {
+    let objectives: Vec<(String, String)> = m
+        .get("objectives")
+        .and_then(|d| d.read_lock::<Map>().map(|x| x.clone()))
+        .ok_or("compare: `objectives` must be a map of label: \"function\"")?
+        .iter()
+        .map(|(l, f)| {
+            f.clone()
+                .into_immutable_string()
+                .map(|f| (l.to_string(), f.to_string()))
+                .map_err(|_| format!("compare: objective {l} must name a function, e.g. \"f\""))
+        })
+        .collect::<Result<_, _>>()?;
+    if objectives.is_empty() {
+        return err("compare: `objectives` names no objective");
+    }
+    for (l, _) in &objectives {
+        if l.is_empty() || !l.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return err(format!(
+                "compare: objective label {l:?} must be letters, digits and _ (it names run directories)"
+            ));
+        }
+    }
+    let hand = m
+        .get("hand")
+        .and_then(|h| h.clone().try_cast::<HandRef>())
+        .ok_or(
+            "compare: `hand` must be a load_hand(...) (the best designs are cross-scored on it)",
+        )?;
+    let grasps = match m.get("grasps") {
+        Some(g) => g
+            .read_lock::<Array>()
+            .ok_or("compare: `grasps` must be an array of grasp names")?
+            .iter()
+            .map(|x| x.to_string())
+            .collect(),
+        None => hand.model.grasps(),
+    };
+    for g in &grasps {
+        if !hand.model.grasps().contains(g) {
+            return err(format!(
+                "compare: unknown grasp \"{g}\"; the hand has {}",
+                hand.model.grasps().join(", ")
+            ));
+        }
+    }
+    let hand_design = match m.get("hand_design") {
+        None => None,
+        Some(f) => Some(
+            f.clone()
+                .into_immutable_string()
+                .map_err(|_| "compare: `hand_design` must name a function fn(design, context)")?
+                .to_string(),
+        ),
+    };
+    Ok(Comparison {
+        objectives,
+        hand: hand.model.clone(),
+        grasps,
+        hand_design,
+    })
 }
 
 fn push(s: &mut SpaceRef, v: Variable) -> Rhai<()> {

@@ -1,0 +1,301 @@
+//! `handopt compare`: the table's structure, cross-scores equal to a direct
+//! `handopt eval`, sharded runs merged equal to an unsharded one, and the
+//! refusals of bad input.
+
+use handopt_tests::*;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// A small comparison on the bundled hand: two objectives, two fast grasps.
+fn small_script(tag: &str, body_tail: &str) -> PathBuf {
+    let dir = temp_dir(tag);
+    let p = dir.join("cmp.rhai");
+    let hand = repo().join("hands/anthropomorphic16.toml");
+    std::fs::write(
+        &p,
+        format!(
+            r#"fn grasps() {{ ["precision", "pinch"] }}
+let hand = load_hand("{}");
+let space = design_space();
+space.integer("r_imcp_mm", 5, 9, 1);
+space.integer("r_ipip_mm", 5, 9, 1);
+space.float("k_spring_nm_per_rad", 0.05, 0.10);
+fn hand_design(d) {{ #{{ r_imcp_m: d.r_imcp_mm / 1000.0, r_ipip_m: d.r_ipip_mm / 1000.0, k_spring_nm_per_rad: d.k_spring_nm_per_rad }} }}
+fn to_hand(d, ctx) {{ hand_design(d) }}
+fn pgrs(d, ctx) {{ let p = hand_design(d); grasps().map(|g| metric(ctx.hand, g, "pgr_margin", p)) }}
+fn cv_pgr(d, ctx) {{ cv(pgrs(d, ctx)) }}
+fn mean_pgr(d, ctx) {{ -mean(pgrs(d, ctx)) }}
+{body_tail}"#,
+            hand.display()
+        ),
+    )
+    .unwrap();
+    p
+}
+
+const COMPARE: &str = r#"compare(#{ space: space, objectives: #{ cv_pgr: "cv_pgr", mean_pgr: "mean_pgr" },
+  optimiser: simulated_annealing(#{ batch: 4, init: 4 }), budget: 8, context: #{ hand: hand },
+  hand: hand, grasps: grasps(), hand_design: "to_hand" });
+"#;
+
+fn json(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// compare.json without the timings.
+fn untimed(mut v: Value) -> Value {
+    for o in v["objectives"].as_array_mut().unwrap() {
+        o.as_object_mut().unwrap().remove("seconds");
+        for u in o["units"].as_array_mut().unwrap() {
+            u.as_object_mut().unwrap().remove("seconds");
+        }
+    }
+    v
+}
+
+#[test]
+fn compare_prints_the_table_and_cross_scores_equal_a_direct_eval() {
+    let s = small_script("compare-main", COMPARE);
+    let out = s.parent().unwrap().join("out");
+    let (code, o, err) = cli(&[
+        "compare",
+        s.to_str().unwrap(),
+        "--seeds",
+        "1,2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(o.contains("| objective | cv_pgr_margin |"), "{o}");
+    assert!(o.lines().any(|l| l.starts_with("| cv_pgr |")), "{o}");
+    assert!(o.lines().any(|l| l.starts_with("| mean_pgr |")), "{o}");
+    for f in [
+        "compare.json",
+        "compare.csv",
+        "report.md",
+        "convergence.svg",
+        "panel.svg",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4, "{csv}");
+    let doc = json(&out.join("compare.json"));
+    let objs = doc["objectives"].as_array().unwrap();
+    assert_eq!(objs.len(), 2);
+    for o in objs {
+        assert_eq!(o["units"].as_array().unwrap().len(), 2);
+        assert_eq!(o["evaluations"], 8.0);
+    }
+    // Every unit is an ordinary run directory.
+    for u in [
+        "cv_pgr-seed1",
+        "cv_pgr-seed2",
+        "mean_pgr-seed1",
+        "mean_pgr-seed2",
+    ] {
+        let r = json(&out.join("units").join(u).join("report.json"));
+        assert_eq!(r["evaluations"], 8, "{u}");
+    }
+    // The cross-score of a best design equals handopt eval of that design.
+    let unit = &objs[0]["units"][0];
+    let d = &unit["design"];
+    let design = out.join("d.toml");
+    std::fs::write(
+        &design,
+        format!(
+            "r_imcp_m = {}\nr_ipip_m = {}\nk_spring_nm_per_rad = {}\n",
+            d["r_imcp_mm"].as_f64().unwrap() / 1000.0,
+            d["r_ipip_mm"].as_f64().unwrap() / 1000.0,
+            d["k_spring_nm_per_rad"].as_f64().unwrap()
+        ),
+    )
+    .unwrap();
+    let hand = repo().join("hands/anthropomorphic16.toml");
+    let (code, o, err) = cli(&[
+        "eval",
+        hand.to_str().unwrap(),
+        "--grasp",
+        "pinch",
+        "--metric",
+        "pgr_margin",
+        "--metric",
+        "q_eps",
+        "--design",
+        design.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let e: Value = serde_json::from_str(&o).unwrap();
+    let direct = e["results"][0]["value"].as_f64().unwrap();
+    let panel = unit["panel"]["pgr_margin.pinch"].as_f64().unwrap();
+    assert!(
+        (direct - panel).abs() <= 1e-12 * direct.abs(),
+        "{direct} vs {panel}"
+    );
+    assert_eq!(
+        e["results"][1]["value"].as_f64().unwrap(),
+        unit["panel"]["q_eps.pinch"].as_f64().unwrap()
+    );
+    // The best value of the cv_pgr unit is the CV of its panel's PGRs.
+    let (a, b) = (
+        unit["panel"]["pgr_margin.precision"].as_f64().unwrap(),
+        unit["panel"]["pgr_margin.pinch"].as_f64().unwrap(),
+    );
+    let m = 0.5 * (a + b);
+    let cv = (0.5 * ((a - m).powi(2) + (b - m).powi(2))).sqrt() / m;
+    assert!(
+        (unit["best_value"].as_f64().unwrap() - cv).abs() < 1e-12,
+        "{unit}"
+    );
+    // Rerunning the same command keeps the finished units and gives the same tables.
+    let before = untimed(doc.clone());
+    let (code, _, err) = cli(&[
+        "compare",
+        s.to_str().unwrap(),
+        "--seeds",
+        "1,2",
+        "--threads",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(untimed(json(&out.join("compare.json"))), before);
+}
+
+#[test]
+fn merged_shards_equal_the_unsharded_run_and_bad_merges_are_named() {
+    let s = small_script("compare-shards", COMPARE);
+    let base = s.parent().unwrap().to_path_buf();
+    let whole = base.join("whole");
+    let (code, _, err) = cli(&[
+        "compare",
+        s.to_str().unwrap(),
+        "--seeds",
+        "1,2",
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let shard = |k: usize, n: usize| {
+        let d = base.join(format!("shard{k}of{n}"));
+        let (code, o, err) = cli(&[
+            "compare",
+            s.to_str().unwrap(),
+            "--seeds",
+            "1,2",
+            "--shard",
+            &format!("{k}/{n}"),
+            "--out",
+            d.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        assert!(o.contains(&format!("shard {k}/{n}")), "{o}");
+        d
+    };
+    let (s0, s1, s2) = (shard(0, 3), shard(1, 3), shard(2, 3));
+    let merged = base.join("merged");
+    let (code, _, err) = cli(&[
+        "compare",
+        "--merge",
+        s0.to_str().unwrap(),
+        s1.to_str().unwrap(),
+        s2.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        untimed(json(&merged.join("compare.json"))),
+        untimed(json(&whole.join("compare.json")))
+    );
+    // A missing shard names the units it held; a duplicated one the two places.
+    let (code, _, err) = cli(&[
+        "compare",
+        "--merge",
+        s0.to_str().unwrap(),
+        s1.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("missing units") && err.contains("mean_pgr-seed1"),
+        "{err}"
+    );
+    let (code, _, err) = cli(&[
+        "compare",
+        "--merge",
+        s0.to_str().unwrap(),
+        s1.to_str().unwrap(),
+        s2.to_str().unwrap(),
+        s0.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("in two shards"), "{err}");
+    // Shards of another budget are another comparison.
+    let other = base.join("other");
+    let (code, _, err) = cli(&[
+        "compare",
+        s.to_str().unwrap(),
+        "--seeds",
+        "1,2",
+        "--budget",
+        "4",
+        "--shard",
+        "1/3",
+        "--out",
+        other.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = cli(&[
+        "compare",
+        "--merge",
+        s0.to_str().unwrap(),
+        other.to_str().unwrap(),
+        s2.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("different comparisons"), "{err}");
+}
+
+#[test]
+fn compare_refuses_bad_input_by_name() {
+    let s = small_script("compare-bad", COMPARE);
+    let sp = s.to_str().unwrap();
+    for (args, words) in [
+        (vec!["--seeds", "1,1"], "1 repeats"),
+        (vec!["--seeds", "1,x"], "whole numbers"),
+        (vec!["--budget", "0"], "at least 1"),
+        (vec!["--shard", "3/3"], "0 ≤ K < N"),
+        (vec!["--shard", "1"], "K/N"),
+    ] {
+        let mut a = vec!["compare", sp];
+        a.extend(args.iter());
+        let (code, _, err) = cli(&a);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(words), "{args:?}: {err}");
+    }
+    // An objective naming a missing function.
+    let s = small_script(
+        "compare-missing",
+        &COMPARE.replace("mean_pgr: \"mean_pgr\"", "mean_pgr: \"nope\""),
+    );
+    let (code, _, err) = cli(&["compare", s.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("compare objective mean_pgr") && err.contains("\"nope\""),
+        "{err}"
+    );
+    // A plain study is not a comparison, and a comparison is not a plain run.
+    let plain = repo().join("scripts/article_step1.rhai");
+    let (code, _, err) = cli(&["compare", plain.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("must call compare"), "{err}");
+    let s = small_script("compare-as-run", COMPARE);
+    let (code, _, err) = cli(&["run", s.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--unit") && err.contains("cv_pgr, mean_pgr"),
+        "{err}"
+    );
+}
