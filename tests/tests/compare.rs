@@ -299,3 +299,109 @@ fn compare_refuses_bad_input_by_name() {
         "{err}"
     );
 }
+
+/// `handopt run --shard K/N` splits a grid or a sweep; `--merge` gives the
+/// unsharded run's trace, best design and sensitivity files.
+#[test]
+fn sharded_grid_and_sweep_runs_merge_into_the_unsharded_run() {
+    let grid = r#"let hand = load_hand("../../../hands/anthropomorphic16.toml");
+let s = design_space();
+s.float("k", 0.05, 0.10);
+s.integer("r", 5, 9, 1);
+fn objective(d, ctx) { metric(ctx.hand, "pinch", "pgr_margin", #{ k_spring_nm_per_rad: d.k, r_imcp_m: d.r / 1000.0 }) }
+study(#{ space: s, objective: "objective", optimiser: grid(#{ points: 4, batch: 3 }), budget: 100, context: #{ hand: hand } });
+"#;
+    let sweep = repo().join("scripts/sensitivity.rhai");
+    let dir = temp_dir("run-shards");
+    let g = dir.join("grid.rhai");
+    std::fs::write(&g, grid).unwrap();
+    for (tag, script) in [("grid", g.clone()), ("sweep", sweep)] {
+        let sp = script.to_str().unwrap();
+        let d = |n: &str| dir.join(format!("{tag}-{n}"));
+        let whole = d("whole");
+        let (code, _, err) = cli(&["run", sp, "--out", whole.to_str().unwrap()]);
+        assert_eq!(code, 0, "{tag}: {err}");
+        let mut shards = Vec::new();
+        for k in 0..3 {
+            let o = d(&format!("s{k}"));
+            let (code, _, err) = cli(&[
+                "run",
+                sp,
+                "--shard",
+                &format!("{k}/3"),
+                "--out",
+                o.to_str().unwrap(),
+            ]);
+            assert_eq!(code, 0, "{tag} shard {k}: {err}");
+            shards.push(o.to_str().unwrap().to_string());
+        }
+        let merged = d("merged");
+        let mut args = vec!["run", "--merge"];
+        args.extend(shards.iter().map(|s| s.as_str()));
+        args.extend(["--out", merged.to_str().unwrap()]);
+        let (code, _, err) = cli(&args);
+        assert_eq!(code, 0, "{tag} merge: {err}");
+        let (a, b) = (
+            json(&whole.join("report.json")),
+            json(&merged.join("report.json")),
+        );
+        assert_eq!(a["best"], b["best"], "{tag}");
+        assert_eq!(a["evaluations"], b["evaluations"], "{tag}");
+        let lines = |p: &Path| -> Vec<Value> {
+            std::fs::read_to_string(p)
+                .unwrap()
+                .lines()
+                .map(|l| {
+                    let mut v: Value = serde_json::from_str(l).unwrap();
+                    v.as_object_mut().unwrap().remove("seconds");
+                    v
+                })
+                .collect()
+        };
+        assert_eq!(
+            lines(&whole.join("trace.jsonl")),
+            lines(&merged.join("trace.jsonl")),
+            "{tag}"
+        );
+        if tag == "sweep" {
+            assert_eq!(
+                json(&whole.join("sensitivity.json")),
+                json(&merged.join("sensitivity.json"))
+            );
+        }
+        // A missing or repeated shard is named.
+        let (code, _, err) = cli(&[
+            "run",
+            "--merge",
+            &shards[0],
+            &shards[2],
+            "--out",
+            d("bad").to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2);
+        assert!(err.contains("missing shards 1/3"), "{err}");
+        let (code, _, err) = cli(&[
+            "run",
+            "--merge",
+            &shards[0],
+            &shards[1],
+            &shards[0],
+            "--out",
+            d("bad2").to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2);
+        assert!(err.contains("shard 0/3 twice"), "{err}");
+    }
+    // Only grids and sweeps split.
+    let sa = repo().join("scripts/article_step1.rhai");
+    let (code, _, err) = cli(&[
+        "run",
+        sa.to_str().unwrap(),
+        "--shard",
+        "0/2",
+        "--out",
+        dir.join("sa").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("a grid or sweep study"), "{err}");
+}

@@ -17,6 +17,7 @@ use clap::Args;
 use handopt_core::{Design, Error, GraspSystem, Registry};
 use handopt_optim::rundir::{Report, TraceRecord, fnv1a, write_atomic};
 use handopt_script::study::{Script, Study};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
@@ -114,7 +115,7 @@ fn parse_seeds(s: &str) -> Result<Vec<u64>, Error> {
     Ok(seeds)
 }
 
-fn parse_shard(s: &str) -> Result<(usize, usize), Error> {
+pub(crate) fn parse_shard(s: &str) -> Result<(usize, usize), Error> {
     let msg = || bad("--shard", format!("K/N with 0 ≤ K < N, got {s:?}"));
     let (k, n) = s.split_once('/').ok_or_else(msg)?;
     let (k, n): (usize, usize) = (
@@ -264,6 +265,8 @@ fn run_unit(
         budget: Some(budget),
         plugins: a.plugins.clone(),
         unit: (!resume).then(|| label.to_string()),
+        shard: None,
+        merge: Vec::new(),
         interrupt_after: None,
     };
     // The unit's own summary and progress lines stay in its directory's
@@ -416,35 +419,23 @@ fn tables(
         path: dir.display().to_string(),
         source: e,
     })?;
-    let mut results = Vec::new();
-    for (label, seed) in plan.units() {
-        let udir = &sources[&unit_name(&label, seed)];
-        let report = read_report(udir)?.ok_or_else(|| {
-            Error::input(
-                udir.display().to_string(),
-                "report.json",
-                "a finished unit run (rerun the compare command to finish it)",
+    // Cross-scoring: the designs in parallel (results in unit order).
+    let t = std::time::Instant::now();
+    let results: Vec<UnitResult> = plan
+        .units()
+        .into_par_iter()
+        .map(|(label, seed)| {
+            unit_result(
+                script,
+                study,
+                registry,
+                &sources[&unit_name(&label, seed)],
+                label,
+                seed,
             )
-        })?;
-        let panel = match &report.best {
-            Some(b) => panel(script, study, registry, &Design(b.design.clone()))?,
-            None => BTreeMap::new(),
-        };
-        results.push(UnitResult {
-            label,
-            seed,
-            evaluations: report.evaluations,
-            seconds: report.seconds,
-            best_value: report.best.as_ref().and_then(|b| b.values.first().copied()),
-            design: report
-                .best
-                .as_ref()
-                .map(|b| b.design.clone())
-                .unwrap_or_default(),
-            panel,
-            best_so_far: best_so_far(udir)?,
-        });
-    }
+        })
+        .collect::<Result<_, _>>()?;
+    let scoring = t.elapsed().as_secs_f64();
     let doc = document(plan, &results);
     write_json(&dir.join("compare.json"), &doc)?;
     write_atomic(&dir.join("compare.csv"), csv(&results).as_bytes())?;
@@ -452,8 +443,46 @@ fn tables(
     write_atomic(&dir.join("report.md"), md.as_bytes())?;
     write_plots(dir, plan, study, &results)?;
     let _ = writeln!(out, "{md}");
-    let _ = writeln!(out, "tables and plots in {}", dir.display());
+    let _ = writeln!(
+        out,
+        "tables and plots in {} (cross-scoring {} designs: {scoring:.1} s)",
+        dir.display(),
+        results.len()
+    );
     Ok(())
+}
+
+/// One unit's report, trace and the panel scores of its best design.
+fn unit_result(
+    script: &Script,
+    study: &Study,
+    registry: &Registry,
+    udir: &Path,
+    label: String,
+    seed: u64,
+) -> Result<UnitResult, Error> {
+    let report = read_report(udir)?.ok_or_else(|| {
+        Error::input(
+            udir.display().to_string(),
+            "report.json",
+            "a finished unit run (rerun the compare command to finish it)",
+        )
+    })?;
+    let panel = match &report.best {
+        Some(b) => panel(script, study, registry, &Design(b.design.clone()))?,
+        None => BTreeMap::new(),
+    };
+    let best = report.best.as_ref();
+    Ok(UnitResult {
+        label,
+        seed,
+        evaluations: report.evaluations,
+        seconds: report.seconds,
+        best_value: best.and_then(|b| b.values.first().copied()),
+        design: best.map(|b| b.design.clone()).unwrap_or_default(),
+        panel,
+        best_so_far: best_so_far(udir)?,
+    })
 }
 
 /// The panel scores of one design, every objective's best alike: per grasp

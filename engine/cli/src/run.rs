@@ -55,6 +55,13 @@ pub struct RunArgs {
     /// as an ordinary run (`handopt compare` runs each this way).
     #[arg(long, value_name = "LABEL")]
     pub unit: Option<String>,
+    /// Run only shard K of N (0 ≤ K < N) of a grid or sweep study: the
+    /// designs k with k mod N = K. Merge the shards with --merge.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// Merge the run directories of a sharded grid or sweep study into --out.
+    #[arg(long, num_args = 1.., value_name = "DIR")]
+    pub merge: Vec<PathBuf>,
     /// Testing aid: behave as if Ctrl-C came after N evaluations.
     #[arg(long, hide = true)]
     pub interrupt_after: Option<usize>,
@@ -91,6 +98,9 @@ pub fn run(
             "--budget",
             "at least 1 evaluation, got 0",
         ));
+    }
+    if !a.merge.is_empty() {
+        return merge(registry, a, out, err);
     }
     CTRL_C.store(false, Ordering::SeqCst);
     let _ = ctrlc::set_handler(|| CTRL_C.store(true, Ordering::SeqCst));
@@ -168,7 +178,29 @@ fn prepare_new(registry: &Registry, a: &RunArgs, err: &mut dyn Write) -> Result<
     if let Some(b) = a.budget {
         study.budget = b;
     }
-    let config = seeded(&study, a.seed);
+    let mut config = seeded(&study, a.seed);
+    if let Some(sh) = &a.shard {
+        let (k, n) = crate::compare::parse_shard(sh).map_err(|_| {
+            Error::input(
+                "handopt run",
+                "--shard",
+                format!("K/N with 0 ≤ K < N, got {sh:?}"),
+            )
+        })?;
+        if !matches!(study.optimiser.name.as_str(), "grid" | "sweep") {
+            return Err(Error::input(
+                "handopt run",
+                "--shard",
+                format!(
+                    "a grid or sweep study (its designs are split between shards); this one uses {} (run seeds in parallel instead, or handopt compare --shard)",
+                    study.optimiser.name
+                ),
+            ));
+        }
+        if let Value::Object(o) = &mut config {
+            o.insert("shard".into(), json!([k, n]));
+        }
+    }
     let manifest = Manifest {
         schema: RUN_SCHEMA.into(),
         handopt_version: env!("CARGO_PKG_VERSION").into(),
@@ -297,6 +329,114 @@ fn prepare_resume(
         replay,
         resumed: true,
     })
+}
+
+/// `--merge DIR…`: the shards' traces in the unsharded order (shard K's
+/// j-th design is design K + N j) into a new run directory, then a resume of
+/// it, which replays every design and writes the report and plots exactly as
+/// an unsharded run would.
+fn merge(
+    registry: &Registry,
+    a: &RunArgs,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<(), Error> {
+    let bad = |m: String| Error::input("handopt run", "--merge", m);
+    let target = a
+        .out
+        .clone()
+        .ok_or_else(|| bad("give the merged run directory with --out".into()))?;
+    if a.script.is_some() || a.resume.is_some() || a.shard.is_some() {
+        return Err(bad("only shard directories and --out".into()));
+    }
+    let mut shards = Vec::new();
+    for d in &a.merge {
+        let text = std::fs::read_to_string(d.join("manifest.json")).map_err(io(d))?;
+        let m: Manifest = serde_json::from_str(&text)
+            .map_err(|e| Error::input(d.display().to_string(), "manifest.json", e.to_string()))?;
+        let shard = m
+            .optimiser
+            .config
+            .get("shard")
+            .and_then(|v| serde_json::from_value::<[usize; 2]>(v.clone()).ok());
+        let Some([k, n]) = shard else {
+            return Err(bad(format!(
+                "{} is not a shard (run with --shard K/N)",
+                d.display()
+            )));
+        };
+        let records = handopt_optim::rundir::read_trace(&d.join("trace.jsonl"))?;
+        shards.push((d.clone(), m, k, n, records));
+    }
+    let unsharded = |m: &Manifest| {
+        let mut m = m.clone();
+        if let Value::Object(o) = &mut m.optimiser.config {
+            o.remove("shard");
+        }
+        m
+    };
+    let manifest = unsharded(&shards[0].1);
+    let n = shards[0].3;
+    let mut seen: Vec<Option<&PathBuf>> = vec![None; n];
+    for (d, m, k, nn, _) in &shards {
+        if unsharded(m) != manifest || *nn != n {
+            return Err(bad(format!(
+                "{} and {} are shards of different runs (script, seed, budget, space or shard count differ)",
+                shards[0].0.display(),
+                d.display()
+            )));
+        }
+        if let Some(prev) = seen[*k] {
+            return Err(bad(format!(
+                "shard {k}/{n} twice: {} and {}",
+                prev.display(),
+                d.display()
+            )));
+        }
+        seen[*k] = Some(d);
+    }
+    let missing: Vec<String> = (0..n)
+        .filter(|k| seen[*k].is_none())
+        .map(|k| format!("{k}/{n}"))
+        .collect();
+    if !missing.is_empty() {
+        return Err(bad(format!("missing shards {}", missing.join(", "))));
+    }
+    // Global order: shard K's j-th record is design K + N j.
+    let mut all: Vec<(usize, TraceRecord)> = shards
+        .iter()
+        .flat_map(|(_, _, k, n, recs)| {
+            recs.iter()
+                .enumerate()
+                .map(move |(j, r)| (k + n * j, r.clone()))
+        })
+        .collect();
+    all.sort_by_key(|(g, _)| *g);
+    let mut dir = RunDir::create(&target, &manifest)?;
+    let mut best: Option<f64> = None;
+    for (i, (_, mut r)) in all.into_iter().enumerate() {
+        r.i = i + 1;
+        if let Some(v) = r.values.as_ref().and_then(|v| v.first()) {
+            best = Some(best.map_or(*v, |b| b.min(*v)));
+        }
+        r.best = best;
+        dir.append(&r)?;
+    }
+    drop(dir);
+    let resume = RunArgs {
+        script: None,
+        seed: manifest.seed,
+        out: None,
+        resume: Some(target),
+        threads: a.threads,
+        budget: None,
+        plugins: Vec::new(),
+        unit: None,
+        shard: None,
+        merge: Vec::new(),
+        interrupt_after: None,
+    };
+    run(registry, &resume, out, err)
 }
 
 /// A comparison script runs one objective at a time (`--unit LABEL`); a

@@ -19,6 +19,8 @@ pub struct GridConfig {
     pub batch: usize,
     /// Accepted so every optimiser takes `--seed`; a grid does not use it.
     pub seed: u64,
+    /// `[K, N]`: only the points k with k mod N = K (`handopt run --shard`).
+    pub shard: Option<[usize; 2]>,
 }
 
 impl Default for GridConfig {
@@ -28,6 +30,7 @@ impl Default for GridConfig {
             max_points: 1_000_000,
             batch: 16,
             seed: 0,
+            shard: None,
         }
     }
 }
@@ -38,9 +41,24 @@ pub struct Grid {
     axes: Vec<Vec<f64>>,
     next: u64,
     total: u64,
+    /// (K, N): this shard's points are K, K + N, K + 2N, …
+    shard: (u64, u64),
     batch: usize,
     asked: Vec<Vec<f64>>,
     best: Option<(Vec<f64>, f64)>,
+}
+
+/// A shard `[K, N]` as (K, N), checked; (0, 1) for none.
+pub fn shard_of(s: Option<[usize; 2]>) -> Result<(u64, u64), Error> {
+    match s {
+        None => Ok((0, 1)),
+        Some([k, n]) if n > 0 && k < n => Ok((k as u64, n as u64)),
+        Some([k, n]) => Err(Error::input(
+            "optimiser",
+            "shard",
+            format!("[K, N] with 0 ≤ K < N, got [{k}, {n}]"),
+        )),
+    }
 }
 
 /// The values of one variable on the grid.
@@ -86,6 +104,7 @@ impl Grid {
                 axes,
                 next: 0,
                 total: t,
+                shard: shard_of(cfg.shard)?,
                 batch: cfg.batch.max(1),
                 asked: Vec::new(),
                 best: None,
@@ -130,8 +149,11 @@ impl Optimiser for Grid {
         "grid"
     }
     fn ask(&mut self, _space: &DesignSpace) -> Vec<Vec<f64>> {
-        let end = (self.next + self.batch as u64).min(self.total);
-        self.asked = (self.next..end).map(|k| self.point(k)).collect();
+        // The shard's j-th point is the grid's point K + N j.
+        let (k0, n) = self.shard;
+        let count = self.total.saturating_sub(k0).div_ceil(n);
+        let end = (self.next + self.batch as u64).min(count);
+        self.asked = (self.next..end).map(|j| self.point(k0 + n * j)).collect();
         self.next = end;
         self.asked.clone()
     }

@@ -19,6 +19,8 @@ pub struct SweepConfig {
     pub points: Option<usize>,
     /// Accepted so every optimiser takes `--seed`; unused.
     pub seed: u64,
+    /// `[K, N]`: only the designs k with k mod N = K (`handopt run --shard`).
+    pub shard: Option<[usize; 2]>,
 }
 
 /// The base point of a sweep, in variable order.
@@ -69,6 +71,13 @@ impl Sweep {
                 }
             }
         }
+        let (k0, n) = crate::grid::shard_of(cfg.shard)?;
+        let points = points
+            .into_iter()
+            .enumerate()
+            .filter(|(k, _)| *k as u64 % n == k0)
+            .map(|(_, x)| x)
+            .collect();
         Ok(Sweep {
             points,
             done: false,
