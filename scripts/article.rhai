@@ -1,4 +1,5 @@
-// The article's method on its anthropomorphic hand, steps 1 and 2:
+// The article's design pipeline on its anthropomorphic hand: steps 1 and 2
+// and the competing Table IV design:
 //
 //   handopt run scripts/article.rhai --seed 1              (2000 designs, ~1 min)
 //   handopt run scripts/article.rhai --seed 1 --budget 300 (a short run)
@@ -10,9 +11,12 @@
 // Step 2 (Algorithms 2–3), in `finish`: the spring pre-loads of the best
 // design that minimise the unbalanced joint torque before contact, by the
 // exact convex solve rounded to the article's 0.01 rad (`preload`).
-// The run writes report.md with the design laid out like the article's
-// Table III. The unbalanced-torque-only design (Table IV) is
-// scripts/article_table4.rhai.
+// Table IV, a stage (`stages/table4`, an ordinary run of its own): the
+// competing design by the unbalanced torque alone, radii and stiffness by
+// the same simulated annealing and budget, the pre-loads optimised exactly
+// (QP) inside every evaluation. (scripts/article_table4.rhai runs it alone.)
+// The run writes report.md with both designs laid out like the article's
+// Tables III and IV.
 
 fn grasps() { ["power", "cylindrical", "precision", "pinch"] }
 fn joints() {
@@ -48,34 +52,53 @@ fn objective(d, ctx) {
     #{ value: cv(values), report: report }
 }
 
+// Table IV's objective: the unbalanced torque with the best pre-loads.
+fn unbalanced(d, ctx) {
+    let pre = preload(ctx.hand, hand_design(d), #{ grasps: grasps() });
+    let report = #{};
+    for g in pre.per_grasp { report[g.grasp] = g.unbalanced_torque; }
+    #{ value: pre.objective, report: report }
+}
+
 fn fixed(x, digits) {
     let f = 10.0 ** digits;
     ((x * f).round() / f).to_string()
 }
 
-// Step 2 and the tables.
-fn finish(best, ctx) {
+// One design as a table laid out like the article's Tables III and IV, with
+// its objective values.
+fn design_table(ctx, title, best) {
     let p = hand_design(best);
     let pre = preload(ctx.hand, p, #{ method: "qp", aggregate: "l2", grasps: grasps() });
     let pgrs = [];
     for g in grasps() { pgrs.push(metric(ctx.hand, g, "pgr_margin", p)); }
-    let md = "# The article's steps 1 and 2 on anthropomorphic16\n\n";
-    md += "Design of step 1 (radii, stiffness) and step 2 (pre-loads), laid out like the article's Table III.\n\n";
+    let md = "## " + title + "\n\n";
     md += "| | " + joints().reduce(|s, j| s + j + " | ", "") + "\n";
     md += "|---|" + joints().reduce(|s, j| s + "---|", "") + "\n";
     md += "| pulley radius (mm) | " + joints().reduce(|s, j| s + best["r_" + j + "_mm"].to_int() + " | ", "") + "\n";
     md += "| pre-load θ0 (rad) | " + joints().reduce(|s, j| s + fixed(pre.theta0["theta0_" + j + "_rad"], 2) + " | ", "") + "\n\n";
     md += "Spring stiffness: " + fixed(best.k_spring_nm_per_rad, 4) + " N·m/rad.\n\n";
     md += "| objective | value |\n|---|---|\n";
-    md += "| CV of the PGRs (step 1) | " + fixed(cv(pgrs), 4) + " |\n";
-    md += "| unbalanced torque Q (step 2, l2, N·m) | " + fixed(pre.objective, 5) + " |\n";
+    md += "| CV of the PGRs | " + fixed(cv(pgrs), 4) + " |\n";
+    md += "| unbalanced torque Q (l2, N·m) | " + fixed(pre.objective, 5) + " |\n";
     md += "| Q at the continuous optimum (N·m) | " + fixed(pre.objective_continuous, 5) + " |\n\n";
-    md += "| grasp | PGR (margin form) |\n|---|---|\n";
-    for i in 0..grasps().len() { md += "| " + grasps()[i] + " | " + fixed(pgrs[i], 4) + " |\n"; }
-    md += "\n| grasp | unbalanced torque (N·m) |\n|---|---|\n";
-    for g in pre.per_grasp { md += "| " + g.grasp + " | " + fixed(g.unbalanced_torque, 5) + " |\n"; }
-    md += "\nValidation in a physics engine (the article's closing simulation and force-weighted Q_eps): not in handopt yet.\n";
-    #{ step2: pre, pgr: pgrs, markdown: md }
+    md += "| grasp | PGR (margin form, N) | unbalanced torque (N·m) |\n|---|---|---|\n";
+    for i in 0..grasps().len() {
+        md += "| " + grasps()[i] + " | " + fixed(pgrs[i], 4) + " | " + fixed(pre.per_grasp[i].unbalanced_torque, 5) + " |\n";
+    }
+    #{ preload: pre, pgr: pgrs, cv_pgr: cv(pgrs), markdown: md + "\n" }
+}
+
+// Step 2 on step 1's design, Table IV's design from its stage, the tables.
+fn finish(best, ctx) {
+    let t3 = design_table(ctx, "Table III: steps 1 and 2 (CV of PGRs, then pre-loads)", best);
+    let t4 = design_table(ctx, "Table IV: unbalanced torque alone", ctx.stages.table4);
+    let md = "# The article's design pipeline on anthropomorphic16\n\n" + t3.markdown + t4.markdown;
+    md += "The PGR design's CV is " + fixed(t3.cv_pgr, 4) + " against " + fixed(t4.cv_pgr, 4);
+    md += " for the unbalanced-torque design; its unbalanced torque " + fixed(t3.preload.objective, 5);
+    md += " N·m against " + fixed(t4.preload.objective, 5) + " N·m.\n\n";
+    md += "Validation in a physics engine (the article's closing simulation and force-weighted Q_eps): not in handopt yet.\n";
+    #{ step2: t3.preload, pgr: t3.pgr, table4: #{ design: ctx.stages.table4, preload: t4.preload, pgr: t4.pgr }, markdown: md }
 }
 
 study(#{
@@ -85,5 +108,6 @@ study(#{
     budget: 2000,
     objectives: ["cv_pgr"],
     context: #{ hand: hand },
+    stages: #{ table4: #{ objective: "unbalanced", objectives: ["unbalanced_torque_nm"] } },
     finish: "finish",
 });

@@ -74,7 +74,8 @@ fn optimiser(name: String, options: Map) -> Optimiser;
 
 // ---- the study --------------------------------------------------------
 /// Declare the study: #{ space, objective: "fn name", optimiser, budget,
-/// objectives: [names], context }. The objective is called as
+/// objectives: [names], context, finish: "fn name", stages: #{ label:
+/// #{ objective: "fn name", objectives: [names], budget } } }. The objective is called as
 /// `objective(design, context)` and returns a number, an array of numbers
 /// or #{ value, report }.
 fn study(options: Map);

@@ -540,7 +540,51 @@ fn the_article_pipeline_runs_steps_1_and_2_and_the_table_iv_design() {
     assert_eq!(code, 0, "{err}");
     let direct: Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(direct["theta0"], step2["theta0"]);
-    // Table IV: the unbalanced torque as the objective, pre-loads solved inside.
+    // Table IV in the same command: the stage is an ordinary run of its own,
+    // whose best design the finish step tabulates.
+    let st = report(&o.join("stages/table4"));
+    assert_eq!(st["evaluations"], 16);
+    assert_eq!(st["objectives"][0], "unbalanced_torque_nm");
+    assert_eq!(r["finish"]["table4"]["design"], st["best"]["design"]);
+    let q4 = r["finish"]["table4"]["preload"]["objective"]
+        .as_f64()
+        .unwrap();
+    assert!((q4 - st["best"]["values"][0].as_f64().unwrap()).abs() < 1e-12);
+    assert!(
+        md.contains("## Table IV") && md.contains("## Table III"),
+        "{md}"
+    );
+    // Resuming a finished run keeps the finished stage (its trace is not redone).
+    let before = std::fs::read_to_string(o.join("stages/table4/trace.jsonl")).unwrap();
+    let (code, _, err) = run(&["--resume", o.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        std::fs::read_to_string(o.join("stages/table4/trace.jsonl")).unwrap(),
+        before
+    );
+    let again = report(&o);
+    assert_eq!(
+        again["finish"]["table4"]["design"],
+        r["finish"]["table4"]["design"]
+    );
+    assert_eq!(
+        again["finish"]["table4"]["preload"]["theta0"],
+        r["finish"]["table4"]["preload"]["theta0"]
+    );
+    // The stage alone, as an ordinary run: the same design.
+    let o1 = out("article-stage");
+    let (code, _, err) = run(&[
+        &script("article.rhai"),
+        "--unit",
+        "table4",
+        "--budget",
+        "16",
+        "--out",
+        o1.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(report(&o1)["best"], st["best"]);
+    // Table IV alone: the unbalanced torque as the objective, pre-loads solved inside.
     let o4 = out("table4");
     let (code, _, err) = run(&[
         &script("article_table4.rhai"),
@@ -557,5 +601,46 @@ fn the_article_pipeline_runs_steps_1_and_2_and_the_table_iv_design() {
         std::fs::read_to_string(o4.join("report.md"))
             .unwrap()
             .contains("Table IV")
+    );
+}
+
+#[test]
+fn stages_run_after_the_study_and_not_after_an_interrupted_one() {
+    let body = |stage_fn: &str| {
+        format!(
+            r#"let hand = load_hand("../../../hands/anthropomorphic16.toml");
+let s = design_space();
+s.float("k", 0.05, 0.10);
+fn pcr(d, ctx) {{ metric(ctx.hand, "pinch", "pcr", #{{ k_spring_nm_per_rad: d.k }}) }}
+fn torque(d, ctx) {{ metric(ctx.hand, "pinch", "unbalanced_torque", #{{ k_spring_nm_per_rad: d.k }}) }}
+fn finish(best, ctx) {{ #{{ main: best.k, other: ctx.stages.other.k }} }}
+study(#{{ space: s, objective: "pcr", optimiser: grid(#{{ points: 6, batch: 2 }}), budget: 6,
+  context: #{{ hand: hand }}, stages: #{{ other: #{{ objective: "{stage_fn}", budget: 4 }} }}, finish: "finish" }});
+"#
+        )
+    };
+    let s = write_script("stages", &body("torque"));
+    let o = out("stages");
+    let (code, _, err) = run(&[&s, "--out", o.to_str().unwrap(), "--interrupt-after", "2"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        !o.join("stages").exists(),
+        "an interrupted study runs no stage"
+    );
+    assert!(report(&o)["finish"].is_null());
+    let (code, _, err) = run(&["--resume", o.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let st = report(&o.join("stages/other"));
+    assert_eq!(st["evaluations"], 4);
+    let r = report(&o);
+    assert_eq!(r["finish"]["other"], st["best"]["design"]["k"]);
+    assert_eq!(r["finish"]["main"], r["best"]["design"]["k"]);
+    // A stage naming a missing function is refused before anything runs.
+    let bad = write_script("stages-bad", &body("nope"));
+    let (code, _, err) = run(&[&bad, "--out", out("stages-bad").to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("stage other") && err.contains("\"nope\""),
+        "{err}"
     );
 }

@@ -15,7 +15,7 @@ use crate::plot;
 use crate::run as run_cmd;
 use clap::Args;
 use handopt_core::{Design, Error, GraspSystem, Registry};
-use handopt_optim::rundir::{Report, TraceRecord, fnv1a, write_atomic};
+use handopt_optim::rundir::{TraceRecord, fnv1a, write_atomic};
 use handopt_script::study::{Script, Study};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -231,7 +231,7 @@ pub fn run(
     tables(&script, &study, &reg, &plan, &sources, &dir, out)
 }
 
-/// Run (or resume, or keep) one unit.
+/// Run (or resume, or keep) one unit; Err when it was interrupted.
 #[allow(clippy::too_many_arguments)]
 fn run_unit(
     registry: &Registry,
@@ -244,53 +244,23 @@ fn run_unit(
     err: &mut dyn Write,
 ) -> Result<(), Error> {
     let udir = dir.join("units").join(unit_name(label, seed));
-    if let Some(r) = read_report(&udir)? {
-        use handopt_optim::runner::Termination::{Budget, Interrupted};
-        let done = match r.termination {
-            Interrupted => false,
-            Budget => r.evaluations >= budget,
-            _ => true,
-        };
-        if done {
-            return Ok(());
-        }
-    }
-    let resume = udir.join("manifest.json").exists();
-    let args = run_cmd::RunArgs {
-        script: (!resume).then(|| script.to_path_buf()),
+    let unit = run_cmd::Unit {
+        script,
+        dir: &udir,
+        label,
         seed,
-        out: (!resume).then(|| udir.clone()),
-        resume: resume.then(|| udir.clone()),
+        budget,
         threads: a.threads,
-        budget: Some(budget),
         plugins: a.plugins.clone(),
-        unit: (!resume).then(|| label.to_string()),
-        shard: None,
-        merge: Vec::new(),
-        interrupt_after: None,
     };
-    // The unit's own summary and progress lines stay in its directory's
-    // files; compare prints one line per unit. Its errors come back as Err.
-    let (mut sink, mut quiet) = (Vec::new(), Vec::new());
-    let r = run_cmd::run(registry, &args, &mut sink, &mut quiet);
-    if r.is_err() {
-        let _ = err.write_all(&quiet);
+    let report = unit.run(registry, err)?;
+    if report.termination == handopt_optim::runner::Termination::Interrupted {
+        return Err(Error::Failed(format!(
+            "interrupted in {}; run the same command again to continue",
+            udir.display()
+        )));
     }
-    r
-}
-
-fn read_report(dir: &Path) -> Result<Option<Report>, Error> {
-    let p = dir.join("report.json");
-    if !p.exists() {
-        return Ok(None);
-    }
-    let text = std::fs::read_to_string(&p).map_err(|e| Error::Io {
-        path: p.display().to_string(),
-        source: e,
-    })?;
-    serde_json::from_str(&text)
-        .map(Some)
-        .map_err(|e| Error::input(p.display().to_string(), "", format!("a run report: {e}")))
+    Ok(())
 }
 
 fn write_json(path: &Path, v: &Value) -> Result<(), Error> {
@@ -461,7 +431,7 @@ fn unit_result(
     label: String,
     seed: u64,
 ) -> Result<UnitResult, Error> {
-    let report = read_report(udir)?.ok_or_else(|| {
+    let report = run_cmd::read_report(udir)?.ok_or_else(|| {
         Error::input(
             udir.display().to_string(),
             "report.json",

@@ -51,8 +51,9 @@ pub struct RunArgs {
     /// loads the ones its manifest lists).
     #[arg(long = "plugin", value_name = "LIB")]
     pub plugins: Vec<PathBuf>,
-    /// For a comparison script (`compare(#{…})`): run only this objective,
-    /// as an ordinary run (`handopt compare` runs each this way).
+    /// Run only this objective of a comparison script (`compare(#{…})`) or
+    /// this stage of a study, as an ordinary run (`handopt compare` and a
+    /// study's stages run each this way).
     #[arg(long, value_name = "LABEL")]
     pub unit: Option<String>,
     /// Run only shard K of N (0 ≤ K < N) of a grid or sweep study: the
@@ -114,12 +115,12 @@ pub fn run(
     let (summary, history) = execute(&mut p, a, threads, err)?;
     let Prepared {
         dir,
+        registry,
         script,
         study,
         manifest,
         replay,
         resumed,
-        ..
     } = p;
     let (summary, history) = match (summary, history) {
         (Ok(s), h) => (s, h),
@@ -135,8 +136,14 @@ pub fn run(
     // The report first, so a failing `finish` loses nothing of the run.
     dir.write_report(&report)?;
     write_plots(&dir, &study, &manifest, &summary, &history)?;
-    if let Some((x, _)) = &summary.best {
-        report.finish = finish_step(&script, &study, x)?;
+    let interrupted = summary.termination == Termination::Interrupted;
+    let stages = if interrupted {
+        Vec::new()
+    } else {
+        run_stages(&registry, &dir, &study, &manifest, a, threads, out, err)?
+    };
+    if let (Some((x, _)), false) = (&summary.best, interrupted) {
+        report.finish = finish_step(&script, &study, x, &stages)?;
         if let Some(f) = &report.finish {
             dir.write_report(&report)?;
             if let Some(md) = f.get("markdown").and_then(|m| m.as_str()) {
@@ -156,10 +163,135 @@ pub fn run(
 }
 
 /// The study's `finish` step on the best point (a script bug is exit 2).
-fn finish_step(script: &Script, study: &Study, x: &[f64]) -> Result<Option<Value>, Error> {
+fn finish_step(
+    script: &Script,
+    study: &Study,
+    x: &[f64],
+    stages: &[(String, Design)],
+) -> Result<Option<Value>, Error> {
     script
-        .finish(study, &study.space.design(x))
+        .finish(study, &study.space.design(x), stages)
         .map_err(Error::Script)
+}
+
+/// The study's stages, each an ordinary run in `DIR/stages/<label>` (kept
+/// when finished, resumed when interrupted); their best designs.
+#[allow(clippy::too_many_arguments)]
+fn run_stages(
+    registry: &Registry,
+    dir: &RunDir,
+    study: &Study,
+    manifest: &Manifest,
+    a: &RunArgs,
+    threads: usize,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<Vec<(String, Design)>, Error> {
+    let mut bests = Vec::new();
+    for st in &study.stages {
+        let sdir = dir.path().join("stages").join(&st.label);
+        let budget = st.budget.unwrap_or(study.budget);
+        let _ = writeln!(
+            err,
+            "stage {}: {budget} evaluations of {}",
+            st.label, st.objective
+        );
+        let unit = Unit {
+            script: Path::new(&manifest.script),
+            dir: &sdir,
+            label: &st.label,
+            seed: manifest.seed,
+            budget,
+            threads: a.threads.or(Some(threads)),
+            plugins: manifest
+                .plugins
+                .iter()
+                .map(|p| PathBuf::from(&p.path))
+                .collect(),
+        };
+        let report = unit.run(registry, err)?;
+        let Some(b) = report.best else {
+            return Err(Error::Failed(format!(
+                "stage {}: no evaluation succeeded (see {})",
+                st.label,
+                sdir.join("trace.jsonl").display()
+            )));
+        };
+        let _ = writeln!(
+            out,
+            "stage {}: best {} = {:.6} ({})",
+            st.label,
+            st.objectives.first().map_or("value", |s| s.as_str()),
+            b.values.first().copied().unwrap_or(f64::NAN),
+            sdir.display()
+        );
+        bests.push((st.label.clone(), Design(b.design)));
+    }
+    Ok(bests)
+}
+
+/// One run of a comparison's objective or a study's stage, in its own
+/// directory: kept when finished, resumed when interrupted, else new.
+pub(crate) struct Unit<'a> {
+    pub script: &'a Path,
+    pub dir: &'a Path,
+    pub label: &'a str,
+    pub seed: u64,
+    pub budget: usize,
+    pub threads: Option<usize>,
+    pub plugins: Vec<PathBuf>,
+}
+
+impl Unit<'_> {
+    /// Run it (its summary and progress stay quiet; its errors come back)
+    /// and return its report.
+    pub fn run(&self, registry: &Registry, err: &mut dyn Write) -> Result<Report, Error> {
+        if let Some(r) = read_report(self.dir)? {
+            let done = match r.termination {
+                Termination::Interrupted => false,
+                Termination::Budget => r.evaluations >= self.budget,
+                _ => true,
+            };
+            if done {
+                return Ok(r);
+            }
+        }
+        let resume = self.dir.join("manifest.json").exists();
+        let args = RunArgs {
+            script: (!resume).then(|| self.script.to_path_buf()),
+            seed: self.seed,
+            out: (!resume).then(|| self.dir.to_path_buf()),
+            resume: resume.then(|| self.dir.to_path_buf()),
+            threads: self.threads,
+            budget: Some(self.budget),
+            plugins: self.plugins.clone(),
+            unit: (!resume).then(|| self.label.to_string()),
+            shard: None,
+            merge: Vec::new(),
+            interrupt_after: None,
+        };
+        let (mut sink, mut quiet) = (Vec::new(), Vec::new());
+        let r = run(registry, &args, &mut sink, &mut quiet);
+        if r.is_err() {
+            let _ = err.write_all(&quiet);
+        }
+        r?;
+        read_report(self.dir)?.ok_or_else(|| {
+            Error::Failed(format!("{}: the run wrote no report", self.dir.display()))
+        })
+    }
+}
+
+/// A run directory's `report.json`, if it has one.
+pub(crate) fn read_report(dir: &Path) -> Result<Option<Report>, Error> {
+    let p = dir.join("report.json");
+    if !p.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| Error::input(p.display().to_string(), "", format!("a run report: {e}")))
 }
 
 /// A new run: load the script, build the manifest, create the directory.
@@ -445,10 +577,7 @@ fn select_unit(script: &Path, study: Study, unit: Option<&str>) -> Result<Study,
     let bad = |m: String| Error::input(script.display().to_string(), "--unit", m);
     match (unit, &study.compare) {
         (None, None) => Ok(study),
-        (Some(l), Some(_)) => study.unit(l).map_err(bad),
-        (Some(_), None) => Err(bad(
-            "only for a comparison script (compare(#{…})); this one calls study()".into(),
-        )),
+        (Some(l), _) => study.unit(l).map_err(bad),
         (None, Some(c)) => Err(bad(format!(
             "a comparison script: run it with handopt compare, or one objective with --unit ({})",
             c.objectives

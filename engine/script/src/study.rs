@@ -74,6 +74,24 @@ pub struct Study {
     pub finish: Option<String>,
     /// Set by `compare(#{…})`: the objectives compared, label → function.
     pub compare: Option<Comparison>,
+    /// Further optimisations of the same script (`stages: #{ label: #{
+    /// objective, objectives, budget } }`), each run after the study as an
+    /// ordinary run in `stages/<label>`; `finish` sees their best designs as
+    /// `context.stages.<label>`.
+    pub stages: Vec<Stage>,
+}
+
+/// One extra optimisation of a study (a pipeline step with its own objective).
+#[derive(Clone, Debug)]
+pub struct Stage {
+    /// Its name (the run directory `stages/<label>`).
+    pub label: String,
+    /// The objective function.
+    pub objective: String,
+    /// Names of its values.
+    pub objectives: Vec<String>,
+    /// Its budget (default: the study's).
+    pub budget: Option<usize>,
 }
 
 /// What `compare(#{…})` adds to a study: several objectives over one
@@ -92,12 +110,26 @@ pub struct Comparison {
 }
 
 impl Study {
-    /// The ordinary study of one compared objective.
+    /// The ordinary study of one compared objective or one stage: its own
+    /// objective, no stages and no `finish` of its own.
     pub fn unit(&self, label: &str) -> Result<Study, String> {
-        let c = self
-            .compare
-            .as_ref()
-            .ok_or("not a comparison script (it calls study, not compare)")?;
+        let mut s = self.clone();
+        s.stages = Vec::new();
+        s.finish = None;
+        if let Some(st) = self.stages.iter().find(|st| st.label == label) {
+            s.objective = st.objective.clone();
+            s.objectives = st.objectives.clone();
+            s.budget = st.budget.unwrap_or(self.budget);
+            return Ok(s);
+        }
+        let c = self.compare.as_ref().ok_or_else(|| {
+            let labels: Vec<&str> = self.stages.iter().map(|st| st.label.as_str()).collect();
+            if labels.is_empty() {
+                "a comparison objective or a stage; this study has neither".to_string()
+            } else {
+                format!("no stage \"{label}\"; the study has {}", labels.join(", "))
+            }
+        })?;
         let (_, f) = c
             .objectives
             .iter()
@@ -109,7 +141,6 @@ impl Study {
                     labels.join(", ")
                 )
             })?;
-        let mut s = self.clone();
         s.objective = f.clone();
         s.objectives = vec![label.to_string()];
         Ok(s)
@@ -148,7 +179,8 @@ fn is_fatal(e: &EvalAltResult) -> bool {
 /// An error that is a bug in the script whatever the design (an unknown
 /// metric or grasp): it stops the run with its position, exit status 2.
 fn script_bug(msg: String) -> Box<EvalAltResult> {
-    Box::new(EvalAltResult::ErrorSystem(msg.clone(), msg.into()))
+    // ErrorSystem prints "{first}: {second}" unless the first is empty.
+    Box::new(EvalAltResult::ErrorSystem(String::new(), msg.into()))
 }
 
 /// One objective evaluation.
@@ -310,6 +342,9 @@ impl Script {
                 .any(|f| f.name == name && f.params.len() == 2)
         };
         let mut wanted = vec![("study objective".to_string(), study.objective.clone())];
+        for st in &study.stages {
+            wanted.push((format!("stage {}", st.label), st.objective.clone()));
+        }
         if let Some(c) = &study.compare {
             wanted = c
                 .objectives
@@ -399,12 +434,37 @@ impl Script {
 
     /// Call the study's `finish` function with the best design and the
     /// context; its result as JSON (None when the study has no `finish`).
-    pub fn finish(&self, study: &Study, design: &Design) -> Result<Option<Value>, String> {
+    /// `stages` are the best designs of the study's stages, seen by `finish`
+    /// as `context.stages.<label>`.
+    pub fn finish(
+        &self,
+        study: &Study,
+        design: &Design,
+        stages: &[(String, Design)],
+    ) -> Result<Option<Value>, String> {
         let Some(name) = &study.finish else {
             return Ok(None);
         };
+        let mut with = study.clone();
+        if !stages.is_empty() {
+            let mut ctx = study
+                .context
+                .read_lock::<Map>()
+                .map(|m| m.clone())
+                .unwrap_or_default();
+            let mut bests = Map::new();
+            for (label, d) in stages {
+                let m: Map =
+                    d.0.iter()
+                        .map(|(k, v)| (k.as_str().into(), Dynamic::from_float(*v)))
+                        .collect();
+                bests.insert(label.as_str().into(), Dynamic::from_map(m));
+            }
+            ctx.insert("stages".into(), Dynamic::from_map(bests));
+            with.context = Dynamic::from_map(ctx);
+        }
         let out = self
-            .call_with_design(name, study, design)
+            .call_with_design(name, &with, design)
             .map_err(|e| self.explain_in(&e, Some(name)))?;
         Ok(Some(to_json(&out)))
     }
@@ -883,6 +943,10 @@ fn study_of(
                 .to_string(),
         ),
     };
+    let stages = match get("stages") {
+        None => Vec::new(),
+        Some(m) => stages_of(what, &m)?,
+    };
     Ok(Study {
         space: space.0,
         objective,
@@ -893,7 +957,59 @@ fn study_of(
         inputs: Vec::new(),
         finish,
         compare,
+        stages,
     })
+}
+
+/// `stages: #{ label: #{ objective: "fn", objectives: [..], budget: N } }`.
+fn stages_of(what: &str, m: &Dynamic) -> Rhai<Vec<Stage>> {
+    let map = m
+        .read_lock::<Map>()
+        .ok_or(format!(
+            "{what}: `stages` must be a map of label: #{{ objective: \"fn\", … }}"
+        ))?
+        .clone();
+    let mut out = Vec::new();
+    for (label, st) in &map {
+        let bad = |k: &str| format!("{what}: stages.{label}.{k}");
+        if label.is_empty() || !label.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return err(format!(
+                "{what}: stage label {label:?} must be letters, digits and _ (it names a run directory)"
+            ));
+        }
+        let st = st
+            .read_lock::<Map>()
+            .ok_or_else(|| bad("") + " must be a map")?
+            .clone();
+        let objective = st
+            .get("objective")
+            .and_then(|o| o.clone().into_immutable_string().ok())
+            .ok_or_else(|| bad("objective") + " must name a function")?
+            .to_string();
+        let objectives = match st.get("objectives") {
+            Some(a) => a
+                .read_lock::<Array>()
+                .ok_or_else(|| bad("objectives") + " must be an array of names")?
+                .iter()
+                .map(|x| x.to_string())
+                .collect(),
+            None => vec![label.to_string()],
+        };
+        let budget = match st.get("budget") {
+            None => None,
+            Some(b) => match b.as_int() {
+                Ok(n) if n >= 1 => Some(n as usize),
+                _ => return err(bad("budget") + " must be an integer ≥ 1"),
+            },
+        };
+        out.push(Stage {
+            label: label.to_string(),
+            objective,
+            objectives,
+            budget,
+        });
+    }
+    Ok(out)
 }
 
 /// `compare`'s own keys: objectives (label → function), hand, grasps, hand_design.
