@@ -101,6 +101,17 @@ enum HandCommand {
         /// The hand file.
         file: PathBuf,
     },
+    /// Every link's world frame of a URDF hand at a posture (4 × 4 rows).
+    Frames {
+        /// The URDF file.
+        file: PathBuf,
+        /// A joint value, JOINT=RAD (repeatable; unnamed joints 0, mimic joints follow).
+        #[arg(long = "posture", value_name = "JOINT=RAD")]
+        posture: Vec<String>,
+        /// Print JSON: {"robot", "links": [{"name", "frame"}]}.
+        #[arg(long)]
+        json: bool,
+    },
     /// Draw a grasp: hand, object, contacts and normals in three orthogonal views (SVG).
     Show {
         /// The hand file.
@@ -154,6 +165,14 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
                     out: pic,
                 },
         } => hand::show(&file, &grasp, &pic, out),
+        Command::Hand {
+            command:
+                HandCommand::Frames {
+                    file,
+                    posture,
+                    json,
+                },
+        } => hand::frames(&file, &posture, json, out),
         Command::Metrics => list_metrics(&registry, out),
         Command::Run(a) => run::run(&registry, &a, out, err),
         Command::Compare(a) => compare::run(&registry, &a, out, err),

@@ -22,6 +22,7 @@ pub mod kinematics;
 pub mod linear;
 pub mod object;
 pub mod spec;
+pub mod urdf;
 
 pub use contacts::ContactSet;
 pub use hand::{Scene, TomlHand};

@@ -1,0 +1,197 @@
+//! URDF import, first part (issue 14): the Inspire RH56 hand's link frames
+//! against an independent 4 × 4 product written from the URDF's numbers,
+//! mimic coupling, and bad URDF files refused by element.
+
+use handopt_tests::*;
+use nalgebra::Matrix4;
+use serde_json::Value;
+
+fn urdf() -> String {
+    repo()
+        .join("hands/urdf/inspire_hand_right.urdf")
+        .display()
+        .to_string()
+}
+
+/// A homogeneous transform: translation, then R = Rz(y) Ry(p) Rx(r), written
+/// out element by element (not through nalgebra's Euler angles).
+fn origin(xyz: [f64; 3], rpy: [f64; 3]) -> Matrix4<f64> {
+    let (sr, cr) = rpy[0].sin_cos();
+    let (sp, cp) = rpy[1].sin_cos();
+    let (sy, cy) = rpy[2].sin_cos();
+    Matrix4::new(
+        cy * cp,
+        cy * sp * sr - sy * cr,
+        cy * sp * cr + sy * sr,
+        xyz[0],
+        sy * cp,
+        sy * sp * sr + cy * cr,
+        sy * sp * cr - cy * sr,
+        xyz[1],
+        -sp,
+        cp * sr,
+        cp * cr,
+        xyz[2],
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    )
+}
+
+/// A rotation by q about z (every finger joint of this hand turns about z).
+fn rot_z(q: f64) -> Matrix4<f64> {
+    let (s, c) = q.sin_cos();
+    Matrix4::new(
+        c, -s, 0.0, 0.0, s, c, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+    )
+}
+
+fn frames(posture: &[&str]) -> Value {
+    let u = urdf();
+    let mut args = vec!["hand", "frames", u.as_str(), "--json"];
+    for p in posture {
+        args.extend(["--posture", p]);
+    }
+    let (code, out, err) = cli(&args);
+    assert_eq!(code, 0, "{err}");
+    serde_json::from_str(&out).unwrap()
+}
+
+fn frame(doc: &Value, link: &str) -> Matrix4<f64> {
+    let l = doc["links"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["name"] == link)
+        .unwrap_or_else(|| panic!("no link {link}"));
+    let rows = &l["frame"];
+    Matrix4::from_fn(|r, c| rows[r][c].as_f64().unwrap())
+}
+
+// The file's own numbers (-1.57079, 3.14159), not π/2 and π.
+#[allow(clippy::approx_constant)]
+#[test]
+fn index_tip_frame_matches_the_independent_product() {
+    for q1 in [0.0, 0.4, 1.2, 1.47] {
+        let doc = frames(&[&format!("index_proximal_joint={q1}")]);
+        // Mimic: index_intermediate = 1.06399 q1 − 0.04545.
+        let q2 = 1.06399 * q1 - 0.04545;
+        let expect = origin([0.0; 3], [-1.57079, 0.0, 3.14159])
+            * origin([0.00028533, -0.13653, -0.032268], [-3.1067, 0.0, 0.0])
+            * rot_z(q1)
+            * origin([-0.0026138, 0.032026, -0.001], [0.0; 3])
+            * rot_z(q2)
+            * origin([-0.0008, 0.045, -0.005], [0.0; 3]);
+        let got = frame(&doc, "index_tip");
+        assert!(
+            (got - expect).abs().max() < 1e-12,
+            "q1 = {q1}\n{got}\n{expect}"
+        );
+    }
+}
+
+#[test]
+fn every_link_has_a_frame_and_mimic_joints_follow() {
+    let doc = frames(&[
+        "thumb_proximal_pitch_joint=0.3",
+        "thumb_proximal_yaw_joint=0.8",
+    ]);
+    let links = doc["links"].as_array().unwrap();
+    assert_eq!(links.len(), 19);
+    assert_eq!(doc["robot"], "inspire_hand_right");
+    for tip in [
+        "thumb_tip",
+        "index_tip",
+        "middle_tip",
+        "ring_tip",
+        "pinky_tip",
+    ] {
+        assert!(links.iter().any(|l| l["name"] == tip), "{tip}");
+    }
+    // Fixed-joint children share their parent's rotation.
+    let (d, t) = (frame(&doc, "thumb_distal"), frame(&doc, "thumb_tip"));
+    assert!(
+        (d.fixed_view::<3, 3>(0, 0) - t.fixed_view::<3, 3>(0, 0))
+            .abs()
+            .max()
+            < 1e-15
+    );
+    // A mimic joint cannot be set; an unknown one is named; limits hold.
+    let u = urdf();
+    for (p, words) in [
+        ("index_intermediate_joint=0.2", "mimics another"),
+        ("index_knuckle=0.2", "a joint of"),
+        ("index_proximal_joint=2.0", "joint limits [0, 1.47]"),
+        ("index_proximal_joint=x", "a number"),
+    ] {
+        let (code, _, err) = cli(&["hand", "frames", &u, "--posture", p]);
+        assert_eq!(code, 2, "{p}: {err}");
+        assert!(err.contains(words), "{p}: {err}");
+    }
+}
+
+#[test]
+fn bad_urdf_files_are_refused_naming_the_element() {
+    let good = std::fs::read_to_string(urdf()).unwrap();
+    let dir = temp_dir("urdf-bad");
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("malformed", good.replace("</robot>", ""), "a valid URDF document"),
+        (
+            "parent",
+            good.replacen("<parent link=\"hand_base_link\"/>", "<parent link=\"palm\"/>", 1),
+            "a link of the URDF, got \"palm\"",
+        ),
+        (
+            "mimic",
+            good.replacen(
+                "<mimic joint=\"index_proximal_joint\"",
+                "<mimic joint=\"index_knuckle_joint\"",
+                1,
+            ),
+            "mimic.joint: a joint of the URDF, got \"index_knuckle_joint\"",
+        ),
+        (
+            // index_proximal becomes the child of its own descendant: a cycle
+            // (and hand_base_link's child index_proximal has two parents).
+            "cycle",
+            good.replacen(
+                "<joint name=\"index_tip_joint\" type=\"fixed\">\n    <origin xyz=\"-0.0008 0.045 -0.005\" rpy=\"0 0 0\"/>\n    <parent link=\"index_intermediate\"/>\n    <child link=\"index_tip\"/>",
+                "<joint name=\"index_tip_joint\" type=\"fixed\">\n    <origin xyz=\"-0.0008 0.045 -0.005\" rpy=\"0 0 0\"/>\n    <parent link=\"index_intermediate\"/>\n    <child link=\"index_proximal\"/>",
+                1,
+            ),
+            "a URDF is a tree",
+        ),
+    ];
+    for (tag, text, words) in cases {
+        assert_ne!(text, good, "{tag}: the edit did not apply");
+        let p = dir.join(format!("{tag}.urdf"));
+        std::fs::write(&p, text).unwrap();
+        let (code, _, err) = cli(&["hand", "frames", p.to_str().unwrap()]);
+        assert_eq!(code, 2, "{tag}: {err}");
+        assert!(
+            err.contains(words) && err.contains(&format!("{tag}.urdf")),
+            "{tag}: {err}"
+        );
+    }
+    // A detached cycle: every link has one parent, but b and c are not
+    // reached from the root.
+    let cyc = r#"<robot name="c"><link name="r"/><link name="a"/><link name="b"/><link name="c"/>
+<joint name="ra" type="fixed"><parent link="r"/><child link="a"/></joint>
+<joint name="bc" type="fixed"><parent link="b"/><child link="c"/></joint>
+<joint name="cb" type="fixed"><parent link="c"/><child link="b"/></joint></robot>"#;
+    let p = dir.join("pure_cycle.urdf");
+    std::fs::write(&p, cyc).unwrap();
+    let (code, _, err) = cli(&["hand", "frames", p.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("link[name=b]") && err.contains("form a cycle"),
+        "{err}"
+    );
+    let (code, _, err) = cli(&["hand", "frames", dir.join("none.urdf").to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("none.urdf") && err.contains("a readable URDF file"),
+        "{err}"
+    );
+}
