@@ -337,3 +337,99 @@ impl UrdfTree {
         f
     }
 }
+
+impl UrdfTree {
+    /// The joints from the root to `link`, root first.
+    pub fn path(&self, link: usize) -> Vec<usize> {
+        let mut path = Vec::new();
+        let mut l = link;
+        while let Some(ji) = self.joints.iter().position(|j| j.child == l) {
+            path.push(ji);
+            l = self.joints[ji].parent;
+        }
+        path.reverse();
+        path
+    }
+
+    /// The 3 × n Jacobian of a point fixed in `link` (given in the link's
+    /// frame) with respect to every joint's own value q_j (n = number of
+    /// joints), by the geometric formula: a revolute joint on the path adds
+    /// z × (p − o), a prismatic one z, others nothing. Mimic coupling is
+    /// not applied here: the joint-space map is the synergy matrix's job.
+    pub fn point_jacobian(
+        &self,
+        q: &[f64],
+        link: usize,
+        point: &Vector3<f64>,
+    ) -> nalgebra::DMatrix<f64> {
+        let frames = self.frames(q);
+        let f = &frames[link];
+        let p = (f * point.push(1.0)).xyz();
+        let mut jac = nalgebra::DMatrix::zeros(3, self.joints.len());
+        for ji in self.path(link) {
+            let j = &self.joints[ji];
+            // The joint frame: the parent's frame times the origin.
+            let jf = frames[j.parent] * j.origin;
+            let z = jf.fixed_view::<3, 3>(0, 0) * j.axis.into_inner();
+            let o = jf.fixed_view::<3, 1>(0, 3).into_owned();
+            let col = match j.motion {
+                Motion::Rotation => z.cross(&(p - o)),
+                Motion::Translation => z,
+                Motion::Fixed => Vector3::zeros(),
+            };
+            jac.fixed_view_mut::<3, 1>(0, ji).copy_from(&col);
+        }
+        jac
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TWO_LINK: &str = r#"<robot name="t">
+  <link name="base"/><link name="a"/><link name="b"/><link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="a"/>
+    <origin xyz="0.01 0.02 0.03" rpy="0.3 -0.2 0.5"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="a"/><child link="b"/>
+    <origin xyz="0.04 0 0" rpy="0 0.4 0"/><axis xyz="0 1 1"/>
+    <limit lower="-2" upper="2" effort="1" velocity="1"/>
+    <mimic joint="j1" multiplier="0.5" offset="0.1"/></joint>
+  <joint name="s" type="prismatic"><parent link="b"/><child link="tip"/>
+    <origin xyz="0.03 0.01 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="0" upper="0.02" effort="1" velocity="1"/></joint>
+</robot>"#;
+
+    fn tree() -> UrdfTree {
+        UrdfTree::from_robot("t.urdf", &urdf_rs::read_from_string(TWO_LINK).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn the_geometric_jacobian_matches_finite_differences() {
+        let t = tree();
+        let q = [0.7, -0.3, 0.01];
+        let p = Vector3::new(0.005, -0.002, 0.003);
+        let tip = t.links.iter().position(|l| l == "tip").unwrap();
+        let jac = t.point_jacobian(&q, tip, &p);
+        let at = |q: &[f64]| (t.frames(q)[tip] * p.push(1.0)).xyz();
+        for k in 0..3 {
+            let h = 1e-6;
+            let (mut a, mut b) = (q, q);
+            a[k] += h;
+            b[k] -= h;
+            let fd = (at(&a) - at(&b)) / (2.0 * h);
+            let col = Vector3::new(jac[(0, k)], jac[(1, k)], jac[(2, k)]);
+            assert!((fd - col).norm() < 1e-8, "joint {k}: {fd} vs {col}");
+        }
+    }
+
+    #[test]
+    fn mimic_joints_follow_their_driver() {
+        let t = tree();
+        let q = t
+            .joint_values(&BTreeMap::from([("j1".to_string(), 0.8)]))
+            .unwrap();
+        assert_eq!(q, vec![0.8, 0.5 * 0.8 + 0.1, 0.0]);
+    }
+}
