@@ -38,7 +38,8 @@ pub struct CompareArgs {
     /// Worker threads per run (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Output directory (default runs/<script>-compare).
+    /// Output directory (default runs/<script>-compare, or
+    /// runs/<script>-compare-shardKofN for a shard).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Run only shard K of N (0 ≤ K < N), e.g. --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT.
@@ -168,12 +169,14 @@ pub fn run(
         seeds,
         budget: a.budget.unwrap_or(study.budget),
     };
+    // Each shard its own default directory: shards never share shard.json.
     let dir = a.out.clone().unwrap_or_else(|| {
         let stem = script_path
             .file_stem()
             .and_then(|s| s.to_str())
             .unwrap_or("compare");
-        PathBuf::from("runs").join(format!("{stem}-compare"))
+        let tail = shard.map_or(String::new(), |(k, n)| format!("-shard{k}of{n}"));
+        PathBuf::from("runs").join(format!("{stem}-compare{tail}"))
     });
     let units = plan.units();
     let mine: Vec<usize> = (0..units.len())

@@ -136,14 +136,13 @@ pub fn run(
     // The report first, so a failing `finish` loses nothing of the run.
     dir.write_report(&report)?;
     write_plots(&dir, &study, &manifest, &summary, &history)?;
-    let interrupted = summary.termination == Termination::Interrupted;
-    let stages = if interrupted {
-        Vec::new()
-    } else {
-        run_stages(&registry, &dir, &study, &manifest, a, threads, out, err)?
+    // Stages and `finish` only after a whole study (a resume completes them).
+    let stages = match summary.termination {
+        Termination::Interrupted => None,
+        _ => run_stages(&registry, &dir, &study, &manifest, a, threads, out, err)?,
     };
-    if let (Some((x, _)), false) = (&summary.best, interrupted) {
-        report.finish = finish_step(&script, &study, x, &stages)?;
+    if let (Some((x, _)), Some(stages)) = (&summary.best, &stages) {
+        report.finish = finish_step(&script, &study, x, stages)?;
         if let Some(f) = &report.finish {
             dir.write_report(&report)?;
             if let Some(md) = f.get("markdown").and_then(|m| m.as_str()) {
@@ -175,7 +174,8 @@ fn finish_step(
 }
 
 /// The study's stages, each an ordinary run in `DIR/stages/<label>` (kept
-/// when finished, resumed when interrupted); their best designs.
+/// when finished, resumed when interrupted); their best designs, or None
+/// when one was interrupted.
 #[allow(clippy::too_many_arguments)]
 fn run_stages(
     registry: &Registry,
@@ -186,7 +186,7 @@ fn run_stages(
     threads: usize,
     out: &mut dyn Write,
     err: &mut dyn Write,
-) -> Result<Vec<(String, Design)>, Error> {
+) -> Result<Option<Vec<(String, Design)>>, Error> {
     let mut bests = Vec::new();
     for st in &study.stages {
         let sdir = dir.path().join("stages").join(&st.label);
@@ -210,6 +210,16 @@ fn run_stages(
                 .collect(),
         };
         let report = unit.run(registry, err)?;
+        if report.termination == Termination::Interrupted {
+            // No `finish` on a partial stage: the resume finishes it.
+            let _ = writeln!(
+                err,
+                "stage {} interrupted; continue with handopt run --resume {}",
+                st.label,
+                dir.path().display()
+            );
+            return Ok(None);
+        }
         let Some(b) = report.best else {
             return Err(Error::Failed(format!(
                 "stage {}: no evaluation succeeded (see {})",
@@ -227,7 +237,7 @@ fn run_stages(
         );
         bests.push((st.label.clone(), Design(b.design)));
     }
-    Ok(bests)
+    Ok(Some(bests))
 }
 
 /// One run of a comparison's objective or a study's stage, in its own
