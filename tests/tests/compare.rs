@@ -256,6 +256,20 @@ fn merged_shards_equal_the_unsharded_run_and_bad_merges_are_named() {
     ]);
     assert_eq!(code, 2);
     assert!(err.contains("different comparisons"), "{err}");
+    // A script edited after the shards ran is refused at merge.
+    let text = std::fs::read_to_string(&s).unwrap();
+    std::fs::write(&s, format!("{text}\n// edited\n")).unwrap();
+    let (code, _, err) = cli(&[
+        "compare",
+        "--merge",
+        s0.to_str().unwrap(),
+        s1.to_str().unwrap(),
+        s2.to_str().unwrap(),
+        "--out",
+        base.join("merged2").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("changed since the shards ran"), "{err}");
 }
 
 #[test]

@@ -357,6 +357,18 @@ fn merge(
     let mut reg = registry.clone();
     crate::load_plugins(&mut reg, &a.plugins, err)?;
     let reg = Arc::new(reg);
+    // The shards' script, unchanged: it scores the panel.
+    let source = std::fs::read(&plan.script).map_err(|e| Error::Io {
+        path: plan.script.clone(),
+        source: e,
+    })?;
+    if fnv1a(&source) != plan.script_hash {
+        return Err(Error::input(
+            &plan.script,
+            "",
+            "changed since the shards ran (its hash differs from shard.json's); merge with the script they ran",
+        ));
+    }
     let (script, study) =
         Script::load(Path::new(&plan.script), reg.clone()).map_err(Error::Script)?;
     let dir = a
@@ -364,6 +376,14 @@ fn merge(
         .clone()
         .unwrap_or_else(|| d0.parent().unwrap_or(Path::new(".")).join("merged"));
     tables(&script, &study, &reg, &plan, &sources, &dir, out)
+}
+
+/// The comparison of a study (loaded scripts are checked to have one).
+fn comparison(study: &Study) -> Result<&handopt_script::study::Comparison, Error> {
+    study
+        .compare
+        .as_ref()
+        .ok_or_else(|| Error::Failed("the script no longer calls compare(#{…})".into()))
 }
 
 /// One unit's outcome.
@@ -468,7 +488,7 @@ fn panel(
     registry: &Registry,
     design: &Design,
 ) -> Result<BTreeMap<String, f64>, Error> {
-    let c = study.compare.as_ref().expect("a comparison");
+    let c = comparison(study)?;
     let hd = script.hand_design(study, design).map_err(Error::Script)?;
     let systems: Vec<GraspSystem> = c
         .grasps
@@ -706,7 +726,7 @@ fn write_plots(
         })
         .collect();
     write_atomic(&dir.join("convergence.svg"), plot::bands(&bands).as_bytes())?;
-    let c = study.compare.as_ref().expect("a comparison");
+    let c = comparison(study)?;
     let groups: Vec<(String, Vec<f64>)> = plan
         .labels
         .iter()
