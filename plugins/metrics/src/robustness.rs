@@ -369,7 +369,8 @@ impl Search {
                     .all(|(&s, &f)| if f > -kg { s == Normal } else { true }),
                 None => false,
             },
-            Search::H2(k) => count(Full) == *k && count(Detached) == c.len() - k,
+            // K larger than the contacts visits nothing (no underflow).
+            Search::H2(k) => count(Full) == *k && c.len().checked_sub(*k) == Some(count(Detached)),
             Search::H3(k) => count(Full) == *k,
             Search::H4(k) => count(Full) == *k && (count(Normal) == *k || count(Normal) == k + 1),
         }
@@ -383,8 +384,8 @@ impl Search {
         match self {
             Search::Exact => pow(3, nc),
             Search::H1(kg) => {
-                let free = pcr_friction.map_or(0, |sf| sf.iter().filter(|&&f| f <= -kg).count());
-                pow(3, free)
+                // Without the PCR forces H1 admits nothing (as `admits`).
+                pcr_friction.map_or(0, |sf| pow(3, sf.iter().filter(|&&f| f <= -kg).count()))
             }
             Search::H2(k) => binomial(nc, *k),
             Search::H3(k) => mul(binomial(nc, *k), pow(2, nc.saturating_sub(*k))),
@@ -783,6 +784,12 @@ mod tests {
             }
         }
         assert_eq!(Search::Exact.count(200, None), u128::MAX);
+        // K above the contact count visits nothing, without overflow.
+        for s in [Search::H2(9), Search::H3(9), Search::H4(9)] {
+            assert_eq!(s.visit(3, None).count(), 0, "{}", s.name());
+            assert_eq!(s.count(3, None), 0, "{}", s.name());
+        }
+        assert_eq!(Search::H1(0.0).count(3, None), 0);
         assert_eq!(binomial(100, 50), 100_891_344_545_564_193_334_812_497_256);
     }
 
