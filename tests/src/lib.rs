@@ -157,6 +157,7 @@ pub fn hand_spec(case: &Value) -> HandSpec {
             at: Some(alpha[i]),
             offset_m: None,
             palm_point_m: None,
+            point_m: None,
             normal: None,
         })
         .collect();
@@ -182,6 +183,9 @@ pub fn hand_spec(case: &Value) -> HandSpec {
         parameters: Default::default(),
         defaults: GraspParamsSpec::default(),
         fingers,
+        urdf: None,
+        joints: Default::default(),
+        drive_stiffness_nm_per_rad: None,
         synergies: Some(SynergySpec {
             matrix: rows(&s),
             stiffness: rows(&kz),

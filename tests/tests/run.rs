@@ -319,6 +319,31 @@ fn weighted_and_pareto_scripts_run() {
 }
 
 #[test]
+fn the_inspire_coupling_study_runs_on_the_urdf_hand() {
+    let dir = out("inspire");
+    let (code, _, err) = run(&[
+        &script("inspire_coupling.rhai"),
+        "--budget",
+        "24",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r = report(&dir);
+    let best = &r["best"];
+    let (p, q) = (
+        best["report"]["precision"].as_f64().unwrap(),
+        best["report"]["pinch"].as_f64().unwrap(),
+    );
+    // The objective is the smaller PGR, negated; the URDF's own ratios give
+    // 0.3004 (precision) and 0.8871 (pinch), and the search starts anywhere.
+    assert!((best["values"][0].as_f64().unwrap() + p.min(q)).abs() < 1e-12);
+    assert!(p > 0.25 && q > 0.8, "{p} {q}");
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(md.contains("| URDF (Inspire RH56) | 1.06 | 1.06 | 1.33 | 0.67 | 0.3004 | 0.8871 |"), "{md}");
+}
+
+#[test]
 fn argmin_solvers_run_through_the_adapter_deterministically() {
     let s = fixture("quick_swarm.rhai");
     let (a, b) = (out("swarm1"), out("swarm2"));

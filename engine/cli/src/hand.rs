@@ -8,17 +8,30 @@ use std::path::Path;
 pub fn validate(file: &Path, out: &mut dyn Write) -> Result<(), Error> {
     let hand = TomlHand::load(file)?;
     let s = &hand.spec;
-    let form = if s.synergies.is_some() {
-        "synergy form"
-    } else {
-        "tendon form"
+    let form = match (
+        &s.synergies,
+        s.urdf.is_some() && s.tendons.is_empty() && s.actuators.is_empty(),
+    ) {
+        (Some(_), _) => "synergy form",
+        (None, true) => "mimic coupling as synergies",
+        (None, false) => "tendon form",
+    };
+    let fingers = hand
+        .body
+        .joints
+        .iter()
+        .map(|j| j.finger)
+        .max()
+        .map_or(0, |f| f + 1);
+    let source = match &s.urdf {
+        Some(u) => format!(" (URDF {u}: {} links)", hand.body.tree.links.len()),
+        None => String::new(),
     };
     let _ = writeln!(
         out,
-        "ok: {} — {} fingers, {} joints, {form}, {} parameters, {} grasps",
+        "ok: {}{source} — {fingers} fingers, {} joints, {form}, {} parameters, {} grasps",
         s.name,
-        s.fingers.len(),
-        s.n_joints(),
+        hand.body.joints.len(),
         s.parameters.len(),
         s.grasps.len()
     );
@@ -63,6 +76,58 @@ pub fn show(file: &Path, grasp: &str, picture: &Path, out: &mut dyn Write) -> Re
     Ok(())
 }
 
+/// `handopt hand from-urdf FILE.urdf [--out hand.toml]`: a starting hand
+/// file; with `--out` its `urdf` line is relative to the file written,
+/// else absolute.
+pub fn from_urdf(file: &Path, to: Option<&Path>, out: &mut dyn Write) -> Result<(), Error> {
+    let tree = handopt_model::urdf::load(file)?;
+    let abs = std::fs::canonicalize(file)
+        .map_err(|e| Error::input(file.display().to_string(), "", e.to_string()))?;
+    let Some(to) = to else {
+        let _ = write!(
+            out,
+            "{}",
+            handopt_model::urdf::starter(&tree, &abs.display().to_string())
+        );
+        return Ok(());
+    };
+    let dir = to
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let dir = std::fs::canonicalize(dir).map_err(|e| {
+        Error::input(
+            "--out",
+            to.display().to_string(),
+            format!("a path in an existing directory: {e}"),
+        )
+    })?;
+    let rel = relative(&dir, &abs);
+    let text = handopt_model::urdf::starter(&tree, &rel.display().to_string());
+    crate::write_atomic(to, text.as_bytes())?;
+    let _ = writeln!(
+        out,
+        "wrote {} (urdf = {:?})",
+        to.display(),
+        rel.display().to_string()
+    );
+    Ok(())
+}
+
+/// `to` relative to directory `from` (both absolute).
+fn relative(from: &Path, to: &Path) -> std::path::PathBuf {
+    let (f, t): (Vec<_>, Vec<_>) = (from.components().collect(), to.components().collect());
+    let common = f.iter().zip(&t).take_while(|(a, b)| a == b).count();
+    let mut p = std::path::PathBuf::new();
+    for _ in common..f.len() {
+        p.push("..");
+    }
+    for c in &t[common..] {
+        p.push(c);
+    }
+    p
+}
+
 /// `handopt hand frames FILE.urdf [--posture JOINT=RAD]... [--json]`: every
 /// link's world frame (4 × 4, rows) at a posture; unnamed joints 0, mimic
 /// joints follow their drivers.
@@ -72,7 +137,7 @@ pub fn frames(
     json: bool,
     out: &mut dyn Write,
 ) -> Result<(), Error> {
-    let tree = handopt_model::urdf::UrdfTree::load(file)?;
+    let tree = handopt_model::urdf::load(file)?;
     let mut p = std::collections::BTreeMap::new();
     for s in posture {
         let (k, v) = s.split_once('=').ok_or_else(|| {

@@ -112,6 +112,14 @@ enum HandCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Write a starting hand file for a URDF hand (validates and evaluates).
+    FromUrdf {
+        /// The URDF file.
+        file: PathBuf,
+        /// Write here (default: print); the urdf path is made relative to it.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Draw a grasp: hand, object, contacts and normals in three orthogonal views (SVG).
     Show {
         /// The hand file.
@@ -173,6 +181,9 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
                     json,
                 },
         } => hand::frames(&file, &posture, json, out),
+        Command::Hand {
+            command: HandCommand::FromUrdf { file, out: to },
+        } => hand::from_urdf(&file, to.as_deref(), out),
         Command::Metrics => list_metrics(&registry, out),
         Command::Run(a) => run::run(&registry, &a, out, err),
         Command::Compare(a) => compare::run(&registry, &a, out, err),

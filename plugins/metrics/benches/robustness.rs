@@ -43,6 +43,7 @@ pub fn grasp(n: usize) -> GraspSystem {
             at: Some(*at),
             offset_m: None,
             palm_point_m: None,
+            point_m: None,
             normal: None,
         })
         .collect();

@@ -2,9 +2,9 @@
 //! posture, contacts on link surfaces or the palm, normals from the object,
 //! and the synergy or tendon actuation, with design values substituted.
 
-use crate::kinematics::{Dh, chain_frames, origin, point_jacobian};
+use crate::body::Body;
 use crate::object::Object;
-use crate::spec::{ContactSpec, GraspParamsSpec, HandSpec, ObjectSpec, Posture};
+use crate::spec::{ContactSpec, GraspParamsSpec, HandSpec, Names, Num, ObjectSpec};
 use handopt_core::input::InputFile;
 use handopt_core::{
     Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, JointState, LengthUnit,
@@ -33,6 +33,8 @@ pub struct TomlHand {
     pub spec: HandSpec,
     /// File it came from (for messages).
     pub file: String,
+    /// Its joints on its kinematic tree (DH fingers or URDF).
+    pub body: Body,
 }
 
 /// Geometry of one grasp, for pictures and checks.
@@ -55,11 +57,6 @@ pub struct Scene {
 /// Contacts, the object, the Jacobian rows and the contact gaps of one grasp.
 type Placed = (Vec<Contact>, Object, DMatrix<f64>, Vec<f64>);
 
-struct Located {
-    finger: usize,
-    link: usize,
-}
-
 impl TomlHand {
     /// Load and validate a hand file.
     pub fn load(path: &Path) -> Result<Self, Error> {
@@ -69,27 +66,51 @@ impl TomlHand {
     /// Validate a hand file already read.
     pub fn from_input(f: &InputFile) -> Result<Self, Error> {
         let file = f.name();
-        let spec = HandSpec::parse(&file, &f.text)?;
-        let hand = TomlHand { spec, file };
-        // Build every grasp once so that geometric problems surface at load time.
-        let problems = hand.check();
-        if problems.is_empty() {
-            Ok(hand)
-        } else {
-            Err(Error::Input(problems))
-        }
+        let spec = HandSpec::read(&file, &f.text)?;
+        Self::build(spec, &file, &f.path)
     }
 
-    /// From an already parsed spec.
+    /// From an already parsed spec (a URDF it names is found relative to
+    /// the directory of `file`).
     pub fn from_spec(spec: HandSpec, file: &str) -> Result<Self, Error> {
-        let problems = spec.validate(file);
+        Self::build(spec, file, Path::new(file))
+    }
+
+    fn build(spec: HandSpec, file: &str, path: &Path) -> Result<Self, Error> {
+        let tree = match &spec.urdf {
+            Some(u) => Some(Body::load_urdf(u, path).map_err(|e| {
+                match e {
+                    Error::Input(p) => Error::Input(
+                        p.into_iter()
+                            .map(|mut p| {
+                                p.message = format!("{} (the urdf of {file})", p.message);
+                                p
+                            })
+                            .collect(),
+                    ),
+                    e => e,
+                }
+            })?),
+            None => None,
+        };
+        let names = match &tree {
+            Some(t) => Body::urdf_names(t),
+            None => Names::of_fingers(&spec),
+        };
+        let problems = spec.validate(file, &names);
         if !problems.is_empty() {
             return Err(Error::Input(problems));
         }
+        let body = match tree {
+            Some(t) => Body::from_urdf(&spec, t, file)?,
+            None => Body::from_dh(&spec, file)?,
+        };
         let hand = TomlHand {
             spec,
             file: file.into(),
+            body,
         };
+        // Build every grasp once so that geometric problems surface at load time.
         let problems = hand.check();
         if problems.is_empty() {
             Ok(hand)
@@ -115,18 +136,28 @@ impl TomlHand {
                 });
             }
             let q = self.posture(gi);
-            for (k, name) in self.spec.joint_names().iter().enumerate() {
-                let (lo, hi) = self.limits(k);
-                if q[k] < lo - 1e-9 || q[k] > hi + 1e-9 {
-                    out.push(Problem {
-                        file: self.file.clone(),
-                        key: format!("grasps[{gi}].posture_rad.{name}"),
-                        message: format!(
-                            "an angle within the joint limits [{lo}, {hi}], got {}",
-                            short(q[k])
-                        ),
-                    });
-                }
+            for (j, &qk) in self.body.joints.iter().zip(&q) {
+                let key = format!("grasps[{gi}].posture_rad.{}", j.name);
+                let follows = match j.mimic {
+                    Some((d, ..)) => format!(" (it mimics {})", self.body.joints[d].name),
+                    None => String::new(),
+                };
+                let message = match j.limits {
+                    None => format!(
+                        "a joint with limits: {} is continuous in the URDF; give {}.lower_rad and upper_rad",
+                        j.name, j.key
+                    ),
+                    Some((lo, hi)) if qk < lo - 1e-9 || qk > hi + 1e-9 => format!(
+                        "an angle within the joint limits [{lo}, {hi}]{follows}, got {}",
+                        short(qk)
+                    ),
+                    Some(_) => continue,
+                };
+                out.push(Problem {
+                    file: self.file.clone(),
+                    key,
+                    message,
+                });
             }
             match self.scene(&g.name) {
                 Ok(scene) => {
@@ -175,17 +206,6 @@ impl TomlHand {
         out
     }
 
-    fn limits(&self, k: usize) -> (f64, f64) {
-        let j = self
-            .spec
-            .fingers
-            .iter()
-            .flat_map(|f| f.joints.iter())
-            .nth(k)
-            .expect("joint index");
-        (j.lower_rad, j.upper_rad)
-    }
-
     fn grasp_index(&self, name: &str) -> Result<usize, Error> {
         self.spec
             .grasps
@@ -205,15 +225,7 @@ impl TomlHand {
     }
 
     fn posture(&self, gi: usize) -> Vec<f64> {
-        match &self.spec.grasps[gi].posture_rad {
-            Posture::List(v) => v.clone(),
-            Posture::Named(m) => self
-                .spec
-                .joint_names()
-                .iter()
-                .map(|n| m.get(n).copied().unwrap_or(0.0))
-                .collect(),
-        }
+        self.body.posture(&self.spec.grasps[gi].posture_rad)
     }
 
     fn params_spec(&self, gi: usize) -> GraspParamsSpec {
@@ -232,42 +244,6 @@ impl TomlHand {
             pgr_ks_n_per_m: g.pgr_ks_n_per_m.or(d.pgr_ks_n_per_m),
             contact_tolerance_m: g.contact_tolerance_m.or(d.contact_tolerance_m),
         }
-    }
-
-    fn frames(&self, q: &[f64]) -> Vec<Vec<Matrix4<f64>>> {
-        let mut off = 0;
-        self.spec
-            .fingers
-            .iter()
-            .map(|f| {
-                let base = Matrix4::from_fn(|i, j| f.base_m[i][j]);
-                let rows: Vec<Dh> = f
-                    .joints
-                    .iter()
-                    .map(|j| Dh {
-                        alpha: j.alpha_rad,
-                        a: j.a_m,
-                        theta: j.theta_offset_rad,
-                        d: j.d_m,
-                    })
-                    .collect();
-                let fr = chain_frames(&base, &rows, &q[off..off + rows.len()]);
-                off += rows.len();
-                fr
-            })
-            .collect()
-    }
-
-    fn locate(&self, joint: &str) -> Option<Located> {
-        for (fi, f) in self.spec.fingers.iter().enumerate() {
-            if let Some(li) = f.joints.iter().position(|j| j.name == joint) {
-                return Some(Located {
-                    finger: fi,
-                    link: li,
-                });
-            }
-        }
-        None
     }
 
     fn object(&self, spec: &ObjectSpec) -> Object {
@@ -311,27 +287,16 @@ impl TomlHand {
     }
 
     /// Contact points, normals, Jacobian rows and gaps of one grasp at posture q.
-    fn contacts(&self, gi: usize, frames: &[Vec<Matrix4<f64>>]) -> Result<Placed, Error> {
+    fn contacts(&self, gi: usize, frames: &[Matrix4<f64>]) -> Result<Placed, Error> {
         let g = &self.spec.grasps[gi];
-        let nq = self.spec.n_joints();
-        let offsets: Vec<usize> = self
-            .spec
-            .fingers
-            .iter()
-            .scan(0, |acc, f| {
-                let o = *acc;
-                *acc += f.joints.len();
-                Some(o)
-            })
-            .collect();
+        let nq = self.body.joints.len();
         let mut object = self.object(&g.object);
         let auto = matches!(object, Object::Auto { .. });
         let mut points = Vec::new();
         let mut labels = Vec::new();
         let mut jac = DMatrix::zeros(3 * g.contacts.len(), nq);
         for (ci, c) in g.contacts.iter().enumerate() {
-            let (p, label) =
-                self.contact_point(gi, ci, c, frames, &object, auto, &offsets, &mut jac)?;
+            let (p, label) = self.contact_point(gi, ci, c, frames, &object, auto, &mut jac)?;
             points.push(p);
             labels.push(label);
         }
@@ -376,32 +341,56 @@ impl TomlHand {
         gi: usize,
         ci: usize,
         c: &ContactSpec,
-        frames: &[Vec<Matrix4<f64>>],
+        frames: &[Matrix4<f64>],
         object: &Object,
         auto: bool,
-        offsets: &[usize],
         jac: &mut DMatrix<f64>,
     ) -> Result<(Vector3<f64>, String), Error> {
         if let Some(pp) = c.palm_point_m {
             return Ok((Vector3::new(pp[0], pp[1], pp[2]), format!("palm{ci}")));
         }
-        let link = c.link.as_deref().unwrap_or_default();
-        let at = c.at.unwrap_or(0.0);
-        let loc = self.locate(link).ok_or_else(|| {
-            Error::input(
-                &self.file,
-                format!("grasps[{gi}].contacts[{ci}].link"),
-                format!("a joint name; no joint {link:?}"),
-            )
-        })?;
-        let fr = &frames[loc.finger];
-        let o0 = origin(&fr[loc.link]);
-        let o1 = origin(&fr[loc.link + 1]);
-        let axis_pt = o0 + (o1 - o0) * at;
-        let joint = &self.spec.fingers[loc.finger].joints[loc.link];
-        let offset = c
-            .offset_m
-            .unwrap_or(if auto { 0.0 } else { joint.link_radius_m });
+        let key = format!("grasps[{gi}].contacts[{ci}]");
+        let name = c.link.as_deref().unwrap_or_default();
+        let (link, axis_pt, radius, label) = if self.body.urdf {
+            let link = self.body.tree.link(name).ok_or_else(|| {
+                Error::input(
+                    &self.file,
+                    format!("{key}.link"),
+                    format!("a link of the URDF; no link {name:?}"),
+                )
+            })?;
+            let (p, label) = match c.point_m {
+                Some(pt) => (
+                    (frames[link] * Vector3::from(pt).push(1.0)).xyz(),
+                    format!("{name}@{:?}", pt),
+                ),
+                None => (
+                    self.on_collision(&key, link, &frames[link], object, auto)?,
+                    name.to_string(),
+                ),
+            };
+            (link, p, 0.0, label)
+        } else {
+            // A DH contact names the joint moving its link: `at` runs from
+            // that joint's origin (0) to the next one's (1).
+            let jt = self.body.tree.joint(name).ok_or_else(|| {
+                Error::input(
+                    &self.file,
+                    format!("{key}.link"),
+                    format!("a joint name; no joint {name:?}"),
+                )
+            })?;
+            let link = self.body.tree.joints[jt].child;
+            let next = self.body.tree.joints.iter().find(|j| j.parent == link);
+            let end = next.map_or(Vector3::zeros(), |j| {
+                j.origin.fixed_view::<3, 1>(0, 3).into()
+            });
+            let at = c.at.unwrap_or(0.0);
+            let radius = self.body.of_tree[jt].map_or(0.0, |k| self.body.joints[k].link_radius);
+            let p = (frames[link] * (end * at).push(1.0)).xyz();
+            (link, p, radius, format!("{name}@{at}"))
+        };
+        let offset = c.offset_m.unwrap_or(if auto { 0.0 } else { radius });
         let mut p = axis_pt;
         if offset > 0.0 {
             let toward = match object.closest(&axis_pt) {
@@ -416,22 +405,86 @@ impl TomlHand {
             };
             // Straight toward the nearest object point: for a convex object the
             // contact's gap is then exactly (distance of the axis point) − offset.
-            let dir = toward.normalize();
-            p += dir * offset;
+            p += toward.normalize() * offset;
         }
-        let cols = point_jacobian(fr, loc.link, &p);
-        for (k, col) in cols.iter().enumerate() {
-            for r in 0..3 {
-                jac[(3 * ci + r, offsets[loc.finger] + k)] = col[r];
+        self.body.jacobian_into(frames, link, &p, 3 * ci, jac);
+        Ok((p, label))
+    }
+
+    /// The point of a URDF link's collision primitives nearest to the object
+    /// (alternating projections between the primitive and the object's
+    /// surface, which converge for convex shapes).
+    fn on_collision(
+        &self,
+        key: &str,
+        link: usize,
+        frame: &Matrix4<f64>,
+        object: &Object,
+        auto: bool,
+    ) -> Result<Vector3<f64>, Error> {
+        let lname = &self.body.tree.links[link];
+        if auto {
+            return Err(Error::input(
+                &self.file,
+                format!("{key}.point_m"),
+                format!(
+                    "a point on link {lname}: an auto object has no surface to find the nearest collision primitive from"
+                ),
+            ));
+        }
+        let mut best: Option<(f64, Vector3<f64>)> = None;
+        let mut meshes = Vec::new();
+        for col in &self.body.tree.collisions[link] {
+            if let crate::tree::Shape::Mesh { file } = &col.shape {
+                meshes.push(file.clone());
+                continue;
+            }
+            let to_world = frame * col.origin;
+            let Some(inv) = to_world.try_inverse() else {
+                continue;
+            };
+            let mut x = to_world.fixed_view::<3, 1>(0, 3).into_owned();
+            for _ in 0..200 {
+                let Some((y, ..)) = object.closest(&x) else {
+                    break;
+                };
+                let local = (inv * y.push(1.0)).xyz();
+                let Some(on) = col.shape.closest(&local) else {
+                    break;
+                };
+                let next = (to_world * on.push(1.0)).xyz();
+                let moved = (next - x).norm();
+                x = next;
+                if moved < 1e-12 {
+                    break;
+                }
+            }
+            let d = object.closest(&x).map_or(f64::INFINITY, |(.., d)| d.abs());
+            if best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, x));
             }
         }
-        Ok((p, format!("{link}@{at}")))
+        best.map(|(_, x)| x).ok_or_else(|| {
+            let why = if meshes.is_empty() {
+                "it has no collision geometry".to_string()
+            } else {
+                format!(
+                    "its collision geometry is a mesh ({}), and meshes are not loaded",
+                    meshes.join(", ")
+                )
+            };
+            Error::input(
+                &self.file,
+                format!("{key}.point_m"),
+                format!("a point on link {lname} (point_m, in the link frame): {why}"),
+            )
+        })
     }
 
     /// The actuation for a design.
     pub fn actuation(&self, design: &Design) -> Result<Actuation, Error> {
         let spec = &self.spec;
-        let names = spec.joint_names();
+        let names = self.body.names();
         let nq = names.len();
         let value = |n: &crate::spec::Num, key: &str| -> Result<f64, Error> {
             spec.resolve(n, design)
@@ -459,6 +512,9 @@ impl TomlHand {
             let kz = handopt_core::linalg::from_rows(&s.stiffness, nz);
             let active = s.active.clone().unwrap_or_else(|| (0..nz).collect());
             return Ok(Actuation::Synergy { s: sm, kz, active });
+        }
+        if spec.tendons.is_empty() && spec.actuators.is_empty() {
+            return self.mimic_coupling(design);
         }
         let na = spec.tendons.len() + spec.actuators.len();
         let mut r = DMatrix::zeros(nq, na);
@@ -506,21 +562,65 @@ impl TomlHand {
             r[(k, spec.tendons.len() + ai)] = 1.0;
         }
         let mut ks = Vec::with_capacity(nq);
-        for (fi, f) in spec.fingers.iter().enumerate() {
-            for (ji, j) in f.joints.iter().enumerate() {
-                ks.push(match &j.spring_nm_per_rad {
-                    Some(n) => {
-                        stiffness(n, &format!("fingers[{fi}].joints[{ji}].spring_nm_per_rad"))?
-                    }
-                    None => 0.0,
-                });
-            }
+        for j in &self.body.joints {
+            ks.push(match &j.spring {
+                Some(n) => stiffness(n, &format!("{}.spring_nm_per_rad", j.key))?,
+                None => 0.0,
+            });
         }
         self.springs_or_tendons_hold(&names, &r, &ks)?;
         let act = Actuation::Tendon { r, kt, ks };
         act.compliance()
             .map_err(|s| Error::input(&self.file, "tendons", s.reason()))?;
         Ok(act)
+    }
+
+    /// A URDF hand's default actuation: its mimic structure as rigid
+    /// synergies. One column per driven (non-mimic) joint: 1 at the joint,
+    /// the composed multiplier (or the file's `coupling`) at each joint that
+    /// mimics it; Kz diagonal, `drive_stiffness_nm_per_rad` (default 1).
+    fn mimic_coupling(&self, design: &Design) -> Result<Actuation, Error> {
+        let joints = &self.body.joints;
+        let drivers: Vec<usize> = (0..joints.len())
+            .filter(|&k| joints[k].mimic.is_none())
+            .collect();
+        let value = |n: &Num, key: &str| {
+            self.spec
+                .resolve(n, design)
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    Error::input(&self.file, key, "a finite number or a known parameter")
+                })
+        };
+        let mut s = DMatrix::zeros(joints.len(), drivers.len());
+        for (k, j) in joints.iter().enumerate() {
+            let (d, mul) = match j.mimic {
+                None => (k, 1.0),
+                Some((d, mul, _)) => match &j.coupling {
+                    Some(n) => (d, value(n, &format!("{}.coupling", j.key))?),
+                    None => (d, mul),
+                },
+            };
+            let col = drivers.iter().position(|&x| x == d).unwrap_or_default();
+            s[(k, col)] = mul;
+        }
+        let kd = match &self.spec.drive_stiffness_nm_per_rad {
+            Some(n) => value(n, "drive_stiffness_nm_per_rad")?,
+            None => 1.0,
+        };
+        if !(kd > 0.0 && kd <= MAX_STIFFNESS) {
+            return Err(Error::input(
+                &self.file,
+                "drive_stiffness_nm_per_rad",
+                format!("a stiffness > 0 and ≤ {MAX_STIFFNESS:e}, got {}", short(kd)),
+            ));
+        }
+        let nz = drivers.len();
+        Ok(Actuation::Synergy {
+            s,
+            kz: DMatrix::from_diagonal_element(nz, nz, kd),
+            active: (0..nz).collect(),
+        })
     }
 
     /// K_hand = K_s + R K_t Rᵀ is positive definite exactly when the joints
@@ -560,20 +660,17 @@ impl TomlHand {
 
     /// The joint-level state of grasp `gi` for a design.
     fn joint_state(&self, gi: usize, design: &Design) -> Result<JointState, Error> {
-        let joints = || self.spec.fingers.iter().flat_map(|f| f.joints.iter());
+        let joints = || self.body.joints.iter();
         let preload = self.preloads(design);
         let preload_bounds: Vec<(f64, f64)> = joints()
-            .map(|j| {
-                j.preload_bounds_rad
-                    .map_or(PRELOAD_BOUNDS, |b| (b[0], b[1]))
-            })
+            .map(|j| j.preload_bounds.map_or(PRELOAD_BOUNDS, |b| (b[0], b[1])))
             .collect();
         // A pre-load outside its bounds is refused however it enters (file,
         // design file, `--design`, a script's design map).
         for ((j, &v), &(lo, hi)) in joints().zip(&preload).zip(&preload_bounds) {
             if !(v.is_finite() && v >= lo - 1e-12 && v <= hi + 1e-12) {
-                let key = match &j.preload_rad {
-                    Some(crate::spec::Num::Param(n)) => n.clone(),
+                let key = match &j.preload {
+                    Some(Num::Param(n)) => n.clone(),
                     _ => format!("{}.preload_rad", j.name),
                 };
                 return Err(Error::input(
@@ -592,30 +689,23 @@ impl TomlHand {
             preload,
             preload_bounds,
             preload_names: joints()
-                .map(|j| match &j.preload_rad {
-                    Some(crate::spec::Num::Param(n)) => Some(n.clone()),
+                .map(|j| match &j.preload {
+                    Some(Num::Param(n)) => Some(n.clone()),
                     _ => None,
                 })
                 .collect(),
-            finger: self
-                .spec
-                .fingers
-                .iter()
-                .enumerate()
-                .flat_map(|(fi, f)| std::iter::repeat_n(fi, f.joints.len()))
-                .collect(),
+            finger: joints().map(|j| j.finger).collect(),
             n_tendons: self.spec.tendons.len(),
         })
     }
 
     /// Spring pre-load angles θ0 (rad) for a design (0 where none is given).
     pub fn preloads(&self, design: &Design) -> Vec<f64> {
-        self.spec
-            .fingers
+        self.body
+            .joints
             .iter()
-            .flat_map(|f| f.joints.iter())
             .map(|j| {
-                j.preload_rad
+                j.preload
                     .as_ref()
                     .and_then(|n| self.spec.resolve(n, design))
                     .unwrap_or(0.0)
@@ -628,18 +718,9 @@ impl TomlHand {
     pub fn scene(&self, grasp: &str) -> Result<Scene, Error> {
         let gi = self.grasp_index(grasp)?;
         let q = self.posture(gi);
-        let frames = self.frames(&q);
+        let frames = self.body.frames(&q);
         let (contacts, object, _, gaps) = self.contacts(gi, &frames)?;
-        let chains = frames
-            .iter()
-            .map(|fr| fr.iter().map(origin).collect())
-            .collect();
-        let radii = self
-            .spec
-            .fingers
-            .iter()
-            .map(|f| f.joints.iter().map(|j| j.link_radius_m).collect())
-            .collect();
+        let (chains, radii) = self.body.chains(&frames);
         let palm = self
             .spec
             .palm_outline_m
@@ -697,7 +778,7 @@ impl HandModel for TomlHand {
         self.check_design(design)?;
         let gi = self.grasp_index(grasp)?;
         let q = self.posture(gi);
-        let frames = self.frames(&q);
+        let frames = self.body.frames(&q);
         let (contacts, object, j, _) = self.contacts(gi, &frames)?;
         let o = object.center();
         let g = GraspSystem::grasp_matrix(&contacts, &o);
@@ -708,21 +789,17 @@ impl HandModel for TomlHand {
         let kt = ps.contact_tangential_n_per_m.unwrap_or(kn);
         let kc = GraspSystem::contact_stiffness(&contacts, kn, kt);
         let mut cq = DMatrix::zeros(q.len(), q.len());
-        let mut k = 0;
-        for f in &self.spec.fingers {
-            for jt in &f.joints {
-                if let Some(n) = &jt.stiffness_nm_per_rad {
-                    let v = self.spec.resolve(n, design).unwrap_or(f64::INFINITY);
-                    if !(v.is_finite() && v > 0.0 && v <= MAX_STIFFNESS) {
-                        return Err(Error::input(
-                            &self.file,
-                            format!("{}.stiffness_nm_per_rad", jt.name),
-                            format!("a stiffness > 0, got {}", short(v)),
-                        ));
-                    }
-                    cq[(k, k)] = 1.0 / v;
+        for (k, jt) in self.body.joints.iter().enumerate() {
+            if let Some(n) = &jt.stiffness {
+                let v = self.spec.resolve(n, design).unwrap_or(f64::INFINITY);
+                if !(v.is_finite() && v > 0.0 && v <= MAX_STIFFNESS) {
+                    return Err(Error::input(
+                        &self.file,
+                        format!("{}.stiffness_nm_per_rad", jt.name),
+                        format!("a stiffness > 0, got {}", short(v)),
+                    ));
                 }
-                k += 1;
+                cq[(k, k)] = 1.0 / v;
             }
         }
         let params = MetricParams::with_values(ps.mu, ps.fmin_n, ps.fmax_n, ps.epsilon, ps.w)
@@ -742,7 +819,7 @@ impl HandModel for TomlHand {
             j,
             kc,
             cq,
-            joint_names: self.spec.joint_names(),
+            joint_names: self.body.names(),
             actuation: self.actuation(design)?,
             params,
             length_unit: LengthUnit::M,

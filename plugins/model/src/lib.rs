@@ -16,12 +16,14 @@
 
 #![forbid(unsafe_code)]
 
+pub mod body;
 pub mod contacts;
 pub mod hand;
 pub mod kinematics;
 pub mod linear;
 pub mod object;
 pub mod spec;
+pub mod tree;
 pub mod urdf;
 
 pub use contacts::ContactSet;

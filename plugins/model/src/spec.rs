@@ -49,8 +49,18 @@ pub struct HandSpec {
     /// Defaults for every grasp.
     #[serde(default)]
     pub defaults: GraspParamsSpec,
-    /// Fingers in joint order.
+    /// Fingers in joint order (DH hands; exclusive with `urdf`).
+    #[serde(default)]
     pub fingers: Vec<FingerSpec>,
+    /// A URDF file (relative to this file) as the source of the kinematics
+    /// (exclusive with `fingers`).
+    pub urdf: Option<String>,
+    /// Per-joint properties of a URDF hand, by URDF joint name.
+    #[serde(default)]
+    pub joints: BTreeMap<String, UrdfJointSpec>,
+    /// Stiffness of each driver of a URDF hand's default mimic coupling
+    /// (N·m/rad of the driver joint; default 1).
+    pub drive_stiffness_nm_per_rad: Option<Num>,
     /// Synergy-form actuation (exclusive with tendons/actuators).
     pub synergies: Option<SynergySpec>,
     /// Tendons (form b).
@@ -112,6 +122,56 @@ pub struct JointSpec {
     /// Phalanx radius (m): contacts on this link sit this far from its axis.
     #[serde(default)]
     pub link_radius_m: f64,
+}
+
+/// What a URDF hand's TOML adds to one URDF joint.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UrdfJointSpec {
+    /// Lower limit (rad or m), replacing the URDF's (needed for a
+    /// continuous joint).
+    pub lower_rad: Option<f64>,
+    /// Upper limit, replacing the URDF's.
+    pub upper_rad: Option<f64>,
+    /// Structural joint stiffness Kq in series (N·m/rad); absent: rigid.
+    pub stiffness_nm_per_rad: Option<Num>,
+    /// Torsional spring (tendon form), N·m/rad, ≥ 0.
+    pub spring_nm_per_rad: Option<Num>,
+    /// Spring pre-load angle θ0 (rad).
+    pub preload_rad: Option<Num>,
+    /// Bounds of the pre-load for `handopt preload` (rad; default [0, 0.8]).
+    pub preload_bounds_rad: Option<[f64; 2]>,
+    /// Radius of the link this joint moves, for pictures (m).
+    #[serde(default)]
+    pub link_radius_m: f64,
+    /// A mimic joint's column entry in the default coupling S (its URDF
+    /// multiplier unless given; the grasp postures keep the URDF's).
+    pub coupling: Option<Num>,
+}
+
+/// The names a hand file's keys may refer to: from its fingers (DH) or its
+/// URDF.
+#[derive(Clone, Debug, Default)]
+pub struct Names {
+    /// The hand's joints, one per column of J (URDF: every moving joint).
+    pub joints: Vec<String>,
+    /// The joints a named posture must give (URDF: the non-mimic ones).
+    pub posture: Vec<String>,
+    /// URDF link names (contacts name links); `None` for a DH hand, whose
+    /// contacts name the joint moving the link.
+    pub links: Option<Vec<String>>,
+}
+
+impl Names {
+    /// The names of a DH hand.
+    pub fn of_fingers(spec: &HandSpec) -> Names {
+        let joints = spec.joint_names();
+        Names {
+            posture: joints.clone(),
+            joints,
+            links: None,
+        }
+    }
 }
 
 /// Synergy-form actuation.
@@ -254,6 +314,9 @@ pub struct ContactSpec {
     pub offset_m: Option<f64>,
     /// A palm contact at this point (m, world).
     pub palm_point_m: Option<[f64; 3]>,
+    /// A URDF hand's contact at this point of the link's frame (m); without
+    /// it, on the link's collision primitive nearest to the object.
+    pub point_m: Option<[f64; 3]>,
     /// Explicit inward normal (normalised on load); default from the object.
     pub normal: Option<[f64; 3]>,
 }
@@ -273,11 +336,16 @@ impl HandSpec {
         Self::parse(&path.display().to_string(), &text)
     }
 
-    /// Parse and validate hand-file text (`file` names it in messages).
+    /// Parse hand-file text without checking it.
+    pub fn read(file: &str, text: &str) -> Result<Self, Error> {
+        toml::from_str(text).map_err(|e| Error::Input(vec![toml_problem(file, text, &e)]))
+    }
+
+    /// Parse and validate a DH hand file's text (`file` names it in messages);
+    /// a URDF hand needs its URDF: [`crate::TomlHand::load`].
     pub fn parse(file: &str, text: &str) -> Result<Self, Error> {
-        let spec: HandSpec =
-            toml::from_str(text).map_err(|e| Error::Input(vec![toml_problem(file, text, &e)]))?;
-        let problems = spec.validate(file);
+        let spec = Self::read(file, text)?;
+        let problems = spec.validate(file, &Names::of_fingers(&spec));
         if problems.is_empty() {
             Ok(spec)
         } else {
@@ -285,12 +353,12 @@ impl HandSpec {
         }
     }
 
-    /// Number of joints.
+    /// Number of DH joints.
     pub fn n_joints(&self) -> usize {
         self.fingers.iter().map(|f| f.joints.len()).sum()
     }
 
-    /// All joint names in order.
+    /// All DH joint names in order.
     pub fn joint_names(&self) -> Vec<String> {
         self.fingers
             .iter()
@@ -314,7 +382,7 @@ impl HandSpec {
     // file. Splitting it per section is due with the hostile-input work
     // (issue 10), which rewrites these checks to share their ranges with
     // `--set`, `--design` and scripts.
-    pub fn validate(&self, file: &str) -> Vec<Problem> {
+    pub fn validate(&self, file: &str, kin: &Names) -> Vec<Problem> {
         let mut out = Vec::new();
         let p = &mut out;
         if self.schema != HAND_SCHEMA {
@@ -373,8 +441,58 @@ impl HandSpec {
                     _ => {}
                 },
             };
-        if self.fingers.is_empty() {
-            p.push(problem(file, "fingers", "at least one finger"));
+        match (self.urdf.is_some(), self.fingers.is_empty()) {
+            (false, true) => p.push(problem(
+                file,
+                "fingers",
+                "at least one finger (or urdf = \"hand.urdf\")",
+            )),
+            (true, false) => p.push(problem(
+                file,
+                "fingers",
+                "either [[fingers]] (DH) or urdf, not both",
+            )),
+            _ => {}
+        }
+        if self.urdf.is_none() && !self.joints.is_empty() {
+            p.push(problem(
+                file,
+                "joints",
+                "only for a URDF hand; a DH hand gives these keys in fingers[].joints[]",
+            ));
+        }
+        for (jn, j) in &self.joints {
+            let jk = format!("joints.{jn}");
+            if !kin.joints.contains(jn) {
+                p.push(problem(
+                    file,
+                    jk.clone(),
+                    format!("a moving joint of the URDF; no joint {jn:?}"),
+                ));
+            }
+            if let Some(n) = &j.stiffness_nm_per_rad {
+                check_num(p, format!("{jk}.stiffness_nm_per_rad"), n, false, true);
+            }
+            if let Some(n) = &j.spring_nm_per_rad {
+                check_num(p, format!("{jk}.spring_nm_per_rad"), n, true, false);
+            }
+            if let Some(n) = &j.preload_rad {
+                check_num(p, format!("{jk}.preload_rad"), n, false, false);
+            }
+            if let Some(n) = &j.coupling {
+                check_num(p, format!("{jk}.coupling"), n, false, false);
+            }
+            for (k, v) in [("lower_rad", j.lower_rad), ("upper_rad", j.upper_rad)] {
+                if v.is_some_and(|v| !v.is_finite()) {
+                    p.push(problem(file, format!("{jk}.{k}"), "a finite number"));
+                }
+            }
+            if !(j.link_radius_m.is_finite() && j.link_radius_m >= 0.0) {
+                p.push(problem(file, format!("{jk}.link_radius_m"), "a radius ≥ 0"));
+            }
+        }
+        if let Some(n) = &self.drive_stiffness_nm_per_rad {
+            check_num(p, "drive_stiffness_nm_per_rad".into(), n, false, true);
         }
         let mut names = std::collections::BTreeSet::new();
         for (fi, f) in self.fingers.iter().enumerate() {
@@ -463,7 +581,8 @@ impl HandSpec {
                 }
             }
         }
-        let nq = self.n_joints();
+        let names: std::collections::BTreeSet<String> = kin.joints.iter().cloned().collect();
+        let nq = kin.joints.len();
         let tendon_form = !self.tendons.is_empty() || !self.actuators.is_empty();
         match (&self.synergies, tendon_form) {
             (Some(_), true) => p.push(problem(
@@ -471,6 +590,8 @@ impl HandSpec {
                 "synergies",
                 "either [synergies] or tendons/actuators, not both",
             )),
+            // A URDF hand's default actuation is its mimic coupling.
+            (None, false) if self.urdf.is_some() => {}
             (None, false) => p.push(problem(
                 file,
                 "synergies",
@@ -571,6 +692,11 @@ impl HandSpec {
                 ));
             }
             match &g.posture_rad {
+                Posture::List(_) if kin.links.is_some() => p.push(problem(
+                    file,
+                    format!("{gk}.posture_rad"),
+                    "a table naming each driven joint of the URDF (mimic joints follow)",
+                )),
                 Posture::List(v) => {
                     if v.len() != nq {
                         p.push(problem(
@@ -591,10 +717,16 @@ impl HandSpec {
                                 format!("{gk}.posture_rad.{k}"),
                                 format!("a joint name; no joint {k:?}"),
                             ));
+                        } else if !kin.posture.contains(k) {
+                            p.push(problem(
+                                file,
+                                format!("{gk}.posture_rad.{k}"),
+                                "a driven joint: this one mimics another and follows it (leave it out)",
+                            ));
                         }
                     }
                     let missing: Vec<&String> =
-                        names.iter().filter(|n| !m.contains_key(*n)).collect();
+                        kin.posture.iter().filter(|n| !m.contains_key(*n)).collect();
                     if !missing.is_empty() {
                         p.push(problem(
                             file,
@@ -631,7 +763,36 @@ impl HandSpec {
             for (ci, c) in g.contacts.iter().enumerate() {
                 let ck = format!("{gk}.contacts[{ci}]");
                 match (&c.link, &c.palm_point_m) {
+                    (Some(l), None) if kin.links.is_some() => {
+                        let links = kin.links.as_deref().unwrap_or_default();
+                        if !links.contains(l) {
+                            p.push(problem(
+                                file,
+                                format!("{ck}.link"),
+                                format!("a link of the URDF; no link {l:?}"),
+                            ));
+                        }
+                        if c.at.is_some() {
+                            p.push(problem(
+                                file,
+                                format!("{ck}.at"),
+                                "point_m (a point in the link frame) on a URDF link, not at",
+                            ));
+                        }
+                        if c.point_m
+                            .is_some_and(|pt| pt.iter().any(|x| !x.is_finite()))
+                        {
+                            p.push(problem(file, format!("{ck}.point_m"), "finite coordinates"));
+                        }
+                    }
                     (Some(l), None) => {
+                        if c.point_m.is_some() {
+                            p.push(problem(
+                                file,
+                                format!("{ck}.point_m"),
+                                "at (a position along the DH link); point_m is for URDF links",
+                            ));
+                        }
                         if !names.contains(l) {
                             p.push(problem(file, format!("{ck}.link"), format!("the name of a joint (its link carries the contact); no joint {l:?}")));
                         }

@@ -1,67 +1,18 @@
-//! URDF hands: the kinematic tree of a URDF file (parsed by `urdf-rs`),
-//! checked, and its forward kinematics.
+//! URDF hands: a URDF file (parsed by `urdf-rs`, a maintained parser) as a
+//! checked kinematic [`Tree`] with its collision primitives.
 //!
-//! A joint is its origin transform (xyz, then fixed-axis roll–pitch–yaw:
-//! R = Rz(yaw) Ry(pitch) Rx(roll), URDF's convention) followed by a rotation
-//! about its axis (revolute, continuous) or a translation along it
-//! (prismatic); fixed joints are the origin alone. `<mimic>` joints follow
-//! their driver: q = multiplier · q_driver + offset (chains resolved). This
-//! is the first part of the URDF import: the tree, its checks and its link
-//! frames (`handopt hand frames`); grasps on URDF hands come next.
+//! URDF's conventions: a joint's origin is xyz, then fixed-axis
+//! roll–pitch–yaw (R = Rz(yaw) Ry(pitch) Rx(roll)); revolute and continuous
+//! joints turn about their axis, prismatic ones slide along it, fixed ones
+//! fold their child into the parent. Collision `<sphere>`, `<box>`,
+//! `<cylinder>` and `<capsule>` are kept; `<mesh>` is recorded by file name
+//! (meshes are not loaded) so that a contact asking for it can say so.
 
+use crate::tree::{Collision, Motion, Shape, Tree, TreeJoint};
 use handopt_core::Error;
 use nalgebra::{Matrix3, Matrix4, Rotation3, Unit, Vector3};
 use std::collections::BTreeMap;
 use std::path::Path;
-
-/// How a joint moves.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Motion {
-    /// Rotation about the axis (revolute, continuous).
-    Rotation,
-    /// Translation along the axis (prismatic).
-    Translation,
-    /// None (fixed): the child is rigidly attached.
-    Fixed,
-}
-
-/// One joint of the tree.
-#[derive(Clone, Debug)]
-pub struct TreeJoint {
-    /// Its URDF name.
-    pub name: String,
-    /// How it moves.
-    pub motion: Motion,
-    /// Parent and child link (indices into [`UrdfTree::links`]).
-    pub parent: usize,
-    /// The child link.
-    pub child: usize,
-    /// Origin: parent link frame → joint frame at q = 0.
-    pub origin: Matrix4<f64>,
-    /// Unit axis in the joint frame.
-    pub axis: Unit<Vector3<f64>>,
-    /// (lower, upper) for revolute and prismatic joints.
-    pub limits: Option<(f64, f64)>,
-    /// (driver joint index, multiplier, offset) of a mimic joint.
-    pub mimic: Option<(usize, f64, f64)>,
-}
-
-/// A URDF file's kinematic tree.
-#[derive(Clone, Debug)]
-pub struct UrdfTree {
-    /// The file, for messages.
-    pub file: String,
-    /// The robot's name.
-    pub name: String,
-    /// Link names, in file order.
-    pub links: Vec<String>,
-    /// Joints, in file order.
-    pub joints: Vec<TreeJoint>,
-    /// The root link.
-    pub root: usize,
-    /// Joint indices, parents before children.
-    order: Vec<usize>,
-}
 
 /// Fixed-axis roll–pitch–yaw: Rz(yaw) · Ry(pitch) · Rx(roll).
 pub fn rpy(r: f64, p: f64, y: f64) -> Matrix3<f64> {
@@ -78,309 +29,344 @@ fn transform(xyz: [f64; 3], rpy_: [f64; 3]) -> Matrix4<f64> {
     m
 }
 
-impl UrdfTree {
-    /// Read and check a URDF file.
-    pub fn load(path: &Path) -> Result<Self, Error> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::input(&file, "", format!("a readable URDF file: {e}")))?;
-        let robot = urdf_rs::read_from_string(&text)
-            .map_err(|e| Error::input(&file, "", format!("a valid URDF document: {e}")))?;
-        Self::from_robot(&file, &robot)
-    }
+pub use urdf_rs::Robot;
 
-    /// Check a parsed robot: links named once, every joint's parent and child
-    /// a link, each link the child of at most one joint, one root, no cycle,
-    /// mimic drivers that exist (and no mimic cycle).
-    pub fn from_robot(file: &str, robot: &urdf_rs::Robot) -> Result<Self, Error> {
-        let bad = |key: String, m: String| Error::input(file, key, m);
-        let links: Vec<String> = robot.links.iter().map(|l| l.name.clone()).collect();
-        let mut index = BTreeMap::new();
-        for (i, l) in links.iter().enumerate() {
-            if index.insert(l.clone(), i).is_some() {
-                return Err(bad(
-                    format!("link[name={l}]"),
-                    "a link name used once".into(),
-                ));
-            }
-        }
-        let jnames: BTreeMap<&str, usize> = robot
-            .joints
-            .iter()
-            .enumerate()
-            .map(|(i, j)| (j.name.as_str(), i))
-            .collect();
-        let mut joints = Vec::with_capacity(robot.joints.len());
-        let mut parent_of: Vec<Option<usize>> = vec![None; links.len()];
-        for (ji, j) in robot.joints.iter().enumerate() {
-            let key = |k: &str| format!("joint[name={}].{k}", j.name);
-            let link = |k: &str, name: &str| {
-                index
-                    .get(name)
-                    .copied()
-                    .ok_or_else(|| bad(key(k), format!("a link of the URDF, got \"{name}\"")))
-            };
-            let parent = link("parent", &j.parent.link)?;
-            let child = link("child", &j.child.link)?;
-            if let Some(other) = parent_of[child] {
-                return Err(bad(
-                    key("child"),
-                    format!(
-                        "link \"{}\" is the child of joints \"{}\" and \"{}\"; a URDF is a tree",
-                        links[child], robot.joints[other].name, j.name
-                    ),
-                ));
-            }
-            parent_of[child] = Some(ji);
-            use urdf_rs::JointType as T;
-            let motion = match j.joint_type {
-                T::Revolute | T::Continuous => Motion::Rotation,
-                T::Prismatic => Motion::Translation,
-                T::Fixed => Motion::Fixed,
-                ref t => {
-                    return Err(bad(
-                        key("type"),
-                        format!("revolute, continuous, prismatic or fixed, got {t:?}"),
-                    ));
-                }
-            };
-            let a = Vector3::from(j.axis.xyz.0);
-            let axis = Unit::try_new(a, 1e-12)
-                .ok_or_else(|| bad(key("axis"), "a non-zero axis".into()))?;
-            let limits = matches!(j.joint_type, T::Revolute | T::Prismatic)
-                .then_some((j.limit.lower, j.limit.upper));
-            if let Some((lo, hi)) = limits {
-                if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-                    return Err(bad(
-                        key("limit"),
-                        format!("finite lower ≤ upper, got [{lo}, {hi}]"),
-                    ));
-                }
-            }
-            let mimic = match &j.mimic {
-                None => None,
-                Some(m) => {
-                    let d = jnames.get(m.joint.as_str()).copied().ok_or_else(|| {
-                        bad(
-                            key("mimic.joint"),
-                            format!("a joint of the URDF, got \"{}\"", m.joint),
-                        )
-                    })?;
-                    Some((d, m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0)))
-                }
-            };
-            let o = &j.origin;
-            let origin = transform(o.xyz.0, o.rpy.0);
-            if origin.iter().any(|x| !x.is_finite()) {
-                return Err(bad(key("origin"), "finite xyz and rpy".into()));
-            }
-            joints.push(TreeJoint {
-                name: j.name.clone(),
-                motion,
-                parent,
-                child,
-                origin,
-                axis,
-                limits,
-                mimic,
-            });
-        }
-        let roots: Vec<usize> = (0..links.len())
-            .filter(|&l| parent_of[l].is_none())
-            .collect();
-        if roots.len() != 1 {
-            let names: Vec<&str> = roots.iter().map(|&r| links[r].as_str()).collect();
-            return Err(bad(
-                "robot".into(),
-                if names.is_empty() {
-                    "one root link (a link no joint has as child); every link is a child: the joints form a cycle".into()
-                } else {
-                    format!("one root link, got {}: {}", names.len(), names.join(", "))
-                },
-            ));
-        }
-        let root = roots[0];
-        // Parents before children, from the root; a link not reached is on a cycle.
-        let mut order = Vec::with_capacity(joints.len());
-        let mut reached = vec![false; links.len()];
-        reached[root] = true;
-        let mut stack = vec![root];
-        while let Some(l) = stack.pop() {
-            for (ji, j) in joints.iter().enumerate().filter(|(_, j)| j.parent == l) {
-                order.push(ji);
-                reached[j.child] = true;
-                stack.push(j.child);
-            }
-        }
-        if let Some(l) = (0..links.len()).find(|&l| !reached[l]) {
-            return Err(bad(
-                format!("link[name={}]", links[l]),
-                "a link reached from the root; its joints form a cycle".into(),
-            ));
-        }
-        let tree = UrdfTree {
-            file: file.into(),
-            name: robot.name.clone(),
-            links,
-            joints,
-            root,
-            order,
-        };
-        for (i, _) in tree.joints.iter().enumerate() {
-            tree.mimic_root(i)?;
-        }
-        Ok(tree)
-    }
-
-    /// The joint a mimic chain ends at, with the composed (multiplier,
-    /// offset); a cycle of mimics is an error.
-    fn mimic_root(&self, mut i: usize) -> Result<(usize, f64, f64), Error> {
-        let (mut mul, mut off) = (1.0, 0.0);
-        for _ in 0..=self.joints.len() {
-            match self.joints[i].mimic {
-                None => return Ok((i, mul, off)),
-                Some((d, m, o)) => {
-                    // q_i = m q_d + o, and q_start = mul q_i + off.
-                    off += mul * o;
-                    mul *= m;
-                    i = d;
-                }
-            }
-        }
-        Err(Error::input(
-            &self.file,
-            format!("joint[name={}].mimic", self.joints[i].name),
-            "a mimic chain that ends at a driven joint; these mimics form a cycle",
-        ))
-    }
-
-    /// Joint values for a posture given by joint name (unnamed joints 0;
-    /// mimic joints follow their drivers and may not be named).
-    pub fn joint_values(&self, posture: &BTreeMap<String, f64>) -> Result<Vec<f64>, Error> {
-        for (name, &v) in posture {
-            let Some(j) = self.joints.iter().find(|j| &j.name == name) else {
-                return Err(Error::input(
-                    "--posture",
-                    name,
-                    format!("a joint of {}", self.file),
-                ));
-            };
-            if j.mimic.is_some() {
-                return Err(Error::input(
-                    "--posture",
-                    name,
-                    "a driven joint: this one mimics another and follows it",
-                ));
-            }
-            if j.motion == Motion::Fixed {
-                return Err(Error::input(
-                    "--posture",
-                    name,
-                    "a moving joint, not a fixed one",
-                ));
-            }
-            if !v.is_finite() {
-                return Err(Error::input("--posture", name, "a finite value"));
-            }
-        }
-        let own = |j: &TreeJoint| posture.get(&j.name).copied().unwrap_or(0.0);
-        self.joints
-            .iter()
-            .enumerate()
-            .map(|(i, j)| {
-                let (root, mul, off) = self.mimic_root(i)?;
-                let q = if j.mimic.is_some() {
-                    mul * own(&self.joints[root]) + off
-                } else {
-                    own(j)
-                };
-                if let Some((lo, hi)) = j.limits {
-                    if q < lo - 1e-9 || q > hi + 1e-9 {
-                        return Err(Error::input(
-                            "--posture",
-                            &j.name,
-                            format!(
-                                "a value within the joint limits [{lo}, {hi}], got {}",
-                                handopt_core::short(q)
-                            ),
-                        ));
-                    }
-                }
-                Ok(q)
-            })
-            .collect()
-    }
-
-    /// World frame (root frame) of every link, in link order, for joint
-    /// values `q` (one per joint, as [`Self::joint_values`] gives).
-    pub fn frames(&self, q: &[f64]) -> Vec<Matrix4<f64>> {
-        let mut f = vec![Matrix4::identity(); self.links.len()];
-        for &ji in &self.order {
-            let j = &self.joints[ji];
-            let motion = match j.motion {
-                Motion::Fixed => Matrix4::identity(),
-                Motion::Rotation => {
-                    let r = Rotation3::from_axis_angle(&j.axis, q[ji]);
-                    r.to_homogeneous()
-                }
-                Motion::Translation => {
-                    let mut m = Matrix4::identity();
-                    let t = j.axis.into_inner() * q[ji];
-                    m[(0, 3)] = t.x;
-                    m[(1, 3)] = t.y;
-                    m[(2, 3)] = t.z;
-                    m
-                }
-            };
-            f[j.child] = f[j.parent] * j.origin * motion;
-        }
-        f
-    }
+/// Parse URDF text (no checks beyond the XML and the URDF schema).
+pub fn parse(text: &str) -> Result<Robot, String> {
+    urdf_rs::read_from_string(text).map_err(|e| e.to_string())
 }
 
-impl UrdfTree {
-    /// The joints from the root to `link`, root first.
-    pub fn path(&self, link: usize) -> Vec<usize> {
-        let mut path = Vec::new();
-        let mut l = link;
-        while let Some(ji) = self.joints.iter().position(|j| j.child == l) {
-            path.push(ji);
-            l = self.joints[ji].parent;
-        }
-        path.reverse();
-        path
-    }
+/// Read and check a URDF file.
+pub fn load(path: &Path) -> Result<Tree, Error> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::input(&file, "", format!("a readable URDF file: {e}")))?;
+    let robot = urdf_rs::read_from_string(&text)
+        .map_err(|e| Error::input(&file, "", format!("a valid URDF document: {e}")))?;
+    from_robot(&file, &robot)
+}
 
-    /// The 3 × n Jacobian of a point fixed in `link` (given in the link's
-    /// frame) with respect to every joint's own value q_j (n = number of
-    /// joints), by the geometric formula: a revolute joint on the path adds
-    /// z × (p − o), a prismatic one z, others nothing. Mimic coupling is
-    /// not applied here: the joint-space map is the synergy matrix's job.
-    pub fn point_jacobian(
-        &self,
-        q: &[f64],
-        link: usize,
-        point: &Vector3<f64>,
-    ) -> nalgebra::DMatrix<f64> {
-        let frames = self.frames(q);
-        let f = &frames[link];
-        let p = (f * point.push(1.0)).xyz();
-        let mut jac = nalgebra::DMatrix::zeros(3, self.joints.len());
-        for ji in self.path(link) {
-            let j = &self.joints[ji];
-            // The joint frame: the parent's frame times the origin.
-            let jf = frames[j.parent] * j.origin;
-            let z = jf.fixed_view::<3, 3>(0, 0) * j.axis.into_inner();
-            let o = jf.fixed_view::<3, 1>(0, 3).into_owned();
-            let col = match j.motion {
-                Motion::Rotation => z.cross(&(p - o)),
-                Motion::Translation => z,
-                Motion::Fixed => Vector3::zeros(),
-            };
-            jac.fixed_view_mut::<3, 1>(0, ji).copy_from(&col);
+/// Check a parsed robot: links named once, every joint's parent and child a
+/// link, supported joint types, non-zero axes, finite limits and origins,
+/// mimic drivers that exist; then [`Tree::new`] checks the tree itself.
+pub fn from_robot(file: &str, robot: &urdf_rs::Robot) -> Result<Tree, Error> {
+    let bad = |key: String, m: String| Error::input(file, key, m);
+    let links: Vec<String> = robot.links.iter().map(|l| l.name.clone()).collect();
+    let mut index = BTreeMap::new();
+    for (i, l) in links.iter().enumerate() {
+        if index.insert(l.clone(), i).is_some() {
+            return Err(bad(
+                format!("link[name={l}]"),
+                "a link name used once".into(),
+            ));
         }
-        jac
     }
+    let jnames: BTreeMap<&str, usize> = robot
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(i, j)| (j.name.as_str(), i))
+        .collect();
+    let mut joints = Vec::with_capacity(robot.joints.len());
+    for j in &robot.joints {
+        joints.push(joint(file, j, &index, &jnames)?);
+    }
+    let mut collisions = Vec::with_capacity(robot.links.len());
+    for l in &robot.links {
+        let shapes = l
+            .collision
+            .iter()
+            .map(collision)
+            .collect::<Result<Vec<_>, _>>();
+        collisions.push(shapes.map_err(|m| bad(format!("link[name={}].collision", l.name), m))?);
+    }
+    Tree::new(file, &robot.name, links, joints, collisions)
+}
+
+fn joint(
+    file: &str,
+    j: &urdf_rs::Joint,
+    links: &BTreeMap<String, usize>,
+    joints: &BTreeMap<&str, usize>,
+) -> Result<TreeJoint, Error> {
+    let bad = |k: &str, m: String| Error::input(file, format!("joint[name={}].{k}", j.name), m);
+    let link = |k: &str, name: &str| {
+        links
+            .get(name)
+            .copied()
+            .ok_or_else(|| bad(k, format!("a link of the URDF, got \"{name}\"")))
+    };
+    let parent = link("parent", &j.parent.link)?;
+    let child = link("child", &j.child.link)?;
+    use urdf_rs::JointType as T;
+    let motion = match j.joint_type {
+        T::Revolute | T::Continuous => Motion::Rotation,
+        T::Prismatic => Motion::Translation,
+        T::Fixed => Motion::Fixed,
+        ref t => {
+            return Err(bad(
+                "type",
+                format!("revolute, continuous, prismatic or fixed, got {t:?}"),
+            ));
+        }
+    };
+    let axis = Unit::try_new(Vector3::from(j.axis.xyz.0), 1e-12)
+        .ok_or_else(|| bad("axis", "a non-zero axis".into()))?;
+    let limits = matches!(j.joint_type, T::Revolute | T::Prismatic)
+        .then_some((j.limit.lower, j.limit.upper));
+    if let Some((lo, hi)) = limits {
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+            return Err(bad(
+                "limit",
+                format!("finite lower ≤ upper, got [{lo}, {hi}]"),
+            ));
+        }
+    }
+    let mimic = match &j.mimic {
+        None => None,
+        Some(m) => {
+            let d = joints.get(m.joint.as_str()).copied().ok_or_else(|| {
+                bad(
+                    "mimic.joint",
+                    format!("a joint of the URDF, got \"{}\"", m.joint),
+                )
+            })?;
+            let (mul, off) = (m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0));
+            if !(mul.is_finite() && off.is_finite()) {
+                return Err(bad("mimic", "a finite multiplier and offset".into()));
+            }
+            Some((d, mul, off))
+        }
+    };
+    let origin = transform(j.origin.xyz.0, j.origin.rpy.0);
+    if origin.iter().any(|x| !x.is_finite()) {
+        return Err(bad("origin", "finite xyz and rpy".into()));
+    }
+    Ok(TreeJoint {
+        name: j.name.clone(),
+        motion,
+        parent,
+        child,
+        origin,
+        axis,
+        limits,
+        mimic,
+    })
+}
+
+fn collision(c: &urdf_rs::Collision) -> Result<Collision, String> {
+    use urdf_rs::Geometry as G;
+    let positive = |what: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(format!("a collision {what} > 0, got {v}"))
+        }
+    };
+    let shape = match &c.geometry {
+        G::Sphere { radius } => Shape::Sphere {
+            radius: positive("sphere radius", *radius)?,
+        },
+        G::Box { size } => Shape::Box {
+            half: Vector3::new(
+                positive("box size", size.0[0])? / 2.0,
+                positive("box size", size.0[1])? / 2.0,
+                positive("box size", size.0[2])? / 2.0,
+            ),
+        },
+        G::Cylinder { radius, length } => Shape::Cylinder {
+            radius: positive("cylinder radius", *radius)?,
+            length: positive("cylinder length", *length)?,
+        },
+        G::Capsule { radius, length } => Shape::Capsule {
+            radius: positive("capsule radius", *radius)?,
+            length: positive("capsule length", *length)?,
+        },
+        G::Mesh { filename, .. } => Shape::Mesh {
+            file: filename.clone(),
+        },
+    };
+    let origin = transform(c.origin.xyz.0, c.origin.rpy.0);
+    if origin.iter().any(|x| !x.is_finite()) {
+        return Err("a collision origin with finite xyz and rpy".into());
+    }
+    Ok(Collision { origin, shape })
+}
+
+/// A tree as URDF text (links, joints with origin, axis, limits and
+/// mimic; no collision geometry): a DH hand exported for simulators, and
+/// the round trip the tests and benchmarks use.
+pub fn to_xml(tree: &Tree) -> String {
+    use std::fmt::Write;
+    let mut x = format!("<robot name={:?}>\n", tree.name);
+    for l in &tree.links {
+        let _ = writeln!(x, "  <link name={l:?}/>");
+    }
+    for j in &tree.joints {
+        let kind = match (j.motion, j.limits) {
+            (Motion::Fixed, _) => "fixed",
+            (Motion::Translation, _) => "prismatic",
+            (Motion::Rotation, Some(_)) => "revolute",
+            (Motion::Rotation, None) => "continuous",
+        };
+        let r = Rotation3::from_matrix_unchecked(j.origin.fixed_view::<3, 3>(0, 0).into_owned());
+        let (roll, pitch, yaw) = r.euler_angles();
+        let t = j.origin.fixed_view::<3, 1>(0, 3);
+        let _ = writeln!(x, "  <joint name={:?} type=\"{kind}\">", j.name);
+        let _ = writeln!(
+            x,
+            "    <parent link={:?}/><child link={:?}/>",
+            tree.links[j.parent], tree.links[j.child]
+        );
+        let _ = writeln!(
+            x,
+            "    <origin xyz=\"{:e} {:e} {:e}\" rpy=\"{roll:e} {pitch:e} {yaw:e}\"/>",
+            t[0], t[1], t[2]
+        );
+        let a = j.axis.into_inner();
+        let _ = writeln!(x, "    <axis xyz=\"{:e} {:e} {:e}\"/>", a.x, a.y, a.z);
+        if let Some((lo, hi)) = j.limits {
+            let _ = writeln!(
+                x,
+                "    <limit lower=\"{lo:e}\" upper=\"{hi:e}\" effort=\"1\" velocity=\"1\"/>"
+            );
+        }
+        if let Some((d, m, o)) = j.mimic {
+            let _ = writeln!(
+                x,
+                "    <mimic joint={:?} multiplier=\"{m:e}\" offset=\"{o:e}\"/>",
+                tree.joints[d].name
+            );
+        }
+        let _ = writeln!(x, "  </joint>");
+    }
+    x + "</robot>\n"
+}
+
+/// A DH hand as a URDF hand: the tree as URDF text and the hand file that
+/// names it (`urdf = urdf_name`), with each DH joint's properties in
+/// `[joints.NAME]`, postures by name and each contact at the same point of
+/// its link (`point_m`, with the DH default offset made explicit). The two
+/// give the same G, J and metrics (tests/tests/urdf_hands.rs).
+pub fn export(hand: &crate::TomlHand, urdf_name: &str) -> (String, crate::spec::HandSpec) {
+    use crate::spec::{ObjectSpec, Posture, UrdfJointSpec};
+    let tree = &hand.body.tree;
+    let mut spec = hand.spec.clone();
+    let fingers = std::mem::take(&mut spec.fingers);
+    spec.urdf = Some(urdf_name.into());
+    let dh: Vec<&crate::spec::JointSpec> = fingers.iter().flat_map(|f| &f.joints).collect();
+    for j in &dh {
+        let props = UrdfJointSpec {
+            stiffness_nm_per_rad: j.stiffness_nm_per_rad.clone(),
+            spring_nm_per_rad: j.spring_nm_per_rad.clone(),
+            preload_rad: j.preload_rad.clone(),
+            preload_bounds_rad: j.preload_bounds_rad,
+            link_radius_m: j.link_radius_m,
+            ..Default::default()
+        };
+        spec.joints.insert(j.name.clone(), props);
+    }
+    let names = hand.body.names();
+    for g in &mut spec.grasps {
+        if let Posture::List(v) = &g.posture_rad {
+            g.posture_rad = Posture::Named(names.iter().cloned().zip(v.iter().copied()).collect());
+        }
+        let auto = matches!(g.object, ObjectSpec::Auto);
+        for c in &mut g.contacts {
+            let (Some(l), Some(at)) = (&c.link, c.at) else {
+                continue;
+            };
+            let (Some(link), Some(j)) = (tree.link(l), dh.iter().find(|j| &j.name == l)) else {
+                continue;
+            };
+            let Some(next) = tree.joints.iter().find(|j| j.parent == link) else {
+                continue;
+            };
+            let end = next.origin.fixed_view::<3, 1>(0, 3) * at;
+            c.point_m = Some([end[0], end[1], end[2]]);
+            c.at = None;
+            c.offset_m = Some(
+                c.offset_m
+                    .unwrap_or(if auto { 0.0 } else { j.link_radius_m }),
+            );
+        }
+    }
+    (to_xml(tree), spec)
+}
+
+/// A starting hand file for a URDF (`handopt hand from-urdf`): the `urdf`
+/// line, the mimic structure as the actuation (the default), a compliance
+/// for every moving joint, limits for continuous joints, and one example
+/// grasp: every fingertip (leaf link below a moving joint) at its frame
+/// origin on an auto object, the drivers at 40 % of their range.
+pub fn starter(tree: &Tree, urdf: &str) -> String {
+    use std::fmt::Write;
+    let mut t = String::new();
+    let q = |s: &str| format!("{s:?}");
+    let _ = writeln!(
+        t,
+        "# Generated by `handopt hand from-urdf`: a starting point to edit."
+    );
+    let _ = writeln!(t, "schema = \"handopt-hand/1\"");
+    let _ = writeln!(t, "name = {}", q(&tree.name));
+    let _ = writeln!(
+        t,
+        "description = {}",
+        q(&format!("{} from its URDF", tree.name))
+    );
+    let _ = writeln!(t, "source = {}", q(urdf));
+    let _ = writeln!(t, "urdf = {}", q(urdf));
+    let _ = writeln!(
+        t,
+        "# Mimic joints are rigid synergies (one per driver) of this stiffness."
+    );
+    let _ = writeln!(t, "drive_stiffness_nm_per_rad = 1.0\n");
+    let _ = writeln!(t, "[defaults]\nmu = 0.5\nfmin_n = 0.5\nfmax_n = 10.0\n");
+    let _ = writeln!(
+        t,
+        "# Joint compliance in series (N·m/rad); remove a line for a rigid joint."
+    );
+    let mut drivers = Vec::new();
+    for j in tree.joints.iter().filter(|j| j.motion != Motion::Fixed) {
+        let _ = writeln!(t, "[joints.{}]\nstiffness_nm_per_rad = 1.0", j.name);
+        let (lo, hi) = match j.limits {
+            Some(l) => l,
+            None => {
+                let _ = writeln!(t, "# continuous in the URDF: limits for the grasps");
+                let _ = writeln!(t, "lower_rad = -3.141593\nupper_rad = 3.141593");
+                (-std::f64::consts::PI, std::f64::consts::PI)
+            }
+        };
+        if j.mimic.is_none() {
+            drivers.push(format!("{} = {:.4}", j.name, lo + 0.4 * (hi - lo)));
+        }
+    }
+    let tips: Vec<&str> = tree
+        .leaves()
+        .into_iter()
+        .filter(|&l| {
+            tree.path(l)
+                .iter()
+                .any(|&j| tree.joints[j].motion != Motion::Fixed)
+        })
+        .map(|l| tree.links[l].as_str())
+        .collect();
+    if tips.len() < 2 {
+        let _ = writeln!(t, "\n# No grasp: fewer than two fingertip links found.");
+        return t;
+    }
+    let _ = writeln!(t, "\n[[grasps]]\nname = \"fingertips\"");
+    let _ = writeln!(
+        t,
+        "description = \"every fingertip link's origin on an auto object (normals toward the centroid), drivers at 40 % of their range\""
+    );
+    let _ = writeln!(t, "posture_rad = {{ {} }}", drivers.join(", "));
+    let _ = writeln!(t, "object = {{ kind = \"auto\" }}\ncontacts = [");
+    for tip in tips {
+        let _ = writeln!(t, "  {{ link = {}, point_m = [0.0, 0.0, 0.0] }},", q(tip));
+    }
+    let _ = writeln!(t, "]");
+    t
 }
 
 #[cfg(test)]
@@ -401,8 +387,8 @@ mod tests {
     <limit lower="0" upper="0.02" effort="1" velocity="1"/></joint>
 </robot>"#;
 
-    fn tree() -> UrdfTree {
-        UrdfTree::from_robot("t.urdf", &urdf_rs::read_from_string(TWO_LINK).unwrap()).unwrap()
+    fn tree() -> Tree {
+        from_robot("t.urdf", &urdf_rs::read_from_string(TWO_LINK).unwrap()).unwrap()
     }
 
     #[test]

@@ -1,0 +1,527 @@
+//! URDF hands (issue 14): DH hands through the general tree give the DH
+//! product's J; a DH hand exported to URDF gives the same G, J and metrics;
+//! the Inspire RH56 hand file evaluates, its mimic joints are synergy
+//! columns; a mirrored hand scores the same; contacts on collision
+//! primitives; `hand from-urdf`; bad URDF hand files refused by element.
+
+use handopt_core::{Actuation, Design, HandModel};
+use handopt_model::TomlHand;
+use handopt_model::kinematics::{Dh, chain_frames, origin, point_jacobian};
+use handopt_model::spec::HandSpec;
+use handopt_tests::*;
+use nalgebra::{DMatrix, Matrix4, Vector3};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+fn dh_hands() -> [&'static str; 2] {
+    ["hands/anthropomorphic16.toml", "hands/paradigmatic20.toml"]
+}
+
+/// J by the DH chain product (kinematics.rs), column by column, at the
+/// contact points the hand placed.
+fn dh_jacobian(
+    spec: &HandSpec,
+    q: &[f64],
+    links: &[Option<String>],
+    points: &[Vector3<f64>],
+) -> DMatrix<f64> {
+    let nq = spec.n_joints();
+    let mut jac = DMatrix::zeros(3 * points.len(), nq);
+    let mut off = 0;
+    for f in &spec.fingers {
+        let rows: Vec<Dh> = f
+            .joints
+            .iter()
+            .map(|j| Dh {
+                alpha: j.alpha_rad,
+                a: j.a_m,
+                theta: j.theta_offset_rad,
+                d: j.d_m,
+            })
+            .collect();
+        let base = Matrix4::from_fn(|i, j| f.base_m[i][j]);
+        let fr = chain_frames(&base, &rows, &q[off..off + rows.len()]);
+        for (ci, (l, p)) in links.iter().zip(points).enumerate() {
+            let Some(k) = l
+                .as_ref()
+                .and_then(|l| f.joints.iter().position(|j| &j.name == l))
+            else {
+                continue;
+            };
+            // The contact is on link k, between the origins of T_k and T_k+1.
+            let (o0, o1) = (origin(&fr[k]), origin(&fr[k + 1]));
+            let along = (p - o0).dot(&(o1 - o0).normalize());
+            assert!(
+                along > -1e-9 && along < (o1 - o0).norm() + 0.02,
+                "contact {ci} off its link"
+            );
+            for (c, col) in point_jacobian(&fr, k, p).iter().enumerate() {
+                jac.fixed_view_mut::<3, 1>(3 * ci, off + c).copy_from(col);
+            }
+        }
+        off += rows.len();
+    }
+    jac
+}
+
+#[test]
+fn dh_hands_through_the_general_tree_match_the_dh_product() {
+    for file in dh_hands() {
+        let hand = TomlHand::load(&repo().join(file)).unwrap();
+        for (gi, g) in hand.spec.grasps.iter().enumerate() {
+            let gs = hand.grasp_system(&g.name, &Design::new()).unwrap();
+            let q = hand.body.posture(&hand.spec.grasps[gi].posture_rad);
+            let links: Vec<Option<String>> = g.contacts.iter().map(|c| c.link.clone()).collect();
+            let points: Vec<Vector3<f64>> = gs.contacts.iter().map(|c| c.point).collect();
+            let jac = dh_jacobian(&hand.spec, &q, &links, &points);
+            let err = (&gs.j - &jac).abs().max();
+            assert!(err < 1e-14, "{file} {}: |ΔJ| = {err:e}", g.name);
+            // And the contact points sit where the DH frames put the link axis
+            // plus the offset toward the object.
+            let scene = hand.scene(&g.name).unwrap();
+            assert!(
+                scene.gaps.iter().all(|d| d.abs() < 1e-3),
+                "{file} {}",
+                g.name
+            );
+        }
+    }
+}
+
+/// The same hand as a URDF: the tree exported, contacts at the same link
+/// points, joint properties in `[joints.NAME]`.
+fn as_urdf_hand(file: &str, dir: &Path) -> std::path::PathBuf {
+    let hand = TomlHand::load(&repo().join(file)).unwrap();
+    let (urdf, spec) = handopt_model::urdf::export(&hand, "hand.urdf");
+    std::fs::write(dir.join("hand.urdf"), urdf).unwrap();
+    let out = dir.join("hand.toml");
+    std::fs::write(&out, toml::to_string(&spec).unwrap()).unwrap();
+    out
+}
+
+fn eval_json(file: &str, metrics: &[&str]) -> BTreeMap<(String, String), (f64, String)> {
+    let mut args = vec!["eval", file, "--json"];
+    for m in metrics {
+        args.extend(["--metric", m]);
+    }
+    let (code, out, err) = cli(&args);
+    assert_eq!(code, 0, "{file}: {err}");
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    doc["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            let key = (
+                r["grasp"].as_str().unwrap().to_string(),
+                r["metric"].as_str().unwrap().to_string(),
+            );
+            let status = r["details"]["status"].as_str().unwrap_or("ok").to_string();
+            (key, (r["value"].as_f64().unwrap(), status))
+        })
+        .collect()
+}
+
+#[test]
+fn a_dh_hand_exported_to_urdf_gives_the_same_g_j_and_metrics() {
+    for file in dh_hands() {
+        let dir = temp_dir("dh-urdf");
+        let toml = as_urdf_hand(file, &dir);
+        let dh = TomlHand::load(&repo().join(file)).unwrap();
+        let urdf = TomlHand::load(&toml).unwrap();
+        assert!(urdf.body.urdf && !dh.body.urdf);
+        for g in dh.grasps() {
+            let (a, b) = (
+                dh.grasp_system(&g, &Design::new()).unwrap(),
+                urdf.grasp_system(&g, &Design::new()).unwrap(),
+            );
+            let dg = (&a.g - &b.g).abs().max();
+            let dj = (&a.j - &b.j).abs().max();
+            // The URDF text carries the numbers in %e (shortest round trip)
+            // and the origin's rotation through roll-pitch-yaw.
+            assert!(
+                dg < 1e-12 && dj < 1e-12,
+                "{file} {g}: |ΔG| = {dg:e}, |ΔJ| = {dj:e}"
+            );
+        }
+        let metrics = ["pcr", "pgr_margin", "q_eps"];
+        let (a, b) = (
+            eval_json(&repo().join(file).display().to_string(), &metrics),
+            eval_json(&toml.display().to_string(), &metrics),
+        );
+        assert_eq!(a.len(), b.len());
+        for (k, (va, sa)) in &a {
+            let (vb, sb) = &b[k];
+            assert_eq!(sa, sb, "{file} {k:?}");
+            assert!(
+                (va - vb).abs() <= 1e-9 * va.abs().max(1.0),
+                "{file} {k:?}: {va} vs {vb}"
+            );
+        }
+    }
+}
+
+fn inspire() -> String {
+    repo().join("hands/inspire_rh56.toml").display().to_string()
+}
+
+#[test]
+fn the_inspire_hand_evaluates_every_metric() {
+    let (code, out, err) = cli(&["eval", &inspire(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    let results = doc["results"].as_array().unwrap();
+    let (_, list, _) = cli(&["metrics"]);
+    let value = |g: &str, m: &str| {
+        let r = results
+            .iter()
+            .find(|r| r["grasp"] == g && r["metric"] == m)
+            .unwrap_or_else(|| panic!("{g} {m}"));
+        assert!(
+            ["ok", "force_closure"].contains(&r["details"]["status"].as_str().unwrap_or("ok")),
+            "{g} {m}: {r}"
+        );
+        r["value"].as_f64().unwrap()
+    };
+    for g in ["precision", "pinch"] {
+        for m in [
+            "pcr",
+            "pgr",
+            "pcr_margin",
+            "pgr_margin",
+            "q_eps",
+            "force_closure",
+        ] {
+            assert!(list.contains(m));
+            value(g, m);
+        }
+        assert!(value(g, "pcr") <= value(g, "pgr") + 1e-12);
+        assert_eq!(value(g, "force_closure"), 1.0);
+    }
+    // The numbers of the README (hands/README.md, "A URDF hand").
+    for (g, m, v) in [
+        ("precision", "pgr_margin", 0.3003577),
+        ("pinch", "pgr_margin", 0.8870912),
+        ("precision", "q_eps", 0.02687476),
+        ("pinch", "q_eps", 0.09583179),
+    ] {
+        assert!((value(g, m) - v).abs() < 1e-6, "{g} {m}: {}", value(g, m));
+    }
+    let (code, out, err) = cli(&["hand", "validate", &inspire()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("12 joints, mimic coupling as synergies"),
+        "{out}"
+    );
+}
+
+#[test]
+fn mimic_joints_are_synergy_columns_and_follow_in_the_posture() {
+    let hand = TomlHand::load(Path::new(&inspire())).unwrap();
+    let names = hand.body.names();
+    let k = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let gs = hand.grasp_system("precision", &Design::new()).unwrap();
+    let Actuation::Synergy { s, kz, active } = &gs.actuation else {
+        panic!("synergy form")
+    };
+    assert_eq!((s.nrows(), s.ncols(), active.len()), (12, 6, 6));
+    assert_eq!(kz[(0, 0)], 2.0);
+    // The index driver's column: 1 at the driver, the coupling at the mimic.
+    let col = (0..6)
+        .find(|&c| s[(k("index_proximal_joint"), c)] == 1.0)
+        .unwrap();
+    assert_eq!(s[(k("index_intermediate_joint"), col)], 1.06399);
+    assert_eq!(s.column(col).iter().filter(|x| **x != 0.0).count(), 2);
+    // The design's coupling replaces the URDF multiplier in S.
+    let d = Design(BTreeMap::from([("c_index".to_string(), 1.5)]));
+    let gs2 = hand.grasp_system("precision", &d).unwrap();
+    let Actuation::Synergy { s: s2, .. } = &gs2.actuation else {
+        panic!()
+    };
+    assert_eq!(s2[(k("index_intermediate_joint"), col)], 1.5);
+    // The posture: a mimic joint = multiplier · driver + offset.
+    let q = gs.joints.as_ref().unwrap().posture.clone();
+    assert!((q[k("index_intermediate_joint")] - (1.06399 * 0.65 - 0.04545)).abs() < 1e-15);
+    assert!((q[k("thumb_distal_joint")] - 0.667 * 0.15).abs() < 1e-15);
+}
+
+/// M = diag(1, −1, 1): every frame F ↦ M F M; a joint's origin likewise, its
+/// axis a ↦ −M a (a reflection reverses the sense of rotation).
+fn mirrored_urdf(text: &str) -> String {
+    let robot = handopt_model::urdf::from_robot("in", &urdf_rs_read(text)).unwrap();
+    let m = Matrix4::from_diagonal(&nalgebra::Vector4::new(1.0, -1.0, 1.0, 1.0));
+    let mut t = robot.clone();
+    for j in &mut t.joints {
+        j.origin = m * j.origin * m;
+        let a = j.axis.into_inner();
+        j.axis = nalgebra::Unit::new_normalize(-Vector3::new(a.x, -a.y, a.z));
+    }
+    t.name = "inspire_hand_left".into();
+    handopt_model::urdf::to_xml(&t)
+}
+
+fn urdf_rs_read(text: &str) -> handopt_model::urdf::Robot {
+    handopt_model::urdf::parse(text).unwrap()
+}
+
+#[test]
+fn a_mirrored_hand_and_grasp_score_the_same() {
+    let dir = temp_dir("mirror");
+    let right = std::fs::read_to_string(repo().join("hands/urdf/inspire_hand_right.urdf")).unwrap();
+    std::fs::write(dir.join("left.urdf"), mirrored_urdf(&right)).unwrap();
+    let mut spec = TomlHand::load(Path::new(&inspire())).unwrap().spec;
+    spec.urdf = Some("left.urdf".into());
+    let flip = |v: &mut [f64; 3]| v[1] = -v[1];
+    for g in &mut spec.grasps {
+        match &mut g.object {
+            handopt_model::spec::ObjectSpec::Sphere { center_m, .. } => flip(center_m),
+            handopt_model::spec::ObjectSpec::Box { center_m, axes, .. } => {
+                flip(center_m);
+                let [x, y] = axes.as_mut().unwrap();
+                flip(x);
+                flip(y);
+            }
+            o => panic!("{o:?}"),
+        }
+    }
+    let left = dir.join("left.toml");
+    std::fs::write(&left, toml::to_string(&spec).unwrap()).unwrap();
+    let metrics = ["pcr", "pgr", "pgr_margin", "q_eps"];
+    let (a, b) = (
+        eval_json(&inspire(), &metrics),
+        eval_json(&left.display().to_string(), &metrics),
+    );
+    assert_eq!(a.len(), 8);
+    for (k, (va, sa)) in &a {
+        let (vb, sb) = &b[k];
+        assert_eq!(sa, sb);
+        assert!(
+            (va - vb).abs() <= 1e-9 * va.abs().max(1e-3),
+            "{k:?}: right {va}, left {vb}"
+        );
+    }
+    // The hands really are mirror images: tips at (x, −y, z).
+    let (r, l) = (
+        TomlHand::load(Path::new(&inspire())).unwrap(),
+        TomlHand::load(&left).unwrap(),
+    );
+    let (sr, sl) = (r.scene("pinch").unwrap(), l.scene("pinch").unwrap());
+    for (cr, cl) in sr.contacts.iter().zip(&sl.contacts) {
+        let p = Vector3::new(cr.point.x, -cr.point.y, cr.point.z);
+        assert!((p - cl.point).norm() < 1e-12 && cr.point.y.abs() > 1e-3);
+    }
+}
+
+const PRIMITIVES: &str = r#"<robot name="prim">
+  <link name="palm"/>
+  <link name="a"><collision><origin xyz="0 0 0.02" rpy="0 0 0"/><geometry><capsule radius="0.008" length="0.03"/></geometry></collision></link>
+  <link name="b"><collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.01"/></geometry></collision></link>
+  <link name="c"><collision><geometry><box size="0.02 0.02 0.02"/></geometry></collision></link>
+  <link name="d"><collision><geometry><mesh filename="d.obj"/></geometry></collision></link>
+  <joint name="ja" type="revolute"><parent link="palm"/><child link="a"/><origin xyz="-0.03 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="jb" type="revolute"><parent link="palm"/><child link="b"/><origin xyz="0.03 0 0.02" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="jc" type="continuous"><parent link="palm"/><child link="c"/><origin xyz="0 0.03 0.02" rpy="0 0 0"/><axis xyz="1 0 0"/></joint>
+  <joint name="jd" type="revolute"><parent link="palm"/><child link="d"/><origin xyz="0 -0.03 0.02" rpy="0 0 0"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"#;
+
+fn primitive_hand(dir: &Path, joints: &str, contacts: &str) -> String {
+    std::fs::write(dir.join("prim.urdf"), PRIMITIVES).unwrap();
+    let toml = format!(
+        r#"schema = "handopt-hand/1"
+name = "prim"
+urdf = "prim.urdf"
+{joints}
+[[grasps]]
+name = "g"
+posture_rad = {{ ja = 0.0, jb = 0.0, jc = 0.0, jd = 0.0 }}
+object = {{ kind = "sphere", center_m = [0.0, 0.0, 0.02], radius_m = 0.02 }}
+contacts = [{contacts}]
+"#
+    );
+    let p = dir.join("prim.toml");
+    std::fs::write(&p, toml).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn contacts_on_collision_primitives_touch_the_object() {
+    let dir = temp_dir("prim");
+    let joints = "[joints.jc]\nlower_rad = -1.0\nupper_rad = 1.0\n";
+    let file = primitive_hand(&dir, joints, r#"{ link = "b" }, { link = "c" }"#);
+    let hand = TomlHand::load(Path::new(&file)).unwrap();
+    let scene = hand.scene("g").unwrap();
+    // The sphere's and the box's surface points nearest the 20 mm ball.
+    let expect = [
+        Vector3::new(0.01 + 0.01, 0.0, 0.02),
+        Vector3::new(0.0, 0.02, 0.02),
+    ];
+    for (c, e) in scene.contacts.iter().zip(expect) {
+        assert!(
+            (c.point - e).norm() < 1e-9,
+            "{} at {}, expected {e}",
+            c.label,
+            c.point
+        );
+    }
+    assert!(scene.gaps.iter().all(|g| g.abs() < 1e-9));
+    // The capsule's axis is at x = −0.03: its surface point nearest the ball
+    // is (−0.022, 0, 0.02), 2 mm from the ball; gaps are checked as for any
+    // contact.
+    let file = primitive_hand(
+        &dir,
+        joints,
+        r#"{ link = "a" }, { link = "b" }, { link = "c" }"#,
+    );
+    let (code, _, err) = cli(&["hand", "validate", &file]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("grasps[0].contacts[0]") && err.contains("2.00 mm away"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("contacts[1]") && !err.contains("contacts[2]"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_urdf_hand_files_are_refused_naming_the_element() {
+    let dir = temp_dir("urdf-hand-bad");
+    let cases = [
+        // A continuous joint without limits in a grasp.
+        (
+            "",
+            r#"{ link = "b" }"#,
+            "grasps[0].posture_rad.jc",
+            "continuous in the URDF; give joints.jc.lower_rad",
+        ),
+        // A mesh-only link without point_m.
+        (
+            "[joints.jc]\nlower_rad = -1.0\nupper_rad = 1.0\n",
+            r#"{ link = "d" }"#,
+            "contacts[0].point_m",
+            "mesh (d.obj)",
+        ),
+        (
+            "[joints.jc]\nlower_rad = -1.0\nupper_rad = 1.0\n",
+            r#"{ link = "e", point_m = [0.0, 0.0, 0.0] }"#,
+            "contacts[0].link",
+            "no link \"e\"",
+        ),
+        (
+            "[joints.jx]\nstiffness_nm_per_rad = 1.0\n",
+            r#"{ link = "b" }"#,
+            "joints.jx",
+            "a moving joint of the URDF",
+        ),
+        (
+            "[joints.jc]\nlower_rad = -1.0\nupper_rad = 1.0\n",
+            r#"{ link = "b", at = 0.5 }"#,
+            "contacts[0].at",
+            "point_m",
+        ),
+    ];
+    for (joints, contacts, key, words) in cases {
+        let file = primitive_hand(&dir, joints, contacts);
+        let (code, _, err) = cli(&["hand", "validate", &file]);
+        assert_eq!(code, 2, "{key}: {err}");
+        assert!(
+            err.contains(key) && err.contains(words) && err.contains("prim.toml"),
+            "{key}: {err}"
+        );
+    }
+    // A missing URDF is named with the hand file that names it.
+    let toml = std::fs::read_to_string(inspire())
+        .unwrap()
+        .replace("urdf/inspire_hand_right.urdf", "urdf/none.urdf");
+    let p = dir.join("missing.toml");
+    std::fs::write(&p, toml).unwrap();
+    let (code, _, err) = cli(&["eval", p.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("none.urdf")
+            && err.contains("a readable URDF file")
+            && err.contains("missing.toml"),
+        "{err}"
+    );
+    // A mimic joint named in a posture, a posture outside a mimic's limits.
+    let text = std::fs::read_to_string(inspire()).unwrap();
+    for (edit, words) in [
+        (
+            text.replacen(
+                "index_proximal_joint = 0.6500,",
+                "index_proximal_joint = 0.6500, index_intermediate_joint = 0.1,",
+                1,
+            ),
+            "mimics another and follows it",
+        ),
+        (
+            text.replacen(
+                "thumb_proximal_pitch_joint = 0.1500",
+                "thumb_proximal_pitch_joint = 0.7",
+                1,
+            ),
+            "joint limits [0, 0.6]",
+        ),
+    ] {
+        let p = dir.join("edited.toml");
+        std::fs::write(&p, &edit).unwrap();
+        std::fs::copy(
+            repo().join("hands/urdf/inspire_hand_right.urdf"),
+            dir.join("inspire_hand_right.urdf"),
+        )
+        .unwrap();
+        let edit = edit.replace("urdf/inspire_hand_right.urdf", "inspire_hand_right.urdf");
+        std::fs::write(&p, edit).unwrap();
+        let (code, _, err) = cli(&["hand", "validate", p.to_str().unwrap()]);
+        assert_eq!(code, 2, "{words}: {err}");
+        assert!(err.contains(words), "{words}: {err}");
+    }
+}
+
+#[test]
+fn from_urdf_writes_a_hand_file_that_validates_and_evaluates() {
+    let dir = temp_dir("from-urdf");
+    let out = dir.join("sub").join("hand.toml");
+    std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+    let urdf = repo().join("hands/urdf/inspire_hand_right.urdf");
+    let (code, msg, err) = cli(&[
+        "hand",
+        "from-urdf",
+        urdf.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        msg.contains("urdf = \"../../../../hands/urdf/inspire_hand_right.urdf\""),
+        "{msg}"
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    for tip in [
+        "thumb_tip",
+        "index_tip",
+        "middle_tip",
+        "ring_tip",
+        "pinky_tip",
+    ] {
+        assert!(text.contains(&format!("link = \"{tip}\"")), "{tip}");
+    }
+    assert!(
+        !text.contains("index_intermediate_joint = "),
+        "mimic joints are not in the posture"
+    );
+    let (code, _, err) = cli(&["hand", "validate", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let r = eval_json(&out.display().to_string(), &["pcr", "pgr", "q_eps"]);
+    for m in ["pcr", "pgr", "q_eps"] {
+        let (v, s) = &r[&("fingertips".to_string(), m.to_string())];
+        assert!(s == "ok" && *v > 0.0, "{m}: {v} {s}");
+    }
+    // Printed (no --out): the URDF path is absolute.
+    let (code, text, _) = cli(&["hand", "from-urdf", urdf.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    let abs = std::fs::canonicalize(&urdf).unwrap();
+    assert!(text.contains(&format!("urdf = {:?}", abs.display().to_string())));
+}
