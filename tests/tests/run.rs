@@ -340,7 +340,10 @@ fn the_inspire_coupling_study_runs_on_the_urdf_hand() {
     assert!((best["values"][0].as_f64().unwrap() + p.min(q)).abs() < 1e-12);
     assert!(p > 0.25 && q > 0.8, "{p} {q}");
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    assert!(md.contains("| URDF (Inspire RH56) | 1.06 | 1.06 | 1.33 | 0.67 | 0.3004 | 0.8871 |"), "{md}");
+    assert!(
+        md.contains("| URDF (Inspire RH56) | 1.06 | 1.06 | 1.33 | 0.67 | 0.3004 | 0.8871 |"),
+        "{md}"
+    );
 }
 
 #[test]

@@ -6,7 +6,7 @@
 
 use handopt_core::{Actuation, Design, HandModel};
 use handopt_model::TomlHand;
-use handopt_model::kinematics::{Dh, chain_frames, origin, point_jacobian};
+use handopt_model::kinematics::{chain_frames, origin, point_jacobian};
 use handopt_model::spec::HandSpec;
 use handopt_tests::*;
 use nalgebra::{DMatrix, Matrix4, Vector3};
@@ -30,17 +30,7 @@ fn dh_jacobian(
     let mut jac = DMatrix::zeros(3 * points.len(), nq);
     let mut off = 0;
     for f in &spec.fingers {
-        let rows: Vec<Dh> = f
-            .joints
-            .iter()
-            .map(|j| Dh {
-                alpha: j.alpha_rad,
-                a: j.a_m,
-                theta: j.theta_offset_rad,
-                d: j.d_m,
-            })
-            .collect();
-        let base = Matrix4::from_fn(|i, j| f.base_m[i][j]);
+        let (base, rows) = (f.base(), f.dh_rows());
         let fr = chain_frames(&base, &rows, &q[off..off + rows.len()]);
         for (ci, (l, p)) in links.iter().zip(points).enumerate() {
             let Some(k) = l

@@ -13,7 +13,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use handopt_core::{Design, GraspSystem, HandModel};
 use handopt_model::TomlHand;
-use handopt_model::kinematics::{Dh, chain_frames, point_jacobian};
+use handopt_model::kinematics::Dh;
+use handopt_model::kinematics::{chain_frames, point_jacobian};
 use nalgebra::{DMatrix, Matrix4};
 use std::hint::black_box;
 use std::path::Path;
@@ -46,19 +47,7 @@ fn bench(c: &mut Criterion) {
         .spec
         .fingers
         .iter()
-        .map(|f| {
-            let rows = f
-                .joints
-                .iter()
-                .map(|j| Dh {
-                    alpha: j.alpha_rad,
-                    a: j.a_m,
-                    theta: j.theta_offset_rad,
-                    d: j.d_m,
-                })
-                .collect();
-            (Matrix4::from_fn(|i, j| f.base_m[i][j]), rows)
-        })
+        .map(|f| (f.base(), f.dh_rows()))
         .collect();
     let nq = dh.body.joints.len();
     let mut g = c.benchmark_group("gj");

@@ -4,7 +4,6 @@
 //! (mimic joints from their drivers), link frames, Jacobian columns and the
 //! chains drawn in pictures.
 
-use crate::kinematics::Dh;
 use crate::spec::{HandSpec, Names, Num, Posture};
 use crate::tree::{DhFinger, Motion, Tree};
 use handopt_core::Error;
@@ -64,19 +63,12 @@ impl Body {
             .iter()
             .map(|f| DhFinger {
                 name: f.name.clone(),
-                base: Matrix4::from_fn(|i, j| f.base_m[i][j]),
+                base: f.base(),
                 joints: f
                     .joints
                     .iter()
-                    .map(|j| {
-                        let row = Dh {
-                            alpha: j.alpha_rad,
-                            a: j.a_m,
-                            theta: j.theta_offset_rad,
-                            d: j.d_m,
-                        };
-                        (j.name.clone(), row, (j.lower_rad, j.upper_rad))
-                    })
+                    .zip(f.dh_rows())
+                    .map(|(j, row)| (j.name.clone(), row, (j.lower_rad, j.upper_rad)))
                     .collect(),
             })
             .collect();

@@ -89,6 +89,26 @@ pub struct FingerSpec {
     pub joints: Vec<JointSpec>,
 }
 
+impl FingerSpec {
+    /// The base transform (validated 4 × 4).
+    pub fn base(&self) -> nalgebra::Matrix4<f64> {
+        nalgebra::Matrix4::from_fn(|i, j| self.base_m[i][j])
+    }
+
+    /// The DH rows of the joints, base out.
+    pub fn dh_rows(&self) -> Vec<crate::kinematics::Dh> {
+        self.joints
+            .iter()
+            .map(|j| crate::kinematics::Dh {
+                alpha: j.alpha_rad,
+                a: j.a_m,
+                theta: j.theta_offset_rad,
+                d: j.d_m,
+            })
+            .collect()
+    }
+}
+
 /// One revolute joint, standard DH row `[α, a, θ-offset, d]`
 /// (transform Rz(θ + q)·Tz(d)·Tx(a)·Rx(α), SynGrasp's convention).
 #[derive(Clone, Debug, Serialize, Deserialize)]
