@@ -23,6 +23,7 @@ mod plugins;
 mod preload;
 mod progress;
 mod run;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 use handopt_core::{Error, Registry};
@@ -55,6 +56,9 @@ enum Command {
     Eval(eval::EvalArgs),
     /// The spring pre-loads that minimise the unbalanced joint torque (step 2).
     Preload(preload::PreloadArgs),
+    /// Close the hand on each grasp's object in a physics engine (rapier3d):
+    /// contact forces, held or not, the force-weighted Q_eps.
+    Simulate(simulate::SimulateArgs),
     /// Check or draw hand files.
     Hand {
         #[command(subcommand)]
@@ -184,6 +188,7 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Hand {
             command: HandCommand::FromUrdf { file, out: to },
         } => hand::from_urdf(&file, to.as_deref(), out),
+        Command::Simulate(a) => simulate::run(&a, out),
         Command::Metrics => list_metrics(&registry, out),
         Command::Run(a) => run::run(&registry, &a, out, err),
         Command::Compare(a) => compare::run(&registry, &a, out, err),

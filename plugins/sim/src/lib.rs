@@ -1,0 +1,824 @@
+//! # handopt-sim
+//!
+//! Closing simulations in a physics engine (rapier3d, f64): a tendon-form
+//! hand closes on its grasp's object under equal tendon forces, the
+//! article's Eq. 19 (τ = R f_t − K(q + θ0) − τ_d q̇); the contact forces at
+//! rest give the force-weighted grasp wrench space and its Q_eps.
+//!
+//! The world: the palm fixed (its outline as a thin convex slab), each link
+//! a dynamic capsule of its phalanx radius from its joint to the next,
+//! revolute impulse joints from the kinematic tree (joint frames chosen so
+//! that the engine's joint angle is the hand's q), springs and the
+//! thumb-rotation servo as the joints' force-based position motors (stiff,
+//! implicit, stable), the tendon torques as external torques on the two
+//! bodies of each joint; the object a dynamic body (gravity off unless
+//! asked), friction μ of the grasp. Links touch only the object.
+//!
+//! Settings and why: time step 1 ms (a 15 Hz finger mode, ten times
+//! faster contact dynamics), 16 solver iterations (the reported contact
+//! impulses converge to the applied force with the iterations), joint
+//! damping 2·10⁻³ N·m·s/rad (about critical for a 0.075 N·m/rad spring on
+//! a 10 g phalanx), density 1000 kg/m³ for links and 500 kg/m³ for the
+//! object, no sleeping (rest is decided here: over 0.2 s no joint moves
+//! more than 2 mrad and the object not more than 0.1 mm). One thread, fixed
+//! order: the same inputs give bit-identical results on one machine.
+
+#![forbid(unsafe_code)]
+
+use handopt_core::{Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel};
+use handopt_model::TomlHand;
+use handopt_model::object::Object;
+use nalgebra::{DMatrix, Matrix4, Vector3};
+use rapier3d_f64::prelude::*;
+use serde::Serialize;
+
+/// Simulation settings.
+#[derive(Clone, Debug)]
+pub struct SimOptions {
+    /// Force of every tendon (N): the equal effort.
+    pub tendon_force_n: f64,
+    /// Gravity (−9.81 m/s² along world −z, the palm's normal) on the object.
+    pub gravity: bool,
+    /// How far each tendon-driven joint starts opened from the grasp posture (rad).
+    pub open_rad: f64,
+    /// Time limit (s).
+    pub max_time_s: f64,
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Joint damping τ_d (N·m·s/rad).
+    pub damping_nms_per_rad: f64,
+    /// How far the object may move and still be held (m).
+    pub held_tolerance_m: f64,
+    /// Hold the object fixed (measure the forces the hand closes with).
+    pub fixed_object: bool,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            tendon_force_n: 10.0,
+            gravity: false,
+            open_rad: 0.3,
+            max_time_s: 3.0,
+            dt_s: 1e-3,
+            damping_nms_per_rad: 2e-3,
+            held_tolerance_m: 0.01,
+            fixed_object: false,
+        }
+    }
+}
+
+/// How a simulation ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SimStatus {
+    /// At rest within the time limit.
+    Settled,
+    /// Still moving at the time limit.
+    NotSettled,
+    /// A non-finite state, or bodies flying apart.
+    Diverged,
+    /// A link starts inside the object (opening it was not enough).
+    StartPenetration,
+    /// The object left the hand (more than 0.5 m away).
+    Lost,
+}
+
+/// One link–object contact at rest, merged over the engine's points.
+#[derive(Clone, Debug, Serialize)]
+pub struct SimContact {
+    /// The joint moving the link.
+    pub link: String,
+    /// Force-weighted mean contact point (m, world).
+    pub p: [f64; 3],
+    /// Inward normal (into the object).
+    pub n: [f64; 3],
+    /// Normal force (N).
+    pub normal_force: f64,
+    /// Friction force magnitude (N).
+    pub tangential_force: f64,
+    /// The force the link applies to the object (N, world).
+    #[serde(skip)]
+    pub force: Vector3<f64>,
+}
+
+/// The result of one closing simulation.
+#[derive(Clone, Debug, Serialize)]
+pub struct SimResult {
+    /// The grasp.
+    pub grasp: String,
+    /// How it ended.
+    pub status: SimStatus,
+    /// At rest.
+    pub settled: bool,
+    /// At rest, touching, and the object within `held_tolerance_m` of its start.
+    pub held: bool,
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// How far the object moved (m).
+    pub object_displacement_m: f64,
+    /// Contacts at the end.
+    pub contacts: Vec<SimContact>,
+    /// Contacts per link (joint name → count of engine contact points).
+    pub contacts_per_link: std::collections::BTreeMap<String, usize>,
+    /// Q_eps of the force-weighted grasp wrench space.
+    pub q_eps: f64,
+    /// Q_eps of the unweighted (unit normal force) grasp wrench space.
+    pub q_eps_unweighted: f64,
+    /// max_j |(J_cᵀ f_c − (R f_t − K(q + θ0) + servo))_j| over joints off their limits (N·m).
+    pub torque_balance_residual: f64,
+    /// |Σ contact forces on the object| at rest (N; gravity included when on).
+    pub object_force_residual: f64,
+    /// Joint angles at the end (rad), in the hand's joint order.
+    pub posture_rad: Vec<f64>,
+    /// The tendon force used (N).
+    pub tendon_force_n: f64,
+    /// The opening the start posture used (rad; less than asked where a
+    /// link would start inside the object).
+    pub open_rad: f64,
+    /// Why it stopped early, when it did (e.g. the link starting inside the object).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+fn v(x: &Vector3<f64>) -> Vector {
+    Vector::new(x.x, x.y, x.z)
+}
+
+fn n3(x: Vector) -> Vector3<f64> {
+    Vector3::new(x.x, x.y, x.z)
+}
+
+fn rot(m: &Matrix4<f64>) -> Rotation {
+    let c = |j: usize| Vector::new(m[(0, j)], m[(1, j)], m[(2, j)]);
+    Rotation::from_mat3(&glamx::DMat3::from_cols(c(0), c(1), c(2))).normalize()
+}
+
+fn pose(m: &Matrix4<f64>) -> Pose {
+    Pose::from_parts(Vector::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]), rot(m))
+}
+
+/// Solver iterations per step.
+pub const SOLVER_ITERATIONS: usize = 16;
+
+const HAND: Group = Group::GROUP_1;
+const OBJECT: Group = Group::GROUP_2;
+
+/// One hand joint in the world.
+struct SimJoint {
+    child: RigidBodyHandle,
+    parent: RigidBodyHandle,
+    /// The joint axis in the child body's frame.
+    axis: Vector,
+    /// Joint frame rotations in parent and child body frames.
+    frame1: Rotation,
+    frame2: Rotation,
+    /// Tendon torque R f_t at this joint (N·m).
+    torque: f64,
+}
+
+struct World {
+    world: PhysicsWorld,
+    joints: Vec<SimJoint>,
+    links: Vec<(String, ColliderHandle, RigidBodyHandle)>,
+    object: RigidBodyHandle,
+    object_collider: ColliderHandle,
+}
+
+/// Simulate one grasp of a tendon-form hand closing on its object.
+pub fn simulate(
+    hand: &TomlHand,
+    grasp: &str,
+    design: &Design,
+    opts: &SimOptions,
+) -> Result<SimResult, Error> {
+    check_options(opts)?;
+    let gs = hand.grasp_system(grasp, design)?;
+    let scene = hand.scene(grasp)?;
+    let Actuation::Tendon { r, kt, ks } = &gs.actuation else {
+        return Err(Error::input(
+            &hand.file,
+            "tendons",
+            "a tendon-form hand ([[tendons]]): the closing simulation pulls tendons",
+        ));
+    };
+    let Some(js) = gs.joints.as_ref() else {
+        return Err(Error::input(&hand.file, "grasps", "joint-level state"));
+    };
+    let nq = js.posture.len();
+    let nt = js.n_tendons;
+    // Equal effort: τ = R f_t, every tendon at the same force.
+    let tau: Vec<f64> = (0..nq)
+        .map(|k| (0..nt).map(|t| r[(k, t)]).sum::<f64>() * opts.tendon_force_n)
+        .collect();
+    // Direct drives (servos) hold their joints at the grasp's angle.
+    let servo: Vec<Option<f64>> = (0..nq)
+        .map(|k| (nt..r.ncols()).find(|&a| r[(k, a)] != 0.0).map(|a| kt[a]))
+        .collect();
+    let limits: Vec<(f64, f64)> = hand
+        .body
+        .joints
+        .iter()
+        .map(|j| {
+            j.limits
+                .unwrap_or((-std::f64::consts::PI, std::f64::consts::PI))
+        })
+        .collect();
+    // Opened by open_rad; where that swings a link into the object (a wrap
+    // around a cylinder), by less: 3/4, 1/2, 1/4, then not at all.
+    let opened = |open: f64| -> Vec<f64> {
+        (0..nq)
+            .map(|k| {
+                let q = js.posture[k];
+                let o = if tau[k] != 0.0 && servo[k].is_none() {
+                    open * tau[k].signum()
+                } else {
+                    0.0
+                };
+                (q - o).clamp(limits[k].0, limits[k].1)
+            })
+            .collect()
+    };
+    let mut open_used = None;
+    let mut inside = String::new();
+    for f in [1.0, 0.75, 0.5, 0.25, 0.0] {
+        match penetrating(hand, &scene.object, &opened(opts.open_rad * f)) {
+            None => {
+                open_used = Some(opts.open_rad * f);
+                break;
+            }
+            Some(link) => inside = link,
+        }
+    }
+    let mu = gs.params.mu;
+    let Some(open_used) = open_used else {
+        let why = format!("link {inside} is inside the object at the grasp posture itself");
+        return Ok(stopped(
+            grasp,
+            SimStatus::StartPenetration,
+            &js.posture,
+            opts,
+            why,
+        ));
+    };
+    let q_start = opened(open_used);
+    let mut w = build(hand, &scene.object, &q_start, &tau, &limits, mu, opts)?;
+    // Springs −k(q + θ0) and servos as position motors: implicit, stable.
+    set_motors(&mut w, js, ks, &servo, opts);
+    let start = w.world.bodies[w.object].translation();
+    let (status, time) = run(&mut w, opts, start);
+    let q = angles(&w);
+    let contacts = read_contacts(&w, opts.dt_s);
+    let displacement = (w.world.bodies[w.object].translation() - start).length();
+    let settled = status == SimStatus::Settled;
+    let held = settled && !contacts.is_empty() && displacement <= opts.held_tolerance_m;
+    let (q_eps, q_eps_unweighted) = wrench_quality(&gs, &contacts)?;
+    let residual = torque_residual(
+        hand,
+        &contacts,
+        &q,
+        &tau,
+        ks,
+        &js.preload,
+        &servo,
+        &js.posture,
+        &limits,
+    );
+    let mut f = contacts.iter().fold(Vector3::zeros(), |a, c| a + c.force);
+    if opts.gravity && !opts.fixed_object {
+        let m = w.world.bodies[w.object].mass();
+        f += Vector3::new(0.0, 0.0, -9.81 * m);
+    }
+    let mut per_link = std::collections::BTreeMap::new();
+    for (name, col, _) in &w.links {
+        if let Some(pair) = w.world.contact_pair(*col, w.object_collider) {
+            let n: usize = pair.manifolds().iter().map(|m| m.points.len()).sum();
+            if n > 0 && pair.has_any_active_contact() {
+                per_link.insert(name.clone(), n);
+            }
+        }
+    }
+    Ok(SimResult {
+        grasp: grasp.into(),
+        status,
+        settled,
+        held,
+        time_s: time,
+        object_displacement_m: displacement,
+        contacts,
+        contacts_per_link: per_link,
+        q_eps,
+        q_eps_unweighted,
+        torque_balance_residual: residual,
+        object_force_residual: f.norm(),
+        posture_rad: q,
+        tendon_force_n: opts.tendon_force_n,
+        open_rad: open_used,
+        reason: None,
+    })
+}
+
+fn check_options(o: &SimOptions) -> Result<(), Error> {
+    let checks = [
+        (
+            "--tendon-force",
+            o.tendon_force_n,
+            0.0,
+            1e4,
+            "a tendon force in N, > 0 and ≤ 10000",
+        ),
+        (
+            "--open",
+            o.open_rad,
+            -1e-12,
+            1.5,
+            "an opening angle in rad, 0 to 1.5",
+        ),
+        (
+            "--max-time",
+            o.max_time_s,
+            0.0,
+            60.0,
+            "a time limit in s, > 0 and ≤ 60",
+        ),
+    ];
+    for (key, x, lo, hi, what) in checks {
+        if !(x.is_finite() && x > lo && x <= hi) {
+            return Err(Error::input(
+                key,
+                "",
+                format!("{what}, got {}", handopt_core::short(x)),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn stopped(
+    grasp: &str,
+    status: SimStatus,
+    q: &[f64],
+    opts: &SimOptions,
+    reason: String,
+) -> SimResult {
+    SimResult {
+        grasp: grasp.into(),
+        status,
+        settled: false,
+        held: false,
+        time_s: 0.0,
+        object_displacement_m: 0.0,
+        contacts: Vec::new(),
+        contacts_per_link: Default::default(),
+        q_eps: 0.0,
+        q_eps_unweighted: 0.0,
+        torque_balance_residual: 0.0,
+        object_force_residual: 0.0,
+        posture_rad: q.to_vec(),
+        tendon_force_n: opts.tendon_force_n,
+        open_rad: 0.0,
+        reason: Some(reason),
+    }
+}
+
+/// The link segments (world) of the hand at posture q: (joint name, a, b, radius).
+fn segments(hand: &TomlHand, q: &[f64]) -> Vec<(String, Vector3<f64>, Vector3<f64>, f64)> {
+    let frames = hand.body.frames(q);
+    let tree = &hand.body.tree;
+    hand.body
+        .joints
+        .iter()
+        .map(|j| {
+            let link = tree.joints[j.tree].child;
+            let end = tree
+                .joints
+                .iter()
+                .find(|c| c.parent == link)
+                .map_or(Vector3::zeros(), |c| {
+                    c.origin.fixed_view::<3, 1>(0, 3).into_owned()
+                });
+            let f = &frames[link];
+            let a = f.fixed_view::<3, 1>(0, 3).into_owned();
+            let b = (f * end.push(1.0)).xyz();
+            (j.name.clone(), a, b, j.link_radius.max(1e-3))
+        })
+        .collect()
+}
+
+/// The first link that starts inside the object, if any.
+fn penetrating(hand: &TomlHand, object: &Object, q: &[f64]) -> Option<String> {
+    for (name, a, b, r) in segments(hand, q) {
+        for i in 0..=16 {
+            let p = a + (b - a) * (i as f64 / 16.0);
+            if let Some((.., d)) = object.closest(&p) {
+                if d - r < -5e-4 {
+                    return Some(name);
+                }
+            }
+        }
+    }
+    None
+}
+
+fn build(
+    hand: &TomlHand,
+    object: &Object,
+    q: &[f64],
+    tau: &[f64],
+    limits: &[(f64, f64)],
+    mu: f64,
+    opts: &SimOptions,
+) -> Result<World, Error> {
+    let mut world = PhysicsWorld::new();
+    world.gravity = if opts.gravity {
+        Vector::new(0.0, 0.0, -9.81)
+    } else {
+        Vector::ZERO
+    };
+    world.integration_parameters.dt = opts.dt_s;
+    // The contact impulses the engine reports fall short of the force it
+    // applies by 30 % at 1 iteration, 7 % at its default 4, 2.5 % at 16
+    // (measured on the known-forces test): 16.
+    world.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
+    let groups = |m: Group, f: Group| InteractionGroups::new(m, f, InteractionTestMode::And);
+    let palm = world.insert_body(RigidBodyBuilder::fixed());
+    let mut links = Vec::new();
+    if let Some(slab) = palm_slab(&hand.spec.palm_outline_m) {
+        if let Some(c) = ColliderBuilder::convex_hull(&slab) {
+            let c = world.insert_collider(
+                c.friction(mu).collision_groups(groups(HAND, OBJECT)),
+                Some(palm),
+            );
+            links.push(("palm".to_string(), c, palm));
+        }
+    }
+    let frames = hand.body.frames(q);
+    let tree = &hand.body.tree;
+    let segs = segments(hand, q);
+    let mut body_of_link = std::collections::BTreeMap::new();
+    for (k, j) in hand.body.joints.iter().enumerate() {
+        let link = tree.joints[j.tree].child;
+        let f = &frames[link];
+        let (_, a, b, r) = &segs[k];
+        // A link of (near) zero length (a DH row with a = d = 0, such as a
+        // thumb's rotation stage) would be a body of almost no inertia
+        // between two others, which an impulse-joint chain cannot hold
+        // still: give it the mass of a 10 mm ball of the links' density.
+        let mut builder = RigidBodyBuilder::dynamic().pose(pose(f)).can_sleep(false);
+        if (b - a).norm() < 0.01 {
+            builder = builder.additional_mass_properties(MassProperties::from_ball(1000.0, 0.01));
+        }
+        let rb = world.insert_body(builder);
+        let inv = f.try_inverse().unwrap_or_else(Matrix4::identity);
+        let (la, lb) = ((inv * a.push(1.0)).xyz(), (inv * b.push(1.0)).xyz());
+        let c = world.insert_collider(
+            ColliderBuilder::capsule_from_endpoints(v(&la), v(&lb), *r)
+                .density(1000.0)
+                .friction(mu)
+                .collision_groups(groups(HAND, OBJECT)),
+            Some(rb),
+        );
+        body_of_link.insert(link, rb);
+        links.push((j.name.clone(), c, rb));
+    }
+    let mut joints = Vec::new();
+    for (k, j) in hand.body.joints.iter().enumerate() {
+        let tj = &tree.joints[j.tree];
+        let parent = body_of_link.get(&tj.parent).copied().unwrap_or(palm);
+        let child = body_of_link[&tj.child];
+        let axis = v(&tj.axis.into_inner());
+        // X of both joint frames along the axis: the engine's angle is q.
+        let align = Rotation::from_rotation_arc(Vector::X, axis.normalize());
+        let frame1 = rot(&tj.origin) * align;
+        let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            .local_frame1(Pose::from_parts(
+                Vector::new(tj.origin[(0, 3)], tj.origin[(1, 3)], tj.origin[(2, 3)]),
+                frame1,
+            ))
+            .local_frame2(Pose::from_parts(Vector::ZERO, align))
+            .limits(JointAxis::AngX, [limits[k].0, limits[k].1])
+            .contacts_enabled(false)
+            .build();
+        world.insert_impulse_joint(parent, child, joint);
+        joints.push(SimJoint {
+            child,
+            parent,
+            axis,
+            frame1,
+            frame2: align,
+            torque: tau[k],
+        });
+    }
+    let (object, object_collider) = object_body(
+        &mut world,
+        object,
+        mu,
+        groups(OBJECT, HAND),
+        &hand.file,
+        opts.fixed_object,
+    )?;
+    Ok(World {
+        world,
+        joints,
+        links,
+        object,
+        object_collider,
+    })
+}
+
+/// The palm outline as a 4 mm slab (its points ± 2 mm along its normal).
+fn palm_slab(outline: &[[f64; 3]]) -> Option<Vec<Vector>> {
+    if outline.len() < 3 {
+        return None;
+    }
+    let p: Vec<Vector3<f64>> = outline
+        .iter()
+        .map(|p| Vector3::new(p[0], p[1], p[2]))
+        .collect();
+    // Newell's normal of the polygon.
+    let mut n = Vector3::zeros();
+    for i in 0..p.len() {
+        let (a, b) = (p[i], p[(i + 1) % p.len()]);
+        n += Vector3::new(
+            (a.y - b.y) * (a.z + b.z),
+            (a.z - b.z) * (a.x + b.x),
+            (a.x - b.x) * (a.y + b.y),
+        );
+    }
+    let n = n.try_normalize(1e-12)?;
+    Some(
+        p.iter()
+            .flat_map(|x| [v(&(x + n * 0.002)), v(&(x - n * 0.002))])
+            .collect(),
+    )
+}
+
+fn object_body(
+    world: &mut PhysicsWorld,
+    o: &Object,
+    mu: f64,
+    groups: InteractionGroups,
+    file: &str,
+    fixed: bool,
+) -> Result<(RigidBodyHandle, ColliderHandle), Error> {
+    let (shape, pos) = match o {
+        Object::Sphere { center, radius } => (
+            ColliderBuilder::ball(*radius),
+            Pose::from_translation(v(center)),
+        ),
+        Object::Cylinder {
+            center,
+            axis,
+            radius,
+            length,
+        } => (
+            ColliderBuilder::cylinder(length / 2.0, *radius),
+            Pose::from_parts(
+                v(center),
+                Rotation::from_rotation_arc(Vector::Y, v(axis).normalize()),
+            ),
+        ),
+        Object::Box { center, half, axes } => {
+            let m = Matrix4::from_fn(|r, c| {
+                if r < 3 && c < 3 {
+                    axes[(r, c)]
+                } else if r == c {
+                    1.0
+                } else {
+                    0.0
+                }
+            });
+            (
+                ColliderBuilder::cuboid(half.x, half.y, half.z),
+                Pose::from_parts(v(center), rot(&m)),
+            )
+        }
+        Object::Auto { .. } => {
+            return Err(Error::input(
+                file,
+                "grasps.object",
+                "an object the physics engine can build (sphere, cylinder or box); the auto object has no shape",
+            ));
+        }
+    };
+    let builder = if fixed {
+        RigidBodyBuilder::fixed()
+    } else {
+        RigidBodyBuilder::dynamic()
+    };
+    let rb = world.insert_body(builder.pose(pos).can_sleep(false));
+    let c = world.insert_collider(
+        shape.density(500.0).friction(mu).collision_groups(groups),
+        Some(rb),
+    );
+    Ok((rb, c))
+}
+
+fn set_motors(
+    w: &mut World,
+    js: &handopt_core::JointState,
+    ks: &[f64],
+    servo: &[Option<f64>],
+    opts: &SimOptions,
+) {
+    let handles: Vec<ImpulseJointHandle> = w.world.impulse_joints.iter().map(|(h, _)| h).collect();
+    for (k, h) in handles.into_iter().enumerate() {
+        let (target, stiffness) = match servo[k] {
+            Some(kk) => (js.posture[k], kk),
+            None => (-js.preload[k], ks[k]),
+        };
+        if let Some(j) = w.world.impulse_joints.get_mut(h, false) {
+            j.data
+                .set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
+            j.data
+                .set_motor_position(JointAxis::AngX, target, stiffness, opts.damping_nms_per_rad);
+        }
+    }
+}
+
+/// Step until rest, divergence or the time limit. At rest: over the last
+/// 0.2 s no joint moved more than 2 mrad and the object not more than
+/// 0.1 mm (positions, not velocities: the contact solver leaves velocities
+/// of a few cm/s that move nothing).
+fn run(w: &mut World, opts: &SimOptions, start: Vector) -> (SimStatus, f64) {
+    let steps = (opts.max_time_s / opts.dt_s).ceil() as usize;
+    let window = (0.2 / opts.dt_s).round().max(1.0) as usize;
+    let mut reference = (angles(w), start, 0);
+    for step in 1..=steps {
+        for j in &w.joints {
+            w.world.bodies[j.child].reset_torques(true);
+            w.world.bodies[j.parent].reset_torques(true);
+        }
+        for j in &w.joints {
+            let child_rot = *w.world.bodies[j.child].rotation();
+            let axis_w = child_rot * j.axis;
+            w.world.bodies[j.child].add_torque(axis_w * j.torque, true);
+            w.world.bodies[j.parent].add_torque(-axis_w * j.torque, true);
+        }
+        w.world.step();
+        let t = step as f64 * opts.dt_s;
+        let o = &w.world.bodies[w.object];
+        let x = o.translation();
+        if !(x.is_finite() && o.linvel().is_finite() && o.angvel().is_finite()) {
+            return (SimStatus::Diverged, t);
+        }
+        if (x - start).length() > 0.5 {
+            return (SimStatus::Lost, t);
+        }
+        if step - reference.2 < window {
+            continue;
+        }
+        let q = angles(w);
+        if q.iter().any(|a| !a.is_finite()) {
+            return (SimStatus::Diverged, t);
+        }
+        let dq = q
+            .iter()
+            .zip(&reference.0)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let dx = (x - reference.1).length();
+        if dq < 2e-3 && dx < 1e-4 {
+            return (SimStatus::Settled, t);
+        }
+        reference = (q, x, step);
+    }
+    (SimStatus::NotSettled, steps as f64 * opts.dt_s)
+}
+
+/// Joint angles from the bodies' rotations (the engine's revolute angle).
+fn angles(w: &World) -> Vec<f64> {
+    w.joints
+        .iter()
+        .map(|j| {
+            let r1 = *w.world.bodies[j.parent].rotation() * j.frame1;
+            let r2 = *w.world.bodies[j.child].rotation() * j.frame2;
+            let e = r1.inverse() * r2;
+            let a = e.x.clamp(-1.0, 1.0).asin() * 2.0;
+            if r1.dot(r2) < 0.0 { -a } else { a }
+        })
+        .collect()
+}
+
+/// The link–object contacts, merged per link.
+fn read_contacts(w: &World, dt: f64) -> Vec<SimContact> {
+    let mut out = Vec::new();
+    for (name, col, _) in &w.links {
+        let Some(pair) = w.world.contact_pair(*col, w.object_collider) else {
+            continue;
+        };
+        if !pair.has_any_active_contact() {
+            continue;
+        }
+        // Sign: the normal points from collider1 to collider2.
+        let link_first = pair.collider1 == *col;
+        let c1 = &w.world.colliders[pair.collider1];
+        let (mut fsum, mut psum, mut fn_sum) = (Vector3::zeros(), Vector3::zeros(), 0.0);
+        let mut nsum = Vector3::zeros();
+        for m in pair.solver_manifolds() {
+            let n_in = if link_first {
+                n3(m.data.normal)
+            } else {
+                -n3(m.data.normal)
+            };
+            for pt in &m.points {
+                let fnorm = pt.data.impulse / dt;
+                // The friction impulse acts on body 1; on the object it is
+                // the opposite when the link is body 1.
+                let t = n3(pt.data.warmstart_tangent_world) / dt;
+                let ft = if link_first { -t } else { t };
+                let p = n3(c1.position().transform_point(pt.local_p1));
+                fsum += n_in * fnorm + ft;
+                psum += p * fnorm;
+                fn_sum += fnorm;
+                nsum += n_in * fnorm;
+            }
+        }
+        if fn_sum <= 0.0 {
+            continue;
+        }
+        let n = nsum.try_normalize(1e-15).unwrap_or(Vector3::z());
+        let p = psum / fn_sum;
+        let tangential = (fsum - n * fsum.dot(&n)).norm();
+        out.push(SimContact {
+            link: name.clone(),
+            p: [p.x, p.y, p.z],
+            n: [n.x, n.y, n.z],
+            normal_force: fsum.dot(&n),
+            tangential_force: tangential,
+            force: fsum,
+        });
+    }
+    out
+}
+
+/// Q_eps of the force-weighted and of the unweighted wrench space of the
+/// simulated contacts (the grasp's μ, cone edges and torque scale).
+fn wrench_quality(gs: &GraspSystem, contacts: &[SimContact]) -> Result<(f64, f64), Error> {
+    if contacts.is_empty() {
+        return Ok((0.0, 0.0));
+    }
+    let mut g = gs.clone();
+    g.contacts = contacts
+        .iter()
+        .map(|c| Contact {
+            label: c.link.clone(),
+            point: Vector3::from(c.p),
+            normal: Vector3::from(c.n),
+            kind: ContactKind::HardFinger,
+        })
+        .collect();
+    let forces: Vec<f64> = contacts.iter().map(|c| c.normal_force).collect();
+    let q = |f: Option<&[f64]>| -> Result<f64, Error> {
+        let w = handopt_metrics::wrench::weighted_wrenches(&g, &g.params, f)?;
+        let pts: Vec<[f64; 6]> = (0..w.nrows())
+            .map(|i| std::array::from_fn(|k| w[(i, k)]))
+            .collect();
+        Ok(handopt_metrics::gws::evaluate_points(&pts, false).q_eps)
+    };
+    Ok((q(Some(&forces))?, q(None)?))
+}
+
+/// The joint torque balance at rest: J_cᵀ f_c (the torques the contact
+/// forces on the links exert: −force on the object) against the actuation
+/// R f_t − K(q + θ0), servos k(q* − q); joints at a limit are left out.
+fn torque_residual(
+    hand: &TomlHand,
+    contacts: &[SimContact],
+    q: &[f64],
+    tau: &[f64],
+    ks: &[f64],
+    preload: &[f64],
+    servo: &[Option<f64>],
+    target: &[f64],
+    limits: &[(f64, f64)],
+) -> f64 {
+    let frames = hand.body.frames(q);
+    let nq = q.len();
+    let mut jt_f = vec![0.0; nq];
+    for c in contacts {
+        let Some(k) = hand.body.joints.iter().position(|j| j.name == c.link) else {
+            continue;
+        };
+        let link = hand.body.tree.joints[hand.body.joints[k].tree].child;
+        let mut jac = DMatrix::zeros(3, nq);
+        hand.body
+            .jacobian_into(&frames, link, &Vector3::from(c.p), 0, &mut jac);
+        // The object pushes the link with −force.
+        let f = -c.force;
+        for j in 0..nq {
+            jt_f[j] += jac[(0, j)] * f.x + jac[(1, j)] * f.y + jac[(2, j)] * f.z;
+        }
+    }
+    (0..nq)
+        .filter(|&k| q[k] > limits[k].0 + 1e-3 && q[k] < limits[k].1 - 1e-3)
+        .map(|k| {
+            let act = match servo[k] {
+                Some(kk) => kk * (target[k] - q[k]),
+                None => tau[k] - ks[k] * (q[k] + preload[k]),
+            };
+            // Statics: actuation + contact torques = 0.
+            (act + jt_f[k]).abs()
+        })
+        .fold(0.0, f64::max)
+}

@@ -1,0 +1,149 @@
+//! Closing simulations in rapier3d (issue 12, first part): the contact
+//! forces of a case solved by hand, determinism, the JSON contract, bad
+//! input.
+
+use handopt_tests::*;
+use serde_json::Value;
+
+fn sim(args: &[&str]) -> (i32, Value, String) {
+    let mut a = vec!["simulate"];
+    a.extend_from_slice(args);
+    a.push("--json");
+    let (code, out, err) = cli(&a);
+    let doc = serde_json::from_str(&out).unwrap_or(Value::Null);
+    (code, doc, err)
+}
+
+fn fixture() -> String {
+    repo()
+        .join("tests/fixtures/two_finger_pinch.toml")
+        .display()
+        .to_string()
+}
+
+/// Two one-link fingers (joint at (∓0.02, 0, 0), pulley 10 mm, spring
+/// 0.01 N·m/rad, no friction) press a ball held fixed. At rest each joint
+/// balances: r f_t − k q = F · arm, arm the distance from the joint axis to
+/// the contact's line of action.
+#[test]
+fn simulated_forces_match_the_static_solution() {
+    let f_t = 2.0;
+    let (code, doc, err) = sim(&[&fixture(), "--tendon-force", "2", "--fixed-object"]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert_eq!(r["status"], "settled", "{r}");
+    let contacts = r["contacts"].as_array().unwrap();
+    assert_eq!(contacts.len(), 2);
+    let q = r["posture_rad"].as_array().unwrap();
+    for (c, (x0, qk)) in contacts.iter().zip([(-0.02, &q[0]), (0.02, &q[1])]) {
+        let p: Vec<f64> = (0..3).map(|i| c["p"][i].as_f64().unwrap()).collect();
+        let n: Vec<f64> = (0..3).map(|i| c["n"][i].as_f64().unwrap()).collect();
+        let arm = ((p[0] - x0) * n[1] - p[1] * n[0]).abs();
+        let tau = 0.01 * f_t - 0.01 * qk.as_f64().unwrap();
+        let expect = tau / arm;
+        let got = c["normal_force"].as_f64().unwrap();
+        // The engine's reported impulses fall 2.5 % short at 16 iterations.
+        assert!(
+            (got - expect).abs() < 0.05 * expect,
+            "{}: {got} N against {expect} N",
+            c["link"]
+        );
+        assert!(c["tangential_force"].as_f64().unwrap() < 1e-9);
+        assert!(got > 0.4 && got < 0.6);
+    }
+    // Symmetric hand, symmetric forces.
+    let (a, b) = (
+        contacts[0]["normal_force"].as_f64().unwrap(),
+        contacts[1]["normal_force"].as_f64().unwrap(),
+    );
+    assert!((a - b).abs() < 1e-9 * a);
+    // The physics check: J_cᵀ f_c against R f_t − K q, within 5 % of R f_t.
+    assert!(
+        r["torque_balance_residual"].as_f64().unwrap() < 0.05 * 0.01 * f_t,
+        "{r}"
+    );
+}
+
+#[test]
+fn simulations_are_deterministic_and_follow_the_contract() {
+    let hand = repo()
+        .join("hands/anthropomorphic16.toml")
+        .display()
+        .to_string();
+    let (c1, a, e1) = sim(&[&hand]);
+    let (c2, b, _) = sim(&[&hand]);
+    assert_eq!((c1, c2), (0, 0), "{e1}");
+    assert_eq!(a.to_string(), b.to_string(), "bit-identical reruns");
+    let results = a["results"].as_array().unwrap();
+    let names: Vec<&str> = results
+        .iter()
+        .map(|r| r["grasp"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["power", "cylindrical", "precision", "pinch", "oblique"]
+    );
+    for r in results {
+        for k in [
+            "grasp",
+            "settled",
+            "held",
+            "time_s",
+            "object_displacement_m",
+            "contacts",
+            "q_eps",
+            "q_eps_unweighted",
+            "torque_balance_residual",
+            "posture_rad",
+            "status",
+        ] {
+            assert!(!r[k].is_null(), "{k} in {r}");
+        }
+        for c in r["contacts"].as_array().unwrap() {
+            for k in ["link", "p", "n", "normal_force", "tangential_force"] {
+                assert!(!c[k].is_null(), "{k}");
+            }
+            assert!(c["normal_force"].as_f64().unwrap() > 0.0);
+        }
+        let q = r["q_eps"].as_f64().unwrap();
+        assert!(q.is_finite() && q >= 0.0);
+        assert_eq!(r["posture_rad"].as_array().unwrap().len(), 16);
+    }
+    // The oblique grasp's index MCP link is inside its object at the grasp
+    // posture: no simulation, a status and the link named (issue 12, item 5).
+    let ob = &results[4];
+    assert_eq!(ob["status"], "start_penetration");
+    assert!(ob["reason"].as_str().unwrap().contains("index_mcp"), "{ob}");
+    assert_eq!(ob["held"], false);
+}
+
+#[test]
+fn bad_simulation_input_is_refused_by_name() {
+    let f = fixture();
+    for force in ["0", "-1", "nan", "inf", "1e9"] {
+        let arg = format!("--tendon-force={force}");
+        let (code, _, err) = sim(&[&f, &arg]);
+        assert_eq!(code, 2, "{force}: {err}");
+        assert!(
+            err.contains("--tendon-force") && err.contains("a tendon force in N"),
+            "{err}"
+        );
+    }
+    let (code, _, err) = sim(&[repo().join("hands/paradigmatic20.toml").to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("a tendon-form hand"), "{err}");
+    // An object the engine cannot build.
+    let dir = temp_dir("sim-bad");
+    let text = std::fs::read_to_string(&f).unwrap().replace(
+        r#"object = { kind = "sphere", center_m = [0.0, 0.036757, 0.0], radius_m = 0.007296 }"#,
+        r#"object = { kind = "auto" }"#,
+    );
+    let p = dir.join("auto.toml");
+    std::fs::write(&p, text).unwrap();
+    let (code, _, err) = sim(&[p.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("an object the physics engine can build"),
+        "{err}"
+    );
+}
