@@ -147,3 +147,35 @@ fn bad_simulation_input_is_refused_by_name() {
         "{err}"
     );
 }
+
+#[test]
+fn the_design_files_evaluate_and_the_article_table3_hand_opens_at_10_n() {
+    let hand = repo()
+        .join("hands/anthropomorphic16.toml")
+        .display()
+        .to_string();
+    for d in [
+        "article_table3",
+        "article_table4",
+        "handopt_pgr",
+        "handopt_torque",
+    ] {
+        let f = repo()
+            .join(format!("hands/designs/{d}.toml"))
+            .display()
+            .to_string();
+        let (code, _, err) = cli(&["eval", &hand, "--design", &f, "--metric", "pgr_margin"]);
+        assert_eq!(code, 0, "{d}: {err}");
+    }
+    // 10 N on 5 mm pulleys against 0.10 N·m/rad springs: the power grasp's
+    // fingers do not hold the cylinder (README, "Closing simulations").
+    let f = repo()
+        .join("hands/designs/article_table3.toml")
+        .display()
+        .to_string();
+    let (code, doc, err) = sim(&[&hand, "--design", &f, "--grasp", "power"]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert_eq!(r["held"], false);
+    assert_eq!(r["q_eps"].as_f64().unwrap(), 0.0);
+}

@@ -111,7 +111,8 @@ pub struct SimResult {
     pub status: SimStatus,
     /// At rest.
     pub settled: bool,
-    /// At rest, touching, and the object within `held_tolerance_m` of its start.
+    /// At rest, touching, and the object within `held_tolerance_m` of its
+    /// start (always false with a fixed object).
     pub held: bool,
     /// Simulated time (s).
     pub time_s: f64,
@@ -271,7 +272,11 @@ pub fn simulate(
     let contacts = read_contacts(&w, opts.dt_s);
     let displacement = (w.world.bodies[w.object].translation() - start).length();
     let settled = status == SimStatus::Settled;
-    let held = settled && !contacts.is_empty() && displacement <= opts.held_tolerance_m;
+    // A fixed object cannot fall out: `held` is a free object's verdict.
+    let held = settled
+        && !opts.fixed_object
+        && !contacts.is_empty()
+        && displacement <= opts.held_tolerance_m;
     let (q_eps, q_eps_unweighted) = wrench_quality(&gs, &contacts)?;
     let residual = torque_residual(
         hand,
