@@ -179,3 +179,62 @@ fn the_design_files_evaluate_and_the_article_table3_hand_opens_at_10_n() {
     assert_eq!(r["held"], false);
     assert_eq!(r["q_eps"].as_f64().unwrap(), 0.0);
 }
+
+/// With friction, the contact forces on a free object that has come to rest
+/// balance (Σ f = 0, friction included), and on the fixed ball the joints
+/// balance with the friction in the torque (J_cᵀ f_c).
+#[test]
+fn friction_forces_balance_the_object_and_the_joints() {
+    let hand = repo()
+        .join("hands/anthropomorphic16.toml")
+        .display()
+        .to_string();
+    let d = repo()
+        .join("hands/designs/handopt_pgr.toml")
+        .display()
+        .to_string();
+    let (code, doc, err) = sim(&[&hand, "--design", &d, "--grasp", "power"]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert_eq!(
+        (r["status"].as_str(), r["held"].as_bool()),
+        (Some("settled"), Some(true)),
+        "{r}"
+    );
+    let contacts = r["contacts"].as_array().unwrap();
+    let total: f64 = contacts
+        .iter()
+        .map(|c| c["normal_force"].as_f64().unwrap())
+        .sum();
+    assert!(total > 1.0);
+    assert!(
+        r["object_force_residual"].as_f64().unwrap() < 0.01 * total,
+        "{r}"
+    );
+    // Friction within the cone everywhere (μ = 0.8), at its edge somewhere.
+    let ratios: Vec<f64> = contacts
+        .iter()
+        .map(|c| c["tangential_force"].as_f64().unwrap() / c["normal_force"].as_f64().unwrap())
+        .collect();
+    assert!(ratios.iter().all(|x| *x <= 0.8 + 1e-6), "{ratios:?}");
+    assert!(ratios.iter().any(|x| *x > 0.5), "{ratios:?}");
+    // The two-finger case with μ = 0.5 on a fixed ball.
+    let dir = temp_dir("sim-friction");
+    let text = std::fs::read_to_string(fixture())
+        .unwrap()
+        .replace("params = { mu = 0.0 }", "params = { mu = 0.5 }");
+    let p = dir.join("mu.toml");
+    std::fs::write(&p, text).unwrap();
+    let (code, doc, err) = sim(&[p.to_str().unwrap(), "--tendon-force", "2", "--fixed-object"]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert_eq!(r["status"], "settled");
+    assert!(
+        r["contacts"][0]["tangential_force"].as_f64().unwrap() > 0.1,
+        "{r}"
+    );
+    assert!(
+        r["torque_balance_residual"].as_f64().unwrap() < 0.05 * 0.02,
+        "{r}"
+    );
+}

@@ -39,7 +39,8 @@ pub struct SimulateArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
-    /// Write `simulate.json` here.
+    /// Write `simulate.json` and a picture of each grasp's final pose
+    /// (`<grasp>.svg`: three views, the simulated contacts and normals) here.
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -80,6 +81,24 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
         std::fs::create_dir_all(dir)
             .map_err(|e| Error::input(dir.display().to_string(), "", e.to_string()))?;
         crate::write_atomic(&dir.join("simulate.json"), text.as_bytes())?;
+        for r in &results {
+            let scene = handopt_sim::final_scene(&hand, r)?;
+            let status = serde_json::to_value(r.status)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default();
+            let title = format!(
+                "{} at {} N: {status}{} · {} contacts · Σ fn {:.2} N · Q_eps {:.4}",
+                r.grasp,
+                a.tendon_force,
+                if r.held { ", held" } else { "" },
+                r.contacts.len(),
+                r.contacts.iter().map(|c| c.normal_force).sum::<f64>(),
+                r.q_eps
+            );
+            let svg = crate::picture::svg(&scene, &title);
+            crate::write_atomic(&dir.join(format!("{}.svg", r.grasp)), svg.as_bytes())?;
+        }
     }
     if a.json {
         let _ = writeln!(out, "{text}");

@@ -137,6 +137,9 @@ pub struct SimResult {
     /// The opening the start posture used (rad; less than asked where a
     /// link would start inside the object).
     pub open_rad: f64,
+    /// The object's final pose: rotation since the start (rows) and centre (m).
+    #[serde(skip)]
+    pub object_motion: (nalgebra::Matrix3<f64>, Vector3<f64>),
     /// Why it stopped early, when it did (e.g. the link starting inside the object).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
@@ -319,6 +322,7 @@ pub fn simulate(
         posture_rad: q,
         tendon_force_n: opts.tendon_force_n,
         open_rad: open_used,
+        object_motion: object_motion(&w, &scene.object),
         reason: None,
     })
 }
@@ -382,6 +386,7 @@ fn stopped(
         posture_rad: q.to_vec(),
         tendon_force_n: opts.tendon_force_n,
         open_rad: 0.0,
+        object_motion: (nalgebra::Matrix3::identity(), Vector3::zeros()),
         reason: Some(reason),
     }
 }
@@ -691,6 +696,78 @@ fn run(w: &mut World, opts: &SimOptions, start: Vector) -> (SimStatus, f64) {
     (SimStatus::NotSettled, steps as f64 * opts.dt_s)
 }
 
+/// The object's rotation since the start and its final centre.
+fn object_motion(w: &World, start: &Object) -> (nalgebra::Matrix3<f64>, Vector3<f64>) {
+    let b = &w.world.bodies[w.object];
+    let r0 = match start {
+        Object::Cylinder { axis, .. } => {
+            Rotation::from_rotation_arc(Vector::Y, v(axis).normalize())
+        }
+        Object::Box { axes, .. } => {
+            let m = Matrix4::from_fn(|r, c| {
+                if r < 3 && c < 3 {
+                    axes[(r, c)]
+                } else if r == c {
+                    1.0
+                } else {
+                    0.0
+                }
+            });
+            rot(&m)
+        }
+        _ => Rotation::IDENTITY,
+    };
+    let d = *b.rotation() * r0.inverse();
+    let m = glamx::DMat3::from_quat(d);
+    let r = nalgebra::Matrix3::from_fn(|i, j| m.col(j)[i]);
+    (r, n3(b.translation()))
+}
+
+/// The scene of a simulation's end for pictures: the links at the final
+/// posture, the object moved with its body, the simulated contacts.
+pub fn final_scene(hand: &TomlHand, result: &SimResult) -> Result<handopt_model::Scene, Error> {
+    let mut scene = hand.scene(&result.grasp)?;
+    let frames = hand.body.frames(&result.posture_rad);
+    let (chains, radii) = hand.body.chains(&frames);
+    scene.chains = chains;
+    scene.radii = radii;
+    if result.status != SimStatus::StartPenetration {
+        let (r, c) = result.object_motion;
+        scene.object = match scene.object {
+            Object::Sphere { radius, .. } => Object::Sphere { center: c, radius },
+            Object::Cylinder {
+                axis,
+                radius,
+                length,
+                ..
+            } => Object::Cylinder {
+                center: c,
+                axis: r * axis,
+                radius,
+                length,
+            },
+            Object::Box { half, axes, .. } => Object::Box {
+                center: c,
+                half,
+                axes: r * axes,
+            },
+            o => o,
+        };
+    }
+    scene.contacts = result
+        .contacts
+        .iter()
+        .map(|c| Contact {
+            label: c.link.clone(),
+            point: Vector3::from(c.p),
+            normal: Vector3::from(c.n),
+            kind: ContactKind::HardFinger,
+        })
+        .collect();
+    scene.gaps = vec![0.0; scene.contacts.len()];
+    Ok(scene)
+}
+
 /// Joint angles from the bodies' rotations (the engine's revolute angle).
 fn angles(w: &World) -> Vec<f64> {
     w.joints
@@ -728,16 +805,16 @@ fn read_contacts(w: &World, dt: f64) -> Vec<SimContact> {
             };
             for pt in &m.points {
                 let fnorm = pt.data.impulse / dt;
-                // The friction impulse acts on body 1; on the object it is
-                // the opposite when the link is body 1.
-                let t = n3(pt.data.warmstart_tangent_world) / dt;
-                let ft = if link_first { -t } else { t };
                 let p = n3(c1.position().transform_point(pt.local_p1));
-                fsum += n_in * fnorm + ft;
+                fsum += n_in * fnorm;
                 psum += p * fnorm;
                 fn_sum += fnorm;
                 nsum += n_in * fnorm;
             }
+            // The friction acts on body 1; on the object it is the opposite
+            // when the link is body 1.
+            let t = manifold_friction(&m.points) / dt;
+            fsum += if link_first { -t } else { t };
         }
         if fn_sum <= 0.0 {
             continue;
@@ -755,6 +832,24 @@ fn read_contacts(w: &World, dt: f64) -> Vec<SimContact> {
         });
     }
     out
+}
+
+/// The world friction impulse of one manifold over the whole step. The
+/// engine applies friction once per manifold and reports, on each of its
+/// points, the last substep's friction impulse in world coordinates (the
+/// same on every point) beside each point's step total and last-substep
+/// normal impulse; the step total of the friction is not filled in. At rest
+/// every substep applies the same impulses, so the step's friction is the
+/// last substep's scaled by the ratio of the normal impulses (for the
+/// normal this ratio is the substep count, 16).
+fn manifold_friction(points: &[TrackedContact<ContactData>]) -> Vector3<f64> {
+    let (total, last) = points.iter().fold((0.0, 0.0), |(a, b), p| {
+        (a + p.data.impulse, b + p.data.warmstart_impulse)
+    });
+    match points.iter().find(|p| p.data.warmstart_impulse > 0.0) {
+        Some(p) if last > 0.0 => n3(p.data.warmstart_tangent_world) * (total / last),
+        _ => Vector3::zeros(),
+    }
 }
 
 /// Q_eps of the force-weighted and of the unweighted wrench space of the
