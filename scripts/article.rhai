@@ -89,16 +89,47 @@ fn design_table(ctx, title, best) {
     #{ preload: pre, pgr: pgrs, cv_pgr: cv(pgrs), markdown: md + "\n" }
 }
 
+// Validation (the article's closing simulation): each design with its
+// pre-loads closes on each grasp's object with equal effort (10 N per
+// tendon) in the physics engine; the force-weighted Q_eps at the end, with
+// how the simulation ended.
+fn validation(ctx, t3, t4) {
+    let md = "## Validation: closing simulations at 10 N per tendon (force-weighted Q_eps)\n\n";
+    md += "| design | " + grasps().reduce(|s, g| s + g + " | ", "") + "mean |\n";
+    md += "|---|" + grasps().reduce(|s, g| s + "---|", "") + "---|\n";
+    let means = [];
+    for pair in [["PGR design (Table III)", t3], ["unbalanced torque (Table IV)", t4]] {
+        let d = pair[1];
+        let row = "| " + pair[0] + " | ";
+        let qs = [];
+        for g in grasps() {
+            let r = simulate(ctx.hand, g, d, #{ tendon_force_n: 10.0 });
+            qs.push(r.q_eps);
+            row += fixed(r.q_eps, 4) + " (" + r.status + (if r.held { ", held" } else { "" }) + ") | ";
+        }
+        means.push(mean(qs));
+        md += row + fixed(mean(qs), 4) + " |\n";
+    }
+    md += "\nMost closings do not come to rest within 3 s (README, \"Closing simulations\"): this is not yet the article's validation.\n";
+    #{ markdown: md + "\n", mean_q_eps: means }
+}
+
+fn with_preloads(ctx, best, pre) {
+    let p = hand_design(best);
+    for j in joints() { p["theta0_" + j + "_rad"] = pre.theta0["theta0_" + j + "_rad"]; }
+    p
+}
+
 // Step 2 on step 1's design, Table IV's design from its stage, the tables.
 fn finish(best, ctx) {
     let t3 = design_table(ctx, "Table III: steps 1 and 2 (CV of PGRs, then pre-loads)", best);
     let t4 = design_table(ctx, "Table IV: unbalanced torque alone", ctx.stages.table4);
-    let md = "# The article's design pipeline on anthropomorphic16\n\n" + t3.markdown + t4.markdown;
+    let v = validation(ctx, with_preloads(ctx, best, t3.preload), with_preloads(ctx, ctx.stages.table4, t4.preload));
+    let md = "# The article's design pipeline on anthropomorphic16\n\n" + t3.markdown + t4.markdown + v.markdown;
     md += "The PGR design's CV is " + fixed(t3.cv_pgr, 4) + " against " + fixed(t4.cv_pgr, 4);
     md += " for the unbalanced-torque design; its unbalanced torque " + fixed(t3.preload.objective, 5);
     md += " N·m against " + fixed(t4.preload.objective, 5) + " N·m.\n\n";
-    md += "Validation in a physics engine (the article's closing simulation and force-weighted Q_eps): not in handopt yet.\n";
-    #{ step2: t3.preload, pgr: t3.pgr, table4: #{ design: ctx.stages.table4, preload: t4.preload, pgr: t4.pgr }, markdown: md }
+    #{ step2: t3.preload, pgr: t3.pgr, validation: v.mean_q_eps, table4: #{ design: ctx.stages.table4, preload: t4.preload, pgr: t4.pgr }, markdown: md }
 }
 
 study(#{

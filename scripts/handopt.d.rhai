@@ -28,6 +28,12 @@ fn metric(hand: Hand, grasp: String, id: String, design: Map, params: Map) -> f6
 /// Returns the map of `handopt preload --json`: `objective`, `theta0`, ….
 fn preload(hand: Hand, design: Map, opts: Map) -> Map;
 
+/// The closing simulation of one grasp in the physics engine (rapier3d):
+/// `opts` may hold `tendon_force_n` (default 10), `gravity`, `fixed_object`,
+/// `open_rad` (0.3), `max_time_s` (3). Returns the map of one result of
+/// `handopt simulate --json`: `status`, `held`, `q_eps`, `contacts`, ….
+fn simulate(hand: Hand, grasp: String, design: Map, opts: Map) -> Map;
+
 // ---- statistics -------------------------------------------------------
 fn mean(xs: Array) -> f64;
 /// Population standard deviation.

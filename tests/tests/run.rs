@@ -540,6 +540,18 @@ fn the_article_pipeline_runs_steps_1_and_2_and_the_table_iv_design() {
         md.contains("| pulley radius (mm) |") && md.contains("| pre-load θ0 (rad) |"),
         "{md}"
     );
+    // The validation step: both designs closed in the physics engine
+    // (Rhai `simulate`), their mean force-weighted Q_eps in the report.
+    assert!(
+        md.contains("## Validation: closing simulations at 10 N per tendon"),
+        "{md}"
+    );
+    let v = r["finish"]["validation"].as_array().unwrap();
+    assert_eq!(v.len(), 2);
+    assert!(
+        v.iter()
+            .all(|x| x.as_f64().is_some_and(|x| x.is_finite() && x >= 0.0))
+    );
     // The same pre-loads as `handopt preload` on the best design.
     let best = &r["best"]["design"];
     let mut design = String::new();

@@ -36,6 +36,7 @@ pub fn builtin_registry() -> Registry {
     handopt_model::register(&mut r);
     handopt_metrics::register(&mut r);
     handopt_optim::register(&mut r);
+    handopt_sim::register(&mut r);
     r
 }
 

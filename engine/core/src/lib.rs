@@ -39,7 +39,9 @@ pub use grasp::{
     LengthUnit, PRELOAD_BOUNDS, Singularity, analyse_with, internal_force_basis, tangent_basis,
 };
 pub use params::{Key, MetricParams, ParamKey};
-pub use registry::{GraspTool, HandLoader, MetricEntry, OptimiserFactory, Provenance, Registry};
+pub use registry::{
+    GraspTool, HandLoader, HandTool, MetricEntry, OptimiserFactory, Provenance, Registry,
+};
 pub use traits::{HandModel, MetricStatus, MetricValue, Optimiser, QualityMetric};
 
 /// handopt's version, for manifests and plugin checks.

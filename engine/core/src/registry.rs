@@ -43,6 +43,17 @@ pub type OptimiserFactory =
 pub type GraspTool =
     fn(&[crate::GraspSystem], &serde_json::Value) -> Result<serde_json::Value, Error>;
 
+/// A hand tool: needs the hand file itself, not only its grasp systems
+/// (e.g. `simulate`: the closing simulation of one grasp). From the file,
+/// a grasp, a design and a JSON map of options to a JSON report. Scripts
+/// call each as `name(hand, grasp, design, opts)`.
+pub type HandTool = fn(
+    &std::path::Path,
+    &str,
+    &crate::Design,
+    &serde_json::Value,
+) -> Result<serde_json::Value, Error>;
+
 /// A registered metric.
 #[derive(Clone)]
 pub struct MetricEntry {
@@ -59,6 +70,7 @@ pub struct Registry {
     hand_loaders: BTreeMap<String, HandLoader>,
     optimisers: BTreeMap<String, OptimiserFactory>,
     tools: BTreeMap<String, GraspTool>,
+    hand_tools: BTreeMap<String, HandTool>,
 }
 
 impl Registry {
@@ -152,6 +164,16 @@ impl Registry {
     /// The design tools by name.
     pub fn tools(&self) -> impl Iterator<Item = (&String, &GraspTool)> {
         self.tools.iter()
+    }
+
+    /// Register a hand tool.
+    pub fn add_hand_tool(&mut self, name: &str, tool: HandTool) {
+        self.hand_tools.insert(name.into(), tool);
+    }
+
+    /// The hand tools by name.
+    pub fn hand_tools(&self) -> impl Iterator<Item = (&String, &HandTool)> {
+        self.hand_tools.iter()
     }
 
     /// The registered optimiser names (scripts get one constructor each).

@@ -37,6 +37,8 @@ use std::sync::{Arc, Mutex};
 pub struct HandRef {
     model: Arc<dyn HandModel>,
     path: String,
+    /// The file, canonical (hand tools read it).
+    file: PathBuf,
 }
 
 /// A design space under construction.
@@ -574,6 +576,10 @@ fn register(
     let optimisers = registry.optimiser_names();
     let tools: Vec<(String, handopt_core::GraspTool)> =
         registry.tools().map(|(n, t)| (n.clone(), *t)).collect();
+    let hand_tools: Vec<(String, handopt_core::HandTool)> = registry
+        .hand_tools()
+        .map(|(n, t)| (n.clone(), *t))
+        .collect();
     // Hands.
     e.register_type_with_name::<HandRef>("Hand");
     {
@@ -600,6 +606,7 @@ fn register(
             Ok(HandRef {
                 model: Arc::from(model),
                 path: p.to_string(),
+                file: canon,
             })
         });
     }
@@ -696,6 +703,19 @@ fn register(
                     .map_err(|x| format!("{n2}: {x}"))?;
                 let json = to_json(&Dynamic::from_map(opts));
                 let r = tool(&systems, &json).map_err(|x| format!("{n2}: {x}"))?;
+                Ok(from_json(&r))
+            },
+        );
+    }
+    // Hand tools (`simulate`, …): hand, grasp, design map, options map → a map.
+    for (name, tool) in hand_tools {
+        let n2 = name.clone();
+        e.register_fn(
+            &name,
+            move |h: &mut HandRef, g: &str, design: Map, opts: Map| -> Rhai<Dynamic> {
+                let d = design_of(&design)?;
+                let json = to_json(&Dynamic::from_map(opts));
+                let r = tool(&h.file, g, &d, &json).map_err(|x| format!("{n2}: {x}"))?;
                 Ok(from_json(&r))
             },
         );

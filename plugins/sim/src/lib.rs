@@ -189,6 +189,52 @@ struct World {
     object_collider: ColliderHandle,
 }
 
+/// Register the `simulate` hand tool (scripts: `simulate(hand, grasp,
+/// design, opts)`).
+pub fn register(registry: &mut handopt_core::Registry) {
+    registry.add_hand_tool("simulate", simulate_tool);
+}
+
+/// The `simulate` hand tool: options `tendon_force_n`, `gravity`,
+/// `fixed_object`, `open_rad`, `max_time_s` (each optional); the result as
+/// `handopt simulate --json` gives one grasp.
+pub fn simulate_tool(
+    file: &std::path::Path,
+    grasp: &str,
+    design: &Design,
+    opts: &serde_json::Value,
+) -> Result<serde_json::Value, Error> {
+    let hand = TomlHand::load(file)?;
+    let mut o = SimOptions::default();
+    let map = opts.as_object().cloned().unwrap_or_default();
+    for (k, v) in &map {
+        let num = || {
+            v.as_f64()
+                .ok_or_else(|| Error::input("simulate", k, "a number"))
+        };
+        let flag = || {
+            v.as_bool()
+                .ok_or_else(|| Error::input("simulate", k, "true or false"))
+        };
+        match k.as_str() {
+            "tendon_force_n" => o.tendon_force_n = num()?,
+            "open_rad" => o.open_rad = num()?,
+            "max_time_s" => o.max_time_s = num()?,
+            "gravity" => o.gravity = flag()?,
+            "fixed_object" => o.fixed_object = flag()?,
+            _ => {
+                return Err(Error::input(
+                    "simulate",
+                    k,
+                    "one of tendon_force_n, open_rad, max_time_s, gravity, fixed_object",
+                ));
+            }
+        }
+    }
+    let r = simulate(&hand, grasp, design, &o)?;
+    serde_json::to_value(&r).map_err(|e| Error::input("simulate", grasp, e.to_string()))
+}
+
 /// Simulate one grasp of a tendon-form hand closing on its object.
 pub fn simulate(
     hand: &TomlHand,
