@@ -207,6 +207,34 @@ fn friction_forces_balance_the_object_and_the_joints() {
         .map(|c| c["normal_force"].as_f64().unwrap())
         .sum();
     assert!(total > 1.0);
+    // --out: the JSON, the final pose and the wrench space of each grasp.
+    let dir = temp_dir("sim-out");
+    let (code, _, err) = cli(&[
+        "simulate",
+        &hand,
+        "--design",
+        &d,
+        "--grasp",
+        "power",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let gws = std::fs::read_to_string(dir.join("power_gws.svg")).unwrap();
+    assert!(
+        gws.contains("force subspace")
+            && gws.contains("moment subspace")
+            && gws.contains("Q_eps = 0.1"),
+        "gws picture"
+    );
+    assert!(
+        std::fs::read_to_string(dir.join("power.svg"))
+            .unwrap()
+            .contains("settled, held")
+    );
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("simulate.json")).unwrap()).unwrap();
+    assert_eq!(json["results"][0]["q_eps"], r["q_eps"]);
     assert!(
         r["object_force_residual"].as_f64().unwrap() < 0.01 * total,
         "{r}"

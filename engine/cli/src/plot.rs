@@ -459,6 +459,107 @@ pub fn grouped_bars(
     })
 }
 
+/// 2-D convex hull (monotone chain), counter-clockwise.
+fn hull2(mut p: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut h: Vec<(f64, f64)> = Vec::new();
+    for pass in 0..2 {
+        let start = h.len();
+        let iter: Vec<(f64, f64)> = if pass == 0 {
+            p.clone()
+        } else {
+            p.iter().rev().copied().collect()
+        };
+        for q in iter {
+            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
+                h.pop();
+            }
+            h.push(q);
+        }
+        h.pop();
+    }
+    h
+}
+
+/// The grasp wrench space of a simulation, like the article's Fig. 10: its
+/// points projected on the force plane (f_x, f_y) and on the moment plane
+/// (m_x/ρ, m_y/ρ), each with the outline of the projection's hull and the
+/// circle of radius Q_eps (the ball inscribed in the 6-D hull, cut by the
+/// plane).
+pub fn gws_projections(title: &str, points: &[[f64; 6]], q_eps: f64) -> String {
+    let panels = [
+        ((0, 1), "f_x (N)", "f_y (N)", "force subspace"),
+        ((3, 4), "m_x / ρ (N)", "m_y / ρ (N)", "moment subspace"),
+    ];
+    render(980, 480, |root| {
+        let root = root.titled(title, ("sans-serif", 16)).map_err(err)?;
+        let areas = root.split_evenly((1, 2));
+        for (area, ((i, j), xd, yd, name)) in areas.iter().zip(panels) {
+            let pts: Vec<(f64, f64)> = points.iter().map(|p| (p[i], p[j])).collect();
+            let m = pts
+                .iter()
+                .fold(q_eps, |a, p| a.max(p.0.abs()).max(p.1.abs()))
+                .max(1e-6)
+                * 1.1;
+            let mut c = ChartBuilder::on(area)
+                .caption(name, ("sans-serif", 14))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(-m..m, -m..m)
+                .map_err(err)?;
+            c.configure_mesh()
+                .x_desc(xd)
+                .y_desc(yd)
+                .draw()
+                .map_err(err)?;
+            let grey = RGBColor(150, 150, 150);
+            c.draw_series(pts.iter().map(|p| Circle::new(*p, 2, grey.filled())))
+                .map_err(err)?
+                .label("primitive wrenches (force-weighted)")
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, grey.filled()));
+            let mut h = hull2(pts.clone());
+            if let Some(first) = h.first().copied() {
+                h.push(first);
+            }
+            let blue = colour(0);
+            c.draw_series(LineSeries::new(h, blue.stroke_width(2)))
+                .map_err(err)?
+                .label("hull of the projection")
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(2))
+                });
+            let red = colour(3);
+            let circle: Vec<(f64, f64)> = (0..=96)
+                .map(|k| {
+                    let t = k as f64 / 96.0 * std::f64::consts::TAU;
+                    (q_eps * t.cos(), q_eps * t.sin())
+                })
+                .collect();
+            c.draw_series(LineSeries::new(circle, red.stroke_width(2)))
+                .map_err(err)?
+                .label(format!("Q_eps = {q_eps:.4} (inscribed ball)"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], red.stroke_width(2))
+                });
+            c.configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::LowerRight)
+                .draw()
+                .map_err(err)?;
+        }
+        Ok(())
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -483,5 +584,22 @@ mod tests {
         let svg = bars("t", &[("power".into(), 2.5), ("pinch".into(), 1.0)]);
         assert!(svg.contains("power") && svg.contains("pinch"));
         assert!(!svg.contains("-0.25"));
+    }
+
+    #[test]
+    fn the_projection_hull_is_the_convex_outline() {
+        let pts = vec![
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (1.0, 1.0),
+            (0.0, 1.0),
+            (0.5, 0.5),
+            (0.5, 0.0),
+        ];
+        let h = super::hull2(pts);
+        assert_eq!(h.len(), 4, "{h:?}");
+        for c in [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)] {
+            assert!(h.contains(&c));
+        }
     }
 }

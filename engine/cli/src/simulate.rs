@@ -39,8 +39,9 @@ pub struct SimulateArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
-    /// Write `simulate.json` and a picture of each grasp's final pose
-    /// (`<grasp>.svg`: three views, the simulated contacts and normals) here.
+    /// Write `simulate.json`, a picture of each grasp's final pose
+    /// (`<grasp>.svg`: three views, the simulated contacts and normals) and
+    /// its force-weighted wrench space (`<grasp>_gws.svg`) here.
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -98,6 +99,18 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
             );
             let svg = crate::picture::svg(&scene, &title);
             crate::write_atomic(&dir.join(format!("{}.svg", r.grasp)), svg.as_bytes())?;
+            let (points, rho) = handopt_sim::weighted_wrench_points(&hand, &design, r)?;
+            let gws = crate::plot::gws_projections(
+                &format!(
+                    "{} — {}: force-weighted grasp wrench space (ρ = {:.1} mm)",
+                    hand.spec.name,
+                    r.grasp,
+                    rho * 1e3
+                ),
+                &points,
+                r.q_eps,
+            );
+            crate::write_atomic(&dir.join(format!("{}_gws.svg", r.grasp)), gws.as_bytes())?;
         }
     }
     if a.json {

@@ -898,12 +898,8 @@ fn manifold_friction(points: &[TrackedContact<ContactData>]) -> Vector3<f64> {
     }
 }
 
-/// Q_eps of the force-weighted and of the unweighted wrench space of the
-/// simulated contacts (the grasp's μ, cone edges and torque scale).
-fn wrench_quality(gs: &GraspSystem, contacts: &[SimContact]) -> Result<(f64, f64), Error> {
-    if contacts.is_empty() {
-        return Ok((0.0, 0.0));
-    }
+/// The grasp system with the simulated contacts in place of the file's.
+fn simulated_system(gs: &GraspSystem, contacts: &[SimContact]) -> GraspSystem {
     let mut g = gs.clone();
     g.contacts = contacts
         .iter()
@@ -914,15 +910,51 @@ fn wrench_quality(gs: &GraspSystem, contacts: &[SimContact]) -> Result<(f64, f64
             kind: ContactKind::HardFinger,
         })
         .collect();
+    g
+}
+
+/// The primitive wrenches of the simulated contacts (torques divided by
+/// the grasp's torque scale): each cone edge scaled by its contact's normal
+/// force when `weighted`, unit normal components otherwise.
+fn wrench_points(
+    gs: &GraspSystem,
+    contacts: &[SimContact],
+    weighted: bool,
+) -> Result<Vec<[f64; 6]>, Error> {
+    let g = simulated_system(gs, contacts);
     let forces: Vec<f64> = contacts.iter().map(|c| c.normal_force).collect();
-    let q = |f: Option<&[f64]>| -> Result<f64, Error> {
-        let w = handopt_metrics::wrench::weighted_wrenches(&g, &g.params, f)?;
-        let pts: Vec<[f64; 6]> = (0..w.nrows())
-            .map(|i| std::array::from_fn(|k| w[(i, k)]))
-            .collect();
+    let w =
+        handopt_metrics::wrench::weighted_wrenches(&g, &g.params, weighted.then_some(&forces[..]))?;
+    Ok((0..w.nrows())
+        .map(|i| std::array::from_fn(|k| w[(i, k)]))
+        .collect())
+}
+
+/// Q_eps of the force-weighted and of the unweighted wrench space of the
+/// simulated contacts (the grasp's μ, cone edges and torque scale).
+fn wrench_quality(gs: &GraspSystem, contacts: &[SimContact]) -> Result<(f64, f64), Error> {
+    if contacts.is_empty() {
+        return Ok((0.0, 0.0));
+    }
+    let q = |weighted| -> Result<f64, Error> {
+        let pts = wrench_points(gs, contacts, weighted)?;
         Ok(handopt_metrics::gws::evaluate_points(&pts, false).q_eps)
     };
-    Ok((q(Some(&forces))?, q(None)?))
+    Ok((q(true)?, q(false)?))
+}
+
+/// The force-weighted wrench points of a simulation's contacts (for the
+/// GWS pictures) and the grasp's torque scale ρ.
+pub fn weighted_wrench_points(
+    hand: &TomlHand,
+    design: &Design,
+    result: &SimResult,
+) -> Result<(Vec<[f64; 6]>, f64), Error> {
+    let gs = hand.grasp_system(&result.grasp, design)?;
+    if result.contacts.is_empty() {
+        return Ok((Vec::new(), gs.torque_scale));
+    }
+    Ok((wrench_points(&gs, &result.contacts, true)?, gs.torque_scale))
 }
 
 /// The joint torque balance at rest: J_cᵀ f_c (the torques the contact
