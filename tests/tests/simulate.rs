@@ -27,8 +27,17 @@ fn fixture() -> String {
 /// the contact's line of action.
 #[test]
 fn simulated_forces_match_the_static_solution() {
+    check_static_forces(&[]);
+    // The engine's multibody joints give the same statics.
+    check_static_forces(&["--multibody"]);
+}
+
+fn check_static_forces(extra: &[&str]) {
     let f_t = 2.0;
-    let (code, doc, err) = sim(&[&fixture(), "--tendon-force", "2", "--fixed-object"]);
+    let f = fixture();
+    let mut args = vec![f.as_str(), "--tendon-force", "2", "--fixed-object"];
+    args.extend_from_slice(extra);
+    let (code, doc, err) = sim(&args);
     assert_eq!(code, 0, "{err}");
     let r = &doc["results"][0];
     assert_eq!(r["status"], "settled", "{r}");

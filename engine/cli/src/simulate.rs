@@ -33,6 +33,9 @@ pub struct SimulateArgs {
     /// Hold the object fixed: the forces the hand closes with.
     #[arg(long)]
     pub fixed_object: bool,
+    /// Multibody (reduced-coordinate) joints instead of impulse joints.
+    #[arg(long)]
+    pub multibody: bool,
     /// Time limit, s.
     #[arg(long, default_value_t = 3.0)]
     pub max_time: f64,
@@ -63,6 +66,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
         max_time_s: a.max_time,
         open_rad: a.open,
         fixed_object: a.fixed_object,
+        multibody: a.multibody,
         ..SimOptions::default()
     };
     let results: Vec<SimResult> = grasps

@@ -7,7 +7,9 @@
 //!
 //! The world: the palm fixed (its outline as a thin convex slab), each link
 //! a dynamic capsule of its phalanx radius from its joint to the next,
-//! revolute impulse joints from the kinematic tree (joint frames chosen so
+//! revolute impulse joints from the kinematic tree (multibody joints on
+//! request: measured on anthropomorphic16 they lose the power grasp's
+//! cylinder and settle no grasp the impulse joints do not) (joint frames chosen so
 //! that the engine's joint angle is the hand's q), springs and the
 //! thumb-rotation servo as the joints' force-based position motors (stiff,
 //! implicit, stable), the tendon torques as external torques on the two
@@ -51,6 +53,8 @@ pub struct SimOptions {
     pub held_tolerance_m: f64,
     /// Hold the object fixed (measure the forces the hand closes with).
     pub fixed_object: bool,
+    /// Multibody (reduced-coordinate) joints instead of impulse joints.
+    pub multibody: bool,
 }
 
 impl Default for SimOptions {
@@ -64,6 +68,7 @@ impl Default for SimOptions {
             damping_nms_per_rad: 2e-3,
             held_tolerance_m: 0.01,
             fixed_object: false,
+            multibody: false,
         }
     }
 }
@@ -222,11 +227,12 @@ pub fn simulate_tool(
             "max_time_s" => o.max_time_s = num()?,
             "gravity" => o.gravity = flag()?,
             "fixed_object" => o.fixed_object = flag()?,
+            "multibody" => o.multibody = flag()?,
             _ => {
                 return Err(Error::input(
                     "simulate",
                     k,
-                    "one of tendon_force_n, open_rad, max_time_s, gravity, fixed_object",
+                    "one of tendon_force_n, open_rad, max_time_s, gravity, fixed_object, multibody",
                 ));
             }
         }
@@ -312,9 +318,23 @@ pub fn simulate(
         ));
     };
     let q_start = opened(open_used);
-    let mut w = build(hand, &scene.object, &q_start, &tau, &limits, mu, opts)?;
     // Springs −k(q + θ0) and servos as position motors: implicit, stable.
-    set_motors(&mut w, js, ks, &servo, opts);
+    let motors: Vec<(f64, f64)> = (0..nq)
+        .map(|k| match servo[k] {
+            Some(kk) => (js.posture[k], kk),
+            None => (-js.preload[k], ks[k]),
+        })
+        .collect();
+    let mut w = build(
+        hand,
+        &scene.object,
+        &q_start,
+        &tau,
+        &limits,
+        &motors,
+        mu,
+        opts,
+    )?;
     let start = w.world.bodies[w.object].translation();
     let (status, time) = run(&mut w, opts, start);
     let q = angles(&w);
@@ -482,6 +502,7 @@ fn build(
     q: &[f64],
     tau: &[f64],
     limits: &[(f64, f64)],
+    motors: &[(f64, f64)],
     mu: f64,
     opts: &SimOptions,
 ) -> Result<World, Error> {
@@ -553,9 +574,20 @@ fn build(
             ))
             .local_frame2(Pose::from_parts(Vector::ZERO, align))
             .limits(JointAxis::AngX, [limits[k].0, limits[k].1])
+            .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+            .motor_position(
+                JointAxis::AngX,
+                motors[k].0,
+                motors[k].1,
+                opts.damping_nms_per_rad,
+            )
             .contacts_enabled(false)
             .build();
-        world.insert_impulse_joint(parent, child, joint);
+        if opts.multibody {
+            world.insert_multibody_joint(parent, child, joint);
+        } else {
+            world.insert_impulse_joint(parent, child, joint);
+        }
         joints.push(SimJoint {
             child,
             parent,
@@ -668,28 +700,6 @@ fn object_body(
         Some(rb),
     );
     Ok((rb, c))
-}
-
-fn set_motors(
-    w: &mut World,
-    js: &handopt_core::JointState,
-    ks: &[f64],
-    servo: &[Option<f64>],
-    opts: &SimOptions,
-) {
-    let handles: Vec<ImpulseJointHandle> = w.world.impulse_joints.iter().map(|(h, _)| h).collect();
-    for (k, h) in handles.into_iter().enumerate() {
-        let (target, stiffness) = match servo[k] {
-            Some(kk) => (js.posture[k], kk),
-            None => (-js.preload[k], ks[k]),
-        };
-        if let Some(j) = w.world.impulse_joints.get_mut(h, false) {
-            j.data
-                .set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
-            j.data
-                .set_motor_position(JointAxis::AngX, target, stiffness, opts.damping_nms_per_rad);
-        }
-    }
 }
 
 /// Step until rest, divergence or the time limit. At rest: over the last
