@@ -107,6 +107,18 @@ pub struct SimContact {
     pub force: Vector3<f64>,
 }
 
+impl SimContact {
+    /// As a contact of the grasp model (for the wrench space and pictures).
+    pub fn contact(&self) -> Contact {
+        Contact {
+            label: self.link.clone(),
+            point: Vector3::from(self.p),
+            normal: Vector3::from(self.n),
+            kind: ContactKind::HardFinger,
+        }
+    }
+}
+
 /// The result of one closing simulation.
 #[derive(Clone, Debug, Serialize)]
 pub struct SimResult {
@@ -641,6 +653,21 @@ fn palm_slab(outline: &[[f64; 3]]) -> Option<Vec<Vector>> {
     )
 }
 
+/// The engine frame of an object at the start: a cylinder's axis is the
+/// engine cylinder's y, a box's axes its own.
+fn object_rotation(o: &Object) -> Rotation {
+    match o {
+        Object::Cylinder { axis, .. } => {
+            Rotation::from_rotation_arc(Vector::Y, v(axis).normalize())
+        }
+        Object::Box { axes, .. } => {
+            let c = |j: usize| Vector::new(axes[(0, j)], axes[(1, j)], axes[(2, j)]);
+            Rotation::from_mat3(&glamx::DMat3::from_cols(c(0), c(1), c(2))).normalize()
+        }
+        _ => Rotation::IDENTITY,
+    }
+}
+
 fn object_body(
     world: &mut PhysicsWorld,
     o: &Object,
@@ -649,38 +676,11 @@ fn object_body(
     file: &str,
     fixed: bool,
 ) -> Result<(RigidBodyHandle, ColliderHandle), Error> {
-    let (shape, pos) = match o {
-        Object::Sphere { center, radius } => (
-            ColliderBuilder::ball(*radius),
-            Pose::from_translation(v(center)),
-        ),
-        Object::Cylinder {
-            center,
-            axis,
-            radius,
-            length,
-        } => (
-            ColliderBuilder::cylinder(length / 2.0, *radius),
-            Pose::from_parts(
-                v(center),
-                Rotation::from_rotation_arc(Vector::Y, v(axis).normalize()),
-            ),
-        ),
-        Object::Box { center, half, axes } => {
-            let m = Matrix4::from_fn(|r, c| {
-                if r < 3 && c < 3 {
-                    axes[(r, c)]
-                } else if r == c {
-                    1.0
-                } else {
-                    0.0
-                }
-            });
-            (
-                ColliderBuilder::cuboid(half.x, half.y, half.z),
-                Pose::from_parts(v(center), rot(&m)),
-            )
-        }
+    let pos = Pose::from_parts(v(&o.center()), object_rotation(o));
+    let shape = match o {
+        Object::Sphere { radius, .. } => ColliderBuilder::ball(*radius),
+        Object::Cylinder { radius, length, .. } => ColliderBuilder::cylinder(length / 2.0, *radius),
+        Object::Box { half, .. } => ColliderBuilder::cuboid(half.x, half.y, half.z),
         Object::Auto { .. } => {
             return Err(Error::input(
                 file,
@@ -755,24 +755,7 @@ fn run(w: &mut World, opts: &SimOptions, start: Vector) -> (SimStatus, f64) {
 /// The object's rotation since the start and its final centre.
 fn object_motion(w: &World, start: &Object) -> (nalgebra::Matrix3<f64>, Vector3<f64>) {
     let b = &w.world.bodies[w.object];
-    let r0 = match start {
-        Object::Cylinder { axis, .. } => {
-            Rotation::from_rotation_arc(Vector::Y, v(axis).normalize())
-        }
-        Object::Box { axes, .. } => {
-            let m = Matrix4::from_fn(|r, c| {
-                if r < 3 && c < 3 {
-                    axes[(r, c)]
-                } else if r == c {
-                    1.0
-                } else {
-                    0.0
-                }
-            });
-            rot(&m)
-        }
-        _ => Rotation::IDENTITY,
-    };
+    let r0 = object_rotation(start);
     let d = *b.rotation() * r0.inverse();
     let m = glamx::DMat3::from_quat(d);
     let r = nalgebra::Matrix3::from_fn(|i, j| m.col(j)[i]);
@@ -810,16 +793,7 @@ pub fn final_scene(hand: &TomlHand, result: &SimResult) -> Result<handopt_model:
             o => o,
         };
     }
-    scene.contacts = result
-        .contacts
-        .iter()
-        .map(|c| Contact {
-            label: c.link.clone(),
-            point: Vector3::from(c.p),
-            normal: Vector3::from(c.n),
-            kind: ContactKind::HardFinger,
-        })
-        .collect();
+    scene.contacts = result.contacts.iter().map(SimContact::contact).collect();
     scene.gaps = vec![0.0; scene.contacts.len()];
     Ok(scene)
 }
@@ -911,15 +885,7 @@ fn manifold_friction(points: &[TrackedContact<ContactData>]) -> Vector3<f64> {
 /// The grasp system with the simulated contacts in place of the file's.
 fn simulated_system(gs: &GraspSystem, contacts: &[SimContact]) -> GraspSystem {
     let mut g = gs.clone();
-    g.contacts = contacts
-        .iter()
-        .map(|c| Contact {
-            label: c.link.clone(),
-            point: Vector3::from(c.p),
-            normal: Vector3::from(c.n),
-            kind: ContactKind::HardFinger,
-        })
-        .collect();
+    g.contacts = contacts.iter().map(SimContact::contact).collect();
     g
 }
 
