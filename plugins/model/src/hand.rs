@@ -373,7 +373,10 @@ impl TomlHand {
         } else {
             // A DH contact names the joint moving its link: `at` runs from
             // that joint's origin (0) to the next one's (1).
-            let jt = self.body.tree.joint(name).ok_or_else(|| {
+            // Among the hand's joints only: the tree also holds each finger's
+            // fixed tip joint, whose generated name a DH joint may share.
+            let hand_joint = self.body.joints.iter().find(|j| j.name == name);
+            let jt = hand_joint.map(|j| j.tree).ok_or_else(|| {
                 Error::input(
                     &self.file,
                     format!("{key}.link"),
