@@ -18,7 +18,7 @@
 // The run writes report.md with both designs laid out like the article's
 // Tables III and IV.
 
-fn grasps() { ["power", "cylindrical", "precision", "pinch"] }
+fn grasps() { ["power", "cylindrical", "precision", "pinch", "oblique"] }
 fn joints() {
     ["tmcp", "tpip", "tdip", "imcp", "ipip", "idip", "mmcp", "mpip", "mdip",
      "rmcp", "rpip", "rdip", "lmcp", "lpip", "ldip"]
@@ -110,7 +110,7 @@ fn validation(ctx, t3, t4) {
         means.push(mean(qs));
         md += row + fixed(mean(qs), 4) + " |\n";
     }
-    md += "\nMost closings do not come to rest within 3 s (README, \"Closing simulations\"): this is not yet the article's validation.\n";
+    md += "\nFree object, no gravity, 10 s at most; `held`: at rest, within 10 mm of its place, the contacts in force closure (README, \"Closing simulations\").\n";
     #{ markdown: md + "\n", mean_q_eps: means }
 }
 

@@ -6,14 +6,14 @@
 //
 // PGR here is the margin form of the article's Appendix B (`pgr_margin`):
 // the barrier form (`pgr`) does not depend on the transmission on these
-// grasps (README, "A finding"). The oblique grasp is left out: its contacts
-// cannot hold the cylinder (PGR 0 for every design), which would pin the
-// CV. Edit grasps() to change that.
+// grasps (README, "A finding"). All five grasps, the oblique one re-posed
+// on the palm (hands/tools/anthropomorphic_postures.py). Edit grasps() to
+// change that.
 //
 // Rhai functions see only their arguments, so the study's constants are
 // functions too.
 
-fn grasps() { ["power", "cylindrical", "precision", "pinch"] }
+fn grasps() { ["power", "cylindrical", "precision", "pinch", "oblique"] }
 fn pgr_metric() { "pgr_margin" }
 // Joint → hand-file parameter suffix, in the order of the article's Table III.
 fn joints() {

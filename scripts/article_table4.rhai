@@ -10,7 +10,7 @@
 // design variables over the evaluations); report.md lays the design out like
 // Table IV.
 
-fn grasps() { ["power", "cylindrical", "precision", "pinch"] }
+fn grasps() { ["power", "cylindrical", "precision", "pinch", "oblique"] }
 fn joints() {
     ["tmcp", "tpip", "tdip", "imcp", "ipip", "idip", "mmcp", "mpip", "mdip",
      "rmcp", "rpip", "rdip", "lmcp", "lpip", "ldip"]

@@ -8,7 +8,7 @@
 // Objectives are minimised: the ones to maximise return their negative.
 // PGR is the margin form (pgr_margin, N), as in the article's step 1.
 
-fn grasps() { ["power", "cylindrical", "precision", "pinch"] }
+fn grasps() { ["power", "cylindrical", "precision", "pinch", "oblique"] }
 fn joints() {
     ["tmcp", "tpip", "tdip", "imcp", "ipip", "idip", "mmcp", "mpip", "mdip",
      "rmcp", "rpip", "rdip", "lmcp", "lpip", "ldip"]

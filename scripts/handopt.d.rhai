@@ -30,7 +30,7 @@ fn preload(hand: Hand, design: Map, opts: Map) -> Map;
 
 /// The closing simulation of one grasp in the physics engine (rapier3d):
 /// `opts` may hold `tendon_force_n` (default 10), `gravity`, `fixed_object`,
-/// `open_rad` (0.3), `max_time_s` (3). Returns the map of one result of
+/// `open_rad` (0.3), `max_time_s` (10). Returns the map of one result of
 /// `handopt simulate --json`: `status`, `held`, `q_eps`, `contacts`, ….
 fn simulate(hand: Hand, grasp: String, design: Map, opts: Map) -> Map;
 

@@ -5,7 +5,7 @@
 //
 //   handopt run scripts/pareto.rhai --seed 1
 
-fn grasps() { ["power", "cylindrical", "precision", "pinch"] }
+fn grasps() { ["power", "cylindrical", "precision", "pinch", "oblique"] }
 fn joints() {
     ["tmcp", "tpip", "tdip", "imcp", "ipip", "idip", "mmcp", "mpip", "mdip",
      "rmcp", "rpip", "rdip", "lmcp", "lpip", "ldip"]

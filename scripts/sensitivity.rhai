@@ -7,7 +7,7 @@
 //
 //   handopt run scripts/sensitivity.rhai
 
-fn grasps() { ["power", "cylindrical", "precision", "pinch"] }
+fn grasps() { ["power", "cylindrical", "precision", "pinch", "oblique"] }
 fn joints() {
     ["tmcp", "tpip", "tdip", "imcp", "ipip", "idip", "mmcp", "mpip", "mdip",
      "rmcp", "rpip", "rdip", "lmcp", "lpip", "ldip"]

@@ -5,7 +5,7 @@
 //
 //   handopt run scripts/weighted.rhai --seed 1
 
-fn grasps() { ["power", "cylindrical", "precision", "pinch"] }
+fn grasps() { ["power", "cylindrical", "precision", "pinch", "oblique"] }
 fn tips() { ["precision", "pinch"] }
 fn weights() { [0.7, 0.3] }
 fn joints() {

@@ -222,19 +222,22 @@ q = solve("pinch", nominal(thumb_rot=-1.3, thumb_mcp=0.4, thumb_pip=0.3, thumb_d
 GRASPS.append(("pinch", "Three-finger pinch of a 40 mm ball by the thumb, index and middle pads, ring and little fingers folded (article Fig. 1d).",
                q, {"kind": "sphere", "center_m": list(c_pin), "radius_m": r_pin}, cont, []))
 
-# 5. Oblique grasp: a 40 mm cylinder lying diagonally across the palm.
-a_obl = np.array([1.0, -0.7, -0.25]); a_obl /= np.linalg.norm(a_obl)
-c_obl = np.array([0.0, 0.065, PALM_Z - 0.021])
+# 5. Oblique grasp: a 40 mm cylinder lying diagonally across the palm, on it.
+# The axis stays parallel to the palm: tilted out of it (the first version,
+# a_z = -0.25), the cylinder's surface came within 7 mm of the index MCP
+# joint, inside its 9.5 mm link in every posture.
+a_obl = np.array([1.0, -0.7, 0.0]); a_obl /= np.linalg.norm(a_obl)
+c_obl = np.array([0.0, 0.060, PALM_Z - 0.020])
 sd_obl = lambda p: sd_cylinder(p, c_obl, a_obl, 0.020, 0.14)
-cont = [("index_dip", 0.6), ("middle_pip", 0.5), ("middle_dip", 0.5),
+cont = [("index_pip", 0.5), ("index_dip", 0.6), ("middle_pip", 0.5), ("middle_dip", 0.5),
         ("ring_pip", 0.5), ("little_pip", 0.5), ("thumb_pip", 0.5), ("thumb_dip", 0.6)]
 q = solve("oblique", nominal(thumb_rot=-1.0, thumb_mcp=0.6, thumb_pip=0.5, thumb_dip=0.3,
                                index_mcp=0.8, index_pip=1.1, index_dip=0.7, middle_mcp=0.9, middle_pip=1.1, middle_dip=0.7,
                                ring_mcp=1.0, ring_pip=1.1, ring_dip=0.7, little_mcp=1.1, little_pip=1.1, little_dip=0.7),
           JOINTS, cont, sd_obl)
-GRASPS.append(("oblique", "Oblique grasp of a 40 mm cylinder lying diagonally across the palm (article Fig. 1e).",
+GRASPS.append(("oblique", "Oblique grasp of a 40 mm cylinder lying diagonally across the palm, on it (article Fig. 1e).",
                q, {"kind": "cylinder", "center_m": list(c_obl), "axis": list(a_obl), "radius_m": 0.020, "length_m": 0.14},
-               cont, []))
+               cont, [tuple(c_obl[:2]) + (PALM_Z,)]))
 
 
 # ---------------------------------------------------------------- output

@@ -534,7 +534,7 @@ fn the_article_pipeline_runs_steps_1_and_2_and_the_table_iv_design() {
         );
     }
     assert!(step2["objective"].as_f64().unwrap() > 0.0);
-    assert_eq!(step2["per_grasp"].as_array().unwrap().len(), 4);
+    assert_eq!(step2["per_grasp"].as_array().unwrap().len(), 5);
     let md = std::fs::read_to_string(o.join("report.md")).unwrap();
     assert!(
         md.contains("| pulley radius (mm) |") && md.contains("| pre-load θ0 (rad) |"),
@@ -573,7 +573,7 @@ fn the_article_pipeline_runs_steps_1_and_2_and_the_table_iv_design() {
         d.to_str().unwrap(),
         "--json",
     ];
-    for g in ["power", "cylindrical", "precision", "pinch"] {
+    for g in ["power", "cylindrical", "precision", "pinch", "oblique"] {
         args.extend(["--grasp", g]);
     }
     let (code, stdout, err) = cli(&args);

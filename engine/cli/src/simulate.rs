@@ -22,13 +22,13 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub design: Option<PathBuf>,
     /// Force of every tendon, N (the equal effort).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = SimOptions::default().tendon_force_n)]
     pub tendon_force: f64,
     /// Gravity on the object (−9.81 m/s² along world −z).
     #[arg(long)]
     pub gravity: bool,
     /// How far each tendon-driven joint starts opened from the grasp posture, rad.
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = SimOptions::default().open_rad)]
     pub open: f64,
     /// Hold the object fixed: the forces the hand closes with.
     #[arg(long)]
@@ -37,7 +37,7 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub multibody: bool,
     /// Time limit, s.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = SimOptions::default().max_time_s)]
     pub max_time: f64,
     /// Print one JSON object.
     #[arg(long)]

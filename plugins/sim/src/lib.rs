@@ -18,11 +18,20 @@
 //!
 //! Settings and why: time step 1 ms (a 15 Hz finger mode, ten times
 //! faster contact dynamics), 16 solver iterations (the reported contact
-//! impulses converge to the applied force with the iterations), joint
+//! impulses converge to the applied force with the iterations) of four
+//! Gauss–Seidel sweeps each (with one, friction does not converge and
+//! fingers creep along their objects for seconds), no contact recycling
+//! (the engine's 5 cm reuse distance is for metre-sized scenes), joint
 //! damping 2·10⁻³ N·m·s/rad (about critical for a 0.075 N·m/rad spring on
 //! a 10 g phalanx), density 1000 kg/m³ for links and 500 kg/m³ for the
 //! object, no sleeping (rest is decided here: over 0.2 s no joint moves
-//! more than 2 mrad and the object not more than 0.1 mm). One thread, fixed
+//! more than 2 mrad and the object neither more than 0.1 mm nor turns more
+//! than 2 mrad; time limit 10 s).
+//! The engine's contact softness is left at its default (30 Hz): a grasp
+//! with many contacts is statically indeterminate, and how its force
+//! spreads over the contacts follows the contacts' compliance (measured:
+//! at 100 and 300 Hz one design's pinch Q_eps moved from 0.10 to 0.22 and
+//! 0.26). One thread, fixed
 //! order: the same inputs give bit-identical results on one machine.
 
 #![forbid(unsafe_code)]
@@ -63,7 +72,7 @@ impl Default for SimOptions {
             tendon_force_n: 10.0,
             gravity: false,
             open_rad: 0.3,
-            max_time_s: 3.0,
+            max_time_s: 10.0,
             dt_s: 1e-3,
             damping_nms_per_rad: 2e-3,
             held_tolerance_m: 0.01,
@@ -128,8 +137,9 @@ pub struct SimResult {
     pub status: SimStatus,
     /// At rest.
     pub settled: bool,
-    /// At rest, touching, and the object within `held_tolerance_m` of its
-    /// start (always false with a fixed object).
+    /// At rest, the object within `held_tolerance_m` of its start, and the
+    /// contacts at rest in force closure (`q_eps_unweighted` > 0); always
+    /// false with a fixed object.
     pub held: bool,
     /// Simulated time (s).
     pub time_s: f64,
@@ -181,6 +191,8 @@ fn pose(m: &Matrix4<f64>) -> Pose {
 
 /// Solver iterations per step.
 pub const SOLVER_ITERATIONS: usize = 16;
+/// Gauss–Seidel sweeps per solver iteration (see `build`).
+pub const PGS_ITERATIONS: usize = 4;
 
 const HAND: Group = Group::GROUP_1;
 const OBJECT: Group = Group::GROUP_2;
@@ -353,12 +365,14 @@ pub fn simulate(
     let contacts = read_contacts(&w, opts.dt_s);
     let displacement = (w.world.bodies[w.object].translation() - start).length();
     let settled = status == SimStatus::Settled;
+    let (q_eps, q_eps_unweighted) = wrench_quality(&gs, &contacts)?;
+    // Held: at rest, in place, and the contacts at rest resist every small
+    // wrench (force closure: their wrench space holds the origin inside).
     // A fixed object cannot fall out: `held` is a free object's verdict.
     let held = settled
         && !opts.fixed_object
-        && !contacts.is_empty()
+        && q_eps_unweighted > 0.0
         && displacement <= opts.held_tolerance_m;
-    let (q_eps, q_eps_unweighted) = wrench_quality(&gs, &contacts)?;
     let residual = torque_residual(
         hand,
         &contacts,
@@ -378,8 +392,13 @@ pub fn simulate(
     let mut per_link = std::collections::BTreeMap::new();
     for (name, col, _) in &w.links {
         if let Some(pair) = w.world.contact_pair(*col, w.object_collider) {
-            let n: usize = pair.manifolds().iter().map(|m| m.points.len()).sum();
-            if n > 0 && pair.has_any_active_contact() {
+            // Points that carry force (not the engine's speculative ones).
+            let n: usize = pair
+                .solver_manifolds()
+                .iter()
+                .map(|m| m.points.iter().filter(|p| p.data.impulse > 0.0).count())
+                .sum();
+            if n > 0 {
                 per_link.insert(name.clone(), n);
             }
         }
@@ -529,6 +548,16 @@ fn build(
     // applies by 30 % at 1 iteration, 7 % at its default 4, 2.5 % at 16
     // (measured on the known-forces test): 16.
     world.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
+    // Four Gauss–Seidel sweeps per iteration: with one (the engine's
+    // default) friction does not converge and fingers creep along their
+    // objects at 0.01–0.03 rad/s for seconds (torque balance residual
+    // 10–15 mN·m); with four every anthropomorphic16 grasp comes to rest
+    // and the residual falls to ~1 mN·m.
+    world.integration_parameters.num_internal_pgs_iterations = PGS_ITERATIONS;
+    // No contact recycling: the engine keeps a pair's contact points while
+    // the pair moves less than 5 cm (tuned for metre-sized scenes), stale
+    // on 2 cm objects; with recycling the pinch ball was lost.
+    world.integration_parameters.contact_recycling = false;
     let groups = |m: Group, f: Group| InteractionGroups::new(m, f, InteractionTestMode::And);
     let palm = world.insert_body(RigidBodyBuilder::fixed());
     let mut links = Vec::new();
@@ -703,25 +732,21 @@ fn object_body(
 }
 
 /// Step until rest, divergence or the time limit. At rest: over the last
-/// 0.2 s no joint moved more than 2 mrad and the object not more than
-/// 0.1 mm (positions, not velocities: the contact solver leaves velocities
-/// of a few cm/s that move nothing).
+/// 0.2 s no joint moved more than 2 mrad, and the object neither more than
+/// 0.1 mm nor turned more than 2 mrad (positions, not velocities: the
+/// contact solver leaves velocities of a few cm/s that move nothing; the
+/// turn, because a ball rolling in place keeps its centre).
 fn run(w: &mut World, opts: &SimOptions, start: Vector) -> (SimStatus, f64) {
     let steps = (opts.max_time_s / opts.dt_s).ceil() as usize;
     let window = (0.2 / opts.dt_s).round().max(1.0) as usize;
-    let mut reference = (angles(w), start, 0);
+    let object = |w: &World| {
+        let b = &w.world.bodies[w.object];
+        (b.translation(), *b.rotation())
+    };
+    let (x0, r0) = object(w);
+    let mut reference = (angles(w), x0, r0, 0);
     for step in 1..=steps {
-        for j in &w.joints {
-            w.world.bodies[j.child].reset_torques(true);
-            w.world.bodies[j.parent].reset_torques(true);
-        }
-        for j in &w.joints {
-            let child_rot = *w.world.bodies[j.child].rotation();
-            let axis_w = child_rot * j.axis;
-            w.world.bodies[j.child].add_torque(axis_w * j.torque, true);
-            w.world.bodies[j.parent].add_torque(-axis_w * j.torque, true);
-        }
-        w.world.step();
+        advance(w);
         let t = step as f64 * opts.dt_s;
         let o = &w.world.bodies[w.object];
         let x = o.translation();
@@ -731,7 +756,7 @@ fn run(w: &mut World, opts: &SimOptions, start: Vector) -> (SimStatus, f64) {
         if (x - start).length() > 0.5 {
             return (SimStatus::Lost, t);
         }
-        if step - reference.2 < window {
+        if step - reference.3 < window {
             continue;
         }
         let q = angles(w);
@@ -743,13 +768,29 @@ fn run(w: &mut World, opts: &SimOptions, start: Vector) -> (SimStatus, f64) {
             .zip(&reference.0)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        let dx = (x - reference.1).length();
-        if dq < 2e-3 && dx < 1e-4 {
+        let (x, r) = object(w);
+        let (dx, turn) = ((x - reference.1).length(), r.angle_between(reference.2));
+        if dq < 2e-3 && dx < 1e-4 && turn < 2e-3 {
             return (SimStatus::Settled, t);
         }
-        reference = (q, x, step);
+        reference = (q, x, r, step);
     }
     (SimStatus::NotSettled, steps as f64 * opts.dt_s)
+}
+
+/// One time step: the tendon torques on the two bodies of each joint, then
+/// the engine.
+fn advance(w: &mut World) {
+    for j in &w.joints {
+        w.world.bodies[j.child].reset_torques(true);
+        w.world.bodies[j.parent].reset_torques(true);
+    }
+    for j in &w.joints {
+        let axis_w = *w.world.bodies[j.child].rotation() * j.axis;
+        w.world.bodies[j.child].add_torque(axis_w * j.torque, true);
+        w.world.bodies[j.parent].add_torque(-axis_w * j.torque, true);
+    }
+    w.world.step();
 }
 
 /// The object's rotation since the start and its final centre.
@@ -871,7 +912,11 @@ fn read_contacts(w: &World, dt: f64) -> Vec<SimContact> {
 /// normal impulse; the step total of the friction is not filled in. At rest
 /// every substep applies the same impulses, so the step's friction is the
 /// last substep's scaled by the ratio of the normal impulses (for the
-/// normal this ratio is the substep count, 16).
+/// normal this ratio is the substep count, 16). A manifold of more than
+/// four points (a cylinder on the palm gives five) is solved as two
+/// constraints whose stored friction vectors differ slightly; adding both
+/// put the palm's friction at 1.05 μ f_n, outside its cone, so one is read
+/// (the object force residual reports what this misses).
 fn manifold_friction(points: &[TrackedContact<ContactData>]) -> Vector3<f64> {
     let (total, last) = points.iter().fold((0.0, 0.0), |(a, b), p| {
         (a + p.data.impulse, b + p.data.warmstart_impulse)
