@@ -519,3 +519,43 @@ fn pgr_margin_bounds() {
         );
     }
 }
+
+/// The bound-and-skip search of `pgr_margin` is exact: on the 7-contact
+/// cylindrical grasp (3^7 combinations) and three designs it equals the
+/// brute force — every admissible combination's SOCP, d*(C)/σ_max(Ĝ_K^R(C)),
+/// no bounds, no skips.
+#[test]
+fn pgr_margin_equals_the_brute_force_over_every_combination() {
+    use handopt_metrics::margin::{PgrMargin, margin_of};
+    use handopt_metrics::robustness::{Definition, Prepared};
+    let hand = anthropomorphic();
+    for d in designs().iter().take(3) {
+        let g = hand.grasp_system("cylindrical", d).unwrap();
+        let p = &g.params;
+        let prep = Prepared::new(&g, p, Definition::of(Mode::Consistent, &g, None)).unwrap();
+        let nc = g.n_contacts();
+        let rho = g.torque_scale;
+        let mut brute: f64 = 0.0;
+        for i in 0..3usize.pow(nc as u32) {
+            let Ok(r) = prep.reduce(&combination_of(i, nc)) else {
+                continue;
+            };
+            let mut gkr = r.gkr.clone();
+            for col in 3..6 {
+                gkr.column_mut(col).scale_mut(rho);
+            }
+            let smax = gkr.singular_values().max();
+            let (dstar, _) = margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax).unwrap();
+            if dstar > 0.0 && smax > 0.0 {
+                brute = brute.max(dstar / smax);
+            }
+        }
+        let fast = PgrMargin.evaluate(&g, p).unwrap();
+        assert!(brute > 0.0);
+        assert!(
+            (fast.value - brute).abs() <= 1e-9 * brute,
+            "pgr_margin {} against the brute force {brute}",
+            fast.value
+        );
+    }
+}

@@ -2,7 +2,7 @@
 //! step 1 (`scripts/article_step1.rhai`).
 //! Run: `cargo bench -p handopt-cli --bench study`.
 //!
-//! - `objective/native` computes the four grasps' `pgr_margin` and their CV
+//! - `objective/native` computes the five grasps' `pgr_margin` and their CV
 //!   in Rust; `objective/scripted` calls the script's objective for the same
 //!   design. The difference is the Rhai overhead per evaluation.
 //! - `batch/threads_1` and `batch/threads_2` evaluate the same 16 designs
@@ -17,7 +17,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-const GRASPS: [&str; 4] = ["power", "cylindrical", "precision", "pinch"];
+const GRASPS: [&str; 5] = ["power", "cylindrical", "precision", "pinch", "oblique"];
 
 /// Replays a fixed list of designs, one batch.
 struct Fixed(Vec<Vec<f64>>, bool);

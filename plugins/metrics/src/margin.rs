@@ -226,7 +226,8 @@ impl QualityMetric for PcrMargin {
 /// geometry and kept (a process-wide cache keyed by G, the contact normals
 /// and the parameters); each evaluation then visits combinations in
 /// decreasing U, reuses d̄ wherever E_C = N(G_C), solves an SOCP only for the
-/// others, and stops when U falls below the best value found.
+/// others — unless d̄(C)/σ_max(Ĝ_K^R(C)), which needs no SOCP, already
+/// cannot beat the best value found — and stops when U falls below it.
 #[derive(Clone, Copy, Debug)]
 pub struct PgrMargin;
 
@@ -397,6 +398,11 @@ impl QualityMetric for PgrMargin {
                         gkr.column_mut(col).scale_mut(rho);
                     }
                     let smax = singular_values(&gkr).first().copied()?;
+                    // d*(C) ≤ d̄(C): with this design's σ_max the
+                    // combination cannot beat the best so far (exact).
+                    if best.as_ref().is_some_and(|b| dbar / smax <= b.0) {
+                        return None;
+                    }
                     if r.e.ncols() + 6 == r.g.ncols() {
                         // E_C = N(G_C): the margin is the precomputed one.
                         return Some(Ok((dbar, smax, DVector::zeros(0), false)));
