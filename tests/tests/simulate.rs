@@ -236,8 +236,7 @@ fn friction_forces_balance_the_object_and_the_joints() {
         .display()
         .to_string();
     // The pinch: its ball rolls 40 mm before it settles (not held), then
-    // rests in the three fingertips. (The cylinder grasps leave 4–39 % of
-    // the normal forces unbalanced: README, "Closing simulations".)
+    // rests in the three fingertips.
     let (code, doc, err) = sim(&[&hand, "--design", &d, "--grasp", "pinch"]);
     assert_eq!(code, 0, "{err}");
     let r = &doc["results"][0];
@@ -291,6 +290,32 @@ fn friction_forces_balance_the_object_and_the_joints() {
         .collect();
     assert!(ratios.iter().all(|x| *x <= 0.8 + 1e-6), "{ratios:?}");
     assert!(ratios.iter().any(|x| *x > 0.5), "{ratios:?}");
+    // The cylinders held against the palm: the palm slab's five-point
+    // manifold has four solved points, the fifth a stale impulse (reading
+    // it had left 13 % of the power grasp's normal forces unbalanced).
+    let (code, doc, err) = sim(&[
+        &hand, "--design", &d, "--grasp", "power", "--grasp", "oblique",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for r in doc["results"].as_array().unwrap() {
+        assert_eq!(
+            (r["status"].as_str(), r["held"].as_bool()),
+            (Some("settled"), Some(true)),
+            "{r}"
+        );
+        let cs = r["contacts"].as_array().unwrap();
+        assert!(cs.iter().any(|c| c["link"] == "palm"), "{r}");
+        let total: f64 = cs.iter().map(|c| c["normal_force"].as_f64().unwrap()).sum();
+        assert!(
+            r["object_force_residual"].as_f64().unwrap() < 0.01 * total,
+            "{r}"
+        );
+        for c in cs {
+            let ratio =
+                c["tangential_force"].as_f64().unwrap() / c["normal_force"].as_f64().unwrap();
+            assert!(ratio <= 0.8 + 1e-6, "{c}");
+        }
+    }
     // The two-finger case with μ = 0.5 on a fixed ball.
     let dir = temp_dir("sim-friction");
     let text = std::fs::read_to_string(fixture())

@@ -396,7 +396,12 @@ pub fn simulate(
             let n: usize = pair
                 .solver_manifolds()
                 .iter()
-                .map(|m| m.points.iter().filter(|p| p.data.impulse > 0.0).count())
+                .map(|m| {
+                    solved_points(m)
+                        .iter()
+                        .filter(|p| p.data.impulse > 0.0)
+                        .count()
+                })
                 .sum();
             if n > 0 {
                 per_link.insert(name.clone(), n);
@@ -874,7 +879,8 @@ fn read_contacts(w: &World, dt: f64) -> Vec<SimContact> {
             } else {
                 -n3(m.data.normal)
             };
-            for pt in &m.points {
+            let points = solved_points(m);
+            for pt in &points {
                 let fnorm = pt.data.impulse / dt;
                 let p = n3(c1.position().transform_point(pt.local_p1));
                 fsum += n_in * fnorm;
@@ -884,7 +890,7 @@ fn read_contacts(w: &World, dt: f64) -> Vec<SimContact> {
             }
             // The friction acts on body 1; on the object it is the opposite
             // when the link is body 1.
-            let t = manifold_friction(&m.points) / dt;
+            let t = manifold_friction(&points) / dt;
             fsum += if link_first { -t } else { t };
         }
         if fn_sum <= 0.0 {
@@ -905,19 +911,27 @@ fn read_contacts(w: &World, dt: f64) -> Vec<SimContact> {
     out
 }
 
-/// The world friction impulse of one manifold over the whole step. The
-/// engine applies friction once per manifold and reports, on each of its
-/// points, the last substep's friction impulse in world coordinates (the
-/// same on every point) beside each point's step total and last-substep
-/// normal impulse; the step total of the friction is not filled in. At rest
-/// every substep applies the same impulses, so the step's friction is the
-/// last substep's scaled by the ratio of the normal impulses (for the
-/// normal this ratio is the substep count, 16). A manifold of more than
-/// four points (a cylinder on the palm gives five) is solved as two
-/// constraints whose stored friction vectors differ slightly; adding both
-/// put the palm's friction at 1.05 μ f_n, outside its cone, so one is read
-/// (the object force residual reports what this misses).
-fn manifold_friction(points: &[TrackedContact<ContactData>]) -> Vector3<f64> {
+/// The points of a manifold the solver used this step (those its solver
+/// contacts name). The others keep the impulses of the last step they were
+/// solved in: a cylinder on the palm slab gives a five-point manifold of
+/// which four are solved, and reading the fifth counted a stale force.
+fn solved_points(m: &ContactManifold) -> Vec<&TrackedContact<ContactData>> {
+    m.data
+        .solver_contacts
+        .iter()
+        .filter_map(|c| m.points.get((c.contact_id[0] & !NEW_CONTACT_BIT) as usize))
+        .collect()
+}
+
+/// The world friction impulse of one manifold's solved points over the
+/// whole step. The engine applies friction once per manifold and reports,
+/// on each of its points, the last substep's friction impulse in world
+/// coordinates (the same on every point) beside each point's step total
+/// and last-substep normal impulse; the step total of the friction is not
+/// filled in. At rest every substep applies the same impulses, so the
+/// step's friction is the last substep's scaled by the ratio of the normal
+/// impulses (for the normal this ratio is the substep count, 16).
+fn manifold_friction(points: &[&TrackedContact<ContactData>]) -> Vector3<f64> {
     let (total, last) = points.iter().fold((0.0, 0.0), |(a, b), p| {
         (a + p.data.impulse, b + p.data.warmstart_impulse)
     });
