@@ -744,12 +744,7 @@ fn object_body(
 fn run(w: &mut World, opts: &SimOptions, start: Vector) -> (SimStatus, f64) {
     let steps = (opts.max_time_s / opts.dt_s).ceil() as usize;
     let window = (0.2 / opts.dt_s).round().max(1.0) as usize;
-    let object = |w: &World| {
-        let b = &w.world.bodies[w.object];
-        (b.translation(), *b.rotation())
-    };
-    let (x0, r0) = object(w);
-    let mut reference = (angles(w), x0, r0, 0);
+    let mut reference = Snapshot::of(w, 0);
     for step in 1..=steps {
         advance(w);
         let t = step as f64 * opts.dt_s;
@@ -761,26 +756,47 @@ fn run(w: &mut World, opts: &SimOptions, start: Vector) -> (SimStatus, f64) {
         if (x - start).length() > 0.5 {
             return (SimStatus::Lost, t);
         }
-        if step - reference.3 < window {
+        if step - reference.step < window {
             continue;
         }
-        let q = angles(w);
-        if q.iter().any(|a| !a.is_finite()) {
+        let now = Snapshot::of(w, step);
+        if now.q.iter().any(|a| !a.is_finite()) {
             return (SimStatus::Diverged, t);
         }
-        let dq = q
+        let dq = now
+            .q
             .iter()
-            .zip(&reference.0)
+            .zip(&reference.q)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        let (x, r) = object(w);
-        let (dx, turn) = ((x - reference.1).length(), r.angle_between(reference.2));
+        let dx = (now.x - reference.x).length();
+        let turn = now.r.angle_between(reference.r);
         if dq < 2e-3 && dx < 1e-4 && turn < 2e-3 {
             return (SimStatus::Settled, t);
         }
-        reference = (q, x, r, step);
+        reference = now;
     }
     (SimStatus::NotSettled, steps as f64 * opts.dt_s)
+}
+
+/// The joint angles and the object's pose at one step (for the rest test).
+struct Snapshot {
+    q: Vec<f64>,
+    x: Vector,
+    r: Rotation,
+    step: usize,
+}
+
+impl Snapshot {
+    fn of(w: &World, step: usize) -> Self {
+        let b = &w.world.bodies[w.object];
+        Snapshot {
+            q: angles(w),
+            x: b.translation(),
+            r: *b.rotation(),
+            step,
+        }
+    }
 }
 
 /// One time step: the tendon torques on the two bodies of each joint, then
