@@ -336,3 +336,43 @@ fn friction_forces_balance_the_object_and_the_joints() {
         "{r}"
     );
 }
+
+/// With gravity (−z, away from the palm: the hand palm-down) the Table IV
+/// hand still holds the power grasp's cylinder, and its contact forces
+/// carry the weight (Σ f + m g ≈ 0); the fingertip grasps drop their balls.
+#[test]
+fn gravity_is_carried_by_the_contacts_or_the_object_falls() {
+    let hand = repo()
+        .join("hands/anthropomorphic16.toml")
+        .display()
+        .to_string();
+    let d = repo()
+        .join("hands/designs/article_table4.toml")
+        .display()
+        .to_string();
+    let (code, doc, err) = sim(&[
+        &hand,
+        "--design",
+        &d,
+        "--gravity",
+        "--grasp",
+        "power",
+        "--grasp",
+        "pinch",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(doc["gravity"], true);
+    let power = &doc["results"][0];
+    assert_eq!(power["held"], true, "{power}");
+    let total: f64 = power["contacts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["normal_force"].as_f64().unwrap())
+        .sum();
+    assert!(
+        power["object_force_residual"].as_f64().unwrap() < 0.01 * total,
+        "{power}"
+    );
+    assert_eq!(doc["results"][1]["status"], "lost", "{}", doc["results"][1]);
+}
