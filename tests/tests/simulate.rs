@@ -14,11 +14,21 @@ fn sim(args: &[&str]) -> (i32, Value, String) {
     (code, doc, err)
 }
 
+/// A repository file's path as a command-line argument.
+fn path(rel: &str) -> String {
+    repo().join(rel).display().to_string()
+}
+
+/// The summed normal force of a result's contacts (N).
+fn normal_sum(contacts: &[Value]) -> f64 {
+    contacts
+        .iter()
+        .map(|c| c["normal_force"].as_f64().unwrap())
+        .sum()
+}
+
 fn fixture() -> String {
-    repo()
-        .join("tests/fixtures/two_finger_pinch.toml")
-        .display()
-        .to_string()
+    path("tests/fixtures/two_finger_pinch.toml")
 }
 
 /// Two one-link fingers (joint at (∓0.02, 0, 0), pulley 10 mm, spring
@@ -75,10 +85,7 @@ fn check_static_forces(extra: &[&str]) {
 
 #[test]
 fn simulations_are_deterministic_and_follow_the_contract() {
-    let hand = repo()
-        .join("hands/anthropomorphic16.toml")
-        .display()
-        .to_string();
+    let hand = path("hands/anthropomorphic16.toml");
     let (c1, a, e1) = sim(&[&hand]);
     let (c2, b, _) = sim(&[&hand]);
     assert_eq!((c1, c2), (0, 0), "{e1}");
@@ -179,29 +186,20 @@ fn bad_simulation_input_is_refused_by_name() {
 
 #[test]
 fn the_design_files_evaluate_and_the_article_table3_hand_opens_at_10_n() {
-    let hand = repo()
-        .join("hands/anthropomorphic16.toml")
-        .display()
-        .to_string();
+    let hand = path("hands/anthropomorphic16.toml");
     for d in [
         "article_table3",
         "article_table4",
         "handopt_pgr",
         "handopt_torque",
     ] {
-        let f = repo()
-            .join(format!("hands/designs/{d}.toml"))
-            .display()
-            .to_string();
+        let f = path(&format!("hands/designs/{d}.toml"));
         let (code, _, err) = cli(&["eval", &hand, "--design", &f, "--metric", "pgr_margin"]);
         assert_eq!(code, 0, "{d}: {err}");
     }
     // 10 N on 5 mm pulleys against 0.10 N·m/rad springs: the power grasp's
     // fingers do not hold the cylinder (README, "Closing simulations").
-    let f = repo()
-        .join("hands/designs/article_table3.toml")
-        .display()
-        .to_string();
+    let f = path("hands/designs/article_table3.toml");
     let (code, doc, err) = sim(&[
         &hand, "--design", &f, "--grasp", "power", "--grasp", "oblique",
     ]);
@@ -227,14 +225,8 @@ fn the_design_files_evaluate_and_the_article_table3_hand_opens_at_10_n() {
 /// balance with the friction in the torque (J_cᵀ f_c).
 #[test]
 fn friction_forces_balance_the_object_and_the_joints() {
-    let hand = repo()
-        .join("hands/anthropomorphic16.toml")
-        .display()
-        .to_string();
-    let d = repo()
-        .join("hands/designs/article_table4.toml")
-        .display()
-        .to_string();
+    let hand = path("hands/anthropomorphic16.toml");
+    let d = path("hands/designs/article_table4.toml");
     // The pinch: its ball rolls 40 mm before it settles (not held), then
     // rests in the three fingertips.
     let (code, doc, err) = sim(&[&hand, "--design", &d, "--grasp", "pinch"]);
@@ -246,10 +238,7 @@ fn friction_forces_balance_the_object_and_the_joints() {
         "{r}"
     );
     let contacts = r["contacts"].as_array().unwrap();
-    let total: f64 = contacts
-        .iter()
-        .map(|c| c["normal_force"].as_f64().unwrap())
-        .sum();
+    let total = normal_sum(contacts);
     assert!(total > 1.0);
     // --out: the JSON, the final pose and the wrench space of each grasp.
     let dir = temp_dir("sim-out");
@@ -305,7 +294,7 @@ fn friction_forces_balance_the_object_and_the_joints() {
         );
         let cs = r["contacts"].as_array().unwrap();
         assert!(cs.iter().any(|c| c["link"] == "palm"), "{r}");
-        let total: f64 = cs.iter().map(|c| c["normal_force"].as_f64().unwrap()).sum();
+        let total = normal_sum(cs);
         assert!(
             r["object_force_residual"].as_f64().unwrap() < 0.01 * total,
             "{r}"
@@ -342,14 +331,8 @@ fn friction_forces_balance_the_object_and_the_joints() {
 /// carry the weight (Σ f + m g ≈ 0); the fingertip grasps drop their balls.
 #[test]
 fn gravity_is_carried_by_the_contacts_or_the_object_falls() {
-    let hand = repo()
-        .join("hands/anthropomorphic16.toml")
-        .display()
-        .to_string();
-    let d = repo()
-        .join("hands/designs/article_table4.toml")
-        .display()
-        .to_string();
+    let hand = path("hands/anthropomorphic16.toml");
+    let d = path("hands/designs/article_table4.toml");
     let (code, doc, err) = sim(&[
         &hand,
         "--design",
@@ -364,12 +347,7 @@ fn gravity_is_carried_by_the_contacts_or_the_object_falls() {
     assert_eq!(doc["gravity"], true);
     let power = &doc["results"][0];
     assert_eq!(power["held"], true, "{power}");
-    let total: f64 = power["contacts"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|c| c["normal_force"].as_f64().unwrap())
-        .sum();
+    let total = normal_sum(power["contacts"].as_array().unwrap());
     assert!(
         power["object_force_residual"].as_f64().unwrap() < 0.01 * total,
         "{power}"
