@@ -110,7 +110,7 @@ fn validation(ctx, t3, t4) {
         means.push(mean(qs));
         md += row + fixed(mean(qs), 4) + " |\n";
     }
-    md += "\nFree object, no gravity, 10 s at most; `held`: at rest, within 10 mm of its place, the contacts in force closure (README, \"Closing simulations\").\n";
+    md += "\nTwo-phase closing (the object held while the hand closes, then released), no gravity, 10 s at most per phase; Q_eps of the released grasp; `held`: at rest within 2 mm and 2° of its planned pose after the release (README, \"Closing simulations\").\n";
     #{ markdown: md + "\n", mean_q_eps: means }
 }
 

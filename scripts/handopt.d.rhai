@@ -29,9 +29,12 @@ fn metric(hand: Hand, grasp: String, id: String, design: Map, params: Map) -> f6
 fn preload(hand: Hand, design: Map, opts: Map) -> Map;
 
 /// The closing simulation of one grasp in the physics engine (rapier3d):
-/// `opts` may hold `tendon_force_n` (default 10), `gravity`, `fixed_object`,
-/// `open_rad` (0.3), `max_time_s` (10). Returns the map of one result of
-/// `handopt simulate --json`: `status`, `held`, `q_eps`, `contacts`, ….
+/// `opts` may hold `tendon_force_n` (default 10), `protocol` ("two_phase",
+/// "fixed", "free"), `gravity`, `shake`, `open_rad` (0.3), `max_time_s`
+/// (10, per phase), `dt_s`, `iterations`, `contact_hz`,
+/// `damping_nms_per_rad`, `multibody`; other keys are refused. Returns the
+/// map of one result of `handopt simulate --json`: `status`, `held`,
+/// `q_eps`, `closing`, `release`, ….
 fn simulate(hand: Hand, grasp: String, design: Map, opts: Map) -> Map;
 
 // ---- statistics -------------------------------------------------------

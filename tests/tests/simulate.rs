@@ -1,6 +1,7 @@
-//! Closing simulations in rapier3d (issue 12, first part): the contact
-//! forces of a case solved by hand, determinism, the JSON contract, bad
-//! input.
+//! Closing simulations in rapier3d (issues 12, 20): statics computed from
+//! the *planned* geometry (first touch) that the engine must reproduce,
+//! the two-phase protocol, penetration, tunnelling, rotated hands, the
+//! compliant model's forces, determinism, the JSON contract, bad input.
 
 use handopt_tests::*;
 use serde_json::Value;
@@ -19,77 +20,251 @@ fn path(rel: &str) -> String {
     repo().join(rel).display().to_string()
 }
 
-/// The summed normal force of a result's contacts (N).
-fn normal_sum(contacts: &[Value]) -> f64 {
-    contacts
+fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("a number: {v}"))
+}
+
+/// The summed normal force of a phase's contacts (N).
+fn normal_sum(phase: &Value) -> f64 {
+    phase["contacts"]
+        .as_array()
+        .unwrap()
         .iter()
-        .map(|c| c["normal_force"].as_f64().unwrap())
+        .map(|c| num(&c["normal_force"]))
         .sum()
 }
 
-fn fixture() -> String {
-    path("tests/fixtures/two_finger_pinch.toml")
-}
-
-/// Two one-link fingers (joint at (∓0.02, 0, 0), pulley 10 mm, spring
-/// 0.01 N·m/rad, no friction) press a ball held fixed. At rest each joint
-/// balances: r f_t − k q = F · arm, arm the distance from the joint axis to
-/// the contact's line of action.
-#[test]
-fn simulated_forces_match_the_static_solution() {
-    check_static_forces(&[]);
-    // The engine's multibody joints give the same statics.
-    check_static_forces(&["--multibody"]);
-}
-
-fn check_static_forces(extra: &[&str]) {
-    let f_t = 2.0;
-    let f = fixture();
-    let mut args = vec![f.as_str(), "--tendon-force", "2", "--fixed-object"];
-    args.extend_from_slice(extra);
-    let (code, doc, err) = sim(&args);
-    assert_eq!(code, 0, "{err}");
-    let r = &doc["results"][0];
-    assert_eq!(r["status"], "settled", "{r}");
-    let contacts = r["contacts"].as_array().unwrap();
-    assert_eq!(contacts.len(), 2);
-    let q = r["posture_rad"].as_array().unwrap();
-    for (c, (x0, qk)) in contacts.iter().zip([(-0.02, &q[0]), (0.02, &q[1])]) {
-        let p: Vec<f64> = (0..3).map(|i| c["p"][i].as_f64().unwrap()).collect();
-        let n: Vec<f64> = (0..3).map(|i| c["n"][i].as_f64().unwrap()).collect();
-        let arm = ((p[0] - x0) * n[1] - p[1] * n[0]).abs();
-        let tau = 0.01 * f_t - 0.01 * qk.as_f64().unwrap();
-        let expect = tau / arm;
-        let got = c["normal_force"].as_f64().unwrap();
-        // The engine's reported impulses fall 2.5 % short at 16 iterations.
-        assert!(
-            (got - expect).abs() < 0.05 * expect,
-            "{}: {got} N against {expect} N",
-            c["link"]
-        );
-        assert!(c["tangential_force"].as_f64().unwrap() < 1e-9);
-        assert!(got > 0.4 && got < 0.6);
+/// A fixture copied with text replaced, in a temporary directory.
+fn edited(fixture: &str, tag: &str, edits: &[(&str, &str)]) -> String {
+    let mut text = std::fs::read_to_string(repo().join(fixture)).unwrap();
+    for (a, b) in edits {
+        assert!(text.contains(a), "{a} in {fixture}");
+        text = text.replace(a, b);
     }
-    // Symmetric hand, symmetric forces.
-    let (a, b) = (
-        contacts[0]["normal_force"].as_f64().unwrap(),
-        contacts[1]["normal_force"].as_f64().unwrap(),
-    );
-    assert!((a - b).abs() < 1e-9 * a);
-    // The physics check: J_cᵀ f_c against R f_t − K q, within 5 % of R f_t.
+    let p = temp_dir(tag).join("hand.toml");
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+const PULLEY_M: f64 = 0.01;
+const SPRING: f64 = 0.01;
+
+/// The planned first touch of a one-link finger on its fixture's object,
+/// and the statics there: q, the normal force, the friction, and the
+/// friction's lever about the joint beside the normal's.
+struct Statics {
+    q: f64,
+    normal: f64,
+    friction: f64,
+    /// τ, the normal's arm and the friction's arm (for the interval a held
+    /// object with friction leaves open).
+    tau: f64,
+    arm: f64,
+    lever: f64,
+}
+
+/// Tip (capsule radius r) on a flat face: joint at distance `gap` from the
+/// face plane, link length a. First touch: a sin q + r = gap; the face
+/// pushes along its normal at the tip's height a cos q, its friction acts
+/// along the face at the lever a sin q + r = gap. A released box is pushed
+/// equally from both sides: its friction vanishes by symmetry.
+fn box_statics(f_t: f64) -> Statics {
+    let (a, r, gap): (f64, f64, f64) = (0.05, 0.005, 0.008);
+    let q = ((gap - r) / a).asin();
+    let tau = PULLEY_M * f_t - SPRING * q;
+    let arm = a * q.cos();
+    Statics {
+        q,
+        normal: tau / arm,
+        friction: 0.0,
+        tau,
+        arm,
+        lever: gap,
+    }
+}
+
+/// A link's side (capsule radius r; joint o, link along d = (sin q,
+/// cos q) in its plane) on a ball (centre c at (0.02, 0.036757) from o,
+/// radius R): first touch where the link's axis is R + r from c,
+/// 0.02 cos q − 0.036757 sin q = R + r; the normal acts at s = (c − o)·d
+/// along the link, the friction along the link at the lever r. Released
+/// with friction, the ball balances the two normals' components along the
+/// fingers with friction: t = F u_y / d_y (u from c toward the link), so
+/// τ = F s − t r gives F = τ / (s − r u_y / d_y).
+fn ball_statics(f_t: f64, pulley: f64, released: bool) -> Statics {
+    let (dx, dy, big_r, r): (f64, f64, f64, f64) = (0.02, 0.036757, 0.007296, 0.005);
+    let g = |q: f64| dx * q.cos() - dy * q.sin() - (big_r + r);
+    // Bisection on [0, 0.5]: g decreases through the root.
+    let (mut lo, mut hi) = (0.0, 0.5);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid) > 0.0 { lo = mid } else { hi = mid }
+    }
+    let q: f64 = 0.5 * (lo + hi);
+    let s = dx * q.sin() + dy * q.cos();
+    let tau = pulley * f_t - SPRING * q;
+    // The link's axis point nearest the centre, and u toward it.
+    let (fx, fy) = (-dx + s * q.sin(), s * q.cos());
+    let uy = (fy - dy) / (fx * fx + (fy - dy).powi(2)).sqrt();
+    let k = if released { uy / q.cos() } else { 0.0 };
+    let normal = tau / (s - r * k);
+    Statics {
+        q,
+        normal,
+        friction: k * normal,
+        tau,
+        arm: s,
+        lever: r,
+    }
+}
+
+/// Each contact's normal force (and friction) within 2 % of the planned
+/// statics, each joint within 1 mrad of its first-touch angle, no more
+/// than 0.1 mm of penetration.
+fn assert_statics(phase: &Value, expect: &[&Statics], case: &str) {
+    assert_eq!(phase["status"], "settled", "{case}: {phase}");
+    let contacts = phase["contacts"].as_array().unwrap();
+    assert_eq!(contacts.len(), expect.len(), "{case}: {phase}");
+    for (k, (c, e)) in contacts.iter().zip(expect).enumerate() {
+        let got = num(&c["normal_force"]);
+        assert!(
+            (got - e.normal).abs() < 0.02 * e.normal,
+            "{case}: {got} N against {} N",
+            e.normal
+        );
+        let t = num(&c["tangential_force"]);
+        assert!(
+            (t - e.friction).abs() < 0.02 * e.normal,
+            "{case}: friction {t} N against {} N",
+            e.friction
+        );
+        let qk = num(&phase["posture_rad"][k]);
+        assert!((qk - e.q).abs() < 1e-3, "{case}: q {qk} against {}", e.q);
+    }
+    assert!(num(&phase["max_penetration_m"]) < 1e-4, "{case}: {phase}");
+}
+
+fn with_mu(fixture: &str, tag: &str) -> String {
+    edited(
+        fixture,
+        tag,
+        &[("params = { mu = 0.0 }", "params = { mu = 0.5 }")],
+    )
+}
+
+/// Two one-link fingers close on a box face and on a ball: frictionless on
+/// the held objects; with friction (μ 0.5) after the release, where the
+/// free object's balance fixes the friction. Three fingers of different
+/// pulleys on a held frictionless ball (each finger's force the unique
+/// solution of its own joint balance).
+#[test]
+fn closings_reproduce_the_statics_of_the_planned_geometry() {
+    let box_file = path("tests/fixtures/two_finger_box.toml");
+    let ball_file = path("tests/fixtures/two_finger_pinch.toml");
+    let box_mu = with_mu("tests/fixtures/two_finger_box.toml", "sim-box-mu");
+    let ball_mu = with_mu("tests/fixtures/two_finger_pinch.toml", "sim-ball-mu");
+    for f_t in [10.0, 20.0] {
+        let force = format!("{f_t}");
+        let run = |file: &str, protocol: &str| {
+            let (code, doc, err) = sim(&[file, "--protocol", protocol, "--tendon-force", &force]);
+            assert_eq!(code, 0, "{err}");
+            doc["results"][0].clone()
+        };
+        let b = box_statics(f_t);
+        let s = ball_statics(f_t, PULLEY_M, false);
+        let r = run(&box_file, "fixed");
+        assert_statics(&r["closing"], &[&b, &b], &format!("box at {f_t} N"));
+        let r = run(&ball_file, "fixed");
+        assert_statics(&r["closing"], &[&s, &s], &format!("ball at {f_t} N"));
+        // (Two point contacts cannot resist a turn about their line: in
+        // place, but not in force closure.)
+        let r = run(&box_mu, "two-phase");
+        assert!(num(&r["release"]["object_displacement_m"]) < 1e-5, "{r}");
+        assert_eq!(r["release"]["force_closure"], false, "{r}");
+        assert_statics(
+            &r["release"],
+            &[&b, &b],
+            &format!("released box, μ 0.5, at {f_t} N"),
+        );
+        let s_free = ball_statics(f_t, PULLEY_M, true);
+        let r = run(&ball_mu, "two-phase");
+        assert!(num(&r["release"]["object_displacement_m"]) < 1e-4, "{r}");
+        assert_statics(
+            &r["release"],
+            &[&s_free, &s_free],
+            &format!("released ball, μ 0.5, at {f_t} N"),
+        );
+        // Held with friction, one joint balances a normal force and a
+        // friction: any split inside the cone balances, F between
+        // τ / (arm + μ lever) and τ / (arm − μ lever).
+        for (e, file) in [(&b, &box_mu), (&s, &ball_mu)] {
+            let ph = run(file, "fixed")["closing"].clone();
+            for c in ph["contacts"].as_array().unwrap() {
+                let f = num(&c["normal_force"]);
+                let (lo, hi) = (
+                    e.tau / (e.arm + 0.5 * e.lever),
+                    e.tau / (e.arm - 0.5 * e.lever),
+                );
+                assert!(f > lo && f < hi, "{file}: {f} N outside [{lo}, {hi}]");
+            }
+        }
+    }
+    let (code, doc, err) = sim(&[
+        &path("tests/fixtures/three_finger_ball.toml"),
+        "--protocol",
+        "fixed",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let expect: Vec<Statics> = [0.008, 0.010, 0.012]
+        .iter()
+        .map(|&r| ball_statics(10.0, r, false))
+        .collect();
+    let refs: Vec<&Statics> = expect.iter().collect();
+    assert_statics(&doc["results"][0]["closing"], &refs, "three fingers");
+}
+
+/// The compliant model's forces for the same closing: with the object held
+/// the net joint torque τ = r f_t − k q balances as (k + Jᵀ K_c J) δq = τ,
+/// λ = K_c J δq. On the box the link's Jacobian has the arm a cos q along
+/// the face normal and a sin q + r along the face: the model's sticking
+/// contact (tangential stiffness = normal, the hand file's default) takes
+/// a share the frictionless engine contact cannot.
+#[test]
+fn the_compliant_model_predicts_the_held_closing_forces() {
+    let (code, doc, err) = sim(&[
+        &path("tests/fixtures/two_finger_box.toml"),
+        "--protocol",
+        "fixed",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let phase = &doc["results"][0]["closing"];
+    let q = num(&phase["posture_rad"][0]);
+    let p = &phase["contacts"][0]["p"];
+    let (arm, along) = (num(&p[1]), num(&p[0]) + 0.02);
+    let kc = 1000.0; // handopt's default contact stiffness (N/m)
+    let tau = PULLEY_M * 10.0 - SPRING * q;
+    let dq = tau / (SPRING + kc * (arm * arm + along * along));
+    let model = kc * arm * dq;
+    for k in 0..2 {
+        let got = num(&phase["model_normal_forces"][k]);
+        assert!((got - model).abs() < 1e-3 * model, "{got} against {model}");
+    }
+    // 2.5 % below the engine's frictionless statics (τ / arm).
+    let engine = num(&phase["contacts"][0]["normal_force"]);
     assert!(
-        r["torque_balance_residual"].as_f64().unwrap() < 0.05 * 0.01 * f_t,
-        "{r}"
+        model < 0.98 * engine && model > 0.96 * engine,
+        "{model} {engine}"
     );
 }
 
 #[test]
-fn simulations_are_deterministic_and_follow_the_contract() {
+fn two_phase_closings_of_the_bundled_hand_hold_their_contacts_on_the_surface() {
     let hand = path("hands/anthropomorphic16.toml");
     let (c1, a, e1) = sim(&[&hand]);
     let (c2, b, _) = sim(&[&hand]);
     assert_eq!((c1, c2), (0, 0), "{e1}");
     assert_eq!(a.to_string(), b.to_string(), "bit-identical reruns");
+    assert_eq!(a["protocol"], "two_phase");
     let results = a["results"].as_array().unwrap();
     let names: Vec<&str> = results
         .iter()
@@ -100,49 +275,103 @@ fn simulations_are_deterministic_and_follow_the_contract() {
         ["power", "cylindrical", "precision", "pinch", "oblique"]
     );
     for r in results {
-        for k in [
-            "grasp",
-            "settled",
-            "held",
-            "time_s",
-            "object_displacement_m",
-            "contacts",
-            "q_eps",
-            "q_eps_unweighted",
-            "torque_balance_residual",
-            "posture_rad",
-            "status",
-        ] {
+        for k in ["grasp", "status", "held", "q_eps", "closing", "settings"] {
             assert!(!r[k].is_null(), "{k} in {r}");
         }
-        for c in r["contacts"].as_array().unwrap() {
-            for k in ["link", "p", "n", "normal_force", "tangential_force"] {
-                assert!(!c[k].is_null(), "{k}");
+        // The closing always comes to rest on the held object; each phase
+        // that ends at rest has its contacts within 0.1 mm of the surface.
+        let closing = &r["closing"];
+        assert_eq!(closing["status"], "settled", "{r}");
+        assert_eq!(num(&closing["object_displacement_m"]), 0.0);
+        for ph in [closing, &r["release"]] {
+            if ph["status"] == "settled" {
+                assert!(num(&ph["max_penetration_m"]) <= 1e-4, "{ph}");
             }
-            assert!(c["normal_force"].as_f64().unwrap() > 0.0);
+            for c in ph["contacts"].as_array().into_iter().flatten() {
+                for k in [
+                    "link",
+                    "p",
+                    "n",
+                    "normal_force",
+                    "tangential_force",
+                    "at_friction_limit",
+                ] {
+                    assert!(!c[k].is_null(), "{k}");
+                }
+                assert!(num(&c["normal_force"]) > 0.0);
+            }
         }
-        let q = r["q_eps"].as_f64().unwrap();
-        assert!(q.is_finite() && q >= 0.0);
-        assert_eq!(r["posture_rad"].as_array().unwrap().len(), 16);
+        // The fixture carries what the grip does not balance.
+        let f = &closing["fixture_force_n"];
+        let fixture: f64 = (0..3).map(|i| num(&f[i]).powi(2)).sum::<f64>().sqrt();
+        assert!((fixture - num(&closing["object_force_residual"])).abs() < 1e-9);
+        assert_eq!(
+            closing["model_normal_forces"].as_array().unwrap().len(),
+            closing["contacts"].as_array().unwrap().len()
+        );
+        // The release starts from the closing's rest; held is its verdict.
+        let release = &r["release"];
+        assert!(!release.is_null(), "{r}");
+        assert_eq!(r["status"], release["status"]);
+        let held = release["status"] == "settled"
+            && num(&release["object_displacement_m"]) <= 2e-3
+            && num(&release["object_turn_rad"]) <= 2f64.to_radians()
+            && release["force_closure"] == true;
+        assert_eq!(r["held"].as_bool(), Some(held), "{r}");
+        assert_eq!(r["q_eps"], release["q_eps"]);
+        assert_eq!(release["posture_rad"].as_array().unwrap().len(), 16);
     }
-    // Every closing of the hand file's own design comes to rest within the
-    // 10 s limit (issue 12); the power grasp holds its cylinder in place.
-    for r in results {
-        assert_eq!(r["status"], "settled", "{r}");
-        assert!(r["time_s"].as_f64().unwrap() < 10.0, "{r}");
-    }
-    assert_eq!(results[0]["held"], true, "{}", results[0]);
-    // A link inside the object at the start (not opened, --open 0): no
-    // simulation, a status and the link named. (Opened by 0.3 rad the same
-    // fingers start clear and squeeze the ball out: `lost`.)
-    let dir = temp_dir("sim-inside");
-    let text = std::fs::read_to_string(fixture())
-        .unwrap()
-        .replace("radius_m = 0.007296", "radius_m = 0.012")
-        .replace("mu = 0.0 }", "mu = 0.0, contact_tolerance_m = 0.01 }");
-    let p = dir.join("inside.toml");
-    std::fs::write(&p, text).unwrap();
-    let (code, doc, err) = sim(&[p.to_str().unwrap(), "--open", "0"]);
+}
+
+/// The object resting on the palm touches the palm's surface (the slab is
+/// behind it); an object placed into the palm, or a link inside the object
+/// at the grasp posture, is a start penetration naming what is inside.
+#[test]
+fn start_penetrations_name_the_link_or_the_palm() {
+    let hand = path("hands/anthropomorphic16.toml");
+    let d = path("hands/designs/article_table4.toml");
+    let (code, doc, err) = sim(&[&hand, "--design", &d, "--grasp", "power"]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert_eq!(r["status"], "settled", "{r}");
+    assert!(
+        r["release"]["contacts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c["link"] == "palm"),
+        "{r}"
+    );
+    // A palm 5 mm below the ball's centre: the ball 2.30 mm into it.
+    let sunk = edited(
+        "tests/fixtures/two_finger_pinch.toml",
+        "sim-palm",
+        &[(
+            "[parameters]",
+            "palm_outline_m = [[-0.01, 0.031757, -0.01], [0.01, 0.031757, -0.01], [0.01, 0.031757, 0.01], [-0.01, 0.031757, 0.01]]\n\n[parameters]",
+        )],
+    );
+    let (code, doc, err) = sim(&[&sunk]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert_eq!(r["status"], "start_penetration", "{r}");
+    assert!(
+        r["reason"]
+            .as_str()
+            .unwrap()
+            .contains("the palm is 2.30 mm inside"),
+        "{r}"
+    );
+    // A link inside the object at the grasp posture (not opened, --open 0).
+    let inside = edited(
+        "tests/fixtures/two_finger_pinch.toml",
+        "sim-inside",
+        &[
+            ("radius_m = 0.007296", "radius_m = 0.012"),
+            ("mu = 0.0 }", "mu = 0.0, contact_tolerance_m = 0.01 }"),
+        ],
+    );
+    let (code, doc, err) = sim(&[&inside, "--open", "0"]);
     assert_eq!(code, 0, "{err}");
     let r = &doc["results"][0];
     assert_eq!(r["status"], "start_penetration", "{r}");
@@ -153,39 +382,273 @@ fn simulations_are_deterministic_and_follow_the_contract() {
     );
 }
 
+/// Up to the largest tendon force the fingers stop on the object: contacts
+/// on its surface, penetration under 1 mm, forces that still follow the
+/// statics (the engine's contacts stiffen with the load: 0.5 mm at 200 N).
+#[test]
+fn no_tunnelling_up_to_the_largest_tendon_force() {
+    let ball = path("tests/fixtures/two_finger_pinch.toml");
+    for f_t in ["50", "200"] {
+        let (code, doc, err) = sim(&[&ball, "--protocol", "fixed", "--tendon-force", f_t]);
+        assert_eq!(code, 0, "{err}");
+        let ph = &doc["results"][0]["closing"];
+        assert_eq!(ph["status"], "settled", "{ph}");
+        let contacts = ph["contacts"].as_array().unwrap();
+        assert_eq!(contacts.len(), 2, "{ph}");
+        for c in contacts {
+            let p: Vec<f64> = (0..3).map(|i| num(&c["p"][i])).collect();
+            let r = (p[0].powi(2) + (p[1] - 0.036757).powi(2) + p[2].powi(2)).sqrt();
+            assert!((r - 0.007296).abs() < 1e-6, "on the ball's surface: {r}");
+        }
+        let depth = num(&ph["max_penetration_m"]);
+        assert!(depth < 1e-3, "{depth}");
+        let f = ball_statics(f_t.parse().unwrap(), PULLEY_M, false).normal;
+        assert!((normal_sum(ph) - 2.0 * f).abs() < 0.03 * 2.0 * f, "{ph}");
+    }
+    // The engine's default contact softness (30 Hz) lets the fingers
+    // through: reported as such, never as a grasp.
+    let (code, doc, err) = sim(&[
+        &path("tests/fixtures/two_finger_box.toml"),
+        "--protocol",
+        "fixed",
+        "--contact-hz",
+        "30",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(doc["results"][0]["status"], "penetrating", "{doc}");
+}
+
+/// The same hand as a URDF whose fixed root joint is rotated, its object
+/// rotated with it, closes to the same joint angles and forces.
+#[test]
+fn a_rotated_urdf_hand_closes_like_the_original() {
+    use handopt_model::TomlHand;
+    let dir = temp_dir("sim-rotated");
+    let hand = TomlHand::load(&repo().join("tests/fixtures/two_finger_pinch.toml")).unwrap();
+    let (urdf, mut spec) = handopt_model::urdf::export(&hand, "hand.urdf");
+    let root = &hand.body.tree.links[hand.body.tree.root];
+    let (roll, yaw) = (0.5, 2.0);
+    let mount = format!(
+        "  <link name=\"mount\"/>\n  <joint name=\"mount_joint\" type=\"fixed\">\n    <parent link=\"mount\"/><child link={root:?}/>\n    <origin xyz=\"0.01 -0.02 0.03\" rpy=\"{roll} 0 {yaw}\"/>\n  </joint>\n</robot>\n"
+    );
+    std::fs::write(dir.join("hand.urdf"), urdf.replace("</robot>\n", &mount)).unwrap();
+    let rot = nalgebra::Rotation3::from_euler_angles(roll, 0.0, yaw);
+    let shift = nalgebra::Vector3::new(0.01, -0.02, 0.03);
+    if let handopt_model::spec::ObjectSpec::Sphere { center_m, .. } = &mut spec.grasps[0].object {
+        let c = rot * nalgebra::Vector3::from(*center_m) + shift;
+        *center_m = [c.x, c.y, c.z];
+    } else {
+        panic!("the fixture's object is a ball");
+    }
+    let file = dir.join("hand.toml");
+    std::fs::write(&file, toml::to_string(&spec).unwrap()).unwrap();
+    let run = |f: &str| {
+        let (code, doc, err) = sim(&[f, "--protocol", "fixed"]);
+        assert_eq!(code, 0, "{err}");
+        doc["results"][0]["closing"].clone()
+    };
+    let a = run(&path("tests/fixtures/two_finger_pinch.toml"));
+    let b = run(file.to_str().unwrap());
+    for k in 0..2 {
+        let (qa, qb) = (num(&a["posture_rad"][k]), num(&b["posture_rad"][k]));
+        assert!((qa - qb).abs() < 1e-6, "{qa} {qb}");
+        let (fa, fb) = (
+            num(&a["contacts"][k]["normal_force"]),
+            num(&b["contacts"][k]["normal_force"]),
+        );
+        assert!((fa - fb).abs() < 1e-4 * fa, "{fa} {fb}");
+    }
+}
+
 #[test]
 fn bad_simulation_input_is_refused_by_name() {
-    let f = fixture();
-    for force in ["0", "-1", "nan", "inf", "1e9"] {
-        let arg = format!("--tendon-force={force}");
-        let (code, _, err) = sim(&[&f, &arg]);
-        assert_eq!(code, 2, "{force}: {err}");
-        assert!(
-            err.contains("--tendon-force") && err.contains("a tendon force in N"),
-            "{err}"
-        );
+    let f = path("tests/fixtures/two_finger_pinch.toml");
+    for (flag, values, what) in [
+        (
+            "--tendon-force",
+            &["0", "-1", "nan", "inf", "1e9", "201"][..],
+            "a tendon force in N",
+        ),
+        (
+            "--contact-hz",
+            &["0", "-5", "nan", "1e6"][..],
+            "a contact natural frequency",
+        ),
+        (
+            "--dt",
+            &["0", "-1e-3", "0.02", "nan"][..],
+            "a time step in s",
+        ),
+        ("--iterations", &["0", "1001"][..], "solver iterations"),
+        ("--max-time", &["0", "61"][..], "a time limit"),
+        ("--damping", &["0", "nan"][..], "a joint damping"),
+    ] {
+        for v in values {
+            let arg = format!("{flag}={v}");
+            let (code, _, err) = sim(&[&f, &arg]);
+            assert_eq!(code, 2, "{arg}: {err}");
+            assert!(err.contains(flag) && err.contains(what), "{arg}: {err}");
+        }
     }
-    let (code, _, err) = sim(&[repo().join("hands/paradigmatic20.toml").to_str().unwrap()]);
+    let (code, _, err) = sim(&[&f, "--protocol", "wobbly"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--protocol") && err.contains("two-phase"),
+        "{err}"
+    );
+    let (code, _, err) = sim(&[&f, "--protocol", "fixed", "--shake"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--shake") && err.contains("two-phase"),
+        "{err}"
+    );
+    let (code, _, err) = sim(&[&path("hands/paradigmatic20.toml")]);
     assert_eq!(code, 2);
     assert!(err.contains("a tendon-form hand"), "{err}");
     // An object the engine cannot build.
-    let dir = temp_dir("sim-bad");
-    let text = std::fs::read_to_string(&f).unwrap().replace(
-        r#"object = { kind = "sphere", center_m = [0.0, 0.036757, 0.0], radius_m = 0.007296 }"#,
-        r#"object = { kind = "auto" }"#,
+    let auto = edited(
+        "tests/fixtures/two_finger_pinch.toml",
+        "sim-bad",
+        &[(
+            r#"object = { kind = "sphere", center_m = [0.0, 0.036757, 0.0], radius_m = 0.007296 }"#,
+            r#"object = { kind = "auto" }"#,
+        )],
     );
-    let p = dir.join("auto.toml");
-    std::fs::write(&p, text).unwrap();
-    let (code, _, err) = sim(&[p.to_str().unwrap()]);
+    let (code, _, err) = sim(&[&auto]);
     assert_eq!(code, 2, "{err}");
     assert!(
         err.contains("an object the physics engine can build"),
         "{err}"
     );
+    // A script's options map: unknown keys and out-of-range values refused.
+    let dir = temp_dir("sim-script");
+    for (opts, what) in [
+        ("#{ tendon_forc: 10.0 }", "unknown field `tendon_forc`"),
+        ("#{ contact_hz: -1.0 }", "a contact natural frequency"),
+        ("#{ protocol: \"wobbly\" }", "unknown variant `wobbly`"),
+    ] {
+        let script = dir.join("bad.rhai");
+        std::fs::write(
+            &script,
+            format!("let h = load_hand({f:?});\nsimulate(h, \"pinch\", #{{}}, {opts});\n"),
+        )
+        .unwrap();
+        let out = dir.join("run");
+        let (code, _, err) = cli(&[
+            "run",
+            script.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2, "{opts}: {err}");
+        assert!(err.contains(what), "{opts}: {err}");
+    }
+    // --out on a file: refused before the simulation.
+    let file = temp_dir("sim-out-file").join("taken");
+    std::fs::write(&file, "x").unwrap();
+    let (code, _, err) = cli(&["simulate", &f, "--out", file.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("a directory to write into"), "{err}");
+}
+
+/// With friction, the contact forces on a released object at rest balance
+/// (Σ f = 0, friction included) and stay inside their cones; `--out` writes
+/// the JSON and the pictures.
+#[test]
+fn released_objects_balance_and_the_pictures_are_written() {
+    let hand = path("hands/anthropomorphic16.toml");
+    let d = path("hands/designs/article_table4.toml");
+    let dir = temp_dir("sim-out");
+    let (code, _, err) = cli(&[
+        "simulate",
+        &hand,
+        "--design",
+        &d,
+        "--grasp",
+        "power",
+        "--grasp",
+        "oblique",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let doc: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("simulate.json")).unwrap()).unwrap();
+    for r in doc["results"].as_array().unwrap() {
+        let g = r["grasp"].as_str().unwrap();
+        let release = &r["release"];
+        assert_eq!(release["status"], "settled", "{r}");
+        let total = normal_sum(release);
+        assert!(total > 1.0, "{r}");
+        assert!(num(&release["object_force_residual"]) < 0.01 * total, "{r}");
+        for c in release["contacts"].as_array().unwrap() {
+            let ratio = num(&c["tangential_force"]) / num(&c["normal_force"]);
+            assert!(ratio <= 0.8 + 1e-6, "{c}");
+        }
+        let gws = std::fs::read_to_string(dir.join(format!("{g}_gws.svg"))).unwrap();
+        assert!(
+            gws.contains("force subspace")
+                && gws.contains(&format!("Q_eps = {:.4}", num(&r["q_eps"]))),
+            "gws picture"
+        );
+        assert!(
+            std::fs::read_to_string(dir.join(format!("{g}.svg")))
+                .unwrap()
+                .contains("settled")
+        );
+    }
+}
+
+/// With gravity (−z, away from the palm: the hand palm-down) the Table IV
+/// hand still holds the power cylinder after its release, its contacts
+/// carrying the weight (Σ f + m g ≈ 0); the precision ball falls. The
+/// shake turns gravity along each axis in turn: held only if the object
+/// stays in place through all six.
+#[test]
+fn gravity_and_the_shake() {
+    let hand = path("hands/anthropomorphic16.toml");
+    let d = path("hands/designs/article_table4.toml");
+    let (code, doc, err) = sim(&[
+        &hand,
+        "--design",
+        &d,
+        "--gravity",
+        "--grasp",
+        "power",
+        "--grasp",
+        "precision",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(doc["gravity"], true);
+    let power = &doc["results"][0];
+    assert_eq!(power["held"], true, "{power}");
+    let release = &power["release"];
+    assert!(
+        num(&release["object_force_residual"]) < 0.01 * normal_sum(release),
+        "{power}"
+    );
+    assert_eq!(doc["results"][1]["status"], "lost", "{}", doc["results"][1]);
+    let (code, doc, err) = sim(&[&hand, "--design", &d, "--shake", "--grasp", "power"]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    let shake = r["shake"].as_array().unwrap();
+    let dirs: Vec<&str> = shake
+        .iter()
+        .map(|s| s["direction"].as_str().unwrap())
+        .collect();
+    assert_eq!(dirs, ["+x", "-x", "+y", "-y", "+z", "-z"], "{r}");
+    for s in shake {
+        let in_place = s["status"] == "settled"
+            && num(&s["object_displacement_m"]) <= 2e-3
+            && num(&s["object_turn_rad"]) <= 2f64.to_radians();
+        assert_eq!(s["held"].as_bool(), Some(in_place), "{s}");
+    }
+    let all = shake.iter().all(|s| s["held"] == true);
+    assert_eq!(r["held"].as_bool(), Some(all), "{r}");
 }
 
 #[test]
-fn the_design_files_evaluate_and_the_article_table3_hand_opens_at_10_n() {
+fn the_design_files_evaluate() {
     let hand = path("hands/anthropomorphic16.toml");
     for d in [
         "article_table3",
@@ -197,160 +660,4 @@ fn the_design_files_evaluate_and_the_article_table3_hand_opens_at_10_n() {
         let (code, _, err) = cli(&["eval", &hand, "--design", &f, "--metric", "pgr_margin"]);
         assert_eq!(code, 0, "{d}: {err}");
     }
-    // 10 N on 5 mm pulleys against 0.10 N·m/rad springs: the power grasp's
-    // fingers do not hold the cylinder (README, "Closing simulations").
-    let f = path("hands/designs/article_table3.toml");
-    let (code, doc, err) = sim(&[
-        &hand, "--design", &f, "--grasp", "power", "--grasp", "oblique",
-    ]);
-    assert_eq!(code, 0, "{err}");
-    let r = &doc["results"][0];
-    assert_eq!(r["held"], false);
-    assert_eq!(r["q_eps"].as_f64().unwrap(), 0.0);
-    // The oblique cylinder stays within 10 mm, at rest, touched by two
-    // links that cannot resist every wrench: not held (force closure is
-    // part of `held`).
-    let r = &doc["results"][1];
-    assert_eq!(r["status"], "settled", "{r}");
-    assert!(r["object_displacement_m"].as_f64().unwrap() < 0.01, "{r}");
-    assert_eq!(
-        (r["held"].as_bool(), r["q_eps_unweighted"].as_f64()),
-        (Some(false), Some(0.0)),
-        "{r}"
-    );
-}
-
-/// With friction, the contact forces on a free object that has come to rest
-/// balance (Σ f = 0, friction included), and on the fixed ball the joints
-/// balance with the friction in the torque (J_cᵀ f_c).
-#[test]
-fn friction_forces_balance_the_object_and_the_joints() {
-    let hand = path("hands/anthropomorphic16.toml");
-    let d = path("hands/designs/article_table4.toml");
-    // The pinch: its ball rolls 40 mm before it settles (not held), then
-    // rests in the three fingertips.
-    let (code, doc, err) = sim(&[&hand, "--design", &d, "--grasp", "pinch"]);
-    assert_eq!(code, 0, "{err}");
-    let r = &doc["results"][0];
-    assert_eq!(
-        (r["status"].as_str(), r["held"].as_bool()),
-        (Some("settled"), Some(false)),
-        "{r}"
-    );
-    let contacts = r["contacts"].as_array().unwrap();
-    let total = normal_sum(contacts);
-    assert!(total > 1.0);
-    // --out: the JSON, the final pose and the wrench space of each grasp.
-    let dir = temp_dir("sim-out");
-    let (code, _, err) = cli(&[
-        "simulate",
-        &hand,
-        "--design",
-        &d,
-        "--grasp",
-        "pinch",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "{err}");
-    let gws = std::fs::read_to_string(dir.join("pinch_gws.svg")).unwrap();
-    assert!(
-        gws.contains("force subspace")
-            && gws.contains("moment subspace")
-            && gws.contains(&format!("Q_eps = {:.4}", r["q_eps"].as_f64().unwrap())),
-        "gws picture"
-    );
-    assert!(
-        std::fs::read_to_string(dir.join("pinch.svg"))
-            .unwrap()
-            .contains("settled")
-    );
-    let json: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("simulate.json")).unwrap()).unwrap();
-    assert_eq!(json["results"][0]["q_eps"], r["q_eps"]);
-    assert!(
-        r["object_force_residual"].as_f64().unwrap() < 0.01 * total,
-        "{r}"
-    );
-    // Friction within the cone everywhere (μ = 0.8), at its edge somewhere.
-    let ratios: Vec<f64> = contacts
-        .iter()
-        .map(|c| c["tangential_force"].as_f64().unwrap() / c["normal_force"].as_f64().unwrap())
-        .collect();
-    assert!(ratios.iter().all(|x| *x <= 0.8 + 1e-6), "{ratios:?}");
-    assert!(ratios.iter().any(|x| *x > 0.5), "{ratios:?}");
-    // The cylinders held against the palm: the palm slab's five-point
-    // manifold has four solved points, the fifth a stale impulse (reading
-    // it had left 13 % of the power grasp's normal forces unbalanced).
-    let (code, doc, err) = sim(&[
-        &hand, "--design", &d, "--grasp", "power", "--grasp", "oblique",
-    ]);
-    assert_eq!(code, 0, "{err}");
-    for r in doc["results"].as_array().unwrap() {
-        assert_eq!(
-            (r["status"].as_str(), r["held"].as_bool()),
-            (Some("settled"), Some(true)),
-            "{r}"
-        );
-        let cs = r["contacts"].as_array().unwrap();
-        assert!(cs.iter().any(|c| c["link"] == "palm"), "{r}");
-        let total = normal_sum(cs);
-        assert!(
-            r["object_force_residual"].as_f64().unwrap() < 0.01 * total,
-            "{r}"
-        );
-        for c in cs {
-            let ratio =
-                c["tangential_force"].as_f64().unwrap() / c["normal_force"].as_f64().unwrap();
-            assert!(ratio <= 0.8 + 1e-6, "{c}");
-        }
-    }
-    // The two-finger case with μ = 0.5 on a fixed ball.
-    let dir = temp_dir("sim-friction");
-    let text = std::fs::read_to_string(fixture())
-        .unwrap()
-        .replace("params = { mu = 0.0 }", "params = { mu = 0.5 }");
-    let p = dir.join("mu.toml");
-    std::fs::write(&p, text).unwrap();
-    let (code, doc, err) = sim(&[p.to_str().unwrap(), "--tendon-force", "2", "--fixed-object"]);
-    assert_eq!(code, 0, "{err}");
-    let r = &doc["results"][0];
-    assert_eq!(r["status"], "settled");
-    assert!(
-        r["contacts"][0]["tangential_force"].as_f64().unwrap() > 0.1,
-        "{r}"
-    );
-    assert!(
-        r["torque_balance_residual"].as_f64().unwrap() < 0.05 * 0.02,
-        "{r}"
-    );
-}
-
-/// With gravity (−z, away from the palm: the hand palm-down) the Table IV
-/// hand still holds the power grasp's cylinder, and its contact forces
-/// carry the weight (Σ f + m g ≈ 0); the fingertip grasps drop their balls.
-#[test]
-fn gravity_is_carried_by_the_contacts_or_the_object_falls() {
-    let hand = path("hands/anthropomorphic16.toml");
-    let d = path("hands/designs/article_table4.toml");
-    let (code, doc, err) = sim(&[
-        &hand,
-        "--design",
-        &d,
-        "--gravity",
-        "--grasp",
-        "power",
-        "--grasp",
-        "pinch",
-    ]);
-    assert_eq!(code, 0, "{err}");
-    assert_eq!(doc["gravity"], true);
-    let power = &doc["results"][0];
-    assert_eq!(power["held"], true, "{power}");
-    let total = normal_sum(power["contacts"].as_array().unwrap());
-    assert!(
-        power["object_force_residual"].as_f64().unwrap() < 0.01 * total,
-        "{power}"
-    );
-    assert_eq!(doc["results"][1]["status"], "lost", "{}", doc["results"][1]);
 }

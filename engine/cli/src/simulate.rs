@@ -6,10 +6,31 @@
 use clap::Args;
 use handopt_core::{Design, Error, HandModel};
 use handopt_model::TomlHand;
-use handopt_sim::{SimOptions, SimResult, simulate};
+use handopt_sim::{Protocol, SimOptions, SimResult, simulate};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::PathBuf;
+
+/// `--protocol`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum ProtocolArg {
+    /// Close on the object held at its planned pose, then release it (default).
+    TwoPhase,
+    /// Close on the object held fixed (phase 1 alone).
+    Fixed,
+    /// Close on a free object from the start.
+    Free,
+}
+
+impl From<ProtocolArg> for Protocol {
+    fn from(p: ProtocolArg) -> Self {
+        match p {
+            ProtocolArg::TwoPhase => Protocol::TwoPhase,
+            ProtocolArg::Fixed => Protocol::Fixed,
+            ProtocolArg::Free => Protocol::Free,
+        }
+    }
+}
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
@@ -24,21 +45,37 @@ pub struct SimulateArgs {
     /// Force of every tendon, N (the equal effort).
     #[arg(long, default_value_t = SimOptions::default().tendon_force_n)]
     pub tendon_force: f64,
-    /// Gravity on the object (−9.81 m/s² along world −z).
+    /// How the closing runs: the object held then released, held
+    /// throughout, or free from the start.
+    #[arg(long, value_enum, default_value = "two-phase")]
+    pub protocol: ProtocolArg,
+    /// Gravity on the free object (−9.81 m/s² along world −z).
     #[arg(long)]
     pub gravity: bool,
+    /// After the release, gravity along ±x, ±y, ±z in turn, each until rest.
+    #[arg(long)]
+    pub shake: bool,
     /// How far each tendon-driven joint starts opened from the grasp posture, rad.
     #[arg(long, default_value_t = SimOptions::default().open_rad)]
     pub open: f64,
-    /// Hold the object fixed: the forces the hand closes with.
-    #[arg(long)]
-    pub fixed_object: bool,
     /// Multibody (reduced-coordinate) joints instead of impulse joints.
     #[arg(long)]
     pub multibody: bool,
-    /// Time limit, s.
+    /// Time limit of each phase, s.
     #[arg(long, default_value_t = SimOptions::default().max_time_s)]
     pub max_time: f64,
+    /// Time step, s.
+    #[arg(long, default_value_t = SimOptions::default().dt_s)]
+    pub dt: f64,
+    /// Solver iterations (substeps) per step.
+    #[arg(long, default_value_t = SimOptions::default().iterations)]
+    pub iterations: usize,
+    /// Contact stiffness as the engine's contact natural frequency, Hz.
+    #[arg(long, default_value_t = SimOptions::default().contact_hz)]
+    pub contact_hz: f64,
+    /// Joint damping, N·m·s/rad.
+    #[arg(long, default_value_t = SimOptions::default().damping_nms_per_rad)]
+    pub damping: f64,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -49,7 +86,36 @@ pub struct SimulateArgs {
     pub out: Option<PathBuf>,
 }
 
+impl SimulateArgs {
+    fn options(&self) -> SimOptions {
+        SimOptions {
+            tendon_force_n: self.tendon_force,
+            gravity: self.gravity,
+            shake: self.shake,
+            open_rad: self.open,
+            max_time_s: self.max_time,
+            dt_s: self.dt,
+            iterations: self.iterations,
+            contact_hz: self.contact_hz,
+            damping_nms_per_rad: self.damping,
+            protocol: self.protocol.into(),
+            multibody: self.multibody,
+        }
+    }
+}
+
 pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
+    let opts = a.options();
+    opts.check()?;
+    if let Some(dir) = &a.out {
+        if dir.exists() && !dir.is_dir() {
+            return Err(Error::input(
+                dir.display().to_string(),
+                "--out",
+                "a directory to write into (this is a file)",
+            ));
+        }
+    }
     let hand = TomlHand::load(&a.file)?;
     let design = match &a.design {
         Some(p) => Design::load(p)?,
@@ -60,15 +126,6 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
     } else {
         a.grasp.clone()
     };
-    let opts = SimOptions {
-        tendon_force_n: a.tendon_force,
-        gravity: a.gravity,
-        max_time_s: a.max_time,
-        open_rad: a.open,
-        fixed_object: a.fixed_object,
-        multibody: a.multibody,
-        ..SimOptions::default()
-    };
     let results: Vec<SimResult> = grasps
         .par_iter()
         .map(|g| simulate(&hand, g, &design, &opts))
@@ -77,88 +134,123 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
         "hand": hand.spec.name,
         "file": a.file.display().to_string(),
         "tendon_force_n": a.tendon_force,
+        "protocol": opts.protocol,
         "gravity": a.gravity,
         "results": results,
     });
     let text = serde_json::to_string_pretty(&doc)
         .map_err(|e| Error::input("simulate", "", e.to_string()))?;
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| Error::input(dir.display().to_string(), "", e.to_string()))?;
-        crate::write_atomic(&dir.join("simulate.json"), text.as_bytes())?;
-        for r in &results {
-            let scene = handopt_sim::final_scene(&hand, r)?;
-            let status = serde_json::to_value(r.status)
-                .ok()
-                .and_then(|v| v.as_str().map(String::from))
-                .unwrap_or_default();
-            let title = format!(
-                "{} at {} N: {status}{} · {} contacts · Σ fn {:.2} N · Q_eps {:.4}",
-                r.grasp,
-                a.tendon_force,
-                if r.held { ", held" } else { "" },
-                r.contacts.len(),
-                r.contacts.iter().map(|c| c.normal_force).sum::<f64>(),
-                r.q_eps
-            );
-            let svg = crate::picture::svg(&scene, &title);
-            crate::write_atomic(&dir.join(format!("{}.svg", r.grasp)), svg.as_bytes())?;
-            let (points, rho) = handopt_sim::weighted_wrench_points(&hand, &design, r)?;
-            let gws = crate::plot::gws_projections(
-                &format!(
-                    "{} — {}: force-weighted grasp wrench space (ρ = {:.1} mm)",
-                    hand.spec.name,
-                    r.grasp,
-                    rho * 1e3
-                ),
-                &points,
-                r.q_eps,
-            );
-            crate::write_atomic(&dir.join(format!("{}_gws.svg", r.grasp)), gws.as_bytes())?;
-        }
+        write_out(dir, &text, &hand, &design, &results, a.tendon_force)?;
     }
     if a.json {
         let _ = writeln!(out, "{text}");
         return Ok(());
     }
+    table(out, &hand, &opts, &results);
+    Ok(())
+}
+
+fn write_out(
+    dir: &std::path::Path,
+    text: &str,
+    hand: &TomlHand,
+    design: &Design,
+    results: &[SimResult],
+    force: f64,
+) -> Result<(), Error> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Error::input(dir.display().to_string(), "", e.to_string()))?;
+    crate::write_atomic(&dir.join("simulate.json"), text.as_bytes())?;
+    for r in results {
+        let scene = handopt_sim::final_scene(hand, r)?;
+        let last = r.last();
+        let title = format!(
+            "{} at {} N: {}{} · {} contacts · Σ fn {:.2} N · Q_eps {:.4}",
+            r.grasp,
+            force,
+            r.status.name(),
+            if r.held { ", held" } else { "" },
+            last.contacts.len(),
+            last.contacts.iter().map(|c| c.normal_force).sum::<f64>(),
+            r.q_eps
+        );
+        let svg = crate::picture::svg(&scene, &title);
+        crate::write_atomic(&dir.join(format!("{}.svg", r.grasp)), svg.as_bytes())?;
+        let (points, rho) = handopt_sim::weighted_wrench_points(hand, design, r)?;
+        let gws = crate::plot::gws_projections(
+            &format!(
+                "{} — {}: force-weighted grasp wrench space (ρ = {:.1} mm)",
+                hand.spec.name,
+                r.grasp,
+                rho * 1e3
+            ),
+            &points,
+            r.q_eps,
+        );
+        crate::write_atomic(&dir.join(format!("{}_gws.svg", r.grasp)), gws.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// One line per grasp and phase.
+fn table(out: &mut dyn Write, hand: &TomlHand, opts: &SimOptions, results: &[SimResult]) {
     let _ = writeln!(
         out,
-        "{} — tendon force {} N{}",
+        "{} — tendon force {} N, {} protocol{} (contacts {} Hz, step {} ms, {} iterations)",
         hand.spec.name,
-        a.tendon_force,
-        if a.gravity { ", gravity on" } else { "" }
+        opts.tendon_force_n,
+        opts.protocol.name(),
+        if opts.gravity { ", gravity on" } else { "" },
+        opts.contact_hz,
+        opts.dt_s * 1e3,
+        opts.iterations
     );
     let _ = writeln!(
         out,
-        "{:<12} {:<12} {:>5} {:>7} {:>9} {:>8} {:>10} {:>11} {:>10}",
+        "{:<12} {:<8} {:<17} {:>5} {:>7} {:>9} {:>8} {:>8} {:>9} {:>11} {:>10}",
         "grasp",
+        "phase",
         "status",
         "held",
         "time s",
         "moved mm",
         "contacts",
         "Σ fn N",
+        "depth µm",
         "q_eps (fw)",
         "q_eps (1)"
     );
-    for r in &results {
-        let status = serde_json::to_value(r.status)
-            .ok()
-            .and_then(|v| v.as_str().map(String::from))
-            .unwrap_or_default();
-        let _ = writeln!(
-            out,
-            "{:<12} {:<12} {:>5} {:>7.3} {:>9.3} {:>8} {:>10.3} {:>11.4e} {:>10.4e}",
-            r.grasp,
-            status,
-            if r.held { "yes" } else { "no" },
-            r.time_s,
-            r.object_displacement_m * 1e3,
-            r.contacts.len(),
-            r.contacts.iter().map(|c| c.normal_force).sum::<f64>(),
-            r.q_eps,
-            r.q_eps_unweighted
-        );
+    for r in results {
+        let phases = [
+            Some(("closing", &r.closing)),
+            r.release.as_ref().map(|p| ("release", p)),
+        ];
+        for (name, p) in phases.into_iter().flatten() {
+            // The verdict goes on the phase it is made on.
+            let verdict = match (r.protocol, name) {
+                (Protocol::Fixed, _) | (Protocol::TwoPhase, "closing") => "",
+                _ if r.held => "yes",
+                _ => "no",
+            };
+            let _ = writeln!(
+                out,
+                "{:<12} {:<8} {:<17} {:>5} {:>7.3} {:>9.3} {:>8} {:>8.3} {:>9.1} {:>11.4e} {:>10.4e}",
+                r.grasp,
+                name,
+                p.status.name(),
+                verdict,
+                p.time_s,
+                p.object_displacement_m * 1e3,
+                p.contacts.len(),
+                p.contacts.iter().map(|c| c.normal_force).sum::<f64>(),
+                p.max_penetration_m * 1e6,
+                p.q_eps,
+                p.q_eps_unweighted
+            );
+        }
+        if let Some(why) = &r.reason {
+            let _ = writeln!(out, "{:<12} {why}", "");
+        }
     }
-    Ok(())
 }

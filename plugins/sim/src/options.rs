@@ -1,0 +1,192 @@
+//! Simulation settings: the protocol, the effort, the engine's settings and
+//! their ranges. One check for every entry (command line, script map).
+
+use handopt_core::Error;
+use serde::{Deserialize, Serialize};
+
+/// How a closing is run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Protocol {
+    /// Phase 1 (`closing`): the object held at its planned pose while the
+    /// hand closes until it rests; phase 2 (`release`): the object freed
+    /// and run until rest. `held`: it stays within 2 mm and 2° of its pose.
+    #[default]
+    TwoPhase,
+    /// Phase 1 alone: the forces the hand closes with on a fixed object.
+    Fixed,
+    /// One phase with the object free from the start (the protocol of
+    /// handopt before the two-phase closing): the fingers push the object
+    /// along until they balance.
+    Free,
+}
+
+impl Protocol {
+    /// The name used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Protocol::TwoPhase => "two_phase",
+            Protocol::Fixed => "fixed",
+            Protocol::Free => "free",
+        }
+    }
+}
+
+/// Simulation settings (a script's options map uses these names; unknown
+/// keys are refused).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimOptions {
+    /// Force of every tendon (N): the equal effort.
+    pub tendon_force_n: f64,
+    /// Gravity (−9.81 m/s² along world −z, the palm's normal) on the object
+    /// once it is free.
+    pub gravity: bool,
+    /// After the release, gravity along +x, −x, +y, −y, +z, −z in turn,
+    /// each until rest (two-phase protocol only).
+    pub shake: bool,
+    /// How far each tendon-driven joint starts opened from the grasp posture (rad).
+    pub open_rad: f64,
+    /// Time limit of each phase (s).
+    pub max_time_s: f64,
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Solver iterations (substeps) per time step.
+    pub iterations: usize,
+    /// Contact stiffness as the engine's contact natural frequency (Hz),
+    /// the same against fixed and moving bodies.
+    pub contact_hz: f64,
+    /// Joint damping τ_d (N·m·s/rad).
+    pub damping_nms_per_rad: f64,
+    /// The protocol.
+    pub protocol: Protocol,
+    /// Multibody (reduced-coordinate) joints instead of impulse joints.
+    pub multibody: bool,
+}
+
+/// The largest tendon force accepted (N): 100 N on a 9 mm pulley is 0.9 N·m
+/// at a finger joint, past what the prosthetic and robotic hands handopt
+/// designs apply; the tunnelling test runs at this force.
+pub const MAX_TENDON_FORCE_N: f64 = 200.0;
+
+/// An object still within this distance of its phase-1 place is held (m).
+pub const HELD_DISTANCE_M: f64 = 2e-3;
+/// … and within this turn (rad): 2°.
+pub const HELD_TURN_RAD: f64 = 2.0 * std::f64::consts::PI / 180.0;
+/// A closing whose contacts penetrate deeper than this at rest is reported
+/// as `penetrating`, never with its numbers as if valid (m).
+pub const MAX_REST_PENETRATION_M: f64 = 1e-3;
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            tendon_force_n: 10.0,
+            gravity: false,
+            shake: false,
+            open_rad: 0.3,
+            max_time_s: 10.0,
+            dt_s: 1e-3,
+            iterations: 32,
+            contact_hz: 3000.0,
+            damping_nms_per_rad: 2e-3,
+            protocol: Protocol::TwoPhase,
+            multibody: false,
+        }
+    }
+}
+
+impl SimOptions {
+    /// Every setting within its range, or an error naming the option (the
+    /// command-line flag) and the range.
+    pub fn check(&self) -> Result<(), Error> {
+        let checks = [
+            (
+                "--tendon-force",
+                self.tendon_force_n,
+                0.0,
+                MAX_TENDON_FORCE_N,
+                "a tendon force in N, > 0 and ≤ 200",
+            ),
+            (
+                "--open",
+                self.open_rad,
+                -1e-12,
+                1.5,
+                "an opening angle in rad, 0 to 1.5",
+            ),
+            (
+                "--max-time",
+                self.max_time_s,
+                0.0,
+                60.0,
+                "a time limit in s, > 0 and ≤ 60",
+            ),
+            (
+                "--dt",
+                self.dt_s,
+                0.0,
+                0.01,
+                "a time step in s, > 0 and ≤ 0.01",
+            ),
+            (
+                "--contact-hz",
+                self.contact_hz,
+                0.0,
+                1e5,
+                "a contact natural frequency in Hz, > 0 and ≤ 100000",
+            ),
+            (
+                "--damping",
+                self.damping_nms_per_rad,
+                0.0,
+                10.0,
+                "a joint damping in N·m·s/rad, > 0 and ≤ 10",
+            ),
+        ];
+        for (key, x, lo, hi, what) in checks {
+            if !(x.is_finite() && x > lo && x <= hi) {
+                return Err(Error::input(
+                    key,
+                    "",
+                    format!("{what}, got {}", handopt_core::short(x)),
+                ));
+            }
+        }
+        if !(1..=1000).contains(&self.iterations) {
+            return Err(Error::input(
+                "--iterations",
+                "",
+                format!(
+                    "solver iterations per step, 1 to 1000, got {}",
+                    self.iterations
+                ),
+            ));
+        }
+        if self.shake && self.protocol != Protocol::TwoPhase {
+            return Err(Error::input(
+                "--shake",
+                "",
+                format!(
+                    "the two-phase protocol (the shake follows the release), got --protocol {}",
+                    self.protocol.name()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// From a script's options map (the names of the fields), checked.
+    pub fn from_json(v: &serde_json::Value) -> Result<Self, Error> {
+        let o: SimOptions = serde_json::from_value(v.clone()).map_err(|e| {
+            Error::input(
+                "simulate",
+                "options",
+                format!(
+                    "{e} (keys: tendon_force_n, gravity, shake, open_rad, max_time_s, dt_s, iterations, contact_hz, damping_nms_per_rad, protocol, multibody)"
+                ),
+            )
+        })?;
+        o.check()?;
+        Ok(o)
+    }
+}

@@ -1,0 +1,202 @@
+//! Statics of a simulated grasp: the wrench spaces of its contacts, the
+//! joint torque balance, the wrench the fixture carries, and the forces
+//! the quasi-static compliant model predicts for the same closing.
+
+use crate::contacts::SimContact;
+use handopt_core::{Error, GraspSystem};
+use handopt_model::TomlHand;
+use nalgebra::{DMatrix, DVector, Vector3};
+
+/// The joint actuation of a closing: tendon torques at equal effort,
+/// springs, servos, limits.
+pub(crate) struct Drive {
+    /// R f_t per joint (N·m).
+    pub tau: Vec<f64>,
+    /// Spring stiffness per joint (N·m/rad).
+    pub ks: Vec<f64>,
+    /// Spring pre-load θ0 per joint (rad).
+    pub preload: Vec<f64>,
+    /// Servo stiffness of directly driven joints (held at `target`).
+    pub servo: Vec<Option<f64>>,
+    /// The grasp posture (servo targets).
+    pub target: Vec<f64>,
+    pub limits: Vec<(f64, f64)>,
+}
+
+impl Drive {
+    /// The actuation torque at posture q: R f_t − K(q + θ0), or the servo's
+    /// k(q* − q).
+    pub fn torque(&self, k: usize, q: f64) -> f64 {
+        match self.servo[k] {
+            Some(kk) => kk * (self.target[k] - q),
+            None => self.tau[k] - self.ks[k] * (q + self.preload[k]),
+        }
+    }
+
+    /// Whether joint k is off its limits at q (a joint at a limit carries
+    /// a torque the balance does not see).
+    pub fn free(&self, k: usize, q: f64) -> bool {
+        q > self.limits[k].0 + 1e-3 && q < self.limits[k].1 - 1e-3
+    }
+
+    /// The stiffness holding joint k near q (spring, or servo).
+    fn stiffness(&self, k: usize) -> f64 {
+        self.servo[k].unwrap_or(self.ks[k])
+    }
+}
+
+/// The contact Jacobian rows (3 per contact) of the links' contacts at
+/// posture q; the palm's rows are zero.
+fn contact_jacobian(hand: &TomlHand, contacts: &[SimContact], q: &[f64]) -> DMatrix<f64> {
+    let frames = hand.body.frames(q);
+    let mut jac = DMatrix::zeros(3 * contacts.len(), q.len());
+    for (i, c) in contacts.iter().enumerate() {
+        let Some(k) = hand.body.joints.iter().position(|j| j.name == c.link) else {
+            continue;
+        };
+        let link = hand.body.tree.joints[hand.body.joints[k].tree].child;
+        hand.body
+            .jacobian_into(&frames, link, &Vector3::from(c.p), 3 * i, &mut jac);
+    }
+    jac
+}
+
+/// The joint torque balance at rest: J_cᵀ f_c (the torques the contact
+/// forces on the links exert: −force on the object) against the actuation;
+/// joints at a limit are left out. Max over joints (N·m).
+pub(crate) fn torque_residual(
+    hand: &TomlHand,
+    contacts: &[SimContact],
+    q: &[f64],
+    d: &Drive,
+) -> f64 {
+    let jac = contact_jacobian(hand, contacts, q);
+    let f = DVector::from_iterator(
+        3 * contacts.len(),
+        contacts
+            .iter()
+            .flat_map(|c| (-c.force).iter().copied().collect::<Vec<_>>()),
+    );
+    let jt_f = jac.transpose() * f;
+    (0..q.len())
+        .filter(|&k| d.free(k, q[k]))
+        .map(|k| (d.torque(k, q[k]) + jt_f[k]).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The wrench the fixture carries in phase 1: minus the contact forces'
+/// resultant and moment about the object's centre (N, N·m).
+pub(crate) fn fixture_wrench(contacts: &[SimContact], center: &Vector3<f64>) -> [f64; 6] {
+    let (mut f, mut m) = (Vector3::zeros(), Vector3::zeros());
+    for c in contacts {
+        f += c.force;
+        m += (Vector3::from(c.p) - center).cross(&c.force);
+    }
+    [-f.x, -f.y, -f.z, -m.x, -m.y, -m.z]
+}
+
+/// The normal forces the compliant grasp model predicts on a fixed object
+/// for the closing's contacts at its posture: with the object held (δu =
+/// 0), contact springs K_c, joint compliance C_q and the joints' springs,
+/// the net joint torque τ = R f_t − K(q + θ0) at that posture balances as
+/// K δq_m + Jᵀ λ = τ, λ = (K_c⁻¹ + J C_q Jᵀ)⁻¹ J δq_m (the fundamental grasp
+/// equation's rows with the tendon forces held). Joints at a limit are held
+/// there (a stiff spring). Negative values are pulls the model allows and
+/// a contact cannot give. `None` without contacts.
+pub(crate) fn model_normal_forces(
+    hand: &TomlHand,
+    gs: &GraspSystem,
+    contacts: &[SimContact],
+    q: &[f64],
+    d: &Drive,
+) -> Option<Vec<f64>> {
+    if contacts.is_empty() {
+        return None;
+    }
+    let nq = q.len();
+    let nl = 3 * contacts.len();
+    let jac = contact_jacobian(hand, contacts, q);
+    let (kn, kt) = contact_stiffness(gs)?;
+    let model = GraspSystem::contact_stiffness(
+        &contacts.iter().map(SimContact::contact).collect::<Vec<_>>(),
+        kn,
+        kt,
+    );
+    let kc_inv = handopt_core::linalg::spd_inverse(&model)?;
+    let k_eff = handopt_core::linalg::spd_inverse(&(kc_inv + &jac * &gs.cq * jac.transpose()))?;
+    let mut k = jac.transpose() * &k_eff * &jac;
+    let mut tau = DVector::zeros(nq);
+    for j in 0..nq {
+        if d.free(j, q[j]) {
+            k[(j, j)] += d.stiffness(j);
+            tau[j] = d.torque(j, q[j]);
+        } else {
+            k[(j, j)] += 1e6;
+        }
+    }
+    let dq = k.lu().solve(&tau)?;
+    let lambda = k_eff * (&jac * dq);
+    debug_assert_eq!(lambda.len(), nl);
+    Some(
+        contacts
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let f = Vector3::new(lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]);
+                f.dot(&Vector3::from(c.n))
+            })
+            .collect(),
+    )
+}
+
+/// The hand file's contact stiffness (normal, tangential; N/m), read off
+/// the grasp's K_c at its first contact.
+fn contact_stiffness(gs: &GraspSystem) -> Option<(f64, f64)> {
+    let c = gs.contacts.first()?;
+    let b = gs.kc.fixed_view::<3, 3>(0, 0);
+    let (t, _) = c.tangents();
+    Some((
+        (c.normal.transpose() * b * c.normal)[0],
+        (t.transpose() * b * t)[0],
+    ))
+}
+
+/// The grasp system with the simulated contacts in place of the file's.
+fn simulated_system(gs: &GraspSystem, contacts: &[SimContact]) -> GraspSystem {
+    let mut g = gs.clone();
+    g.contacts = contacts.iter().map(SimContact::contact).collect();
+    g
+}
+
+/// The primitive wrenches of the simulated contacts (torques divided by
+/// the grasp's torque scale): each cone edge scaled by its contact's normal
+/// force when `weighted`, unit normal components otherwise.
+pub(crate) fn wrench_points(
+    gs: &GraspSystem,
+    contacts: &[SimContact],
+    weighted: bool,
+) -> Result<Vec<[f64; 6]>, Error> {
+    let g = simulated_system(gs, contacts);
+    let forces: Vec<f64> = contacts.iter().map(|c| c.normal_force).collect();
+    let w =
+        handopt_metrics::wrench::weighted_wrenches(&g, &g.params, weighted.then_some(&forces[..]))?;
+    Ok((0..w.nrows())
+        .map(|i| std::array::from_fn(|k| w[(i, k)]))
+        .collect())
+}
+
+/// Q_eps of the force-weighted and of the unweighted wrench space of the
+/// simulated contacts (the grasp's μ, cone edges and torque scale).
+pub(crate) fn wrench_quality(
+    gs: &GraspSystem,
+    contacts: &[SimContact],
+) -> Result<(f64, f64), Error> {
+    if contacts.is_empty() {
+        return Ok((0.0, 0.0));
+    }
+    let q = |weighted| -> Result<f64, Error> {
+        let pts = wrench_points(gs, contacts, weighted)?;
+        Ok(handopt_metrics::gws::evaluate_points(&pts, false).q_eps)
+    };
+    Ok((q(true)?, q(false)?))
+}

@@ -1,0 +1,139 @@
+//! Stepping a world until rest: the tendon torques each step, the rest
+//! test, divergence and a lost object.
+
+use crate::options::SimOptions;
+use crate::world::World;
+use rapier3d_f64::prelude::*;
+use serde::Serialize;
+
+/// How a phase ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SimStatus {
+    /// At rest within the time limit.
+    Settled,
+    /// Still moving at the time limit.
+    NotSettled,
+    /// A non-finite state, or bodies flying apart.
+    Diverged,
+    /// A link (or the palm) starts inside the object (opening it was not enough).
+    StartPenetration,
+    /// At its end (at rest or at the time limit) a contact is more than
+    /// 1 mm inside the object: the engine did not hold the contact, its
+    /// numbers are not the grasp's.
+    Penetrating,
+    /// The object left the hand (more than 0.5 m away).
+    Lost,
+}
+
+impl SimStatus {
+    /// The name in JSON and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            SimStatus::Settled => "settled",
+            SimStatus::NotSettled => "not_settled",
+            SimStatus::Diverged => "diverged",
+            SimStatus::StartPenetration => "start_penetration",
+            SimStatus::Penetrating => "penetrating",
+            SimStatus::Lost => "lost",
+        }
+    }
+}
+
+/// Step until rest, divergence or the time limit; returns the status and
+/// the simulated time. At rest: over the last 0.2 s no joint moved more
+/// than 2 mrad, and the object neither more than 0.1 mm nor turned more
+/// than 2 mrad (positions, not velocities: the contact solver leaves
+/// velocities of a few cm/s that move nothing; the turn, because a ball
+/// rolling in place keeps its centre). `origin`: where a lost object is
+/// measured from.
+pub(crate) fn run(w: &mut World, opts: &SimOptions, origin: Vector) -> (SimStatus, f64) {
+    let steps = (opts.max_time_s / opts.dt_s).ceil() as usize;
+    let window = (0.2 / opts.dt_s).round().max(1.0) as usize;
+    let mut reference = Snapshot::of(w, 0);
+    for step in 1..=steps {
+        advance(w);
+        let t = step as f64 * opts.dt_s;
+        let o = &w.world.bodies[w.object];
+        let x = o.translation();
+        if !(x.is_finite() && o.linvel().is_finite() && o.angvel().is_finite()) {
+            return (SimStatus::Diverged, t);
+        }
+        if (x - origin).length() > 0.5 {
+            return (SimStatus::Lost, t);
+        }
+        if step - reference.step < window {
+            continue;
+        }
+        let now = Snapshot::of(w, step);
+        if now.q.iter().any(|a| !a.is_finite()) {
+            return (SimStatus::Diverged, t);
+        }
+        if now.rests_since(&reference) {
+            return (SimStatus::Settled, t);
+        }
+        reference = now;
+    }
+    (SimStatus::NotSettled, steps as f64 * opts.dt_s)
+}
+
+/// The joint angles and the object's pose at one step (for the rest test).
+struct Snapshot {
+    q: Vec<f64>,
+    x: Vector,
+    r: Rotation,
+    step: usize,
+}
+
+impl Snapshot {
+    fn of(w: &World, step: usize) -> Self {
+        let b = &w.world.bodies[w.object];
+        Snapshot {
+            q: angles(w),
+            x: b.translation(),
+            r: *b.rotation(),
+            step,
+        }
+    }
+
+    fn rests_since(&self, before: &Snapshot) -> bool {
+        let dq = self
+            .q
+            .iter()
+            .zip(&before.q)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let dx = (self.x - before.x).length();
+        let turn = self.r.angle_between(before.r);
+        dq < 2e-3 && dx < 1e-4 && turn < 2e-3
+    }
+}
+
+/// One time step: the tendon torques on the two bodies of each joint, then
+/// the engine.
+fn advance(w: &mut World) {
+    for j in &w.joints {
+        w.world.bodies[j.child].reset_torques(true);
+        w.world.bodies[j.parent].reset_torques(true);
+    }
+    for j in &w.joints {
+        let axis_w = *w.world.bodies[j.child].rotation() * j.axis;
+        w.world.bodies[j.child].add_torque(axis_w * j.torque, true);
+        w.world.bodies[j.parent].add_torque(-axis_w * j.torque, true);
+    }
+    w.world.step();
+}
+
+/// Joint angles from the bodies' rotations (the engine's revolute angle).
+pub(crate) fn angles(w: &World) -> Vec<f64> {
+    w.joints
+        .iter()
+        .map(|j| {
+            let r1 = *w.world.bodies[j.parent].rotation() * j.frame1;
+            let r2 = *w.world.bodies[j.child].rotation() * j.frame2;
+            let e = r1.inverse() * r2;
+            let a = e.x.clamp(-1.0, 1.0).asin() * 2.0;
+            if r1.dot(r2) < 0.0 { -a } else { a }
+        })
+        .collect()
+}
