@@ -102,8 +102,8 @@ fn validation(ctx, t3, t4) {
         let d = pair[1];
         let row = "| " + pair[0] + " | ";
         let qs = [];
-        for g in grasps() {
-            let r = simulate(ctx.hand, g, d, #{ tendon_force_n: 10.0 });
+        // The five grasps in parallel.
+        for r in simulate(ctx.hand, grasps(), d, #{ tendon_force_n: 10.0 }) {
             qs.push(r.q_eps);
             row += fixed(r.q_eps, 4) + " (" + r.status + (if r.held { ", held" } else { "" }) + ") | ";
         }

@@ -36,6 +36,8 @@ fn preload(hand: Hand, design: Map, opts: Map) -> Map;
 /// map of one result of `handopt simulate --json`: `status`, `held`,
 /// `q_eps`, `closing`, `release`, ….
 fn simulate(hand: Hand, grasp: String, design: Map, opts: Map) -> Map;
+/// `simulate` of several grasps at once, in parallel: one map per grasp, in order.
+fn simulate(hand: Hand, grasps: Array, design: Map, opts: Map) -> Array;
 
 // ---- statistics -------------------------------------------------------
 fn mean(xs: Array) -> f64;

@@ -28,6 +28,7 @@ DESIGNS = [
     ("handopt torque design", "hands/designs/handopt_torque.toml"),
 ]
 GRASPS = ["power", "cylindrical", "precision", "pinch", "oblique"]
+MU = 0.8  # the bundled hand's μ
 GRID = [1, 1.5, 2, 3, 5, 7, 10, 15, 20, 30, 50]
 
 
@@ -59,29 +60,34 @@ def comparison(handopt):
                 held += r["held"]
                 verdict = "held" if r["held"] else r["status"].replace("_", " ")
                 if r["status"] == "settled" and not r["held"]:
-                    verdict = f"moved {rel['object_displacement_m'] * 1e3:.0f} mm"
+                    moved = rel["object_displacement_m"]
+                    in_place = moved <= 2e-3 and rel["object_turn_rad"] <= 0.0349
+                    verdict = "in place, no force closure" if in_place else f"moved {moved * 1e3:.0f} mm"
                 cells.append(f"{q:.4f} ({verdict}; {fn_sum(r['closing']):.1f} → {fn_sum(rel):.1f})")
             print(f"| {name} | " + " | ".join(cells) + f" | {sum(qs) / len(qs):.4f} | {held}/5 |")
 
 
 def model(handopt):
-    print("| design | grasp | contacts | Σ fn engine N | Σ fn model N | worst contact | model pulls |")
-    print("|---|---|---:|---:|---:|---|---:|")
+    print("| design | grasp | contacts | Σ fn engine N | Σ fn model N | worst contact (engine vs model) | engine contacts at μ | model outside the cone |")
+    print("|---|---|---:|---:|---:|---|---:|---:|")
     for name, d in DESIGNS:
         rs = simulate(handopt, d, 10)
         for g in GRASPS:
             c = rs[g]["closing"]
             fe = [x["normal_force"] for x in c["contacts"]]
             fm = c.get("model_normal_forces") or []
+            tm = c.get("model_tangential_forces") or []
+            mu = MU
             if not fe:
                 print(f"| {name} | {g} | 0 | | | | |")
                 continue
             worst = max(range(len(fe)), key=lambda i: abs(fm[i] - fe[i]))
             link = c["contacts"][worst]["link"]
-            pulls = sum(1 for x in fm if x < 0)
+            outside = sum(1 for n, t in zip(fm, tm) if n <= 0 or t > mu * n)
+            at_mu = sum(1 for x in c["contacts"] if x["at_friction_limit"])
             print(
                 f"| {name} | {g} | {len(fe)} | {sum(fe):.3f} | {sum(fm):.3f} | "
-                f"{link}: {fe[worst]:.3f} vs {fm[worst]:.3f} | {pulls} |"
+                f"{link}: {fe[worst]:.3f} vs {fm[worst]:.3f} | {at_mu} | {outside} |"
             )
 
 

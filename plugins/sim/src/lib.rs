@@ -8,7 +8,7 @@
 //! Two phases by default, as grasp simulators run them: the object held at
 //! its planned pose while the hand closes until it rests (`closing`), then
 //! released and run until rest (`release`); `held` when it stays within
-//! 2 mm and 2° of its pose. The contacts are stiff (1 kHz contact natural
+//! 2 mm and 2° of its pose, in force closure. The contacts are stiff (3 kHz contact natural
 //! frequency: at rest they sink less than 0.1 mm, and the forces no longer
 //! change with the engine's settings; README, "Closing simulations").
 //!
@@ -91,6 +91,11 @@ pub struct Phase {
     /// tendon forces at this posture (object held; negative: a pull).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub model_normal_forces: Option<Vec<f64>>,
+    /// Closing phase: the friction (tangential force magnitude) of each
+    /// contact in the same model (its contacts stick: K_c has a tangential
+    /// stiffness), which may lie outside the friction cone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_tangential_forces: Option<Vec<f64>>,
     /// Joint angles at the end (rad), in the hand's joint order.
     pub posture_rad: Vec<f64>,
     /// The object's final pose: rotation since the start and centre (m).
@@ -500,10 +505,11 @@ fn phase(
     let center = n3(b.translation());
     let fixture = fixed.then(|| statics::fixture_wrench(&reading.contacts, &center));
     let model = if fixed {
-        statics::model_normal_forces(hand, &p.gs, &reading.contacts, &q, &p.drive)
+        statics::model_forces(hand, &p.gs, &reading.contacts, &q, &p.drive)
     } else {
         None
     };
+    let split = |pick: fn(&(f64, f64)) -> f64| model.as_ref().map(|m| m.iter().map(pick).collect());
     Ok(Phase {
         status,
         time_s: time,
@@ -519,7 +525,8 @@ fn phase(
         object_force_residual: f.norm(),
         fixture_force_n: fixture.map(|x| [x[0], x[1], x[2]]),
         fixture_moment_nm: fixture.map(|x| [x[3], x[4], x[5]]),
-        model_normal_forces: model,
+        model_normal_forces: split(|f| f.0),
+        model_tangential_forces: split(|f| f.1),
         object_motion: object_motion(w, &p.object),
         posture_rad: q,
     })
@@ -542,6 +549,7 @@ fn stopped(grasp: &str, q: &[f64], opts: &SimOptions, reason: String) -> SimResu
         fixture_force_n: None,
         fixture_moment_nm: None,
         model_normal_forces: None,
+        model_tangential_forces: None,
         posture_rad: q.to_vec(),
         object_motion: (nalgebra::Matrix3::identity(), Vector3::zeros()),
     };

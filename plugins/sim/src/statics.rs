@@ -102,14 +102,15 @@ pub(crate) fn fixture_wrench(contacts: &[SimContact], center: &Vector3<f64>) -> 
 /// K δq_m + Jᵀ λ = τ, λ = (K_c⁻¹ + J C_q Jᵀ)⁻¹ J δq_m (the fundamental grasp
 /// equation's rows with the tendon forces held). Joints at a limit are held
 /// there (a stiff spring). Negative values are pulls the model allows and
-/// a contact cannot give. `None` without contacts.
-pub(crate) fn model_normal_forces(
+/// a contact cannot give. (normal, tangential) per contact; `None` without
+/// contacts.
+pub(crate) fn model_forces(
     hand: &TomlHand,
     gs: &GraspSystem,
     contacts: &[SimContact],
     q: &[f64],
     d: &Drive,
-) -> Option<Vec<f64>> {
+) -> Option<Vec<(f64, f64)>> {
     if contacts.is_empty() {
         return None;
     }
@@ -143,7 +144,9 @@ pub(crate) fn model_normal_forces(
             .enumerate()
             .map(|(i, c)| {
                 let f = Vector3::new(lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]);
-                f.dot(&Vector3::from(c.n))
+                let n = Vector3::from(c.n);
+                let normal = f.dot(&n);
+                (normal, (f - n * normal).norm())
             })
             .collect(),
     )
