@@ -319,3 +319,276 @@ fn a_plugin_metric_works_in_a_script_and_in_bench() {
         );
     }
 }
+
+/// A C source of the repository compiled with the system C compiler (`cc`,
+/// or `$CC`) into a shared library or a program in a temporary directory,
+/// with the plugin header on the include path.
+fn compile_c(source: &str, out_name: &str, shared: bool) -> PathBuf {
+    let dir = temp_dir("c-plugin");
+    let out = dir.join(out_name);
+    let cc = if source.ends_with(".cpp") {
+        std::env::var("CXX").unwrap_or_else(|_| "c++".into())
+    } else {
+        std::env::var("CC").unwrap_or_else(|_| "cc".into())
+    };
+    let mut cmd = std::process::Command::new(&cc);
+    if shared {
+        cmd.args(["-shared", "-fPIC"]);
+    }
+    cmd.args(["-O2", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(repo().join("engine/plugin/include"))
+        .arg("-o")
+        .arg(&out)
+        .arg(repo().join(source));
+    if !source.ends_with(".cpp") {
+        cmd.arg("-lm");
+    }
+    let o = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("the C compiler {cc} cannot be run: {e}"));
+    assert!(
+        o.status.success(),
+        "{cc} {source}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+/// The header's layout is the Rust layout: a C program prints the size and
+/// every field offset of each struct (and the constants); each must equal
+/// what Rust computes for `abi.rs`.
+#[test]
+fn the_c_header_matches_the_rust_abi() {
+    use handopt_plugin::abi::*;
+    use std::mem::{offset_of, size_of};
+    let exe = compile_c("tests/plugin-fixtures/c/layout.c", "layout", false);
+    let out = std::process::Command::new(&exe).output().unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    let c: std::collections::BTreeMap<&str, &str> =
+        text.lines().filter_map(|l| l.split_once(' ')).collect();
+    macro_rules! fields {
+        ($c:literal, $t:ty, $($f:ident),*) => {
+            vec![(concat!($c), size_of::<$t>()), $((concat!($c, ".", stringify!($f)), offset_of!($t, $f))),*]
+        };
+    }
+    let mut rust = Vec::new();
+    rust.extend(fields!(
+        "HandoptMatView",
+        MatView,
+        data,
+        nrows,
+        ncols,
+        row_stride,
+        col_stride
+    ));
+    rust.extend(fields!(
+        "HandoptGraspView",
+        GraspView,
+        size,
+        n_contacts,
+        g,
+        j,
+        k,
+        e,
+        s,
+        kz,
+        normals,
+        points,
+        object_center,
+        torque_scale,
+        mu,
+        fmin,
+        fmax,
+        w
+    ));
+    rust.extend(fields!("HandoptErrorBuf", ErrorBuf, data, cap, len));
+    rust.extend(fields!(
+        "HandoptMetricEntry",
+        MetricEntry,
+        id,
+        description,
+        thread_safe,
+        create,
+        evaluate,
+        destroy
+    ));
+    rust.extend(fields!(
+        "HandoptDescriptor",
+        Descriptor,
+        abi_version,
+        size,
+        sdk_version,
+        name,
+        n_metrics,
+        metrics
+    ));
+    assert_eq!(rust.len(), 41);
+    for (name, value) in rust {
+        assert_eq!(
+            c.get(name).copied(),
+            Some(value.to_string().as_str()),
+            "{name}"
+        );
+    }
+    assert_eq!(c["HANDOPT_ABI_VERSION"], ABI_VERSION.to_string());
+    assert_eq!(c["HANDOPT_STATUS_OK"], STATUS_OK.to_string());
+    assert_eq!(c["HANDOPT_STATUS_ERROR"], STATUS_ERROR.to_string());
+    assert_eq!(c["HANDOPT_STATUS_PANIC"], STATUS_PANIC.to_string());
+    assert_eq!(
+        format!("{}\0", c["HANDOPT_ENTRY_SYMBOL"]).as_bytes(),
+        ENTRY_SYMBOL
+    );
+    assert_eq!(format!("{}\0", c["HANDOPT_SDK_VERSION"]), SDK_VERSION);
+}
+
+/// The C example (plugins/c-example) built as its README says: it passes
+/// `plugins check`, gives the Rust example's values on every bundled grasp,
+/// works in `eval` and in a study script like a built-in.
+#[test]
+fn the_c_example_plugin_is_used_like_a_built_in() {
+    let so = compile_c(
+        "plugins/c-example/stiffness_volume.c",
+        "libc_stiffness_volume.so",
+        true,
+    );
+    let so = so.to_str().unwrap();
+    let (code, out, err) = cli(&["plugins", "check", so]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(
+        out.contains("plugin    c-example") && out.contains("all checks passed"),
+        "{out}"
+    );
+    let c = host::load(std::path::Path::new(so), "{}").unwrap();
+    let c = c.metrics[0].as_ref().unwrap();
+    assert_eq!(c.id(), "c_stiffness_volume");
+    let rust = host::load(&lib("handopt-stiffness-volume"), "{}").unwrap();
+    let rust = rust.metrics[0].as_ref().unwrap();
+    let mut n = 0;
+    for g in grasps() {
+        let a = c.evaluate(&g, &g.params).unwrap().value;
+        let want = stiffness_volume(&g);
+        let b = rust.evaluate(&g, &g.params).unwrap().value;
+        assert!((a - want).abs() < 1e-9 * want, "{}: {a} vs {want}", g.name);
+        assert!((a - b).abs() < 1e-12 * b, "{}: C {a} vs Rust {b}", g.name);
+        n += 1;
+    }
+    assert!(n >= 8);
+    let log = host::load(std::path::Path::new(so), "{\"log10\": true}").unwrap();
+    let g = &grasps()[0];
+    let v = log.metrics[0]
+        .as_ref()
+        .unwrap()
+        .evaluate(g, &g.params)
+        .unwrap()
+        .value;
+    assert!((v - stiffness_volume(g).log10()).abs() < 1e-12);
+    // The README's C++ variant.
+    let cpp = compile_c("plugins/c-example/my_metric.cpp", "libmy_metric.so", true);
+    let (code, out, err) = cli(&["plugins", "check", cpp.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(
+        out.contains("metric    my_metric") && out.contains("all checks passed"),
+        "{out}"
+    );
+    let bad = host::load(std::path::Path::new(so), "{\"colour\": 1}").unwrap();
+    assert!(
+        bad.metrics[0]
+            .as_ref()
+            .unwrap_err()
+            .contains("unknown configuration")
+    );
+    // eval --plugin and a study script.
+    let hand = repo()
+        .join("hands/paradigmatic20.toml")
+        .display()
+        .to_string();
+    let (code, out, err) = cli(&[
+        "eval",
+        &hand,
+        "--grasp",
+        "tips5",
+        "--plugin",
+        so,
+        "--metric",
+        "c_stiffness_volume",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["results"][0]["details"]["plugin"], so);
+    let tips5 = grasps().into_iter().find(|g| g.name == "tips5").unwrap();
+    let value = v["results"][0]["value"].as_f64().unwrap();
+    assert!((value - stiffness_volume(&tips5)).abs() < 1e-9 * value);
+    let dir = temp_dir("c-plugin-script");
+    let script = std::fs::read_to_string(repo().join("tests/fixtures/stiffness_study.rhai"))
+        .unwrap()
+        .replace("\"stiffness_volume\"", "\"c_stiffness_volume\"")
+        .replace("../../hands/", &format!("{}/hands/", repo().display()));
+    std::fs::write(dir.join("study.rhai"), script).unwrap();
+    let out_dir = dir.join("run");
+    let (code, out, err) = cli(&[
+        "run",
+        dir.join("study.rhai").to_str().unwrap(),
+        "--plugin",
+        so,
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let r: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("report.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        (r["evaluations"].as_u64(), r["failures"].as_u64()),
+        (Some(3), Some(0))
+    );
+    assert_eq!(r["best"]["design"]["k_spring_nm_per_rad"], 0.10);
+}
+
+/// C plugins that fail as C code can: an error message, an error whose
+/// reported length is past the buffer (clamped by the host), a NaN; each a
+/// clear error naming the library, the evaluation failed, the host alive.
+#[test]
+fn misbehaving_c_plugins_fail_their_evaluations_not_the_host() {
+    let so = compile_c(
+        "tests/plugin-fixtures/c/misbehaving.c",
+        "libc_misbehaving.so",
+        true,
+    );
+    let so = so.to_str().unwrap();
+    let hand = repo()
+        .join("hands/paradigmatic20.toml")
+        .display()
+        .to_string();
+    let eval = |metric: &str| {
+        cli(&[
+            "eval", &hand, "--grasp", "tips3", "--plugin", so, "--metric", metric, "--json",
+        ])
+    };
+    let (code, out, err) = eval("c_contacts");
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        serde_json::from_str::<Value>(&out).unwrap()["results"][0]["value"],
+        3.0
+    );
+    let (code, _, err) = eval("c_error");
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("no calibration table for this hand")
+            && err.contains(so)
+            && err.contains("c_error"),
+        "{err}"
+    );
+    let (code, _, err) = eval("c_overlong_error");
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("xxxx") && err.contains(so), "{err}");
+    assert!(
+        err.len() < 8192,
+        "the message is the buffer's, no more: {} bytes",
+        err.len()
+    );
+    let (code, _, err) = eval("c_nan");
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("returned NaN"), "{err}");
+    assert_eq!(eval("c_contacts").0, 0);
+}

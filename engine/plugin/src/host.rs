@@ -246,15 +246,12 @@ pub fn from_entry(entry: EntryFn, shown: &str, config: &str) -> Result<Plugin, L
         // SAFETY: valid config bytes, output pointer and error buffer.
         let status = unsafe { (e.create)(config.as_ptr(), config.len(), &mut handle, &mut err) };
         if status != STATUS_OK || handle.is_null() {
-            let what = if status == STATUS_PANIC {
-                "panicked"
-            } else {
-                "failed"
+            let why = match status {
+                STATUS_OK => "returned OK without an instance (a null handle: store a non-null pointer in *out, even for a metric without state)".to_string(),
+                STATUS_PANIC => format!("panicked: {}", call_error(&buf, err.len)),
+                _ => format!("failed: {}", call_error(&buf, err.len)),
             };
-            metrics.push(Err(format!(
-                "{shown}: metric {id}: its constructor {what}: {}",
-                call_error(&buf, err.len)
-            )));
+            metrics.push(Err(format!("{shown}: metric {id}: its constructor {why}")));
             continue;
         }
         metrics.push(Ok(Arc::new(LoadedMetric {

@@ -8,9 +8,11 @@
 //! Two phases by default, as grasp simulators run them: the object held at
 //! its planned pose while the hand closes until it rests (`closing`), then
 //! released and run until rest (`release`); `held` when it stays within
-//! 2 mm and 2° of its pose, in force closure. The contacts are stiff (3 kHz contact natural
-//! frequency: at rest they sink less than 0.1 mm, and the forces no longer
-//! change with the engine's settings; README, "Closing simulations").
+//! 2 mm and 2° of its pose, in force closure. The contacts are stiff (3 kHz
+//! contact natural frequency: at rest they sink less than 0.1 mm); how far
+//! the results converge in the engine's settings, and where they cannot
+//! (contacts at their friction limit on a held object), is measured in the
+//! README, "Closing simulations".
 //!
 //! | module | what |
 //! |---|---|
