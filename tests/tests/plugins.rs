@@ -29,6 +29,18 @@ fn lib(crate_name: &str) -> PathBuf {
     panic!("{file} not found beside {}", deps.display());
 }
 
+/// `handopt eval` of one plugin metric on the paradigmatic hand's tips3
+/// grasp: (exit code, stdout, stderr).
+fn eval_tips3(so: &str, metric: &str) -> (i32, String, String) {
+    let hand = repo()
+        .join("hands/paradigmatic20.toml")
+        .display()
+        .to_string();
+    cli(&[
+        "eval", &hand, "--grasp", "tips3", "--plugin", so, "--metric", metric, "--json",
+    ])
+}
+
 fn grasps() -> Vec<GraspSystem> {
     let hand = TomlHand::load(&repo().join("hands/paradigmatic20.toml")).unwrap();
     let mut out: Vec<GraspSystem> = hand
@@ -184,15 +196,7 @@ fn broken_libraries_give_clear_errors_and_the_host_survives() {
     // The misbehaving library: one good metric, three bad ones.
     let so = lib("handopt-fixture-misbehaving");
     let so = so.to_str().unwrap();
-    let hand = repo()
-        .join("hands/paradigmatic20.toml")
-        .display()
-        .to_string();
-    let eval = |metric: &str| {
-        cli(&[
-            "eval", &hand, "--grasp", "tips3", "--plugin", so, "--metric", metric, "--json",
-        ])
-    };
+    let eval = |metric: &str| eval_tips3(so, metric);
     let (code, out, err) = eval("fixture_contacts");
     assert_eq!(code, 0, "{err}");
     assert!(
@@ -556,15 +560,7 @@ fn misbehaving_c_plugins_fail_their_evaluations_not_the_host() {
         true,
     );
     let so = so.to_str().unwrap();
-    let hand = repo()
-        .join("hands/paradigmatic20.toml")
-        .display()
-        .to_string();
-    let eval = |metric: &str| {
-        cli(&[
-            "eval", &hand, "--grasp", "tips3", "--plugin", so, "--metric", metric, "--json",
-        ])
-    };
+    let eval = |metric: &str| eval_tips3(so, metric);
     let (code, out, err) = eval("c_contacts");
     assert_eq!(code, 0, "{err}");
     assert_eq!(
