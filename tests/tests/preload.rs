@@ -298,3 +298,71 @@ fn preload_prints_the_contract_and_refuses_bad_arguments() {
     assert_eq!(code, 2);
     assert!(err.contains("preload_bounds_rad"), "{err}");
 }
+
+/// Issue 22, items 1 and 2: a step that would make a grid past its limit,
+/// or one that is not a number, is refused by name before anything is
+/// allocated (1e-12 aborted on a 6.4 TB allocation, 5e-324 panicked, NaN
+/// silently became 0.01); pre-load bounds are two finite angles within one
+/// turn (1e308 passed validation and made `preload` panic; a third number
+/// was ignored). The same through a script's `preload()`.
+#[test]
+fn preload_steps_and_bounds_are_refused_before_any_work() {
+    let hand = repo()
+        .join("hands/anthropomorphic16.toml")
+        .display()
+        .to_string();
+    for step in ["1e-12", "5e-324", "1e-9", "0", "-0.01", "2", "nan", "inf"] {
+        let arg = format!("--step={step}");
+        let (code, _, err) = cli(&["preload", &hand, &arg]);
+        assert_eq!(code, 2, "{step}: {err}");
+        assert!(
+            err.contains("--step") && err.contains("step"),
+            "{step}: {err}"
+        );
+    }
+    let (code, _, err) = cli(&["preload", &hand, "--step", "1e-6"]);
+    assert_eq!(code, 0, "{err}");
+    let dir = temp_dir("preload-bounds");
+    let fixture =
+        std::fs::read_to_string(repo().join("tests/fixtures/two_finger_pinch.toml")).unwrap();
+    for bounds in [
+        "[0.0, 1e308]",
+        "[0.0, 1e9]",
+        "[0.0, 0.5, 0.9]",
+        "[0.5]",
+        "[0.6, 0.1]",
+        "[-7.0, 0.0]",
+    ] {
+        let text = fixture.replacen(
+            "spring_nm_per_rad = \"k\" }",
+            &format!("spring_nm_per_rad = \"k\", preload_bounds_rad = {bounds} }}"),
+            1,
+        );
+        let f = dir.join("hand.toml");
+        std::fs::write(&f, text).unwrap();
+        let (code, _, err) = cli(&["hand", "validate", f.to_str().unwrap()]);
+        assert_eq!(code, 2, "{bounds}: {err}");
+        assert!(
+            err.contains("fingers[0].joints[0].preload_bounds_rad") && err.contains("within ±2π"),
+            "{bounds}: {err}"
+        );
+        let (code, _, err) = cli(&["preload", f.to_str().unwrap()]);
+        assert_eq!(code, 2, "{bounds}: {err}");
+    }
+    // A script's preload(): an error with its position, no abort.
+    let script = dir.join("s.rhai");
+    std::fs::write(
+        &script,
+        format!("let h = load_hand({hand:?});\npreload(h, #{{}}, #{{ step: 1e-12 }});\n"),
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let (code, _, err) = cli(&[
+        "run",
+        script.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("1e-6 ≤ step ≤ 1"), "{err}");
+}

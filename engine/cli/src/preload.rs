@@ -42,6 +42,14 @@ pub fn solve(
     aggregate: &str,
     step: f64,
 ) -> Result<Value, Error> {
+    // JSON has no NaN or infinity (they would arrive as null, the default).
+    if !step.is_finite() {
+        return Err(Error::input(
+            "--step",
+            "",
+            format!("a finite step in rad, got {step}"),
+        ));
+    }
     let opts = serde_json::json!({"method": method, "aggregate": aggregate, "step": step});
     unbalanced::preload_tool(grasps, &opts).map_err(|e| match e {
         // Name the command-line flags.

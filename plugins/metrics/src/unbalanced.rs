@@ -449,6 +449,40 @@ pub fn solve_convex(m: &TorqueModel, agg: Aggregate) -> Result<(Vec<f64>, f64), 
     Ok((theta0, q))
 }
 
+/// The smallest grid step accepted (rad): a microradian is far below any
+/// spring's setting precision, and it bounds every grid axis.
+pub const MIN_STEP_RAD: f64 = 1e-6;
+/// The most values one pre-load's grid axis may have (8 MB of f64).
+pub const MAX_AXIS_POINTS: f64 = 1e6;
+
+/// The number of grid values of joint `j`'s pre-load, without forming them.
+fn axis_len(m: &TorqueModel, j: usize, step: f64) -> f64 {
+    let (lo, hi) = m.bounds[j];
+    ((hi - lo) / step + 1e-9).floor() + 1.0
+}
+
+/// Every pre-load's grid axis within [`MAX_AXIS_POINTS`], checked before
+/// any axis is allocated.
+fn check_axes(m: &TorqueModel, step: f64) -> Result<(), Error> {
+    for j in 0..m.bounds.len() {
+        let n = axis_len(m, j, step);
+        if !(n.is_finite() && n <= MAX_AXIS_POINTS) {
+            let (lo, hi) = m.bounds[j];
+            return Err(Error::input(
+                "preload",
+                "step",
+                format!(
+                    "a step giving at most {MAX_AXIS_POINTS:e} values per pre-load: bounds [{}, {}] at step {} give {n:.3e}",
+                    handopt_core::short(lo),
+                    handopt_core::short(hi),
+                    handopt_core::short(step)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The grid values of joint `j`'s pre-load: lo, lo + step, …, ≤ hi.
 fn axis(m: &TorqueModel, j: usize, step: f64) -> Vec<f64> {
     let (lo, hi) = m.bounds[j];
@@ -631,6 +665,7 @@ fn slide_along_tendon(
 /// grid has at most [`QP_GRID_CHECK`] points, that grid is searched too and
 /// the better point kept, so the result is never worse than the grid's.
 pub fn solve_qp(m: &TorqueModel, agg: Aggregate, step: f64) -> Result<Preload, Error> {
+    check_axes(m, step)?;
     let (cont, qc) = solve_convex(m, agg)?;
     let theta0 = round_and_polish(m, &cont, step, agg);
     let mut p = Preload {
@@ -642,7 +677,7 @@ pub fn solve_qp(m: &TorqueModel, agg: Aggregate, step: f64) -> Result<Preload, E
     let full: f64 = m
         .variables()
         .iter()
-        .map(|&j| axis(m, j, step).len() as f64)
+        .map(|&j| axis_len(m, j, step))
         .product();
     if agg != Aggregate::L2 && full <= QP_GRID_CHECK {
         let g = solve_grid(m, agg, step)?;
@@ -665,11 +700,9 @@ pub const GRID_MAX_POINTS: f64 = 1e9;
 /// problem separates (`l2` and no actuator spanning fingers), else the full
 /// grid if it is small enough.
 pub fn solve_grid(m: &TorqueModel, agg: Aggregate, step: f64) -> Result<Preload, Error> {
+    check_axes(m, step)?;
     let vars = m.variables();
-    let sizes: Vec<f64> = vars
-        .iter()
-        .map(|&j| axis(m, j, step).len() as f64)
-        .collect();
+    let sizes: Vec<f64> = vars.iter().map(|&j| axis_len(m, j, step)).collect();
     let full: f64 = sizes.iter().product();
     let groups: Vec<Vec<usize>> = if agg == Aggregate::L2 && m.separable() {
         let mut fingers: Vec<usize> = vars.iter().map(|&j| m.finger[j]).collect();
@@ -697,7 +730,7 @@ pub fn solve_grid(m: &TorqueModel, agg: Aggregate, step: f64) -> Result<Preload,
         vec![vars.clone()]
     };
     for grp in &groups {
-        let pts: f64 = grp.iter().map(|&j| axis(m, j, step).len() as f64).product();
+        let pts: f64 = grp.iter().map(|&j| axis_len(m, j, step)).product();
         if pts > GRID_MAX_POINTS {
             return Err(Error::input(
                 "preload",
@@ -897,11 +930,14 @@ pub fn preload_tool(
     }
     let agg = Aggregate::parse(&aggregate)
         .map_err(|e| Error::input("preload", "aggregate", format!("{e}, got {aggregate:?}")))?;
-    if !(step.is_finite() && step > 0.0) {
+    if !(step.is_finite() && (MIN_STEP_RAD..=1.0).contains(&step)) {
         return Err(Error::input(
             "preload",
             "step",
-            format!("a step > 0 (rad), got {step}"),
+            format!(
+                "a step in rad, {MIN_STEP_RAD:e} ≤ step ≤ 1, got {}",
+                handopt_core::short(step)
+            ),
         ));
     }
     let refs: Vec<&GraspSystem> = grasps.iter().collect();

@@ -137,8 +137,9 @@ pub struct JointSpec {
     /// Spring pre-load angle θ0 (rad).
     pub preload_rad: Option<Num>,
     /// Bounds [lower, upper] of the pre-load for `handopt preload` (rad;
-    /// default [0, 0.8], the range of the article's tables).
-    pub preload_bounds_rad: Option<[f64; 2]>,
+    /// default [0, 0.8], the range of the article's tables). A list, so
+    /// that a list of another length is refused by name, not truncated.
+    pub preload_bounds_rad: Option<Vec<f64>>,
     /// Phalanx radius (m): contacts on this link sit this far from its axis.
     #[serde(default)]
     pub link_radius_m: f64,
@@ -160,7 +161,7 @@ pub struct UrdfJointSpec {
     /// Spring pre-load angle θ0 (rad).
     pub preload_rad: Option<Num>,
     /// Bounds of the pre-load for `handopt preload` (rad; default [0, 0.8]).
-    pub preload_bounds_rad: Option<[f64; 2]>,
+    pub preload_bounds_rad: Option<Vec<f64>>,
     /// Radius of the link this joint moves, for pictures (m).
     #[serde(default)]
     pub link_radius_m: f64,
@@ -502,6 +503,9 @@ impl HandSpec {
             if let Some(n) = &j.coupling {
                 check_num(p, format!("{jk}.coupling"), n, false, false);
             }
+            if let Some(b) = &j.preload_bounds_rad {
+                check_preload_bounds(p, file, format!("{jk}.preload_bounds_rad"), b);
+            }
             for (k, v) in [("lower_rad", j.lower_rad), ("upper_rad", j.upper_rad)] {
                 if v.is_some_and(|v| !v.is_finite()) {
                     p.push(problem(file, format!("{jk}.{k}"), "a finite number"));
@@ -590,14 +594,8 @@ impl HandSpec {
                 if let Some(n) = &j.preload_rad {
                     check_num(p, format!("{jk}.preload_rad"), n, false, false);
                 }
-                if let Some([lo, hi]) = j.preload_bounds_rad {
-                    if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-                        p.push(problem(
-                            file,
-                            format!("{jk}.preload_bounds_rad"),
-                            format!("[lower, upper] with lower ≤ upper, finite, got [{lo}, {hi}]"),
-                        ));
-                    }
+                if let Some(b) = &j.preload_bounds_rad {
+                    check_preload_bounds(p, file, format!("{jk}.preload_bounds_rad"), b);
                 }
             }
         }
@@ -1087,4 +1085,42 @@ pub struct ContactPoint {
     pub n: [f64; 3],
     /// Friction coefficient.
     pub mu: f64,
+}
+
+/// The largest magnitude of a pre-load bound (rad): a spring's pre-load is
+/// an angle within one turn; past it the pre-load grid and solve have no
+/// meaning (1e308 made `preload` abort).
+pub const MAX_PRELOAD_BOUND_RAD: f64 = 2.0 * std::f64::consts::PI;
+
+/// `preload_bounds_rad`: two finite angles, lower ≤ upper, within one turn.
+fn check_preload_bounds(p: &mut Vec<Problem>, file: &str, key: String, b: &[f64]) {
+    let ok = match b {
+        [lo, hi] => {
+            lo.is_finite()
+                && hi.is_finite()
+                && lo <= hi
+                && lo.abs() <= MAX_PRELOAD_BOUND_RAD
+                && hi.abs() <= MAX_PRELOAD_BOUND_RAD
+        }
+        _ => false,
+    };
+    if !ok {
+        let got: Vec<String> = b.iter().map(|x| short(*x)).collect();
+        p.push(problem(
+            file,
+            key,
+            format!(
+                "[lower, upper]: two finite angles with lower ≤ upper, each within ±2π rad, got [{}]",
+                got.join(", ")
+            ),
+        ));
+    }
+}
+
+/// Validated pre-load bounds as a pair.
+pub fn preload_pair(b: &Option<Vec<f64>>) -> Option<[f64; 2]> {
+    match b.as_deref() {
+        Some([lo, hi]) => Some([*lo, *hi]),
+        _ => None,
+    }
 }

@@ -260,7 +260,7 @@ pub fn export(hand: &crate::TomlHand, urdf_name: &str) -> (String, crate::spec::
             stiffness_nm_per_rad: j.stiffness_nm_per_rad.clone(),
             spring_nm_per_rad: j.spring_nm_per_rad.clone(),
             preload_rad: j.preload_rad.clone(),
-            preload_bounds_rad: j.preload_bounds_rad,
+            preload_bounds_rad: j.preload_bounds_rad.clone(),
             link_radius_m: j.link_radius_m,
             ..Default::default()
         };
