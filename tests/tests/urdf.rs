@@ -195,3 +195,170 @@ fn bad_urdf_files_are_refused_naming_the_element() {
         "{err}"
     );
 }
+
+/// A URDF written to a temporary file.
+fn urdf_file(tag: &str, text: &str) -> String {
+    let p = temp_dir(tag).join("hand.urdf");
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+/// A one-joint URDF with the given joint attributes and children.
+fn one_joint(origin: &str, axis: &str, extra: &str) -> String {
+    format!(
+        r#"<robot name="r"><link name="b"/><link name="t"/><link name="u"/>
+<joint name="j" type="revolute"><parent link="b"/><child link="t"/>
+<origin {origin}/><axis xyz="{axis}"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+<joint name="k" type="revolute"><parent link="t"/><child link="u"/><axis xyz="0 0 1"/>
+<limit lower="-1" upper="1" effort="1" velocity="1"/>{extra}</joint></robot>"#
+    )
+}
+
+/// Issue 22, items 3–5 and 10: URDF input that overflowed the stack, never
+/// returned, read without bound or produced TOML its own validation refused
+/// is refused by name, and axes of any scale normalise exactly.
+#[test]
+fn hostile_urdf_files_are_refused_by_name() {
+    let frames = |f: &str| cli(&["hand", "frames", f]);
+    // 50,000 nested elements (the XML parser recursed per level).
+    let n = 50_000;
+    let deep = format!(
+        "<robot name=\"r\">{}{}</robot>",
+        "<link name=\"a\">".repeat(n),
+        "</link>".repeat(n)
+    );
+    let (code, _, err) = frames(&urdf_file("urdf-deep", &deep));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("nested at most 64 deep"), "{err}");
+    // Not a regular file; past the size limit (the message is short).
+    let (code, _, err) = frames("/dev/zero");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("a regular URDF file"), "{err}");
+    let big = format!(
+        "<robot name=\"x\">{}</robot>",
+        "<link name=\"a\"/>".repeat(1_200_000)
+    );
+    let (code, _, err) = frames(&urdf_file("urdf-big", &big));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("at most 16 MiB") && err.len() < 400, "{err}");
+    // A malformed document: the parser's message is quoted, not the input.
+    let junk = format!(
+        "<robot name=\"x\"><link name=\"{}\"><bad></robot>",
+        "y".repeat(100_000)
+    );
+    let (code, _, err) = frames(&urdf_file("urdf-junk", &junk));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.len() < 2000, "{} bytes of message", err.len());
+    // Origins, axes, mimic factors out of range.
+    for (origin, axis, extra, what) in [
+        ("xyz=\"1e154 0 0\"", "0 0 1", "", "xyz within ±100 m"),
+        ("rpy=\"0 1e300 0\"", "0 0 1", "", "rpy within ±100 rad"),
+        ("xyz=\"0 0 0\"", "0 0 0", "", "a non-zero axis"),
+        (
+            "xyz=\"0 0 0\"",
+            "0 0 1",
+            "<mimic joint=\"j\" multiplier=\"1e308\"/>",
+            "a multiplier within ±100",
+        ),
+        (
+            "xyz=\"0 0 0\"",
+            "0 0 1",
+            "<mimic joint=\"j\" offset=\"1e9\"/>",
+            "an offset within ±10",
+        ),
+    ] {
+        let (code, _, err) = frames(&urdf_file("urdf-range", &one_joint(origin, axis, extra)));
+        assert_eq!(code, 2, "{what}: {err}");
+        assert!(
+            err.contains("joint[name=") && err.contains(what),
+            "{what}: {err}"
+        );
+    }
+    // A 1e155 axis is the unit axis: the frames are rotations.
+    let f = urdf_file(
+        "urdf-axis",
+        &one_joint("xyz=\"0 0 0\"", "1e155 0 1e155", ""),
+    );
+    let (code, out, err) = cli(&["hand", "frames", &f, "--posture", "j=0.7", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    let m = &doc["links"][1]["frame"];
+    for c in 0..3 {
+        let norm: f64 = (0..3)
+            .map(|r| m[r][c].as_f64().unwrap().powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!((norm - 1.0).abs() < 1e-12, "column {c}: {norm}");
+    }
+    // Two joints of one name.
+    let dup = one_joint("xyz=\"0 0 0\"", "0 0 1", "").replace("name=\"k\"", "name=\"j\"");
+    let (code, _, err) = frames(&urdf_file("urdf-dup", &dup));
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("joint[name=j]: a joint name used once"),
+        "{err}"
+    );
+}
+
+/// `hand from-urdf` quotes every joint name that is not a bare TOML key, so
+/// its own validation reads back the names it wrote; it never overwrites.
+#[test]
+fn from_urdf_quotes_names_and_keeps_existing_files() {
+    let names = [
+        "a.b",
+        "sp ace",
+        "h#sh",
+        "br]",
+        "e=q",
+        "quo&quot;te",
+        "back\\slash",
+        "ünï",
+        "plain",
+    ];
+    let mut links = String::from("<link name=\"base\"/>");
+    let mut joints = String::new();
+    for (i, n) in names.iter().enumerate() {
+        links += &format!("<link name=\"p{i}\"/><link name=\"t{i}\"/>");
+        joints += &format!(
+            "<joint name=\"{n}\" type=\"revolute\"><parent link=\"base\"/><child link=\"p{i}\"/>\
+             <origin xyz=\"{} 0 0\"/><axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\
+             <joint name=\"f{i}\" type=\"fixed\"><parent link=\"p{i}\"/><child link=\"t{i}\"/><origin xyz=\"0 0.05 {}\"/></joint>",
+            0.02 * (i as f64).cos(),
+            0.02 * (i as f64).sin()
+        );
+    }
+    let f = urdf_file(
+        "from-urdf-names",
+        &format!("<robot name=\"n\">{links}{joints}</robot>"),
+    );
+    let out = std::path::Path::new(&f).with_file_name("hand.toml");
+    let (code, _, err) = cli(&["hand", "from-urdf", &f, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    let doc: toml::Value = toml::from_str(&text).unwrap();
+    let joints = doc["joints"].as_table().unwrap();
+    for n in [
+        "a.b",
+        "sp ace",
+        "h#sh",
+        "br]",
+        "e=q",
+        "quo\"te",
+        "back\\slash",
+        "ünï",
+        "plain",
+    ] {
+        assert!(joints.contains_key(n), "{n} in {text}");
+    }
+    let (code, _, err) = cli(&["hand", "validate", out.to_str().unwrap()]);
+    assert!(
+        !err.contains("no joint") && !err.contains("expected"),
+        "{code}: {err}"
+    );
+    // Not overwritten.
+    std::fs::write(&out, "mine").unwrap();
+    let (code, _, err) = cli(&["hand", "from-urdf", &f, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("does not overwrite"), "{err}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "mine");
+}

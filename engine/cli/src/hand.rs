@@ -91,6 +91,13 @@ pub fn from_urdf(file: &Path, to: Option<&Path>, out: &mut dyn Write) -> Result<
         );
         return Ok(());
     };
+    if to.exists() {
+        return Err(Error::input(
+            "--out",
+            to.display().to_string(),
+            "a new file: this one exists (handopt does not overwrite a hand file; remove it or choose another name)",
+        ));
+    }
     let dir = to
         .parent()
         .filter(|d| !d.as_os_str().is_empty())

@@ -31,18 +31,132 @@ fn transform(xyz: [f64; 3], rpy_: [f64; 3]) -> Matrix4<f64> {
 
 pub use urdf_rs::Robot;
 
-/// Parse URDF text (no checks beyond the XML and the URDF schema).
+/// The largest URDF file read (bytes): real hand URDFs are tens to
+/// hundreds of kilobytes; a bound keeps `urdf = "/dev/zero"` or a runaway
+/// generator from filling memory.
+pub const MAX_URDF_BYTES: u64 = 16 << 20;
+/// The deepest XML element nesting accepted: a URDF nests three or four
+/// levels; the XML parser recurses per level (50,000 levels overflowed the
+/// stack).
+pub const MAX_XML_DEPTH: usize = 64;
+/// How much of a parser's message is quoted (characters).
+const MAX_QUOTE: usize = 400;
+
+/// Parse URDF text (no checks beyond the nesting, the XML and the URDF
+/// schema).
 pub fn parse(text: &str) -> Result<Robot, String> {
-    urdf_rs::read_from_string(text).map_err(|e| e.to_string())
+    xml_depth_within(text, MAX_XML_DEPTH)?;
+    urdf_rs::read_from_string(text).map_err(|e| clip(&e.to_string()))
+}
+
+/// A message cut to [`MAX_QUOTE`] characters (a parser may quote its input).
+fn clip(m: &str) -> String {
+    match m.char_indices().nth(MAX_QUOTE) {
+        Some((i, _)) => format!("{}… ({} more bytes)", &m[..i], m.len() - i),
+        None => m.to_string(),
+    }
+}
+
+/// The element nesting of XML text within `max` levels, scanned without
+/// recursion (tags, end tags, self-closing tags; comments, CDATA,
+/// declarations and quoted attribute values skipped).
+pub fn xml_depth_within(text: &str, max: usize) -> Result<(), String> {
+    let b = text.as_bytes();
+    let (mut i, mut depth) = (0, 0usize);
+    let find = |from: usize, pat: &[u8]| {
+        b[from..]
+            .windows(pat.len())
+            .position(|w| w == pat)
+            .map(|p| from + p + pat.len())
+    };
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &b[i..];
+        let end = if rest.starts_with(b"<!--") {
+            find(i, b"-->")
+        } else if rest.starts_with(b"<![CDATA[") {
+            find(i, b"]]>")
+        } else if rest.starts_with(b"<?") || rest.starts_with(b"<!") {
+            find(i, b">")
+        } else {
+            // A tag: its end is the first '>' outside quotes.
+            let mut j = i + 1;
+            let mut quote = None;
+            while j < b.len() {
+                match (quote, b[j]) {
+                    (None, b'"' | b'\'') => quote = Some(b[j]),
+                    (Some(q), c) if c == q => quote = None,
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            if j >= b.len() {
+                return Err(format!("an XML document; a tag at byte {i} is not closed"));
+            }
+            if b[i + 1] == b'/' {
+                depth = depth.saturating_sub(1);
+            } else if b[j - 1] != b'/' {
+                depth += 1;
+                if depth > max {
+                    return Err(format!(
+                        "XML elements nested at most {max} deep (a URDF nests 3 or 4), got more at byte {i}"
+                    ));
+                }
+            }
+            Some(j + 1)
+        };
+        i = end.unwrap_or(b.len());
+    }
+    Ok(())
+}
+
+/// Read a URDF file: a regular file of at most [`MAX_URDF_BYTES`].
+fn read_text(path: &Path, file: &str) -> Result<String, Error> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path)
+        .map_err(|e| Error::input(file, "", format!("a readable URDF file: {e}")))?;
+    if !meta.is_file() {
+        return Err(Error::input(
+            file,
+            "",
+            "a regular URDF file (this is a directory, device or pipe)",
+        ));
+    }
+    if meta.len() > MAX_URDF_BYTES {
+        return Err(Error::input(
+            file,
+            "",
+            format!(
+                "a URDF file of at most {} MiB, got {:.1} MiB",
+                MAX_URDF_BYTES >> 20,
+                meta.len() as f64 / (1u64 << 20) as f64
+            ),
+        ));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_URDF_BYTES + 1).read_to_string(&mut text))
+        .map_err(|e| Error::input(file, "", format!("a readable UTF-8 URDF file: {e}")))?;
+    if text.len() as u64 > MAX_URDF_BYTES {
+        return Err(Error::input(
+            file,
+            "",
+            format!("a URDF file of at most {} MiB", MAX_URDF_BYTES >> 20),
+        ));
+    }
+    Ok(text)
 }
 
 /// Read and check a URDF file.
 pub fn load(path: &Path) -> Result<Tree, Error> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::input(&file, "", format!("a readable URDF file: {e}")))?;
-    let robot = urdf_rs::read_from_string(&text)
-        .map_err(|e| Error::input(&file, "", format!("a valid URDF document: {e}")))?;
+    let text = read_text(path, &file)?;
+    let robot =
+        parse(&text).map_err(|e| Error::input(&file, "", format!("a valid URDF document: {e}")))?;
     from_robot(&file, &robot)
 }
 
@@ -61,12 +175,15 @@ pub fn from_robot(file: &str, robot: &urdf_rs::Robot) -> Result<Tree, Error> {
             ));
         }
     }
-    let jnames: BTreeMap<&str, usize> = robot
-        .joints
-        .iter()
-        .enumerate()
-        .map(|(i, j)| (j.name.as_str(), i))
-        .collect();
+    let mut jnames: BTreeMap<&str, usize> = BTreeMap::new();
+    for (i, j) in robot.joints.iter().enumerate() {
+        if jnames.insert(j.name.as_str(), i).is_some() {
+            return Err(bad(
+                format!("joint[name={}]", j.name),
+                "a joint name used once (postures and hand files name joints)".into(),
+            ));
+        }
+    }
     let mut joints = Vec::with_capacity(robot.joints.len());
     for j in &robot.joints {
         joints.push(joint(file, j, &index, &jnames)?);
@@ -81,6 +198,24 @@ pub fn from_robot(file: &str, robot: &urdf_rs::Robot) -> Result<Tree, Error> {
         collisions.push(shapes.map_err(|m| bad(format!("link[name={}].collision", l.name), m))?);
     }
     Tree::new(file, &robot.name, links, joints, collisions)
+}
+
+/// The largest joint origin offset accepted (m): a hand is under a metre;
+/// 1e154 m made the manipulability volume run for ever.
+pub const MAX_ORIGIN_M: f64 = 100.0;
+/// The largest roll, pitch or yaw accepted (rad).
+pub const MAX_RPY_RAD: f64 = 100.0;
+
+/// An axis as a unit vector: finite components, not zero; scaled by its
+/// largest component first, so that 1e155 or 1e-200 components normalise
+/// exactly instead of overflowing.
+fn unit_axis(a: [f64; 3]) -> Option<Unit<Vector3<f64>>> {
+    let v = Vector3::from(a);
+    let m = v.amax();
+    if !(m.is_finite() && m > 0.0) {
+        return None;
+    }
+    Unit::try_new(v / m, 1e-12)
 }
 
 fn joint(
@@ -110,8 +245,15 @@ fn joint(
             ));
         }
     };
-    let axis = Unit::try_new(Vector3::from(j.axis.xyz.0), 1e-12)
-        .ok_or_else(|| bad("axis", "a non-zero axis".into()))?;
+    let axis = unit_axis(j.axis.xyz.0).ok_or_else(|| {
+        bad(
+            "axis",
+            format!(
+                "a non-zero axis of finite components, got {:?}",
+                j.axis.xyz.0
+            ),
+        )
+    })?;
     let limits = matches!(j.joint_type, T::Revolute | T::Prismatic)
         .then_some((j.limit.lower, j.limit.upper));
     if let Some((lo, hi)) = limits {
@@ -132,16 +274,30 @@ fn joint(
                 )
             })?;
             let (mul, off) = (m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0));
-            if !(mul.is_finite() && off.is_finite()) {
-                return Err(bad("mimic", "a finite multiplier and offset".into()));
+            if !(mul.is_finite() && off.is_finite() && mul.abs() <= 100.0 && off.abs() <= 10.0) {
+                return Err(bad(
+                    "mimic",
+                    format!(
+                        "a multiplier within ±100 and an offset within ±10 (rad or m), got {} and {}",
+                        handopt_core::short(mul),
+                        handopt_core::short(off)
+                    ),
+                ));
             }
             Some((d, mul, off))
         }
     };
-    let origin = transform(j.origin.xyz.0, j.origin.rpy.0);
-    if origin.iter().any(|x| !x.is_finite()) {
-        return Err(bad("origin", "finite xyz and rpy".into()));
+    let (xyz, rpy_) = (j.origin.xyz.0, j.origin.rpy.0);
+    let within = |v: &[f64; 3], m: f64| v.iter().all(|x| x.is_finite() && x.abs() <= m);
+    if !(within(&xyz, MAX_ORIGIN_M) && within(&rpy_, MAX_RPY_RAD)) {
+        return Err(bad(
+            "origin",
+            format!(
+                "xyz within ±{MAX_ORIGIN_M} m and rpy within ±{MAX_RPY_RAD} rad, got xyz {xyz:?} rpy {rpy_:?}"
+            ),
+        ));
     }
+    let origin = transform(xyz, rpy_);
     Ok(TreeJoint {
         name: j.name.clone(),
         motion,
@@ -302,7 +458,8 @@ pub fn export(hand: &crate::TomlHand, urdf_name: &str) -> (String, crate::spec::
 pub fn starter(tree: &Tree, urdf: &str) -> String {
     use std::fmt::Write;
     let mut t = String::new();
-    let q = |s: &str| format!("{s:?}");
+    let q = toml_string;
+    let key = toml_key;
     let _ = writeln!(
         t,
         "# Generated by `handopt hand from-urdf`: a starting point to edit."
@@ -328,7 +485,7 @@ pub fn starter(tree: &Tree, urdf: &str) -> String {
     );
     let mut drivers = Vec::new();
     for j in tree.joints.iter().filter(|j| j.motion != Motion::Fixed) {
-        let _ = writeln!(t, "[joints.{}]\nstiffness_nm_per_rad = 1.0", j.name);
+        let _ = writeln!(t, "[joints.{}]\nstiffness_nm_per_rad = 1.0", key(&j.name));
         let (lo, hi) = match j.limits {
             Some(l) => l,
             None => {
@@ -338,7 +495,7 @@ pub fn starter(tree: &Tree, urdf: &str) -> String {
             }
         };
         if j.mimic.is_none() {
-            drivers.push(format!("{} = {:.4}", j.name, lo + 0.4 * (hi - lo)));
+            drivers.push(format!("{} = {:.4}", key(&j.name), lo + 0.4 * (hi - lo)));
         }
     }
     let tips: Vec<&str> = tree
@@ -367,6 +524,21 @@ pub fn starter(tree: &Tree, urdf: &str) -> String {
     }
     let _ = writeln!(t, "]");
     t
+}
+
+/// A TOML basic string of `s` (quotes, backslashes, control characters
+/// escaped; other characters as they are).
+pub fn toml_string(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}
+
+/// `s` as a TOML key: bare when it is only ASCII letters, digits, `_` and
+/// `-`, else quoted (a `.` in a bare key would nest a table).
+pub fn toml_key(s: &str) -> String {
+    let bare = !s.is_empty()
+        && s.bytes()
+            .all(|c| c.is_ascii_alphanumeric() || c == b'_' || c == b'-');
+    if bare { s.to_string() } else { toml_string(s) }
 }
 
 #[cfg(test)]
