@@ -210,6 +210,21 @@ fn merged_shards_equal_the_unsharded_run_and_bad_merges_are_named() {
         untimed(json(&merged.join("compare.json"))),
         untimed(json(&whole.join("compare.json")))
     );
+    // A job array larger than the comparison (5 tasks, 4 units): the last
+    // shard is empty, still written, and the merge takes it (issue 22, item 11).
+    let five: Vec<PathBuf> = (0..5).map(|k| shard(k, 5)).collect();
+    let empty: Value = json(&five[4].join("shard.json"));
+    assert_eq!(empty["units"].as_array().map(Vec::len), Some(0), "{empty}");
+    let merged5 = base.join("merged5");
+    let mut args = vec!["compare", "--merge"];
+    args.extend(five.iter().map(|d| d.to_str().unwrap()));
+    args.extend(["--out", merged5.to_str().unwrap()]);
+    let (code, _, err) = cli(&args);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        untimed(json(&merged5.join("compare.json"))),
+        untimed(json(&whole.join("compare.json")))
+    );
     // A missing shard names the units it held; a duplicated one the two places.
     let (code, _, err) = cli(&[
         "compare",

@@ -205,6 +205,10 @@ pub fn run(
         );
     }
     if let Some((k, n)) = shard {
+        // A shard with no units (a job array larger than the comparison) is
+        // still a shard: its file says so, and the merge accepts it.
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| Error::input(dir.display().to_string(), "--out", e.to_string()))?;
         let f = ShardFile {
             schema: SHARD_SCHEMA.into(),
             plan: plan.clone(),
