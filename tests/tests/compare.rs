@@ -38,6 +38,17 @@ const COMPARE: &str = r#"compare(#{ space: space, objectives: #{ cv_pgr: "cv_pgr
   hand: hand, grasps: grasps(), hand_design: "to_hand" });
 "#;
 
+/// A run directory's files copied (no subdirectories needed).
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_file() {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
 fn json(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
@@ -420,6 +431,42 @@ study(#{ space: s, objective: "objective", optimiser: grid(#{ points: 4, batch: 
         ]);
         assert_eq!(code, 2);
         assert!(err.contains("shard 0/3 twice"), "{err}");
+        if tag == "grid" {
+            // A shard with a trace line deleted: named by file and line, and
+            // the failed merge leaves nothing behind, so it can run again
+            // (issue 22, item 12).
+            let cut = d("s1-cut");
+            copy_dir(Path::new(&shards[1]), &cut);
+            let trace = cut.join("trace.jsonl");
+            let text = std::fs::read_to_string(&trace).unwrap();
+            let kept: Vec<&str> = text
+                .lines()
+                .enumerate()
+                .filter(|(i, _)| *i != 3)
+                .map(|(_, l)| l)
+                .collect();
+            std::fs::write(&trace, kept.join("\n") + "\n").unwrap();
+            let target = d("bad3");
+            for _ in 0..2 {
+                let (code, _, err) = cli(&[
+                    "run",
+                    "--merge",
+                    &shards[0],
+                    cut.to_str().unwrap(),
+                    &shards[2],
+                    "--out",
+                    target.to_str().unwrap(),
+                ]);
+                assert_eq!(code, 2, "{err}");
+                assert!(
+                    err.contains("s1-cut/trace.jsonl")
+                        && err.contains("line 4")
+                        && err.contains("got design 5"),
+                    "{err}"
+                );
+                assert!(!target.exists(), "a failed merge leaves no directory");
+            }
+        }
     }
     // Only grids and sweeps split.
     let sa = repo().join("scripts/article_step1.rhai");

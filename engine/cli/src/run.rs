@@ -508,6 +508,20 @@ fn merge(
             )));
         };
         let records = handopt_optim::rundir::read_trace(&d.join("trace.jsonl"))?;
+        // Each shard's designs are numbered 1, 2, … in its trace: a gap is
+        // a deleted or damaged line, named here (the replay could only say
+        // that the designs differ).
+        if let Some((j, r)) = records.iter().enumerate().find(|(j, r)| r.i != j + 1) {
+            return Err(Error::input(
+                d.join("trace.jsonl").display().to_string(),
+                format!("line {}", j + 1),
+                format!(
+                    "design {} of shard {k}/{n} in order, got design {}: a line of this trace is missing, repeated or out of order; rerun this shard",
+                    j + 1,
+                    r.i
+                ),
+            ));
+        }
         shards.push((d.clone(), m, k, n, records));
     }
     let unsharded = |m: &Manifest| {
@@ -555,6 +569,20 @@ fn merge(
         .collect();
     all.sort_by_key(|(g, _)| *g);
     let mut dir = RunDir::create(&target, &manifest)?;
+    // From here the merged directory is ours: a failure removes it, so the
+    // same merge can be run again once its cause is fixed.
+    let written = dir_records(&mut dir, all);
+    // The lock is released before the replay takes it again.
+    drop(dir);
+    let result = written.and_then(|()| replay(registry, a, &manifest, &target, out, err));
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&target);
+    }
+    result
+}
+
+/// The merged trace appended to the new run directory, renumbered.
+fn dir_records(dir: &mut RunDir, all: Vec<(usize, TraceRecord)>) -> Result<(), Error> {
     let mut best: Option<f64> = None;
     for (i, (_, mut r)) in all.into_iter().enumerate() {
         r.i = i + 1;
@@ -564,12 +592,24 @@ fn merge(
         r.best = best;
         dir.append(&r)?;
     }
-    drop(dir);
+    Ok(())
+}
+
+/// The merged directory resumed: every design replayed, the report and
+/// plots written as an unsharded run writes them.
+fn replay(
+    registry: &Registry,
+    a: &RunArgs,
+    manifest: &Manifest,
+    target: &Path,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<(), Error> {
     let resume = RunArgs {
         script: None,
         seed: manifest.seed,
         out: None,
-        resume: Some(target),
+        resume: Some(target.to_path_buf()),
         threads: a.threads,
         budget: None,
         plugins: Vec::new(),
