@@ -38,12 +38,14 @@ const COMPARE: &str = r#"compare(#{ space: space, objectives: #{ cv_pgr: "cv_pgr
   hand: hand, grasps: grasps(), hand_design: "to_hand" });
 "#;
 
-/// A run directory's files copied (no subdirectories needed).
-fn copy_dir(from: &Path, to: &Path) {
+/// A directory copied with everything below it.
+fn copy_tree(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap() {
         let e = e.unwrap();
-        if e.file_type().unwrap().is_file() {
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &to.join(e.file_name()));
+        } else {
             std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
         }
     }
@@ -236,6 +238,25 @@ fn merged_shards_equal_the_unsharded_run_and_bad_merges_are_named() {
         untimed(json(&merged5.join("compare.json"))),
         untimed(json(&whole.join("compare.json")))
     );
+    // A unit whose trace was emptied after it ran: the merge names the
+    // trace instead of writing tables without its curve (issue 22, item 7).
+    let cut = base.join("shard0of5-cut");
+    copy_tree(&five[0], &cut);
+    let unit = std::fs::read_dir(cut.join("units"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    std::fs::write(unit.join("trace.jsonl"), "").unwrap();
+    let mut args = vec!["compare", "--merge", cut.to_str().unwrap()];
+    args.extend(five[1..].iter().map(|d| d.to_str().unwrap()));
+    let (code, _, err) = cli(&args);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("trace.jsonl") && err.contains("cut or emptied"),
+        "{err}"
+    );
     // A missing shard names the units it held; a duplicated one the two places.
     let (code, _, err) = cli(&[
         "compare",
@@ -305,7 +326,7 @@ fn compare_refuses_bad_input_by_name() {
     for (args, words) in [
         (vec!["--seeds", "1,1"], "1 repeats"),
         (vec!["--seeds", "1,x"], "whole numbers"),
-        (vec!["--budget", "0"], "at least 1"),
+        (vec!["--budget", "0"], "1 to 1000000 evaluations"),
         (vec!["--shard", "3/3"], "0 ≤ K < N"),
         (vec!["--shard", "1"], "K/N"),
     ] {
@@ -315,6 +336,42 @@ fn compare_refuses_bad_input_by_name() {
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.contains(words), "{args:?}: {err}");
     }
+    // Issue 22, item 6: another budget or another script into a directory
+    // that holds a comparison's units is refused, naming what changed (the
+    // old units were reported "done in 0.0 s" under the new script).
+    let out = s.parent().unwrap().join("stale");
+    let run = |script: &str, budget: &str| {
+        cli(&[
+            "compare",
+            script,
+            "--seeds",
+            "1",
+            "--budget",
+            budget,
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    assert_eq!(run(sp, "4").0, 0);
+    let (code, _, err) = run(sp, "6");
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("budget 4 then, 6 now") && err.contains("units/"),
+        "{err}"
+    );
+    let edited = s.with_file_name("edited.rhai");
+    std::fs::write(
+        &edited,
+        std::fs::read_to_string(&s).unwrap() + "\n// edited\n",
+    )
+    .unwrap();
+    let (code, _, err) = run(edited.to_str().unwrap(), "4");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("script") && err.contains("then"), "{err}");
+    std::fs::write(&s, std::fs::read_to_string(&s).unwrap() + "\n// edited\n").unwrap();
+    let (code, _, err) = run(sp, "4");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("the script's contents"), "{err}");
     // An objective naming a missing function.
     let s = small_script(
         "compare-missing",
@@ -436,7 +493,7 @@ study(#{ space: s, objective: "objective", optimiser: grid(#{ points: 4, batch: 
             // the failed merge leaves nothing behind, so it can run again
             // (issue 22, item 12).
             let cut = d("s1-cut");
-            copy_dir(Path::new(&shards[1]), &cut);
+            copy_tree(Path::new(&shards[1]), &cut);
             let trace = cut.join("trace.jsonl");
             let text = std::fs::read_to_string(&trace).unwrap();
             let kept: Vec<&str> = text

@@ -167,6 +167,53 @@ fn study_script_misuse_is_refused() {
     let (code, _, err) = cli(&["run", &s, "--budget", "0"]);
     assert_eq!(code, 2);
     assert!(err.contains("--budget"), "{err}");
+    let (code, _, err) = cli(&["run", &s, "--budget", "1000001"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--budget") && err.contains("1 to 1000000"),
+        "{err}"
+    );
+    // Issue 22, item 8: unknown keys in the study map and in stage maps,
+    // and budgets past the maximum, are errors naming the key (they were
+    // ignored: a stage ran the main budget, no finish step ran).
+    let stage = |st: &str| {
+        format!(
+            "{head}fn objective(d, ctx) {{ d.k }}\nstudy(#{{ space: sp, objective: \"objective\", optimiser: grid(#{{ points: 2 }}), budget: 2, context: #{{ hand: hand }}, stages: #{{ again: #{{ objective: \"objective\", {st} }} }} }});\n"
+        )
+    };
+    for (name, body, words) in [
+        (
+            "typo_study.rhai",
+            format!(
+                "{head}fn objective(d, ctx) {{ d.k }}\nstudy(#{{ space: sp, objective: \"objective\", optimiser: grid(#{{ points: 2 }}), budget: 2, context: #{{ hand: hand }}, finsh: \"finish\" }});\n"
+            ),
+            "study: unknown key `finsh`",
+        ),
+        (
+            "typo_stage.rhai",
+            stage("budgte: 3"),
+            "stages.again: unknown key `budgte`",
+        ),
+        (
+            "huge_stage.rhai",
+            stage("budget: 1000000000000"),
+            "from 1 to 1000000",
+        ),
+        (
+            "huge_study.rhai",
+            format!(
+                "{head}fn objective(d, ctx) {{ d.k }}\n{}",
+                tail.replace("budget: 2", "budget: 2000000")
+            ),
+            "`budget` must be an integer from 1 to 1000000",
+        ),
+    ] {
+        let s = write(name, &body);
+        let o = dir.join(format!("{name}-run"));
+        let (code, _, err) = cli(&["run", &s, "--out", o.to_str().unwrap()]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains(words), "{name}: {err}");
+    }
 }
 
 #[test]

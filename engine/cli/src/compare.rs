@@ -15,7 +15,7 @@ use crate::plot;
 use crate::run as run_cmd;
 use clap::Args;
 use handopt_core::{Design, Error, GraspSystem, Registry};
-use handopt_optim::rundir::{TraceRecord, fnv1a, write_atomic};
+use handopt_optim::rundir::{fnv1a, write_atomic};
 use handopt_script::study::{Script, Study};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -142,8 +142,17 @@ pub fn run(
         .script
         .clone()
         .ok_or_else(|| bad("SCRIPT", "a comparison script, or --merge DIR…"))?;
-    if a.budget == Some(0) {
-        return Err(bad("--budget", "at least 1 evaluation, got 0"));
+    if let Some(b) = a
+        .budget
+        .filter(|&b| b == 0 || b as i64 > handopt_script::study::MAX_BUDGET)
+    {
+        return Err(bad(
+            "--budget",
+            format!(
+                "1 to {} evaluations, got {b}",
+                handopt_script::study::MAX_BUDGET
+            ),
+        ));
     }
     let seeds = parse_seeds(&a.seeds)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
@@ -478,7 +487,7 @@ fn unit_result(
         best_value: best.and_then(|b| b.values.first().copied()),
         design: best.map(|b| b.design.clone()).unwrap_or_default(),
         panel,
-        best_so_far: best_so_far(udir)?,
+        best_so_far: best_so_far(udir, report.evaluations)?,
     })
 }
 
@@ -545,24 +554,32 @@ fn panel(
     Ok(p)
 }
 
-/// The best value after each evaluation, from the unit's trace.
-fn best_so_far(udir: &Path) -> Result<Vec<f64>, Error> {
+/// The best value after each evaluation, from the unit's trace, which must
+/// hold every evaluation its report counts (an emptied or cut trace gave
+/// a comparison with a curve missing and exit 0: issue 22, item 7).
+fn best_so_far(udir: &Path, evaluations: usize) -> Result<Vec<f64>, Error> {
     let p = udir.join("trace.jsonl");
-    let text = std::fs::read_to_string(&p).map_err(|e| Error::Io {
-        path: p.display().to_string(),
-        source: e,
-    })?;
-    let mut best = f64::INFINITY;
-    let mut v = Vec::new();
-    for line in text.lines().filter(|l| !l.trim().is_empty()) {
-        let r: TraceRecord = serde_json::from_str(line)
-            .map_err(|e| Error::input(p.display().to_string(), "", format!("a trace line: {e}")))?;
-        if let Some(x) = r.values.as_ref().and_then(|x| x.first()) {
-            best = best.min(*x);
-        }
-        v.push(best);
+    let records = handopt_optim::rundir::read_trace(&p)?;
+    if records.len() != evaluations {
+        return Err(Error::input(
+            p.display().to_string(),
+            "",
+            format!(
+                "the trace of the {evaluations} evaluations its report.json counts, got {}: the trace was cut or emptied; remove this unit's directory and run the comparison (or its shard) again",
+                records.len()
+            ),
+        ));
     }
-    Ok(v)
+    let mut best = f64::INFINITY;
+    Ok(records
+        .iter()
+        .map(|r| {
+            if let Some(x) = r.values.as_ref().and_then(|x| x.first()) {
+                best = best.min(*x);
+            }
+            best
+        })
+        .collect())
 }
 
 /// The panel's summary columns, in table order.

@@ -93,11 +93,17 @@ pub fn run(
     out: &mut dyn Write,
     err: &mut dyn Write,
 ) -> Result<(), Error> {
-    if a.budget == Some(0) {
+    if let Some(b) = a
+        .budget
+        .filter(|&b| b == 0 || b as i64 > handopt_script::study::MAX_BUDGET)
+    {
         return Err(Error::input(
             "handopt run",
             "--budget",
-            "at least 1 evaluation, got 0",
+            format!(
+                "1 to {} evaluations, got {b}",
+                handopt_script::study::MAX_BUDGET
+            ),
         ));
     }
     if !a.merge.is_empty() {
@@ -256,6 +262,7 @@ impl Unit<'_> {
     /// Run it (its summary and progress stay quiet; its errors come back)
     /// and return its report.
     pub fn run(&self, registry: &Registry, err: &mut dyn Write) -> Result<Report, Error> {
+        self.check_same_unit()?;
         if let Some(r) = read_report(self.dir)? {
             let done = match r.termination {
                 Termination::Interrupted => false,
@@ -289,6 +296,55 @@ impl Unit<'_> {
         read_report(self.dir)?.ok_or_else(|| {
             Error::Failed(format!("{}: the run wrote no report", self.dir.display()))
         })
+    }
+}
+
+impl Unit<'_> {
+    /// A unit directory that already holds a run must hold this unit's:
+    /// the same script (path and contents), objective, seed and budget.
+    /// Anything else is refused by name: its results would be another
+    /// comparison's, printed under this one (issue 22, item 6).
+    fn check_same_unit(&self) -> Result<(), Error> {
+        if !self.dir.join("manifest.json").exists() {
+            return Ok(());
+        }
+        let m = handopt_optim::rundir::read_manifest(self.dir)?;
+        let source = std::fs::read(self.script).map_err(io(self.script))?;
+        let now = fnv1a(&source);
+        let mut changed = Vec::new();
+        let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+        if canon(Path::new(&m.script)) != canon(self.script) {
+            changed.push(format!(
+                "script {} then, {} now",
+                m.script,
+                self.script.display()
+            ));
+        } else if m.script_hash != now {
+            changed.push(format!(
+                "the script's contents (hash {} then, {now} now)",
+                m.script_hash
+            ));
+        }
+        if m.unit.as_deref() != Some(self.label) {
+            changed.push(format!("objective {:?} then, {:?} now", m.unit, self.label));
+        }
+        if m.seed != self.seed {
+            changed.push(format!("seed {} then, {} now", m.seed, self.seed));
+        }
+        if m.budget != self.budget {
+            changed.push(format!("budget {} then, {} now", m.budget, self.budget));
+        }
+        if changed.is_empty() {
+            return Ok(());
+        }
+        Err(Error::input(
+            self.dir.display().to_string(),
+            "manifest.json",
+            format!(
+                "the run of this unit, but it holds another: {}; choose another --out or remove this directory",
+                changed.join("; ")
+            ),
+        ))
     }
 }
 

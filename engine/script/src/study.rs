@@ -902,6 +902,20 @@ fn register(
     // The study, or a comparison of several objectives (one or the other).
     let sink2 = sink.clone();
     e.register_fn("study", move |m: Map| -> Rhai<()> {
+        known_keys(
+            &m,
+            "study",
+            &[
+                "space",
+                "objective",
+                "objectives",
+                "optimiser",
+                "budget",
+                "context",
+                "finish",
+                "stages",
+            ],
+        )?;
         let objective = m
             .get("objective")
             .cloned()
@@ -921,11 +935,57 @@ fn register(
         declare(&sink, study)
     });
     e.register_fn("compare", move |m: Map| -> Rhai<()> {
+        known_keys(
+            &m,
+            "compare",
+            &[
+                "space",
+                "objectives",
+                "optimiser",
+                "budget",
+                "context",
+                "finish",
+                "stages",
+                "hand",
+                "grasps",
+                "hand_design",
+            ],
+        )?;
         let c = comparison_of(&m)?;
         let (label, f) = c.objectives[0].clone();
         let study = study_of(&m, "compare", f, vec![label], Some(c))?;
         declare(&sink2, study)
     });
+}
+
+/// The most evaluations a study, stage or `--budget` may ask for: the
+/// article runs 2000; a million designs is a trace of about 200 MB (a stage
+/// budget of 10¹² wrote 216 MB in two minutes before it was stopped).
+pub const MAX_BUDGET: i64 = 1_000_000;
+
+/// Every key of a map a script hands to handopt is one it reads: a typo
+/// (`budgte`, `finsh`) is an error naming the key and the keys known,
+/// never silently the default.
+fn known_keys(m: &Map, what: &str, known: &[&str]) -> Rhai<()> {
+    for k in m.keys() {
+        if !known.contains(&k.as_str()) {
+            return err(format!(
+                "{what}: unknown key `{k}`; the keys are {}",
+                known.join(", ")
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A budget within 1 ..= [`MAX_BUDGET`].
+fn budget_in_range(what: &str, b: i64) -> Rhai<usize> {
+    if !(1..=MAX_BUDGET).contains(&b) {
+        return err(format!(
+            "{what} must be an integer from 1 to {MAX_BUDGET}, got {b}"
+        ));
+    }
+    Ok(b as usize)
 }
 
 /// Store the script's one study.
@@ -971,9 +1031,7 @@ fn study_of(
             .map(|b| b as i64)
             .unwrap_or(200),
     };
-    if budget < 1 {
-        return err(format!("{what}: `budget` must be at least 1"));
-    }
+    let budget = budget_in_range(&format!("{what}: `budget`"), budget)?;
     if let Value::Object(o) = &mut optimiser.config {
         o.remove("budget");
     }
@@ -995,7 +1053,7 @@ fn study_of(
         space: space.0,
         objective,
         optimiser,
-        budget: budget as usize,
+        budget,
         objectives,
         context: get("context").unwrap_or(Dynamic::UNIT),
         inputs: Vec::new(),
@@ -1025,6 +1083,11 @@ fn stages_of(what: &str, m: &Dynamic) -> Rhai<Vec<Stage>> {
             .read_lock::<Map>()
             .ok_or_else(|| bad("") + " must be a map")?
             .clone();
+        known_keys(
+            &st,
+            bad("").trim_end_matches('.'),
+            &["objective", "objectives", "budget"],
+        )?;
         let objective = st
             .get("objective")
             .and_then(|o| o.clone().into_immutable_string().ok())
@@ -1042,7 +1105,7 @@ fn stages_of(what: &str, m: &Dynamic) -> Rhai<Vec<Stage>> {
         let budget = match st.get("budget") {
             None => None,
             Some(b) => match b.as_int() {
-                Ok(n) if n >= 1 => Some(n as usize),
+                Ok(n) => Some(budget_in_range(&bad("budget"), n)?),
                 _ => return err(bad("budget") + " must be an integer ≥ 1"),
             },
         };
