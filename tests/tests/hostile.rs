@@ -439,3 +439,59 @@ study(#{{ space: sp, objective: "objective", optimiser: grid(#{{ points: 2 }}), 
         "{err}"
     );
 }
+
+/// Issue 22, item 9: a spring of 1e-20 N·m/rad (K_hand numerically
+/// singular: PGR and the manipulability volume said `ok`) and a coupling of
+/// 1e308 (a volume of 3.1e306 `ok`) are refused at the input with the
+/// stated bounds, from a design file and from a script's design map alike.
+#[test]
+fn numerically_singular_designs_are_refused_at_the_input() {
+    let dir = temp_dir("singular");
+    let design = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let a16 = hand();
+    let inspire = repo().join("hands/inspire_rh56.toml").display().to_string();
+    for (file, d, words) in [
+        (
+            &a16,
+            design("k.toml", "k_spring_nm_per_rad = 1e-20\n"),
+            "0 (none) or 1e-6 ≤ k ≤ 1e12",
+        ),
+        (
+            &inspire,
+            design("c.toml", "c_index = 1e308\n"),
+            "a coupling factor within ±100",
+        ),
+    ] {
+        for metric in ["pgr", "manip_volume"] {
+            let (code, _, err) = cli(&["eval", file, "--design", &d, "--metric", metric]);
+            assert_eq!(code, 2, "{metric}: {err}");
+            assert!(err.contains(words), "{metric}: {err}");
+        }
+    }
+    // The smallest accepted spring still evaluates.
+    let ok = design("k_ok.toml", "k_spring_nm_per_rad = 1e-6\n");
+    let (code, _, err) = cli(&[
+        "eval", &a16, "--design", &ok, "--grasp", "pinch", "--metric", "pcr",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let s = dir.join("s.rhai");
+    std::fs::write(
+        &s,
+        format!(
+            "let h = load_hand({a16:?});\nmetric(h, \"pinch\", \"pcr\", #{{ k_spring_nm_per_rad: 1e-20 }});\n"
+        ),
+    )
+    .unwrap();
+    let (code, _, err) = cli(&[
+        "run",
+        s.to_str().unwrap(),
+        "--out",
+        dir.join("run").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("1e-6 ≤ k"), "{err}");
+}

@@ -21,6 +21,16 @@ pub const MAX_PULLEY_RADIUS_M: f64 = 1.0;
 /// real tendon or spring, low enough that R K_t Rᵀ cannot overflow.
 pub const MAX_STIFFNESS: f64 = 1e12;
 
+/// Smallest non-zero stiffness accepted (tendon N/m, spring and joint
+/// N·m/rad): a watch's hairspring is ~10⁻⁴ N·m/rad; 10⁻²⁰ left K_hand
+/// numerically singular while PGR and the manipulability volume (2.6e78)
+/// reported `ok`. Zero stays allowed where it means "no spring".
+pub const MIN_STIFFNESS: f64 = 1e-6;
+
+/// Largest mimic coupling factor accepted (a URDF linkage's multiplier is
+/// of order one; 1e308 gave a manipulability volume of 3.1e306 `ok`).
+pub const MAX_COUPLING: f64 = 100.0;
+
 /// Default contact stiffness (N/m): SynGrasp's Kc = I in N/mm.
 pub const DEFAULT_CONTACT_STIFFNESS: f64 = 1000.0;
 /// Default distance a contact may be from the object surface (m).
@@ -496,7 +506,7 @@ impl TomlHand {
         // A stiffness, named by its parameter when a design sets it.
         let stiffness = |n: &crate::spec::Num, key: &str| -> Result<f64, Error> {
             let v = value(n, key)?;
-            if v.is_finite() && (0.0..=MAX_STIFFNESS).contains(&v) {
+            if v == 0.0 || (v.is_finite() && (MIN_STIFFNESS..=MAX_STIFFNESS).contains(&v)) {
                 return Ok(v);
             }
             let key = match n {
@@ -506,7 +516,10 @@ impl TomlHand {
             Err(Error::input(
                 &self.file,
                 key,
-                format!("a stiffness, 0 ≤ k ≤ {MAX_STIFFNESS:e}, got {}", short(v)),
+                format!(
+                    "a stiffness, 0 (none) or {MIN_STIFFNESS:e} ≤ k ≤ {MAX_STIFFNESS:e}, got {}",
+                    short(v)
+                ),
             ))
         };
         if let Some(s) = &spec.synergies {
@@ -600,7 +613,25 @@ impl TomlHand {
             let (d, mul) = match j.mimic {
                 None => (k, 1.0),
                 Some((d, mul, _)) => match &j.coupling {
-                    Some(n) => (d, value(n, &format!("{}.coupling", j.key))?),
+                    Some(n) => {
+                        let key = format!("{}.coupling", j.key);
+                        let v = value(n, &key)?;
+                        if v.abs() > MAX_COUPLING {
+                            let key = match n {
+                                Num::Param(p) => p.clone(),
+                                Num::Value(_) => key,
+                            };
+                            return Err(Error::input(
+                                &self.file,
+                                key,
+                                format!(
+                                    "a coupling factor within ±{MAX_COUPLING}, got {}",
+                                    short(v)
+                                ),
+                            ));
+                        }
+                        (d, v)
+                    }
                     None => (d, mul),
                 },
             };
@@ -611,11 +642,14 @@ impl TomlHand {
             Some(n) => value(n, "drive_stiffness_nm_per_rad")?,
             None => 1.0,
         };
-        if !(kd > 0.0 && kd <= MAX_STIFFNESS) {
+        if !(MIN_STIFFNESS..=MAX_STIFFNESS).contains(&kd) {
             return Err(Error::input(
                 &self.file,
                 "drive_stiffness_nm_per_rad",
-                format!("a stiffness > 0 and ≤ {MAX_STIFFNESS:e}, got {}", short(kd)),
+                format!(
+                    "a stiffness, {MIN_STIFFNESS:e} ≤ k ≤ {MAX_STIFFNESS:e}, got {}",
+                    short(kd)
+                ),
             ));
         }
         let nz = drivers.len();
@@ -795,11 +829,14 @@ impl HandModel for TomlHand {
         for (k, jt) in self.body.joints.iter().enumerate() {
             if let Some(n) = &jt.stiffness {
                 let v = self.spec.resolve(n, design).unwrap_or(f64::INFINITY);
-                if !(v.is_finite() && v > 0.0 && v <= MAX_STIFFNESS) {
+                if !(v.is_finite() && (MIN_STIFFNESS..=MAX_STIFFNESS).contains(&v)) {
                     return Err(Error::input(
                         &self.file,
                         format!("{}.stiffness_nm_per_rad", jt.name),
-                        format!("a stiffness > 0, got {}", short(v)),
+                        format!(
+                            "a stiffness, {MIN_STIFFNESS:e} ≤ k ≤ {MAX_STIFFNESS:e}, got {}",
+                            short(v)
+                        ),
                     ));
                 }
                 cq[(k, k)] = 1.0 / v;
