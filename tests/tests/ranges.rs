@@ -234,7 +234,11 @@ fn design_values_out_of_range_are_refused_from_design_files_and_scripts() {
             "a pulley radius in metres, > 0 and ≤ 1",
         ),
         ("r_imcp_m", "2.0", "a pulley radius in metres, > 0 and ≤ 1"),
-        ("k_spring_nm_per_rad", "-1.0", "a stiffness, 0 (none) or 1e-6 ≤ k ≤ 1e12"),
+        (
+            "k_spring_nm_per_rad",
+            "-1.0",
+            "a stiffness, 0 (none) or 1e-6 ≤ k ≤ 1e12",
+        ),
         (
             "theta0_imcp_rad",
             "-2.0",

@@ -119,8 +119,14 @@ fn an_interrupted_run_resumes_bit_identically() {
         "--interrupt-after",
         "13",
     ]);
-    assert_eq!(code, 0, "{err}");
+    // Interrupted and resumable: exit 130 (as run and compare both do),
+    // the resume command printed and in the message.
+    assert_eq!(code, 130, "{err}");
     assert!(stdout.contains("--resume"), "{stdout}");
+    assert!(
+        err.contains("interrupted: continue with handopt run --resume"),
+        "{err}"
+    );
     assert_eq!(report(&part)["termination"], "interrupted");
     let n = trace(&part).len();
     assert!((13..40).contains(&n), "{n} evaluations before the stop");
@@ -435,7 +441,7 @@ fn a_resume_after_a_crash_mid_line_continues_and_changed_inputs_are_refused() {
         "--interrupt-after",
         "9",
     ];
-    assert_eq!(run(&args).0, 0);
+    assert_eq!(run(&args).0, 130);
     // SIGKILL in the middle of a write: the last line is cut.
     let t = part.join("trace.jsonl");
     let text = std::fs::read_to_string(&t).unwrap();
@@ -662,7 +668,7 @@ study(#{{ space: s, objective: "pcr", optimiser: grid(#{{ points: 6, batch: 2 }}
     let s = write_script("stages", &body("torque"));
     let o = out("stages");
     let (code, _, err) = run(&[&s, "--out", o.to_str().unwrap(), "--interrupt-after", "2"]);
-    assert_eq!(code, 0, "{err}");
+    assert_eq!(code, 130, "{err}");
     assert!(
         !o.join("stages").exists(),
         "an interrupted study runs no stage"

@@ -271,8 +271,8 @@ fn run_unit(
     };
     let report = unit.run(registry, err)?;
     if report.termination == handopt_optim::runner::Termination::Interrupted {
-        return Err(Error::Failed(format!(
-            "interrupted in {}; run the same command again to continue",
+        return Err(Error::Interrupted(format!(
+            "in {}; run the same command again to continue",
             udir.display()
         )));
     }

@@ -144,7 +144,15 @@ pub fn frames(
     json: bool,
     out: &mut dyn Write,
 ) -> Result<(), Error> {
-    let tree = handopt_model::urdf::load(file)?;
+    // A hand file (DH or URDF-based) gives its own kinematic tree.
+    let is_toml = file
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    let tree = if is_toml {
+        handopt_model::TomlHand::load(file)?.body.tree
+    } else {
+        handopt_model::urdf::load(file)?
+    };
     let mut p = std::collections::BTreeMap::new();
     for s in posture {
         let (k, v) = s.split_once('=').ok_or_else(|| {

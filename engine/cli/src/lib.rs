@@ -1,7 +1,8 @@
 //! # handopt-cli
 //!
 //! The `handopt` command line (DESIGN 7.1). [`run`] takes the arguments and two
-//! writers and returns the exit status (0 success, 2 bad input, 1 failed run),
+//! writers and returns the exit status (0 success, 2 bad input, 1 failed run,
+//! 130 interrupted and resumable),
 //! so tests drive it in-process exactly as a user would.
 //!
 //! | file | role |
@@ -204,6 +205,10 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     };
     match result {
         Ok(()) => 0,
+        Err(Error::Interrupted(m)) => {
+            let _ = writeln!(err, "interrupted: {m}");
+            130
+        }
         Err(e) => {
             let _ = writeln!(err, "error: {e}");
             if e.is_input() { 2 } else { 1 }

@@ -157,6 +157,12 @@ pub fn run(
         }
     }
     print_summary(out, &dir, &study, &summary, &report);
+    if summary.termination == Termination::Interrupted || stages.is_none() {
+        return Err(Error::Interrupted(format!(
+            "continue with handopt run --resume {}",
+            dir.path().display()
+        )));
+    }
     if summary.evaluations > 0 && summary.failures == summary.evaluations {
         return Err(Error::Failed(format!(
             "every evaluation failed ({}); the first: {}",
@@ -288,11 +294,14 @@ impl Unit<'_> {
             interrupt_after: None,
         };
         let (mut sink, mut quiet) = (Vec::new(), Vec::new());
-        let r = run(registry, &args, &mut sink, &mut quiet);
-        if r.is_err() {
-            let _ = err.write_all(&quiet);
+        match run(registry, &args, &mut sink, &mut quiet) {
+            // Interrupted: the report says so; the caller decides.
+            Ok(()) | Err(Error::Interrupted(_)) => {}
+            Err(e) => {
+                let _ = err.write_all(&quiet);
+                return Err(e);
+            }
         }
-        r?;
         read_report(self.dir)?.ok_or_else(|| {
             Error::Failed(format!("{}: the run wrote no report", self.dir.display()))
         })

@@ -37,13 +37,26 @@ impl Design {
             source,
         })?;
         let map: BTreeMap<String, f64> = if path.extension().is_some_and(|e| e == "json") {
-            serde_json::from_str(&text).map_err(|e| {
+            let entries: Entries = serde_json::from_str(&text).map_err(|e| {
                 Error::input(
                     &file,
                     "",
                     format!("expected a JSON object of name: number, {e}"),
                 )
-            })?
+            })?;
+            // JSON objects may repeat a key (the last one would win
+            // silently); TOML refuses that itself.
+            let mut map = BTreeMap::new();
+            for (k, v) in entries.0 {
+                if map.insert(k.clone(), v).is_some() {
+                    return Err(Error::input(
+                        &file,
+                        &k,
+                        "a parameter given once; this one is given twice",
+                    ));
+                }
+            }
+            map
         } else {
             toml::from_str(&text).map_err(|e| {
                 Error::input(&file, "", format!("expected a table of name = number, {e}"))
@@ -55,6 +68,32 @@ impl Design {
             }
         }
         Ok(Design(map))
+    }
+}
+
+/// A JSON object's entries in file order, repeats kept.
+struct Entries(Vec<(String, f64)>);
+
+impl<'de> Deserialize<'de> for Entries {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Entries;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an object of name: number")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut m: A,
+            ) -> Result<Entries, A::Error> {
+                let mut out = Vec::new();
+                while let Some((k, v)) = m.next_entry::<String, f64>()? {
+                    out.push((k, v));
+                }
+                Ok(Entries(out))
+            }
+        }
+        d.deserialize_map(V)
     }
 }
 

@@ -57,6 +57,10 @@ pub enum Error {
     /// `path:LINE:COL: message` with the source line and a caret.
     #[error("{0}")]
     Script(String),
+    /// A run stopped early (Ctrl-C) and can be continued: the message says
+    /// how. Exit status 130, as a shell gives an interrupted command.
+    #[error("{0}")]
+    Interrupted(String),
 }
 
 fn render(problems: &[Problem]) -> String {

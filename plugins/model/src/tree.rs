@@ -136,6 +136,12 @@ impl Tree {
         collisions: Vec<Vec<Collision>>,
     ) -> Result<Self, Error> {
         let bad = |key: String, m: String| Error::input(file, key, m);
+        if links.is_empty() {
+            return Err(bad(
+                "robot".into(),
+                "a robot with at least one link, got none".into(),
+            ));
+        }
         let mut parent_joint: Vec<Option<usize>> = vec![None; links.len()];
         for (ji, j) in joints.iter().enumerate() {
             if let Some(other) = parent_joint[j.child] {
@@ -322,11 +328,22 @@ impl Tree {
                 };
                 if let Some((lo, hi)) = j.limits {
                     if q < lo - 1e-9 || q > hi + 1e-9 {
+                        // Name what set the value: the posture given, or
+                        // the default 0 (or a mimic's driver) when none was.
+                        let given = posture.contains_key(&j.name);
+                        let why = if given {
+                            String::new()
+                        } else if j.mimic.is_some() {
+                            format!(" (it follows {})", self.joints[root].name)
+                        } else {
+                            " (no --posture value given: 0 by default; give one inside the limits)"
+                                .into()
+                        };
                         return Err(Error::input(
                             "--posture",
                             &j.name,
                             format!(
-                                "a value within the joint limits [{lo}, {hi}], got {}",
+                                "a value within the joint limits [{lo}, {hi}], got {}{why}",
                                 handopt_core::short(q)
                             ),
                         ));

@@ -46,7 +46,39 @@ const MAX_QUOTE: usize = 400;
 /// schema).
 pub fn parse(text: &str) -> Result<Robot, String> {
     xml_depth_within(text, MAX_XML_DEPTH)?;
+    match root_element(text) {
+        Some("robot") | None => {}
+        Some("mujoco") => {
+            return Err(
+                "a URDF document (<robot>), got an MJCF (MuJoCo) document (<mujoco>): handopt reads hands from URDF here".into(),
+            );
+        }
+        Some(other) => return Err(format!("a URDF document (<robot>), got <{other}>")),
+    }
     urdf_rs::read_from_string(text).map_err(|e| clip(&e.to_string()))
+}
+
+/// The name of the first element of XML text (after the declaration and
+/// comments), if any.
+fn root_element(text: &str) -> Option<&str> {
+    let mut rest = text;
+    loop {
+        let i = rest.find('<')?;
+        rest = &rest[i + 1..];
+        if rest.starts_with('?') || rest.starts_with('!') {
+            let end = if rest.starts_with("!--") {
+                rest.find("-->")? + 3
+            } else {
+                rest.find('>')? + 1
+            };
+            rest = &rest[end..];
+            continue;
+        }
+        let end = rest
+            .find(|c: char| c.is_whitespace() || c == '>' || c == '/')
+            .unwrap_or(rest.len());
+        return Some(&rest[..end]);
+    }
 }
 
 /// A message cut to [`MAX_QUOTE`] characters (a parser may quote its input).
