@@ -51,6 +51,10 @@ fn fmin_above_fmax_and_negative_fmin_are_refused_by_validate_and_set() {
         err.contains("h.toml") && err.contains("fmin_n < fmax_n"),
         "{err}"
     );
+    // The defaults' conflict is named once, at [defaults] (it was repeated
+    // for each of the five grasps: issue 22, messages).
+    assert_eq!(err.matches("fmin_n < fmax_n").count(), 1, "{err}");
+    assert!(err.contains("defaults.fmin_n"), "{err}");
     let (code, _, err) = cli(&["eval", &hand(), "--metric", "pcr", "--set", "fmin=-1"]);
     assert_eq!(code, 2);
     assert!(err.contains("fmin") && err.contains("0 ≤ x"), "{err}");

@@ -134,15 +134,27 @@ impl TomlHand {
     pub fn check(&self) -> Vec<Problem> {
         let mut out = Vec::new();
         let design = Design::new();
+        let mut defaults_reported = false;
         for (gi, g) in self.spec.grasps.iter().enumerate() {
-            // f_min < f_max where the grasp's values and the defaults combine.
+            // f_min < f_max where the grasp's values and the defaults combine;
+            // a conflict of the defaults alone is named once, at [defaults].
             let ps = self.params_spec(gi);
             let (fmin, fmax) = (ps.fmin_n.unwrap_or(1.0), ps.fmax_n.unwrap_or(30.0));
-            if fmin >= fmax {
+            let own = g.params.fmin_n.is_some() || g.params.fmax_n.is_some();
+            if fmin >= fmax && (own || !defaults_reported) {
+                defaults_reported |= !own;
                 out.push(Problem {
                     file: self.file.clone(),
-                    key: format!("grasps[{gi}].params.fmin_n"),
-                    message: format!("fmin_n < fmax_n (with [defaults]), got {fmin} and {fmax}"),
+                    key: if own {
+                        format!("grasps[{gi}].params.fmin_n")
+                    } else {
+                        "defaults.fmin_n".into()
+                    },
+                    message: if own {
+                        format!("fmin_n < fmax_n (with [defaults]), got {fmin} and {fmax}")
+                    } else {
+                        format!("fmin_n < fmax_n, got {fmin} and {fmax} (every grasp that sets neither takes these)")
+                    },
                 });
             }
             let q = self.posture(gi);
