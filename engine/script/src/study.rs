@@ -707,43 +707,7 @@ fn register(
             },
         );
     }
-    // Hand tools (`simulate`, …): hand, grasp, design map, options map → a
-    // map; with an array of grasps, the grasps in parallel → an array of
-    // maps in the same order.
-    for (name, tool) in hand_tools {
-        let n2 = name.clone();
-        e.register_fn(
-            &name,
-            move |h: &mut HandRef, g: &str, design: Map, opts: Map| -> Rhai<Dynamic> {
-                let d = design_of(&design)?;
-                let json = to_json(&Dynamic::from_map(opts));
-                let r = tool(&h.file, g, &d, &json).map_err(|x| format!("{n2}: {x}"))?;
-                Ok(from_json(&r))
-            },
-        );
-        let n3 = name.clone();
-        e.register_fn(
-            &name,
-            move |h: &mut HandRef, gs: Array, design: Map, opts: Map| -> Rhai<Array> {
-                use rayon::prelude::*;
-                let d = design_of(&design)?;
-                let json = to_json(&Dynamic::from_map(opts));
-                let names = gs
-                    .iter()
-                    .map(|g| {
-                        g.clone()
-                            .into_string()
-                            .map_err(|_| format!("{n3}: grasp names are strings"))
-                    })
-                    .collect::<Result<Vec<String>, _>>()?;
-                let rs = names
-                    .par_iter()
-                    .map(|g| tool(&h.file, g, &d, &json).map_err(|x| format!("{n3}: {x}")))
-                    .collect::<Result<Vec<_>, _>>()?;
-                Ok(rs.iter().map(from_json).collect())
-            },
-        );
-    }
+    register_hand_tools(e, hand_tools);
     // Statistics.
     fn mean(x: &[f64]) -> Rhai<f64> {
         if x.is_empty() {
@@ -956,6 +920,46 @@ fn register(
         let study = study_of(&m, "compare", f, vec![label], Some(c))?;
         declare(&sink2, study)
     });
+}
+
+/// Hand tools (`simulate`, …): hand, grasp, design map, options map → a
+/// map; with an array of grasps, the grasps in parallel → an array of maps
+/// in the same order.
+fn register_hand_tools(e: &mut Engine, hand_tools: Vec<(String, handopt_core::HandTool)>) {
+    for (name, tool) in hand_tools {
+        let n2 = name.clone();
+        e.register_fn(
+            &name,
+            move |h: &mut HandRef, g: &str, design: Map, opts: Map| -> Rhai<Dynamic> {
+                let d = design_of(&design)?;
+                let json = to_json(&Dynamic::from_map(opts));
+                let r = tool(&h.file, g, &d, &json).map_err(|x| format!("{n2}: {x}"))?;
+                Ok(from_json(&r))
+            },
+        );
+        let n3 = name.clone();
+        e.register_fn(
+            &name,
+            move |h: &mut HandRef, gs: Array, design: Map, opts: Map| -> Rhai<Array> {
+                use rayon::prelude::*;
+                let d = design_of(&design)?;
+                let json = to_json(&Dynamic::from_map(opts));
+                let names = gs
+                    .iter()
+                    .map(|g| {
+                        g.clone()
+                            .into_string()
+                            .map_err(|_| format!("{n3}: grasp names are strings"))
+                    })
+                    .collect::<Result<Vec<String>, _>>()?;
+                let rs = names
+                    .par_iter()
+                    .map(|g| tool(&h.file, g, &d, &json).map_err(|x| format!("{n3}: {x}")))
+                    .collect::<Result<Vec<_>, _>>()?;
+                Ok(rs.iter().map(from_json).collect())
+            },
+        );
+    }
 }
 
 /// The most evaluations a study, stage or `--budget` may ask for: the
