@@ -499,3 +499,50 @@ fn numerically_singular_designs_are_refused_at_the_input() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("1e-6 ≤ k"), "{err}");
 }
+
+/// Issue 22, messages: an --out that is a file is refused before any work,
+/// by `run`, `compare` and `simulate` alike, naming the option.
+#[test]
+fn an_out_path_that_is_a_file_is_refused_before_work() {
+    let f = temp_dir("out-file").join("taken");
+    std::fs::write(&f, "x").unwrap();
+    let out = f.to_str().unwrap();
+    for (args, words) in [
+        (
+            vec!["run", "tests/fixtures/quick_study.rhai", "--out", out],
+            "a directory for the run",
+        ),
+        (
+            vec!["compare", "scripts/compare_objectives.rhai", "--out", out],
+            "a directory for the comparison",
+        ),
+        (
+            vec![
+                "simulate",
+                "tests/fixtures/two_finger_pinch.toml",
+                "--out",
+                out,
+            ],
+            "a directory to write into",
+        ),
+    ] {
+        let full: Vec<String> = args
+            .iter()
+            .map(|a| {
+                if a.ends_with(".rhai") || a.ends_with(".toml") {
+                    repo().join(a).display().to_string()
+                } else {
+                    a.to_string()
+                }
+            })
+            .collect();
+        let refs: Vec<&str> = full.iter().map(|s| s.as_str()).collect();
+        let (code, _, err) = cli(&refs);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(
+            err.contains("--out") && err.contains(words),
+            "{args:?}: {err}"
+        );
+        assert_eq!(std::fs::read_to_string(&f).unwrap(), "x");
+    }
+}

@@ -187,6 +187,13 @@ pub fn run(
         let tail = shard.map_or(String::new(), |(k, n)| format!("-shard{k}of{n}"));
         PathBuf::from("runs").join(format!("{stem}-compare{tail}"))
     });
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::input(
+            dir.display().to_string(),
+            "--out",
+            "a directory for the comparison (this path is a file)",
+        ));
+    }
     let units = plan.units();
     let mine: Vec<usize> = (0..units.len())
         .filter(|i| shard.is_none_or(|(k, n)| i % n == k))

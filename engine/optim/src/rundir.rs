@@ -241,6 +241,13 @@ pub struct RunDir {
 impl RunDir {
     /// Start a new run in `dir` (created if needed); refused when it holds one.
     pub fn create(dir: &Path, manifest: &Manifest) -> Result<Self, Error> {
+        if dir.exists() && !dir.is_dir() {
+            return Err(Error::input(
+                dir.display().to_string(),
+                "--out",
+                "a directory for the run (this path is a file)",
+            ));
+        }
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let lock = take_lock(dir)?;
         let guard = LockGuard(lock.clone());
