@@ -366,3 +366,41 @@ fn preload_steps_and_bounds_are_refused_before_any_work() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("1e-6 ≤ step ≤ 1"), "{err}");
 }
+
+/// Issue 22, messages: the grid breaks ties toward the smallest total
+/// pre-load, as the QP's polish does (it had kept the first grid point of
+/// a tie: 4.96 rad against the QP's 4.30 on the power grasp at the same
+/// objective). Exhaustive, the grid's total is never above the QP's (the
+/// QP's polish is local: on the cylindrical grasp it stops at 5.82 rad
+/// where the grid finds 2.31 rad at the same objective).
+#[test]
+fn the_grid_breaks_ties_toward_the_smallest_total_preload() {
+    let hand = repo()
+        .join("hands/anthropomorphic16.toml")
+        .display()
+        .to_string();
+    let solve = |grasp: &str, method: &str| -> (f64, f64) {
+        let (code, out, err) = cli(&[
+            "preload", &hand, "--grasp", grasp, "--method", method, "--json",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let d: Value = serde_json::from_str(&out).unwrap();
+        let total = d["theta0"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|v| v.as_f64().unwrap())
+            .sum();
+        (d["objective"].as_f64().unwrap(), total)
+    };
+    for g in ["power", "cylindrical", "precision", "pinch", "oblique"] {
+        let (qq, tq) = solve(g, "qp");
+        let (qg, tg) = solve(g, "grid");
+        // Equal up to the tie tolerance (1e-12 of the objective's scale at
+        // the start of the search: here at most 1e-10 of the optimum).
+        assert!((qq - qg).abs() <= 1e-9 * qq, "{g}: {qq} vs {qg}");
+        assert!(tg <= tq + 1e-9, "{g}: grid total {tg} above the QP's {tq}");
+    }
+    let (_, t) = solve("power", "grid");
+    assert!((t - 4.30).abs() < 1e-9, "{t}");
+}

@@ -779,13 +779,16 @@ fn search_group(
         Some(finger_model(m, grp))
     };
     let closed = sub.as_ref().is_some_and(|(sm, _)| sm.columns_disjoint());
-    let score = |k: usize| -> f64 {
+    let decode = |k: usize| -> Vec<f64> {
         let mut rem = k;
         let mut x: Vec<f64> = Vec::with_capacity(grp.len());
         for a in &axes {
             x.push(a[rem % a.len()]);
             rem /= a.len();
         }
+        x
+    };
+    let score = |x: &[f64]| -> f64 {
         match &sub {
             Some((sm, idx)) => {
                 let mut t = sm.preload.clone();
@@ -811,16 +814,31 @@ fn search_group(
             }
         }
     };
-    let best = (0..total).into_par_iter().map(|k| (score(k), k)).reduce(
-        || (f64::INFINITY, usize::MAX),
-        |a, b| {
-            if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) {
-                b
-            } else {
-                a
-            }
-        },
+    // Ties (scores equal to 1e-12 of the objective's scale at the start:
+    // round-off) go to the smaller total pre-load, as the QP's polish does
+    // (the least spring wind-up that reaches the optimum), then to the lower
+    // index. The key is compared exactly (scores quantised), so the
+    // parallel reduction is deterministic.
+    let start = m.objective(base, agg);
+    let scale = if whole { start } else { start * start };
+    let quantum = 1e-12 * scale.max(1e-300);
+    let key = |k: usize| {
+        let x = decode(k);
+        let q = score(&x);
+        let rounded = if q.is_finite() {
+            (q / quantum).round() * quantum
+        } else {
+            q
+        };
+        (rounded, x.iter().sum::<f64>(), k, q)
+    };
+    let better =
+        |a: &(f64, f64, usize, f64), b: &(f64, f64, usize, f64)| (b.0, b.1, b.2) < (a.0, a.1, a.2);
+    let best4 = (0..total).into_par_iter().map(key).reduce(
+        || (f64::INFINITY, f64::INFINITY, usize::MAX, f64::INFINITY),
+        |a, b| if better(&a, &b) { b } else { a },
     );
+    let best = (best4.3, best4.2);
     let mut rem = best.1;
     let mut x = Vec::with_capacity(grp.len());
     for a in &axes {
