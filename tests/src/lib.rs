@@ -296,3 +296,19 @@ pub fn permuted(g: &handopt_core::GraspSystem, perm: &[usize]) -> handopt_core::
     m.kc = &p * &g.kc * p.transpose();
     m
 }
+
+/// `handopt run` of a script written from `body` into a fresh temporary
+/// directory: (exit code, stderr).
+pub fn run_script(tag: &str, body: &str) -> (i32, String) {
+    let dir = temp_dir(tag);
+    let script = dir.join("script.rhai");
+    std::fs::write(&script, body).unwrap();
+    let out = dir.join("run");
+    let (code, _, err) = cli(&[
+        "run",
+        script.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    (code, err)
+}

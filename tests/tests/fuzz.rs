@@ -92,11 +92,12 @@ fn write(tag: &str, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// The answer is an exit of 0, 1 or 2 (a panic fails the case by itself).
+/// No wall-time bound here: on a shared machine it flakes; what was a hang
+/// (unbounded inputs) is refused by the input limits and their own tests.
 fn ends_well(args: &[&str]) -> Result<(), TestCaseError> {
-    let t = std::time::Instant::now();
     let (code, _, err) = cli(args);
     prop_assert!(matches!(code, 0..=2), "exit {code}: {err}");
-    prop_assert!(t.elapsed().as_secs_f64() < 5.0, "took {:?}", t.elapsed());
     prop_assert!(!err.contains("panicked"), "{err}");
     Ok(())
 }

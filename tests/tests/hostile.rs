@@ -482,20 +482,12 @@ fn numerically_singular_designs_are_refused_at_the_input() {
         "eval", &a16, "--design", &ok, "--grasp", "pinch", "--metric", "pcr",
     ]);
     assert_eq!(code, 0, "{err}");
-    let s = dir.join("s.rhai");
-    std::fs::write(
-        &s,
-        format!(
+    let (code, err) = run_script(
+        "singular-script",
+        &format!(
             "let h = load_hand({a16:?});\nmetric(h, \"pinch\", \"pcr\", #{{ k_spring_nm_per_rad: 1e-20 }});\n"
         ),
-    )
-    .unwrap();
-    let (code, _, err) = cli(&[
-        "run",
-        s.to_str().unwrap(),
-        "--out",
-        dir.join("run").to_str().unwrap(),
-    ]);
+    );
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("1e-6 ≤ k"), "{err}");
 }

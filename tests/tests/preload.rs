@@ -350,19 +350,10 @@ fn preload_steps_and_bounds_are_refused_before_any_work() {
         assert_eq!(code, 2, "{bounds}: {err}");
     }
     // A script's preload(): an error with its position, no abort.
-    let script = dir.join("s.rhai");
-    std::fs::write(
-        &script,
-        format!("let h = load_hand({hand:?});\npreload(h, #{{}}, #{{ step: 1e-12 }});\n"),
-    )
-    .unwrap();
-    let out = dir.join("run");
-    let (code, _, err) = cli(&[
-        "run",
-        script.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (code, err) = run_script(
+        "preload-script",
+        &format!("let h = load_hand({hand:?});\npreload(h, #{{}}, #{{ step: 1e-12 }});\n"),
+    );
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("1e-6 ≤ step ≤ 1"), "{err}");
 }

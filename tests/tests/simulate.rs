@@ -521,25 +521,15 @@ fn bad_simulation_input_is_refused_by_name() {
         "{err}"
     );
     // A script's options map: unknown keys and out-of-range values refused.
-    let dir = temp_dir("sim-script");
     for (opts, what) in [
         ("#{ tendon_forc: 10.0 }", "unknown field `tendon_forc`"),
         ("#{ contact_hz: -1.0 }", "a contact natural frequency"),
         ("#{ protocol: \"wobbly\" }", "unknown variant `wobbly`"),
     ] {
-        let script = dir.join("bad.rhai");
-        std::fs::write(
-            &script,
-            format!("let h = load_hand({f:?});\nsimulate(h, \"pinch\", #{{}}, {opts});\n"),
-        )
-        .unwrap();
-        let out = dir.join("run");
-        let (code, _, err) = cli(&[
-            "run",
-            script.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let (code, err) = run_script(
+            "sim-script",
+            &format!("let h = load_hand({f:?});\nsimulate(h, \"pinch\", #{{}}, {opts});\n"),
+        );
         assert_eq!(code, 2, "{opts}: {err}");
         assert!(err.contains(what), "{opts}: {err}");
     }

@@ -133,6 +133,10 @@ fn hull(mut pts: Vec<P2>) -> Vec<P2> {
 }
 
 /// Draw a scene as an SVG document.
+// Long (≈160 lines) for a reason: the three views share one projection and
+// one scale, and the drawing is a straight sequence (palm, object, links,
+// contacts, normals, legend) per view; split it when a fourth view or a
+// second picture kind needs its pieces.
 pub fn svg(scene: &Scene, title: &str) -> String {
     let wire = object_wire(&scene.object);
     let mut all: Vec<Vector3<f64>> = scene.chains.iter().flatten().copied().collect();

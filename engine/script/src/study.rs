@@ -565,6 +565,11 @@ fn innermost(e: &EvalAltResult) -> Position {
     }
 }
 
+// Long (≈360 lines) for a reason: it is the script language's function
+// table, one `register_fn` per script function in the order of
+// `scripts/handopt.d.rhai`, each a few lines; the split into one module per
+// topic (hands, metrics, statistics, space, optimisers) is issue 21, part 4.
+// The hand tools moved out to `register_hand_tools`.
 fn register(
     e: &mut Engine,
     registry: Arc<Registry>,
@@ -866,20 +871,7 @@ fn register(
     // The study, or a comparison of several objectives (one or the other).
     let sink2 = sink.clone();
     e.register_fn("study", move |m: Map| -> Rhai<()> {
-        known_keys(
-            &m,
-            "study",
-            &[
-                "space",
-                "objective",
-                "objectives",
-                "optimiser",
-                "budget",
-                "context",
-                "finish",
-                "stages",
-            ],
-        )?;
+        known_keys(&m, "study", &[STUDY_KEYS, &["objective"]].concat())?;
         let objective = m
             .get("objective")
             .cloned()
@@ -902,18 +894,7 @@ fn register(
         known_keys(
             &m,
             "compare",
-            &[
-                "space",
-                "objectives",
-                "optimiser",
-                "budget",
-                "context",
-                "finish",
-                "stages",
-                "hand",
-                "grasps",
-                "hand_design",
-            ],
+            &[STUDY_KEYS, &["hand", "grasps", "hand_design"]].concat(),
         )?;
         let c = comparison_of(&m)?;
         let (label, f) = c.objectives[0].clone();
@@ -966,6 +947,17 @@ fn register_hand_tools(e: &mut Engine, hand_tools: Vec<(String, handopt_core::Ha
 /// article runs 2000; a million designs is a trace of about 200 MB (a stage
 /// budget of 10¹² wrote 216 MB in two minutes before it was stopped).
 pub const MAX_BUDGET: i64 = 1_000_000;
+
+/// The keys `study` and `compare` share (each adds its own).
+const STUDY_KEYS: &[&str] = &[
+    "space",
+    "objectives",
+    "optimiser",
+    "budget",
+    "context",
+    "finish",
+    "stages",
+];
 
 /// Every key of a map a script hands to handopt is one it reads: a typo
 /// (`budgte`, `finsh`) is an error naming the key and the keys known,

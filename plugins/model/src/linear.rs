@@ -124,6 +124,10 @@ impl LinearGrasp {
     }
 
     /// Build from a parsed spec.
+    // Long (≈200 lines) for a reason: it reads each of the file's matrices
+    // with its own shape check and pushes every problem before returning, so
+    // a bad file is reported whole; splitting it into per-matrix readers is
+    // issue 21, part 4.
     pub fn from_spec(file: &str, name: &str, s: &LinearGraspSpec) -> Result<SingleGrasp, Error> {
         let mut p = Vec::new();
         if s.schema != LINEAR_SCHEMA {

@@ -397,12 +397,13 @@ impl HandSpec {
 
     /// Every problem of the file: shapes, signs, finiteness, references.
     //
-    // Long (≈360 lines) for a reason: it is one flat list of independent
-    // checks in file order (fingers, joints, actuation, grasps), each pushing
-    // a problem with its key path, so messages come out in the order of the
-    // file. Splitting it per section is due with the hostile-input work
-    // (issue 10), which rewrites these checks to share their ranges with
-    // `--set`, `--design` and scripts.
+    // Long (≈470 lines) for a reason: it is one flat list of independent
+    // checks in file order (URDF joints, fingers, actuation, grasps), each
+    // pushing a problem with its key path, so every problem of a file comes
+    // out at once and in the order of the file. The split into one function
+    // per section (named for what it checks) is issue 21, part 4; it was not
+    // done in the session that added the pre-load bound checks here, to keep
+    // that change small.
     pub fn validate(&self, file: &str, kin: &Names) -> Vec<Problem> {
         let mut out = Vec::new();
         let p = &mut out;
