@@ -2,7 +2,7 @@
 //! [--design FILE] [--json]`.
 
 use clap::Args;
-use handopt_core::{Design, Error, MetricParams, ParamKey, Registry};
+use handopt_core::{Error, MetricParams, ParamKey, Registry};
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::PathBuf;
@@ -53,10 +53,8 @@ pub struct EvalArgs {
 
 pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(), Error> {
     let hand = registry.load_hand(&a.file)?;
-    let design = match &a.design {
-        Some(p) => Design::load(p)?,
-        None => Design::new(),
-    };
+    let arg = crate::design_arg::DesignArg::load(a.design.as_deref())?;
+    let design = &arg.design;
     let metric_ids: Vec<String> = if a.metric.is_empty() {
         DEFAULT_METRICS.iter().map(|s| s.to_string()).collect()
     } else {
@@ -102,7 +100,7 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
     };
     let mut results = Vec::new();
     for gname in &grasps {
-        let grasp = hand.grasp_system(gname, &design)?;
+        let grasp = hand.grasp_system(gname, design).map_err(|e| arg.blame(e))?;
         let mut params = grasp.params.clone();
         for (k, v) in &sets {
             params.set(k, v, &known)?;

@@ -8,6 +8,7 @@
 //! | file | role |
 //! |---|---|
 //! | `lib.rs` | argument parsing, dispatch, exit codes |
+//! | `design_arg.rs` | `--design FILE`, errors blamed on it |
 //! | `eval.rs` | `handopt eval` |
 //! | `hand.rs` | `handopt hand validate`, `handopt hand show` |
 //! | `picture.rs` | SVG drawing of a grasp (orthographic views) |
@@ -16,6 +17,7 @@
 
 mod bench;
 mod compare;
+mod design_arg;
 mod eval;
 mod hand;
 mod picture;
@@ -159,7 +161,7 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Eval(a) => {
             load_plugins(&mut registry, &a.plugins, err).and_then(|_| eval::run(&registry, &a, out))
         }
-        Command::Preload(a) => preload::run(&registry, &a, out),
+        Command::Preload(a) => preload::run(&registry, &a, out, err),
         Command::Bench(a) => load_plugins(&mut registry, &a.plugins, err)
             .and_then(|_| bench::run(&registry, &a, out)),
         Command::Plugins {

@@ -4,11 +4,24 @@
 //! step 2; `handopt_metrics::unbalanced`).
 
 use clap::Args;
-use handopt_core::{Design, Error, GraspSystem, Registry};
-use handopt_metrics::unbalanced;
-use serde_json::Value;
-use std::io::Write;
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use handopt_core::{Error, GraspSystem, Registry};
+use handopt_metrics::preload::{PreloadMethod, PreloadOptions, PreloadReport};
+use handopt_metrics::unbalanced::Aggregate;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::cell::RefCell;
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
+use std::time::Instant;
+
+fn method_parser() -> impl TypedValueParser<Value = PreloadMethod> {
+    PossibleValuesParser::new(["qp", "grid"]).map(|s| s.parse().expect("a listed value"))
+}
+
+fn aggregate_parser() -> impl TypedValueParser<Value = Aggregate> {
+    PossibleValuesParser::new(["l2", "sum", "max"])
+        .map(|s| Aggregate::parse(&s).expect("a listed value"))
+}
 
 #[derive(Args, Debug)]
 pub struct PreloadArgs {
@@ -22,11 +35,11 @@ pub struct PreloadArgs {
     pub grasp: Vec<String>,
     /// qp: exact convex solve, then rounded to the grid and polished
     /// (default); grid: the article's exhaustive search.
-    #[arg(long, default_value = "qp")]
-    pub method: String,
+    #[arg(long, default_value = "qp", value_parser = method_parser())]
+    pub method: PreloadMethod,
     /// How the grasps' torques combine: l2 (the article), sum or max.
-    #[arg(long, default_value = "l2")]
-    pub aggregate: String,
+    #[arg(long, default_value = "l2", value_parser = aggregate_parser())]
+    pub aggregate: Aggregate,
     /// Grid step of the pre-loads (rad; the article's precision 0.01).
     #[arg(long, default_value_t = 0.01)]
     pub step: f64,
@@ -35,24 +48,49 @@ pub struct PreloadArgs {
     pub json: bool,
 }
 
-/// Solve for the pre-loads; the JSON document of the command.
+/// Grid searches of at least this many points report progress.
+const PROGRESS_MIN_POINTS: u64 = 1_000_000;
+
+/// Progress of a grid search: a bar with an estimate on a terminal, else a
+/// line to `err` at each tenth of the grid (searches of at least
+/// [`PROGRESS_MIN_POINTS`] points only, so small solves stay quiet).
+struct GridProgress<'a> {
+    bar: Option<ProgressBar>,
+    err: &'a mut dyn Write,
+    start: Instant,
+    tenths: u64,
+}
+
+impl GridProgress<'_> {
+    fn seen(&mut self, done: u64, total: u64) {
+        if total < PROGRESS_MIN_POINTS {
+            return;
+        }
+        if let Some(b) = &self.bar {
+            b.set_length(total);
+            b.set_position(done);
+            return;
+        }
+        let tenths = done * 10 / total;
+        if tenths > self.tenths {
+            self.tenths = tenths;
+            let el = self.start.elapsed().as_secs_f64();
+            let eta = el / done as f64 * (total - done) as f64;
+            let _ = writeln!(
+                self.err,
+                "grid {done}/{total} points, elapsed {el:.1} s, eta {eta:.0} s"
+            );
+        }
+    }
+}
+
+/// Solve for the pre-loads, errors naming the command-line flags.
 pub fn solve(
     grasps: &[GraspSystem],
-    method: &str,
-    aggregate: &str,
-    step: f64,
-) -> Result<Value, Error> {
-    // JSON has no NaN or infinity (they would arrive as null, the default).
-    if !step.is_finite() {
-        return Err(Error::input(
-            "--step",
-            "",
-            format!("a finite step in rad, got {step}"),
-        ));
-    }
-    let opts = serde_json::json!({"method": method, "aggregate": aggregate, "step": step});
-    unbalanced::preload_tool(grasps, &opts).map_err(|e| match e {
-        // Name the command-line flags.
+    a: &PreloadArgs,
+    err: &mut dyn Write,
+) -> Result<PreloadReport, Error> {
+    let flags = |e: Error| match e {
         Error::Input(mut ps) => {
             for p in &mut ps {
                 if ["method", "aggregate", "step"].contains(&p.key.as_str()) {
@@ -62,15 +100,41 @@ pub fn solve(
             Error::Input(ps)
         }
         e => e,
-    })
+    };
+    let o = PreloadOptions::new(a.method, a.aggregate, a.step).map_err(flags)?;
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr_with_hz(10));
+        b.set_style(
+            ProgressStyle::with_template(
+                "grid [{bar:30}] {human_pos}/{human_len} points eta {eta}",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        b
+    });
+    let p = RefCell::new(GridProgress {
+        bar,
+        err,
+        start: Instant::now(),
+        tenths: 0,
+    });
+    let r = handopt_metrics::preload::solve(grasps, &o, &|d, t| p.borrow_mut().seen(d, t));
+    if let Some(b) = &p.borrow().bar {
+        b.finish_and_clear();
+    }
+    r.map_err(flags)
 }
 
-pub fn run(registry: &Registry, a: &PreloadArgs, out: &mut dyn Write) -> Result<(), Error> {
+pub fn run(
+    registry: &Registry,
+    a: &PreloadArgs,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<(), Error> {
     let hand = registry.load_hand(&a.file)?;
-    let design = match &a.design {
-        Some(p) => Design::load(p)?,
-        None => Design::new(),
-    };
+    let arg = crate::design_arg::DesignArg::load(a.design.as_deref())?;
+    let design = &arg.design;
     let names = if a.grasp.is_empty() {
         hand.grasps()
     } else {
@@ -78,9 +142,9 @@ pub fn run(registry: &Registry, a: &PreloadArgs, out: &mut dyn Write) -> Result<
     };
     let grasps = names
         .iter()
-        .map(|g| hand.grasp_system(g, &design))
+        .map(|g| hand.grasp_system(g, design).map_err(|e| arg.blame(e)))
         .collect::<Result<Vec<_>, _>>()?;
-    let doc = solve(&grasps, &a.method, &a.aggregate, a.step)?;
+    let doc = solve(&grasps, a, err)?;
     if a.json {
         let _ = writeln!(
             out,
@@ -94,28 +158,23 @@ pub fn run(registry: &Registry, a: &PreloadArgs, out: &mut dyn Write) -> Result<
         "{} ({}): pre-loads by {} ({} aggregate), {:.3} ms",
         hand.name(),
         a.file.display(),
-        a.method,
-        a.aggregate,
-        doc["seconds"].as_f64().unwrap_or(0.0) * 1e3
+        doc.method,
+        doc.aggregate,
+        doc.seconds * 1e3
     );
     let _ = writeln!(
         out,
         "objective {:.6e} N·m on the {} rad grid (continuous optimum {:.6e})",
-        doc["objective"].as_f64().unwrap_or(0.0),
-        a.step,
-        doc["objective_continuous"].as_f64().unwrap_or(0.0)
+        doc.objective, a.step, doc.objective_continuous
     );
-    if let Some(t) = doc["theta0"].as_object() {
-        for (k, v) in t {
-            let _ = writeln!(out, "  {k:<20} {:.2} rad", v.as_f64().unwrap_or(0.0));
-        }
+    for (k, v) in &doc.theta0 {
+        let _ = writeln!(out, "  {k:<20} {v:.2} rad");
     }
-    for g in doc["per_grasp"].as_array().into_iter().flatten() {
+    for g in &doc.per_grasp {
         let _ = writeln!(
             out,
             "  {:<12} unbalanced torque {:.4e} N·m",
-            g["grasp"].as_str().unwrap_or(""),
-            g["unbalanced_torque"].as_f64().unwrap_or(0.0)
+            g.grasp, g.unbalanced_torque
         );
     }
     Ok(())

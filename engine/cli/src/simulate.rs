@@ -117,10 +117,8 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
         }
     }
     let hand = TomlHand::load(&a.file)?;
-    let design = match &a.design {
-        Some(p) => Design::load(p)?,
-        None => Design::new(),
-    };
+    let arg = crate::design_arg::DesignArg::load(a.design.as_deref())?;
+    let design = &arg.design;
     let grasps = if a.grasp.is_empty() {
         hand.grasps()
     } else {
@@ -128,7 +126,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
     };
     let results: Vec<SimResult> = grasps
         .par_iter()
-        .map(|g| simulate(&hand, g, &design, &opts))
+        .map(|g| simulate(&hand, g, design, &opts).map_err(|e| arg.blame(e)))
         .collect::<Result<_, _>>()?;
     let doc = serde_json::json!({
         "hand": hand.spec.name,
@@ -141,7 +139,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
     let text = serde_json::to_string_pretty(&doc)
         .map_err(|e| Error::input("simulate", "", e.to_string()))?;
     if let Some(dir) = &a.out {
-        write_out(dir, &text, &hand, &design, &results, a.tendon_force)?;
+        write_out(dir, &text, &hand, design, &results, a.tendon_force)?;
     }
     if a.json {
         let _ = writeln!(out, "{text}");

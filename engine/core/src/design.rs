@@ -69,6 +69,32 @@ impl Design {
         }
         Ok(Design(map))
     }
+
+    /// An error about one of this design's values names the design file it
+    /// was read from, not the hand file that declares the parameter: a
+    /// problem whose key is a parameter this design sets moves to `file`.
+    pub fn blame(&self, file: &std::path::Path, e: Error) -> Error {
+        match e {
+            Error::Input(mut problems) => {
+                for p in &mut problems {
+                    if self.0.contains_key(&p.key) {
+                        p.file = file.display().to_string();
+                    }
+                }
+                Error::Input(problems)
+            }
+            Error::Unknown { kind, id, known }
+                if kind == "design parameter" && self.0.contains_key(&id) =>
+            {
+                Error::input(
+                    file.display().to_string(),
+                    id,
+                    format!("a parameter of the hand file ({known})"),
+                )
+            }
+            e => e,
+        }
+    }
 }
 
 /// A JSON object's entries in file order, repeats kept.

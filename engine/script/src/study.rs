@@ -306,7 +306,9 @@ impl Script {
             .unwrap_or(Path::new("."))
             .canonicalize()
             .map_err(|e| format!("{shown}: {e}"))?;
-        let roots = vec![dir.clone(), project_root(&dir)];
+        let mut roots = vec![dir.clone(), project_root(&dir)];
+        // One root when the script's folder is the project's (named once).
+        roots.dedup();
         let sink: Arc<Mutex<Option<Study>>> = Arc::new(Mutex::new(None));
         let inputs: Arc<Mutex<Vec<String>>> = Arc::new(Mutex::new(Vec::new()));
         let mut e = engine();
@@ -595,10 +597,10 @@ fn register(
                 .canonicalize()
                 .map_err(|x| format!("load_hand(\"{p}\"): {}: {x}", full.display()))?;
             if !roots.iter().any(|r| canon.starts_with(r)) {
+                let below: Vec<String> = roots.iter().map(|r| r.display().to_string()).collect();
                 return err(format!(
-                    "load_hand(\"{p}\"): scripts may only read files below {} or {}",
-                    roots[0].display(),
-                    roots[roots.len() - 1].display()
+                    "load_hand(\"{p}\"): scripts may only read files below {}",
+                    below.join(" or ")
                 ));
             }
             let model = registry

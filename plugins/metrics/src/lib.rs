@@ -25,6 +25,7 @@ pub mod hull;
 pub mod keys;
 pub mod margin;
 pub mod nnls;
+pub mod preload;
 pub mod robustness;
 pub mod unbalanced;
 pub mod wrench;
@@ -58,5 +59,5 @@ pub fn register(registry: &mut Registry) {
             .add_metric(m, Provenance::BuiltIn("handopt-metrics"))
             .expect("built-in metric ids are unique");
     }
-    registry.add_tool("preload", unbalanced::preload_tool);
+    registry.add_tool("preload", preload::preload_tool);
 }

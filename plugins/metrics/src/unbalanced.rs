@@ -28,7 +28,6 @@ use clarabel::solver::{
 use handopt_core::{Actuation, Error, GraspSystem, MetricParams, MetricValue, QualityMetric};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
-use serde_json::json;
 
 /// How the grasps' unbalanced torques combine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -341,7 +340,13 @@ pub fn solve_convex(m: &TorqueModel, agg: Aggregate) -> Result<(Vec<f64>, f64), 
     let n = o_z + 1;
     let mut rows: Vec<Vec<f64>> = Vec::new();
     let mut b = Vec::new();
-    // Residuals: r_g = R a_g − K θ0 − K θ_g  ⇔  R a_g − K S θ0 − r_g = K θ_g.
+    // Residuals: r_g = R a_g − K θ0 − K θ_g  ⇔  R a_g − K S θ0 − r_g = K θ_g,
+    // in units of the stiffest spring σ (tensions and residuals scaled by
+    // 1/σ, the same minimiser): a stiffness of 1e12 N·m/rad, inside the
+    // stated range, left clarabel "primal infeasible" unscaled.
+    let sigma = m.k.iter().copied().fold(0.0, f64::max);
+    let sigma = if sigma > 0.0 { sigma } else { 1.0 };
+    let k: Vec<f64> = m.k.iter().map(|x| x / sigma).collect();
     for (g, (_, q)) in m.grasps.iter().enumerate() {
         for j in 0..nq {
             let mut row = vec![0.0; n];
@@ -349,11 +354,11 @@ pub fn solve_convex(m: &TorqueModel, agg: Aggregate) -> Result<(Vec<f64>, f64), 
                 row[o_a + g * na + c] = m.r[(j, c)];
             }
             if let Some(v) = vars.iter().position(|&x| x == j) {
-                row[v] = -m.k[j];
+                row[v] = -k[j];
             }
             row[o_r + g * nq + j] = -1.0;
             rows.push(row);
-            b.push(m.k[j] * (q[j] + if vars.contains(&j) { 0.0 } else { m.preload[j] }));
+            b.push(k[j] * (q[j] + if vars.contains(&j) { 0.0 } else { m.preload[j] }));
         }
     }
     let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(ng * nq)];
@@ -700,6 +705,20 @@ pub const GRID_MAX_POINTS: f64 = 1e9;
 /// problem separates (`l2` and no actuator spanning fingers), else the full
 /// grid if it is small enough.
 pub fn solve_grid(m: &TorqueModel, agg: Aggregate, step: f64) -> Result<Preload, Error> {
+    solve_grid_observed(m, agg, step, &|_, _| {})
+}
+
+/// Points of the grid searched between two calls of a progress callback.
+const GRID_BLOCK: usize = 1 << 16;
+
+/// [`solve_grid`], calling `progress(done, total)` (grid points) after each
+/// block of [`GRID_BLOCK`] points, from the calling thread.
+pub fn solve_grid_observed(
+    m: &TorqueModel,
+    agg: Aggregate,
+    step: f64,
+    progress: &dyn Fn(u64, u64),
+) -> Result<Preload, Error> {
     check_axes(m, step)?;
     let vars = m.variables();
     let sizes: Vec<f64> = vars.iter().map(|&j| axis_len(m, j, step)).collect();
@@ -741,10 +760,15 @@ pub fn solve_grid(m: &TorqueModel, agg: Aggregate, step: f64) -> Result<Preload,
             ));
         }
     }
+    let all: u64 = groups
+        .iter()
+        .map(|g| g.iter().map(|&j| axis_len(m, j, step)).product::<f64>() as u64)
+        .sum();
     let mut theta = m.preload.clone();
     let mut visited = 0u64;
     for grp in &groups {
-        let (best, n) = search_group(m, grp, &theta, step, agg, groups.len() == 1);
+        let seen = |k: u64| progress(visited + k, all);
+        let (best, n) = search_group(m, grp, &theta, step, agg, groups.len() == 1, &seen);
         visited += n;
         for (k, &j) in grp.iter().enumerate() {
             theta[j] = best[k];
@@ -769,6 +793,7 @@ fn search_group(
     step: f64,
     agg: Aggregate,
     whole: bool,
+    progress: &dyn Fn(u64),
 ) -> (Vec<f64>, u64) {
     let axes: Vec<Vec<f64>> = grp.iter().map(|&j| axis(m, j, step)).collect();
     let total: usize = axes.iter().map(Vec::len).product();
@@ -834,10 +859,18 @@ fn search_group(
     };
     let better =
         |a: &(f64, f64, usize, f64), b: &(f64, f64, usize, f64)| (b.0, b.1, b.2) < (a.0, a.1, a.2);
-    let best4 = (0..total).into_par_iter().map(key).reduce(
-        || (f64::INFINITY, f64::INFINITY, usize::MAX, f64::INFINITY),
-        |a, b| if better(&a, &b) { b } else { a },
-    );
+    // Blocks in turn, each searched in parallel: the order of the reduction
+    // does not matter (the key is a total order), and progress is reported
+    // between blocks.
+    let none = (f64::INFINITY, f64::INFINITY, usize::MAX, f64::INFINITY);
+    let pick = |a, b| if better(&a, &b) { b } else { a };
+    let mut best4 = none;
+    for lo in (0..total).step_by(GRID_BLOCK) {
+        let hi = (lo + GRID_BLOCK).min(total);
+        let b = (lo..hi).into_par_iter().map(key).reduce(|| none, pick);
+        best4 = pick(best4, b);
+        progress(hi as u64);
+    }
     let best = (best4.3, best4.2);
     let mut rem = best.1;
     let mut x = Vec::with_capacity(grp.len());
@@ -878,99 +911,4 @@ fn finger_model(m: &TorqueModel, grp: &[usize]) -> (TorqueModel, Vec<usize>) {
         })
         .collect();
     (sub, idx)
-}
-
-/// The JSON document of `handopt preload` and Rhai's `preload()`.
-pub fn report(
-    m: &TorqueModel,
-    p: &Preload,
-    method: &str,
-    agg: Aggregate,
-    seconds: f64,
-) -> serde_json::Value {
-    let mut theta0 = serde_json::Map::new();
-    let mut cont = serde_json::Map::new();
-    for j in m.variables() {
-        let name = m.names[j].clone().unwrap_or_else(|| m.joints[j].clone());
-        theta0.insert(name.clone(), json!(p.theta0[j]));
-        cont.insert(name, json!(p.continuous.0[j]));
-    }
-    let per_grasp: Vec<serde_json::Value> = (0..m.grasps.len())
-        .map(|g| {
-            let t = m.grasp(g, &p.theta0);
-            json!({"grasp": m.grasps[g].0, "unbalanced_torque": t.value, "tensions": t.tensions})
-        })
-        .collect();
-    json!({
-        "method": method,
-        "aggregate": agg.name(),
-        "objective": p.objective,
-        "objective_continuous": p.continuous.1,
-        "theta0": theta0,
-        "theta0_continuous": cont,
-        "per_grasp": per_grasp,
-        "grid_points": p.grid_points,
-        "seconds": seconds,
-    })
-}
-
-/// The `preload` design tool: options `method` (`qp` | `grid`), `aggregate`
-/// (`l2` | `sum` | `max`), `step` (rad); the report of [`report`].
-pub fn preload_tool(
-    grasps: &[GraspSystem],
-    opts: &serde_json::Value,
-) -> Result<serde_json::Value, Error> {
-    let text = |k: &str, d: &str| -> Result<String, Error> {
-        match opts.get(k) {
-            None | Some(serde_json::Value::Null) => Ok(d.into()),
-            Some(serde_json::Value::String(s)) => Ok(s.clone()),
-            Some(v) => Err(Error::input("preload", k, format!("a string, got {v}"))),
-        }
-    };
-    let method = text("method", "qp")?;
-    let aggregate = text("aggregate", "l2")?;
-    let step = match opts.get("step") {
-        None | Some(serde_json::Value::Null) => 0.01,
-        Some(v) => v
-            .as_f64()
-            .ok_or_else(|| Error::input("preload", "step", format!("a number, got {v}")))?,
-    };
-    if let Some(o) = opts.as_object() {
-        for k in o.keys() {
-            if !["method", "aggregate", "step", "grasps"].contains(&k.as_str()) {
-                return Err(Error::input(
-                    "preload",
-                    k,
-                    "one of method, aggregate, step, grasps",
-                ));
-            }
-        }
-    }
-    let agg = Aggregate::parse(&aggregate)
-        .map_err(|e| Error::input("preload", "aggregate", format!("{e}, got {aggregate:?}")))?;
-    if !(step.is_finite() && (MIN_STEP_RAD..=1.0).contains(&step)) {
-        return Err(Error::input(
-            "preload",
-            "step",
-            format!(
-                "a step in rad, {MIN_STEP_RAD:e} ≤ step ≤ 1, got {}",
-                handopt_core::short(step)
-            ),
-        ));
-    }
-    let refs: Vec<&GraspSystem> = grasps.iter().collect();
-    let m = TorqueModel::of(&refs)?;
-    let t = std::time::Instant::now();
-    let p = match method.as_str() {
-        "qp" => solve_qp(&m, agg, step)?,
-        "grid" => solve_grid(&m, agg, step)?,
-        _ => {
-            return Err(Error::input(
-                "preload",
-                "method",
-                format!("qp or grid, got {method:?}"),
-            ));
-        }
-    };
-    Ok(report(&m, &p, &method, agg, t.elapsed().as_secs_f64()))
 }

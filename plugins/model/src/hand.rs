@@ -562,9 +562,11 @@ impl TomlHand {
                 // A pulley radius ≤ 0 is no pulley, whether it comes from the
                 // file, a design file, `--design` or a script's design map.
                 if !(v.is_finite() && v > 0.0 && v <= MAX_PULLEY_RADIUS_M) {
-                    let by = match rad {
-                        crate::spec::Num::Param(n) => format!(" (parameter {n})"),
-                        crate::spec::Num::Value(_) => String::new(),
+                    // Named by its parameter when one sets it (so a design
+                    // file's value is blamed on the design file).
+                    let (key, by) = match rad {
+                        crate::spec::Num::Param(n) => (n.clone(), format!(" (for {key})")),
+                        crate::spec::Num::Value(_) => (key, String::new()),
                     };
                     return Err(Error::input(
                         &self.file,
@@ -695,9 +697,24 @@ impl TomlHand {
             .filter(|&a| loose.row(a).iter().any(|x| x.abs() > 1e-9))
             .map(|a| names[free[a]].as_str())
             .collect();
+        // Named by the parameter when one sets every spring listed (so a
+        // design file that sets it to 0 is blamed for it).
+        let mut params: Vec<&str> = free
+            .iter()
+            .filter_map(|&j| match &self.body.joints[j].spring {
+                Some(Num::Param(p)) => Some(p.as_str()),
+                _ => None,
+            })
+            .collect();
+        params.sort_unstable();
+        params.dedup();
+        let key = match params.as_slice() {
+            [p] => p.to_string(),
+            _ => "fingers.joints.spring_nm_per_rad".to_string(),
+        };
         Err(Error::input(
             &self.file,
-            "fingers.joints.spring_nm_per_rad",
+            key,
             format!(
                 "a spring > 0 on enough joints: {} {} no spring (0) and the tendons do not hold {} independently (K_hand = K_s + R K_t Rᵀ is singular)",
                 list.join(", "),

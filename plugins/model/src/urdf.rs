@@ -435,7 +435,7 @@ pub fn to_xml(tree: &Tree) -> String {
 /// names it (`urdf = urdf_name`), with each DH joint's properties in
 /// `[joints.NAME]`, postures by name and each contact at the same point of
 /// its link (`point_m`, with the DH default offset made explicit). The two
-/// give the same G, J and metrics (tests/tests/urdf_hands.rs).
+/// give the same G, J and metrics (tests/tests/model/urdf_hands.rs).
 pub fn export(hand: &crate::TomlHand, urdf_name: &str) -> (String, crate::spec::HandSpec) {
     use crate::spec::{ObjectSpec, Posture, UrdfJointSpec};
     let tree = &hand.body.tree;

@@ -77,6 +77,9 @@ fn pulley_radii_at_or_below_zero_are_refused_from_a_design_file() {
         err.contains("r_imcp_m") && err.contains("pulley radius in metres, > 0"),
         "{err}"
     );
+    // The value is the design file's: the message names it, not the hand.
+    assert!(err.contains(d.to_str().unwrap()), "{err}");
+    assert!(!err.contains("anthropomorphic16.toml"), "{err}");
     // …and from a study's design map: every evaluation fails, the run says so.
     let s = temp_dir("radius-script").join("s.rhai");
     std::fs::write(
@@ -474,7 +477,15 @@ fn numerically_singular_designs_are_refused_at_the_input() {
             let (code, _, err) = cli(&["eval", file, "--design", &d, "--metric", metric]);
             assert_eq!(code, 2, "{metric}: {err}");
             assert!(err.contains(words), "{metric}: {err}");
+            assert!(err.contains(&d), "names the design file: {err}");
         }
+    }
+    // preload and simulate blame the design file too.
+    let k = dir.join("k.toml").display().to_string();
+    for cmd in ["preload", "simulate"] {
+        let (code, _, err) = cli(&[cmd, &a16, "--design", &k, "--grasp", "pinch"]);
+        assert_eq!(code, 2, "{cmd}: {err}");
+        assert!(err.contains(&k) && err.contains("1e-6 ≤ k"), "{cmd}: {err}");
     }
     // The smallest accepted spring still evaluates.
     let ok = design("k_ok.toml", "k_spring_nm_per_rad = 1e-6\n");

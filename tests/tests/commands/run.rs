@@ -205,6 +205,14 @@ fn scripts_cannot_read_outside_their_directory_and_the_project() {
     let (code, _, err) = run(&[&path]);
     assert_eq!(code, 2);
     assert!(err.contains("may only read files below"), "{err}");
+    // A script at its project's root names that folder once.
+    let dir = temp_dir("confined-root");
+    std::fs::create_dir(dir.join(".git")).unwrap();
+    std::fs::write(dir.join("s.rhai"), "let h = load_hand(\"/etc/passwd\");\n").unwrap();
+    let (code, _, err) = run(&[dir.join("s.rhai").to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    let below = err.split("may only read files below ").nth(1).unwrap_or("");
+    assert!(!below.contains(" or "), "{err}");
 }
 
 #[test]

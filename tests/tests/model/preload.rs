@@ -395,3 +395,29 @@ fn the_grid_breaks_ties_toward_the_smallest_total_preload() {
     let (_, t) = solve("power", "grid");
     assert!((t - 4.30).abs() < 1e-9, "{t}");
 }
+
+/// Issue 22, messages: a long grid search reports its progress and an
+/// estimate of the time left (a bar on a terminal, lines otherwise), and
+/// the answer is the same as without it (stdout holds the JSON alone).
+#[test]
+fn a_long_grid_search_reports_progress_and_an_estimate() {
+    let h = repo().join("hands/anthropomorphic16.toml");
+    let h = h.to_str().unwrap();
+    let (code, out, err) = cli(&["preload", h, "--method", "grid", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("grid ")).collect();
+    assert_eq!(lines.len(), 10, "{err}");
+    assert!(lines.iter().all(|l| l.contains("eta")), "{err}");
+    let last: Vec<&str> = lines[9].split_whitespace().collect();
+    let (done, total) = last[1].split_once('/').unwrap();
+    assert_eq!(done, total, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(
+        v["grid_points"].as_u64().unwrap(),
+        total.parse::<u64>().unwrap()
+    );
+    // A small search stays quiet.
+    let (code, _, err) = cli(&["preload", h, "--method", "grid", "--step", "0.05"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.is_empty(), "{err}");
+}

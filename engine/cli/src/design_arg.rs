@@ -1,0 +1,31 @@
+//! `--design FILE`, shared by `eval`, `preload` and `simulate`: the design,
+//! and errors about its values blamed on the design file.
+
+use handopt_core::{Design, Error};
+use std::path::{Path, PathBuf};
+
+/// A design given with `--design FILE`, or none (the hand file's values).
+pub struct DesignArg {
+    pub design: Design,
+    file: Option<PathBuf>,
+}
+
+impl DesignArg {
+    pub fn load(file: Option<&Path>) -> Result<Self, Error> {
+        Ok(Self {
+            design: match file {
+                Some(p) => Design::load(p)?,
+                None => Design::new(),
+            },
+            file: file.map(Path::to_path_buf),
+        })
+    }
+
+    /// An error whose key is one of the design file's values names that file.
+    pub fn blame(&self, e: Error) -> Error {
+        match &self.file {
+            Some(f) => self.design.blame(f, e),
+            None => e,
+        }
+    }
+}

@@ -1,0 +1,324 @@
+//! Fuzzing the inputs (proptest, on stable, inside `cargo test`): random
+//! mutations and truncations of valid hand, URDF, linear-grasp, contact-set
+//! and design files, random `--set` values and study maps. Every answer is
+//! either an error that names the input (the file, the flag or the script
+//! position) or a valid result: finite values, statuses consistent with
+//! them (0 under a structural status such as `gkg_singular`) and across the
+//! metrics of one grasp (PCR ≤ PGR where both are `ok`). The CLI runs in-process, so a panic fails the case by itself.
+
+use handopt_tests::*;
+use proptest::prelude::*;
+use std::path::PathBuf;
+
+/// Values that have broken parsers and checks before.
+const NASTY: &[&str] = &[
+    "0",
+    "-1",
+    "1e308",
+    "-1e308",
+    "nan",
+    "inf",
+    "1e-320",
+    "\"x\"",
+    "[]",
+    "{}",
+    "[1, 2]",
+    "true",
+    "999999999999",
+    "-0.0",
+    "",
+];
+
+#[derive(Clone, Debug)]
+enum Mutation {
+    Truncate(usize),
+    Delete(usize, usize),
+    /// Replace the number starting at or after the position.
+    Number(usize, usize),
+    Insert(usize, char),
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        any::<usize>().prop_map(Mutation::Truncate),
+        (any::<usize>(), 1usize..40).prop_map(|(a, n)| Mutation::Delete(a, n)),
+        (any::<usize>(), 0..NASTY.len()).prop_map(|(a, k)| Mutation::Number(a, k)),
+        (
+            any::<usize>(),
+            prop::sample::select(vec!['[', ']', '{', '}', '"', ',', '=', '\n', '-', '9'])
+        )
+            .prop_map(|(a, c)| Mutation::Insert(a, c)),
+    ]
+}
+
+fn floor_char(s: &str, i: usize) -> usize {
+    let mut i = i.min(s.len());
+    while !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+fn apply(text: &str, m: &Mutation) -> String {
+    let n = text.len().max(1);
+    match *m {
+        Mutation::Truncate(a) => text[..floor_char(text, a % n)].to_string(),
+        Mutation::Delete(a, k) => {
+            let i = floor_char(text, a % n);
+            let j = floor_char(text, i + k);
+            format!("{}{}", &text[..i], &text[j..])
+        }
+        Mutation::Number(a, k) => {
+            let i = floor_char(text, a % n);
+            match text[i..].find(|c: char| c.is_ascii_digit()) {
+                Some(off) => {
+                    let s = i + off;
+                    let e = text[s..]
+                        .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == 'e' || c == '-'))
+                        .map_or(text.len(), |x| s + x);
+                    format!("{}{}{}", &text[..s], NASTY[k], &text[e..])
+                }
+                None => text.to_string(),
+            }
+        }
+        Mutation::Insert(a, c) => {
+            let i = floor_char(text, a % n);
+            format!("{}{c}{}", &text[..i], &text[i..])
+        }
+    }
+}
+
+fn write(tag: &str, name: &str, text: &str) -> PathBuf {
+    let p = temp_dir(tag).join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// An answer is an error naming one of `inputs` (exit 2, or 1 naming the
+/// metric and grasp that failed) or a valid result (exit 0, checked by
+/// [`valid_eval`] when the output is `eval --json`).
+fn answered(args: &[&str], inputs: &[&str]) -> Result<(), TestCaseError> {
+    let (code, out, err) = cli(args);
+    match code {
+        0 => {
+            if args[0] == "eval" && args.contains(&"--json") {
+                valid_eval(&out)?;
+            }
+            if args[0] == "preload" {
+                valid_preload(&out)?;
+            }
+        }
+        2 => prop_assert!(
+            inputs.iter().any(|i| err.contains(i)),
+            "exit 2 naming none of {inputs:?}: {err}"
+        ),
+        // A computation that failed says which one.
+        1 => prop_assert!(
+            err.contains("on grasp") || err.contains("pre-load problem"),
+            "exit 1 naming no computation: {err}"
+        ),
+        c => prop_assert!(false, "exit {c}: {err}"),
+    }
+    Ok(())
+}
+
+/// Every value finite; a structural status carries the value 0; PCR, PGR
+/// and Q_eps are ≥ 0; PCR ≤ PGR on each grasp where both are `ok`.
+fn valid_eval(out: &str) -> Result<(), TestCaseError> {
+    let v: serde_json::Value =
+        serde_json::from_str(out).map_err(|e| TestCaseError::fail(format!("{e}: {out}")))?;
+    let rows = v["results"].as_array().cloned().unwrap_or_default();
+    let mut by: std::collections::BTreeMap<(String, String), f64> = Default::default();
+    for r in &rows {
+        let (g, m) = (
+            r["grasp"].as_str().unwrap_or(""),
+            r["metric"].as_str().unwrap_or(""),
+        );
+        let x = r["value"].as_f64();
+        prop_assert!(x.is_some_and(f64::is_finite), "{g} {m}: {r}");
+        let x = x.unwrap_or(f64::NAN);
+        let status = r["details"]["status"].as_str().unwrap_or("");
+        // A structural status has no value; `infeasible` and
+        // `not_converged` keep the barrier's 1/V (it measures the
+        // violation, as SynGrasp reports it), `defective` is a note.
+        if !matches!(status, "ok" | "defective" | "infeasible" | "not_converged") {
+            prop_assert_eq!(x, 0.0, "{} {} {}: {}", g, m, status, r);
+        }
+        if ["pcr", "pgr", "q_eps"].contains(&m) {
+            prop_assert!(x >= 0.0, "{g} {m}: {r}");
+        }
+        if status == "ok" {
+            by.insert((g.to_string(), m.to_string()), x);
+        }
+    }
+    for ((g, m), &x) in &by {
+        if m == "pcr" {
+            if let Some(&pgr) = by.get(&(g.clone(), "pgr".to_string())) {
+                prop_assert!(x <= pgr * (1.0 + 1e-9) + 1e-12, "{g}: pcr {x} > pgr {pgr}");
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `preload --json`: a finite, non-negative objective and finite pre-loads.
+fn valid_preload(out: &str) -> Result<(), TestCaseError> {
+    let v: serde_json::Value =
+        serde_json::from_str(out).map_err(|e| TestCaseError::fail(format!("{e}: {out}")))?;
+    let q = v["objective"].as_f64();
+    prop_assert!(q.is_some_and(|q| q.is_finite() && q >= 0.0), "{v}");
+    for (k, t) in v["theta0"].as_object().into_iter().flatten() {
+        prop_assert!(t.as_f64().is_some_and(f64::is_finite), "{k}: {v}");
+    }
+    Ok(())
+}
+
+fn read(rel: &str) -> String {
+    std::fs::read_to_string(repo().join(rel)).unwrap()
+}
+
+#[test]
+fn the_unmutated_inputs_evaluate() {
+    let h = repo().join("hands/paradigmatic20.toml");
+    assert_eq!(
+        cli(&[
+            "eval",
+            h.to_str().unwrap(),
+            "--grasp",
+            "tips3",
+            "--metric",
+            "pcr"
+        ])
+        .0,
+        0
+    );
+    let lin = write(
+        "fuzz-base",
+        "g.json",
+        &linear_grasp_json(&load_case("paradigmatic_3tips_syn3")).to_string(),
+    );
+    assert_eq!(
+        cli(&["eval", lin.to_str().unwrap(), "--metric", "pcr"]).0,
+        0
+    );
+    let cases: serde_json::Value =
+        serde_json::from_str(&read("tests/reference/qeps/structured.json")).unwrap();
+    let mut doc = cases["cases"][0]["inputs"].clone();
+    doc["schema"] = "handopt-contacts/1".into();
+    doc.as_object_mut().unwrap().remove("torque_scale");
+    let c = write("fuzz-base", "c.json", &doc.to_string());
+    let r = cli(&["eval", c.to_str().unwrap(), "--metric", "q_eps"]);
+    assert_eq!(r.0, 0, "{}", r.2);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn mutated_hand_files_are_answered_not_crashed(ms in prop::collection::vec(mutation(), 1..4)) {
+        let mut text = read("hands/paradigmatic20.toml");
+        for m in &ms { text = apply(&text, m); }
+        let p = write("fuzz-hand", "h.toml", &text);
+        let f = p.to_str().unwrap();
+        answered(&["hand", "validate", f], &[f])?;
+        answered(&["eval", f, "--grasp", "tips3", "--metric", "pcr", "--metric", "pgr", "--metric", "q_eps", "--json"], &[f, "unknown grasp"])?;
+    }
+
+    #[test]
+    fn mutated_linear_grasps_are_answered_not_crashed(ms in prop::collection::vec(mutation(), 1..4)) {
+        let mut text = serde_json::to_string_pretty(&linear_grasp_json(&load_case("paradigmatic_3tips_syn3"))).unwrap();
+        for m in &ms { text = apply(&text, m); }
+        let p = write("fuzz-linear", "g.json", &text);
+        let f = p.to_str().unwrap();
+        answered(&["eval", f, "--metric", "pcr", "--metric", "pgr", "--metric", "pgr_margin", "--metric", "force_closure", "--json"], &[f])?;
+    }
+
+    #[test]
+    fn mutated_contact_sets_are_answered_not_crashed(ms in prop::collection::vec(mutation(), 1..4)) {
+        let cases: serde_json::Value = serde_json::from_str(&read("tests/reference/qeps/structured.json")).unwrap();
+        let first = cases["cases"][0]["inputs"].clone();
+        let mut doc = first;
+        doc["schema"] = "handopt-contacts/1".into();
+        doc.as_object_mut().unwrap().remove("torque_scale");
+        let mut text = serde_json::to_string_pretty(&doc).unwrap();
+        for m in &ms { text = apply(&text, m); }
+        let p = write("fuzz-contacts", "c.json", &text);
+        let f = p.to_str().unwrap();
+        answered(&["eval", f, "--metric", "q_eps", "--metric", "force_closure", "--json"], &[f])?;
+    }
+
+    #[test]
+    fn random_set_values_and_designs_are_answered_not_crashed(
+        key in prop::sample::select(vec!["mu", "fmin", "fmax", "epsilon", "w", "num_edges", "gws", "pgr_search", "mode", "ks", "edge_norm", "nope"]),
+        k in 0..NASTY.len(),
+        param in prop::sample::select(vec!["r_imcp_m", "k_spring_nm_per_rad", "theta0_imcp_rad", "unknown_m"]),
+        v in 0..NASTY.len(),
+    ) {
+        let h = repo().join("hands/anthropomorphic16.toml");
+        let set = format!("{key}={}", NASTY[k]);
+        let h = h.to_str().unwrap();
+        answered(&["eval", h, "--grasp", "pinch", "--metric", "pcr", "--metric", "pgr", "--metric", "q_eps", "--set", &set, "--json"], &["--set", key])?;
+        let d = write("fuzz-design", "d.toml", &format!("{param} = {}\n", NASTY[v]));
+        let d = d.to_str().unwrap();
+        answered(&["eval", h, "--grasp", "pinch", "--metric", "pcr", "--design", d, "--json"], &[d])?;
+        answered(&["preload", h, "--design", d, "--json"], &[d])?;
+    }
+
+    #[test]
+    fn mutated_urdf_files_are_answered_not_crashed(ms in prop::collection::vec(mutation(), 1..4)) {
+        let mut text = read("hands/urdf/inspire_hand_right.urdf");
+        for m in &ms { text = apply(&text, m); }
+        let dir = temp_dir("fuzz-urdf");
+        let u = dir.join("hand.urdf");
+        std::fs::write(&u, &text).unwrap();
+        let hand = read("hands/inspire_rh56.toml").replace("urdf = \"urdf/inspire_hand_right.urdf\"", "urdf = \"hand.urdf\"");
+        let h = dir.join("h.toml");
+        std::fs::write(&h, hand).unwrap();
+        let (u, h) = (u.to_str().unwrap(), h.to_str().unwrap());
+        answered(&["hand", "frames", u], &[u])?;
+        answered(&["hand", "validate", h], &[u, h])?;
+        answered(&["eval", h, "--metric", "pcr", "--metric", "pgr", "--metric", "q_eps", "--metric", "manip_volume", "--json"], &[u, h])?;
+    }
+}
+
+/// Keys a study map may hold, misspellings of them, and others.
+const STUDY_MAP_KEYS: &[&str] = &[
+    "budget",
+    "budgte",
+    "finish",
+    "finsh",
+    "context",
+    "stages",
+    "objectives",
+    "seed",
+    "",
+];
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// A study map with a random extra key and a random budget: refused
+    /// with the script position, or run for exactly that budget.
+    #[test]
+    fn random_study_maps_are_answered_not_crashed(
+        key in prop::sample::select(STUDY_MAP_KEYS.to_vec()),
+        value in 0..NASTY.len(),
+        budget in prop::sample::select(vec!["0", "-1", "1", "3", "2.5", "1e12", "1000001", "\"3\"", "()"]),
+        stage in any::<bool>(),
+    ) {
+        let extra = if key.is_empty() { String::new() } else { format!(", {key}: {}", NASTY[value].replace("nan", "0.0").replace("inf", "1.0")) };
+        let map = format!("budget: {budget}{extra}");
+        let (head, tail) = if stage {
+            ("budget: 2, stages: #{ again: #{ objective: \"objective\", ".to_string(), format!("{map} }} }}"))
+        } else {
+            (String::new(), map)
+        };
+        let body = format!("let s = design_space();\ns.float(\"x\", 0.0, 1.0);\nfn objective(d, c) {{ d.x }}\nstudy(#{{ space: s, objective: \"objective\", optimiser: simulated_annealing(), {head}{tail} }});\n");
+        let (code, err) = run_script("fuzz-study", &body);
+        match code {
+            0 => {}
+            2 => prop_assert!(err.contains("line ") || err.contains('^'), "no script position: {err}\n{body}"),
+            c => prop_assert!(false, "exit {c}: {err}\n{body}"),
+        }
+    }
+}
