@@ -143,6 +143,49 @@ pub fn cost(
     (v / n, g / n, h / n)
 }
 
+/// Floors under one kept contact's barrier terms over every force it could
+/// carry: (full contact, normal-only contact). With s = λ_i·n_i (or λ_s),
+/// ‖λ_i‖ ≥ |s| and φ increasing give σ_m = f_min − s, σ_M ≥ |s| − f_max and
+/// σ_f ≥ η|s| − s, so a full contact's terms are at least
+/// h(s) = φ(f_min − s) + φ(|s| − f_max) + φ(η|s| − s), a normal-only one's
+/// the first two; h is convex, minimised here by golden section and
+/// lowered by 1e-9 relative (a floor, never above the true minimum). No
+/// geometry enters: the same floors hold for every combination of a grasp.
+pub fn floors(lim: &Limits) -> (f64, f64) {
+    let eta = 1.0 / (1.0 + lim.mu * lim.mu).sqrt();
+    let eps = lim.epsilon;
+    let h = |s: f64, full: bool| {
+        let f = phi(lim.fmin - s, eps).0 + phi(s.abs() - lim.fmax, eps).0;
+        if full {
+            f + phi(eta * s.abs() - s, eps).0
+        } else {
+            f
+        }
+    };
+    let span = lim.fmax.abs() + lim.fmin.abs() + 1.0;
+    let floor = |full: bool| {
+        let (mut a, mut b) = (-2.0 * span, 2.0 * span);
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
+        let (mut f1, mut f2) = (h(x1, full), h(x2, full));
+        for _ in 0..200 {
+            if f1 <= f2 {
+                b = x2;
+                (x2, f2) = (x1, f1);
+                x1 = b - g * (b - a);
+                f1 = h(x1, full);
+            } else {
+                a = x1;
+                (x1, f1) = (x2, f2);
+                x2 = a + g * (b - a);
+                f2 = h(x2, full);
+            }
+        }
+        f1.min(f2) * (1.0 - 1e-9)
+    };
+    (floor(true), floor(false))
+}
+
 /// Whether every contact constraint holds strictly at λ (σ < 0 for each):
 /// the barrier's minimiser is then a force distribution the grasp can
 /// really have; otherwise the value measures how badly they fail, and the

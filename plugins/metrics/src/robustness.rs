@@ -29,7 +29,7 @@ use handopt_core::{
     Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey, QualityMetric,
     Singularity, internal_force_basis,
 };
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix6, Vector3};
 use rayon::prelude::*;
 use serde_json::{Value, json};
 
@@ -102,6 +102,9 @@ pub struct Prepared<'a> {
     /// J T_a
     jt: DMatrix<f64>,
     w: DVector<f64>,
+    /// Per contact, G_i G_iᵀ of its full and of its normal-only columns:
+    /// G_C G_Cᵀ is their sum over a combination's kept contacts.
+    grams: Vec<(Matrix6<f64>, Matrix6<f64>)>,
 }
 
 /// Outcome of one combination.
@@ -134,7 +137,19 @@ impl<'a> Prepared<'a> {
             reason: "Kc is not positive definite".into(),
         })?;
         let jt = &grasp.j * grasp.actuation.active_map()?;
+        let grams = (0..grasp.n_contacts())
+            .map(|i| {
+                let gi = grasp.g.fixed_view::<6, 3>(0, 3 * i).into_owned();
+                let d = match def.state2 {
+                    State2::Normal => grasp.contacts[i].normal,
+                    State2::WorldZ => Vector3::z(),
+                };
+                let gn = gi * d;
+                (gi * gi.transpose(), gn * gn.transpose())
+            })
+            .collect();
         Ok(Prepared {
+            grams,
             grasp,
             def,
             lim: Limits {
@@ -178,15 +193,12 @@ impl<'a> Prepared<'a> {
         }
     }
 
-    /// The reduced model of one combination, or the rank that rejects it.
-    pub fn reduce(&self, states: &[ContactState]) -> Result<Reduced, usize> {
+    /// The kept force components of a combination (rows of λ and their
+    /// weights, within one contact's block) and how each kept contact
+    /// enters λ_C.
+    fn components(&self, states: &[ContactState]) -> (Vec<Component>, Vec<Kept>) {
         let m = kept_components(states);
-        if m < 6 {
-            // rank G_C ≤ m < 6.
-            return Err(m);
-        }
-        // Kept components: (rows of λ, weights).
-        let mut comp: Vec<([usize; 3], [f64; 3], usize)> = Vec::with_capacity(m);
+        let mut comp: Vec<Component> = Vec::with_capacity(m);
         let mut kept = Vec::with_capacity(states.len());
         for (i, &s) in states.iter().enumerate() {
             match s {
@@ -212,13 +224,47 @@ impl<'a> Prepared<'a> {
                 ContactState::Detached => {}
             }
         }
-        let gather_cols = |a: &DMatrix<f64>| -> DMatrix<f64> {
-            DMatrix::from_fn(a.nrows(), m, |r, c| {
-                let (rows, w, n) = &comp[c];
-                (0..*n).map(|k| w[k] * a[(r, rows[k])]).sum()
-            })
-        };
-        let gr = gather_cols(&self.grasp.g);
+        (comp, kept)
+    }
+
+    /// Whether combination `states` passes the rank test of [`Self::reduce`]
+    /// (rank G_C = 6) — what the `admissible` count needs of a combination
+    /// the bound skips.
+    pub fn rank_admits(&self, states: &[ContactState]) -> bool {
+        if kept_components(states) < 6 {
+            return false;
+        }
+        // The eigenvalues of G_C G_Cᵀ (6 × 6, summed from the contacts) are
+        // the squared singular values of G_C: a smallest one above 1e-8 of
+        // the largest (σ ratio > 1e-4, far above RANK_RTOL) is rank 6 beyond
+        // doubt; anything closer is decided by `rank` itself, as `reduce`
+        // decides it.
+        let mut gram = Matrix6::zeros();
+        for (&st, (full, normal)) in states.iter().zip(&self.grams) {
+            match st {
+                ContactState::Full => gram += full,
+                ContactState::Normal => gram += normal,
+                ContactState::Detached => {}
+            }
+        }
+        let ev = gram.symmetric_eigenvalues();
+        let (lo, hi) = (ev.min(), ev.max());
+        if hi > 0.0 && lo > 1e-8 * hi {
+            return true;
+        }
+        let (comp, _) = self.components(states);
+        rank(&gather(&self.grasp.g, &comp)) == 6
+    }
+
+    /// The reduced model of one combination, or the rank that rejects it.
+    pub fn reduce(&self, states: &[ContactState]) -> Result<Reduced, usize> {
+        let m = kept_components(states);
+        if m < 6 {
+            // rank G_C ≤ m < 6.
+            return Err(m);
+        }
+        let (comp, kept) = self.components(states);
+        let gr = gather(&self.grasp.g, &comp);
         let r = rank(&gr);
         if r < 6 {
             return Err(r);
@@ -278,6 +324,18 @@ impl<'a> Prepared<'a> {
     pub fn limits(&self) -> &Limits {
         &self.lim
     }
+}
+
+/// One kept force component: rows of λ, their weights, how many.
+type Component = ([usize; 3], [f64; 3], usize);
+
+/// The columns of `a` a combination keeps (each a weighted sum of one
+/// contact's three columns).
+fn gather(a: &DMatrix<f64>, comp: &[Component]) -> DMatrix<f64> {
+    DMatrix::from_fn(a.nrows(), comp.len(), |r, c| {
+        let (rows, w, n) = &comp[c];
+        (0..*n).map(|k| w[k] * a[(r, rows[k])]).sum()
+    })
 }
 
 /// The reduced model of one contact-state combination.
@@ -484,8 +542,10 @@ pub struct PgrResult {
     pub best: Option<Vec<ContactState>>,
     /// its minimum
     pub best_min: Option<Minimum>,
-    /// combinations admissible (passed the rank test) and minimised
+    /// combinations admissible (passed the rank test)
     pub admissible: usize,
+    /// admissible combinations minimised (the others were skipped by the bound)
+    pub evaluated: usize,
     /// combinations visited
     pub visited: usize,
 }
@@ -496,6 +556,7 @@ pub struct PgrResult {
 struct Best {
     best: Option<(f64, usize, Vec<ContactState>, Minimum)>,
     admissible: usize,
+    evaluated: usize,
     visited: usize,
 }
 
@@ -512,14 +573,104 @@ impl Best {
         Best {
             best,
             admissible: self.admissible + o.admissible,
+            evaluated: self.evaluated + o.evaluated,
             visited: self.visited + o.visited,
         }
     }
 }
 
-/// Run a PGR search, streaming its combinations: memory does not grow with
-/// their number.
+/// The combination numbers (`permn` order, increasing) with exactly `nf`
+/// full and `ns` normal-only contacts of `nc`.
+fn group_members(nc: usize, nf: usize, ns: usize) -> Vec<usize> {
+    fn rec(left: usize, k: usize, n: [usize; 3], out: &mut Vec<usize>) {
+        if left == 0 {
+            out.push(k);
+            return;
+        }
+        for d in 0..3 {
+            if n[d] > 0 {
+                let mut m = n;
+                m[d] -= 1;
+                rec(left - 1, k * 3 + d, m, out);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    rec(nc, 0, [nf, ns, nc - nf - ns], &mut out);
+    out
+}
+
+/// Run a PGR search (exact: the same value and combination as minimising
+/// every admissible combination). The combinations are taken in groups of
+/// equal counts (nf full, ns normal-only contacts), in decreasing order of
+/// the group's bound on 1 / min V_C — V_C averages its kept contacts'
+/// barrier terms, each at least the contact's floor
+/// ([`crate::barrier::floors`], which needs no geometry) — and a group whose
+/// bound is below the best value found is not minimised, only rank-tested
+/// (so `admissible` still counts every combination). Memory holds one group
+/// of numbers at a time.
 pub fn pgr(prep: &Prepared, search: &Search, pcr_friction: Option<&[f64]>) -> PgrResult {
+    let nc = prep.grasp.n_contacts();
+    let (full, scalar) = crate::barrier::floors(prep.limits());
+    let mut groups: Vec<(f64, usize, usize)> = Vec::new();
+    for nf in 0..=nc {
+        for ns in 0..=nc - nf {
+            // 3 nf + ns < 6 components: rank G_C < 6, never admissible.
+            let bound = if 3 * nf + ns < 6 {
+                f64::NEG_INFINITY
+            } else {
+                (nf + ns) as f64 / (nf as f64 * full + ns as f64 * scalar)
+            };
+            groups.push((bound, nf, ns));
+        }
+    }
+    groups.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut acc = Best::default();
+    for &(bound, nf, ns) in &groups {
+        let skip = acc.best.as_ref().is_some_and(|b| bound < b.0);
+        let part = group_members(nc, nf, ns)
+            .into_par_iter()
+            .map(|k| {
+                let c = combination_of(k, nc);
+                if !search.admits(&c, pcr_friction) {
+                    return Best::default();
+                }
+                let mut one = Best {
+                    visited: 1,
+                    ..Best::default()
+                };
+                if bound == f64::NEG_INFINITY {
+                    return one;
+                }
+                if skip {
+                    one.admissible = prep.rank_admits(&c) as usize;
+                } else if let Combo::Evaluated { min, .. } = prep.combination(&c) {
+                    one.admissible = 1;
+                    one.evaluated = 1;
+                    one.best = Some((1.0 / min.v, k, c, min));
+                }
+                one
+            })
+            .reduce(Best::default, Best::merge);
+        acc = acc.merge(part);
+    }
+    let (value, best, best_min) = match acc.best {
+        Some((v, _, c, m)) => (v, Some(c), Some(m)),
+        None => (0.0, None, None),
+    };
+    PgrResult {
+        value,
+        best,
+        best_min,
+        admissible: acc.admissible,
+        evaluated: acc.evaluated,
+        visited: acc.visited,
+    }
+}
+
+/// Plain enumeration (every admissible combination minimised): the
+/// reference the bounded search [`pgr`] is tested against.
+pub fn pgr_enumerated(prep: &Prepared, search: &Search, pcr_friction: Option<&[f64]>) -> PgrResult {
     let nc = prep.grasp.n_contacts();
     let r = search
         .visit(nc, pcr_friction)
@@ -530,6 +681,7 @@ pub fn pgr(prep: &Prepared, search: &Search, pcr_friction: Option<&[f64]>) -> Pg
             };
             if let Combo::Evaluated { min, .. } = prep.combination(&c) {
                 one.admissible = 1;
+                one.evaluated = 1;
                 one.best = Some((1.0 / min.v, k, c, min));
             }
             one
@@ -544,6 +696,7 @@ pub fn pgr(prep: &Prepared, search: &Search, pcr_friction: Option<&[f64]>) -> Pg
         best,
         best_min,
         admissible: r.admissible,
+        evaluated: r.evaluated,
         visited: r.visited,
     }
 }
@@ -724,7 +877,7 @@ impl QualityMetric for Pgr {
                 r.best.clone().map_or(Value::Null, |b| json!(b)),
             )
             .detail("admissible", r.admissible)
-            .detail("evaluated", r.admissible)
+            .detail("evaluated", r.evaluated)
             .detail("visited", r.visited)
             .detail("search", search.name())
             .detail("mode", mode.name());

@@ -24,21 +24,6 @@ fn bundled() -> (Vec<GraspSystem>, TorqueModel) {
     (gs, m)
 }
 
-/// A small deterministic generator.
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64) / ((1u64 << 53) as f64)
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
 #[test]
 fn the_closed_form_equals_nnls_and_the_metric_on_the_bundled_hand() {
     let (gs, m) = bundled();

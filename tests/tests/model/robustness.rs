@@ -559,3 +559,92 @@ fn pgr_margin_equals_the_brute_force_over_every_combination() {
         );
     }
 }
+
+/// Issue 24, exactness: the bounded search (groups of equal contact-state
+/// counts in bound order, groups below the best skipped) gives what plain
+/// enumeration gives — the same value to the bit, the same winning
+/// combination, the same admissible count — on 200 random grasps of 3–9
+/// contacts of the paradigmatic hand (random links, positions, μ, f_min,
+/// f_max), each in both modes.
+#[test]
+fn the_bounded_pgr_search_equals_plain_enumeration() {
+    use handopt_metrics::robustness::{Definition, Prepared, pgr, pgr_enumerated};
+    use handopt_model::spec::{ContactSpec, HandSpec};
+    let spec = HandSpec::load(&repo().join("hands/paradigmatic20.toml")).unwrap();
+    let links: Vec<String> = ["thumb", "index", "middle", "ring", "little"]
+        .iter()
+        .flat_map(|f| (1..=4).map(move |k| format!("{f}_{k}")))
+        .collect();
+    let mut rng = Lcg(24);
+    let (mut skipped, mut total) = (0usize, 0usize);
+    let mut grasps = 0;
+    for case in 0..400 {
+        if grasps == 200 {
+            break;
+        }
+        // Mostly 3–7 contacts; every 20th grasp 8, every 40th 9 (3^9 =
+        // 19,683 combinations each, enumerated twice).
+        let nc = match case % 40 {
+            0 => 9,
+            20 => 8,
+            k => 3 + k % 5,
+        };
+        let mut pool = links.clone();
+        let mut s = spec.clone();
+        let mut g = s.grasps.iter().find(|g| g.name == "tips5").unwrap().clone();
+        g.name = "random".into();
+        g.contacts = (0..nc)
+            .map(|_| ContactSpec {
+                link: Some(pool.remove(rng.below(pool.len()))),
+                at: Some(rng.range(0.2, 0.8)),
+                offset_m: None,
+                palm_point_m: None,
+                point_m: None,
+                normal: None,
+            })
+            .collect();
+        s.grasps = vec![g];
+        // A draw whose contacts admit no auto object is drawn again.
+        let Ok(hand) = TomlHand::from_spec(s, "random") else {
+            continue;
+        };
+        let Ok(grasp) = hand.grasp_system("random", &Design::new()) else {
+            continue;
+        };
+        grasps += 1;
+        for mode in [Mode::Consistent, Mode::Syngrasp] {
+            let mut p = params(&grasp, mode, "exact");
+            let fmax = rng.range(5.0, 40.0);
+            for (k, v) in [
+                ("mu", rng.range(0.2, 1.2)),
+                ("fmin", rng.range(0.0, 1.5)),
+                ("fmax", fmax),
+            ] {
+                p.set(k, &v.to_string(), &PGR_KEYS).unwrap();
+            }
+            let def = Definition::of(mode, &grasp, None);
+            let Ok(prep) = Prepared::new(&grasp, &p, def) else {
+                continue;
+            };
+            let a = pgr(&prep, &Search::Exact, None);
+            let b = pgr_enumerated(&prep, &Search::Exact, None);
+            let what = format!("case {case} ({nc} contacts, {})", mode.name());
+            assert_eq!(
+                a.value.to_bits(),
+                b.value.to_bits(),
+                "{what}: {} vs {}",
+                a.value,
+                b.value
+            );
+            assert_eq!(a.best, b.best, "{what}");
+            assert_eq!(a.admissible, b.admissible, "{what}");
+            assert_eq!(a.visited, b.visited, "{what}");
+            skipped += a.admissible - a.evaluated;
+            total += a.admissible;
+        }
+    }
+    assert_eq!(grasps, 200);
+    // The bound does prune (on these grasps about half the admissible
+    // combinations are never minimised).
+    assert!(skipped * 5 > total, "{skipped} of {total} skipped");
+}
