@@ -171,7 +171,19 @@ pub fn frames(
         })?;
         p.insert(k.trim().to_string(), v);
     }
-    let q = tree.joint_values(&p)?;
+    // A joint no --posture value set (its default, or a mimic following its
+    // driver) is outside the limits the file gives it: the file's problem.
+    let q = tree.joint_values(&p).map_err(|e| match e {
+        Error::Input(mut ps) => {
+            for x in &mut ps {
+                if x.file == "--posture" && !p.contains_key(&x.key) {
+                    x.file = file.display().to_string();
+                }
+            }
+            Error::Input(ps)
+        }
+        e => e,
+    })?;
     let f = tree.frames(&q);
     if json {
         let links: Vec<serde_json::Value> = tree

@@ -917,11 +917,16 @@ fn write_plots(
 ) -> Result<(), Error> {
     let names: Vec<String> = study
         .space
-        .variables
+        .variables()
         .iter()
         .map(|v| v.name().to_string())
         .collect();
-    let bounds: Vec<(f64, f64)> = study.space.variables.iter().map(Variable::bounds).collect();
+    let bounds: Vec<(f64, f64)> = study
+        .space
+        .variables()
+        .iter()
+        .map(Variable::bounds)
+        .collect();
     let objective = study.objectives.first().map_or("objective", |s| s);
     dir.write_file(
         "convergence.svg",
@@ -1018,7 +1023,7 @@ fn print_summary(out: &mut dyn Write, dir: &RunDir, study: &Study, s: &Summary, 
             study.objectives.first().map_or("objective", |s| s),
             v[0]
         );
-        for (var, val) in study.space.variables.iter().zip(x) {
+        for (var, val) in study.space.variables().iter().zip(x) {
             let _ = writeln!(out, "  {} = {val}", var.name());
         }
     }

@@ -211,16 +211,94 @@ impl Variable {
     pub fn contains(&self, x: f64) -> bool {
         (self.project(x) - x).abs() <= 1e-12 * x.abs().max(1.0)
     }
+
+    /// The variable's invariants, with what was expected when one fails: a
+    /// name; bounds lo < hi (finite; lo ≤ hi for integers) and a step ≥ 1
+    /// (integers) or > 0 (reals, finite); a non-empty list of finite choices.
+    /// [`project`](Self::project) divides by the step and picks among the
+    /// choices, so a space holds only variables that pass.
+    pub fn check(&self) -> Result<(), String> {
+        let name = self.name();
+        if name.is_empty() {
+            return Err("a design variable needs a name".into());
+        }
+        match self {
+            Variable::Integer { lo, hi, step, .. } if *step < 1 || hi < lo => Err(format!(
+                "integer(\"{name}\"): need lo ≤ hi and step ≥ 1, got {lo}, {hi}, {step}"
+            )),
+            Variable::Float { lo, hi, step, .. }
+                if !(lo.is_finite() && hi.is_finite() && lo < hi)
+                    || step.is_some_and(|s| !(s.is_finite() && s > 0.0)) =>
+            {
+                let step = step.map_or(String::new(), |s| format!(", step {s}"));
+                Err(format!(
+                    "float(\"{name}\"): need finite lo < hi and a finite step > 0, got {lo}, {hi}{step}"
+                ))
+            }
+            Variable::Choice { values, .. } if values.is_empty() => {
+                Err(format!("choice(\"{name}\"): no values"))
+            }
+            Variable::Choice { values, .. } if values.iter().any(|v| !v.is_finite()) => {
+                Err(format!("choice(\"{name}\"): values must be finite numbers"))
+            }
+            _ => Ok(()),
+        }
+    }
 }
 
-/// A typed design space.
+/// A typed design space: variables with unique names, each passing
+/// [`Variable::check`] — enforced by [`push`](Self::push) and
+/// [`with_variables`](Self::with_variables), the only ways in (a space read
+/// from a file is checked the same way).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "SpaceFile")]
 pub struct DesignSpace {
-    /// Variables in order.
-    pub variables: Vec<Variable>,
+    variables: Vec<Variable>,
+}
+
+/// A design space as stored (checked into a [`DesignSpace`]).
+#[derive(Deserialize)]
+struct SpaceFile {
+    variables: Vec<Variable>,
+}
+
+impl TryFrom<SpaceFile> for DesignSpace {
+    type Error = String;
+    fn try_from(f: SpaceFile) -> Result<Self, String> {
+        DesignSpace::with_variables(f.variables)
+    }
 }
 
 impl DesignSpace {
+    /// An empty space.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A space of these variables, checked.
+    pub fn with_variables(vars: Vec<Variable>) -> Result<Self, String> {
+        let mut s = Self::new();
+        for v in vars {
+            s.push(v)?;
+        }
+        Ok(s)
+    }
+
+    /// Add a variable: it must pass [`Variable::check`] and its name be new.
+    pub fn push(&mut self, v: Variable) -> Result<(), String> {
+        v.check()?;
+        if self.variables.iter().any(|x| x.name() == v.name()) {
+            return Err(format!("design variable \"{}\" is defined twice", v.name()));
+        }
+        self.variables.push(v);
+        Ok(())
+    }
+
+    /// The variables, in order.
+    pub fn variables(&self) -> &[Variable] {
+        &self.variables
+    }
+
     /// Clamp and snap every coordinate into its variable's admissible set.
     pub fn project(&self, x: &[f64]) -> Vec<f64> {
         self.variables
@@ -272,5 +350,81 @@ pub trait Objective: Sync {
 impl<F: Fn(&Design) -> Result<Scored, String> + Sync> Objective for F {
     fn evaluate(&self, design: &Design) -> Result<Scored, String> {
         self(design)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn int(name: &str, lo: i64, hi: i64, step: i64) -> Variable {
+        Variable::Integer {
+            name: name.into(),
+            lo,
+            hi,
+            step,
+        }
+    }
+
+    fn float(lo: f64, hi: f64, step: Option<f64>) -> Variable {
+        Variable::Float {
+            name: "x".into(),
+            lo,
+            hi,
+            step,
+        }
+    }
+
+    /// A space refuses what `project` cannot handle (a zero step divided
+    /// by, an empty choice that let any value through), however the space
+    /// is built: pushed, listed or read from JSON.
+    #[test]
+    fn a_space_keeps_its_variables_invariants() {
+        let bad = [
+            (int("r", 5, 9, 0), "step ≥ 1"),
+            (int("r", 9, 5, 1), "lo ≤ hi"),
+            (float(1.0, 0.0, None), "lo < hi"),
+            (float(0.0, f64::INFINITY, None), "finite"),
+            (float(0.0, 1.0, Some(0.0)), "step > 0"),
+            (float(0.0, 1.0, Some(f64::NAN)), "step > 0"),
+            (
+                Variable::Choice {
+                    name: "c".into(),
+                    values: vec![],
+                },
+                "no values",
+            ),
+            (
+                Variable::Choice {
+                    name: "c".into(),
+                    values: vec![1.0, f64::NAN],
+                },
+                "finite",
+            ),
+            (int("", 0, 1, 1), "a name"),
+        ];
+        for (v, words) in bad {
+            let e = DesignSpace::new().push(v.clone()).unwrap_err();
+            assert!(e.contains(words), "{v:?}: {e}");
+            assert!(DesignSpace::with_variables(vec![v.clone()]).is_err());
+            let json = serde_json::json!({ "variables": [v] }).to_string();
+            // JSON has no NaN or infinity (they are written as null).
+            if !json.contains("null") {
+                assert!(
+                    serde_json::from_str::<DesignSpace>(&json).is_err(),
+                    "{json}"
+                );
+            }
+        }
+        let mut s = DesignSpace::new();
+        s.push(int("r", 5, 9, 2)).unwrap();
+        s.push(float(0.0, 1.0, None)).unwrap();
+        let twice = s.push(int("r", 0, 1, 1)).unwrap_err();
+        assert!(twice.contains("defined twice"), "{twice}");
+        assert_eq!(s.variables().len(), 2);
+        // Projection within the kept invariants: 5, 7, 9 and [0, 1].
+        assert_eq!(s.project(&[8.1, 3.0]), vec![9.0, 1.0]);
+        let back: DesignSpace = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+        assert_eq!(back, s);
     }
 }

@@ -137,7 +137,7 @@ impl Anneal for Bridge {
         let k = rng.below(n);
         let scale = self.cfg.step * (temp / self.cfg.t0).clamp(1e-3, 1.0);
         let mut q = p.clone();
-        for (i, v) in self.space.variables.iter().enumerate() {
+        for (i, v) in self.space.variables().iter().enumerate() {
             if i != k && rng.uniform() >= 1.0 / n as f64 {
                 continue;
             }
@@ -222,7 +222,7 @@ impl ArgminAdapter {
             cfg: self.cfg.clone(),
         };
         let (method, cfg) = (self.method, self.cfg.clone());
-        let bounds: Vec<(f64, f64)> = space.variables.iter().map(Variable::bounds).collect();
+        let bounds: Vec<(f64, f64)> = space.variables().iter().map(Variable::bounds).collect();
         self.thread = Some(std::thread::spawn(move || {
             let why = match method {
                 Method::SimulatedAnnealing => {
@@ -336,22 +336,21 @@ mod tests {
     use super::*;
 
     fn bowl(method: Method) -> (f64, Vec<f64>) {
-        let space = DesignSpace {
-            variables: vec![
-                Variable::Float {
-                    name: "a".into(),
-                    lo: -2.0,
-                    hi: 2.0,
-                    step: None,
-                },
-                Variable::Float {
-                    name: "b".into(),
-                    lo: -2.0,
-                    hi: 2.0,
-                    step: None,
-                },
-            ],
-        };
+        let space = DesignSpace::with_variables(vec![
+            Variable::Float {
+                name: "a".into(),
+                lo: -2.0,
+                hi: 2.0,
+                step: None,
+            },
+            Variable::Float {
+                name: "b".into(),
+                lo: -2.0,
+                hi: 2.0,
+                step: None,
+            },
+        ])
+        .unwrap();
         let mut o = ArgminAdapter::new(method, ArgminConfig::default()).unwrap();
         let mut n = 0;
         while n < 600 {

@@ -92,7 +92,7 @@ impl Grid {
     /// A grid over `space`, or an error giving its size when too large.
     pub fn new(cfg: GridConfig, space: &DesignSpace) -> Result<Self, Error> {
         let axes: Vec<Vec<f64>> = space
-            .variables
+            .variables()
             .iter()
             .map(|v| axis(v, cfg.points))
             .collect();
@@ -179,8 +179,8 @@ mod tests {
 
     #[test]
     fn refuses_an_impossible_grid_and_says_how_large() {
-        let space = DesignSpace {
-            variables: (0..15)
+        let space = DesignSpace::with_variables(
+            (0..15)
                 .map(|i| Variable::Integer {
                     name: format!("r{i}"),
                     lo: 5,
@@ -188,7 +188,8 @@ mod tests {
                     step: 1,
                 })
                 .collect(),
-        };
+        )
+        .unwrap();
         let e = Grid::new(GridConfig::default(), &space)
             .unwrap_err()
             .to_string();
@@ -197,20 +198,19 @@ mod tests {
 
     #[test]
     fn visits_every_point_once() {
-        let space = DesignSpace {
-            variables: vec![
-                Variable::Integer {
-                    name: "a".into(),
-                    lo: 0,
-                    hi: 2,
-                    step: 1,
-                },
-                Variable::Choice {
-                    name: "b".into(),
-                    values: vec![1.0, 4.0],
-                },
-            ],
-        };
+        let space = DesignSpace::with_variables(vec![
+            Variable::Integer {
+                name: "a".into(),
+                lo: 0,
+                hi: 2,
+                step: 1,
+            },
+            Variable::Choice {
+                name: "b".into(),
+                values: vec![1.0, 4.0],
+            },
+        ])
+        .unwrap();
         let mut g = Grid::new(GridConfig::default(), &space).unwrap();
         assert_eq!(g.size(), 6);
         let pts = g.ask(&space);

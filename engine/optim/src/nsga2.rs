@@ -158,8 +158,8 @@ impl Nsga2 {
 
     fn offspring(&mut self, space: &DesignSpace) -> Vec<Vec<f64>> {
         let (rank, crowd) = self.ranks();
-        let n = space.variables.len();
-        let b: Vec<(f64, f64)> = space.variables.iter().map(Variable::bounds).collect();
+        let n = space.variables().len();
+        let b: Vec<(f64, f64)> = space.variables().iter().map(Variable::bounds).collect();
         let scale = |x: &[f64]| -> Vec<f64> {
             x.iter()
                 .zip(&b)
@@ -295,14 +295,13 @@ mod tests {
     /// Schaffer's problem: f1 = x², f2 = (x − 2)²; the front is x ∈ [0, 2].
     #[test]
     fn finds_the_schaffer_front() {
-        let space = DesignSpace {
-            variables: vec![Variable::Float {
-                name: "x".into(),
-                lo: -5.0,
-                hi: 5.0,
-                step: None,
-            }],
-        };
+        let space = DesignSpace::with_variables(vec![Variable::Float {
+            name: "x".into(),
+            lo: -5.0,
+            hi: 5.0,
+            step: None,
+        }])
+        .unwrap();
         let mut o = Nsga2::new(Nsga2Config::default()).unwrap();
         for _ in 0..40 {
             let pts = o.ask(&space);

@@ -119,10 +119,10 @@ impl SimulatedAnnealing {
     }
 
     fn neighbour(&mut self, space: &DesignSpace, x: &[f64]) -> Vec<f64> {
-        let n = space.variables.len();
+        let n = space.variables().len();
         let first = self.rng.below(n);
         let mut y = x.to_vec();
-        for (i, v) in space.variables.iter().enumerate() {
+        for (i, v) in space.variables().iter().enumerate() {
             if i != first && self.rng.uniform() >= 1.0 / n as f64 {
                 continue;
             }
@@ -176,7 +176,7 @@ impl SimulatedAnnealing {
 /// A uniform random admissible point.
 pub fn random_point(rng: &mut Rng, space: &DesignSpace) -> Vec<f64> {
     space
-        .variables
+        .variables()
         .iter()
         .map(|v| match v {
             Variable::Integer { lo, hi, step, .. } => {
@@ -289,22 +289,21 @@ mod tests {
     use super::*;
 
     fn space() -> DesignSpace {
-        DesignSpace {
-            variables: vec![
-                Variable::Integer {
-                    name: "a".into(),
-                    lo: 5,
-                    hi: 9,
-                    step: 1,
-                },
-                Variable::Float {
-                    name: "b".into(),
-                    lo: -1.0,
-                    hi: 1.0,
-                    step: None,
-                },
-            ],
-        }
+        DesignSpace::with_variables(vec![
+            Variable::Integer {
+                name: "a".into(),
+                lo: 5,
+                hi: 9,
+                step: 1,
+            },
+            Variable::Float {
+                name: "b".into(),
+                lo: -1.0,
+                hi: 1.0,
+                step: None,
+            },
+        ])
+        .unwrap()
     }
 
     #[test]
@@ -315,7 +314,7 @@ mod tests {
             let pts = sa.ask(&s);
             for p in &pts {
                 assert!(
-                    s.variables.iter().zip(p).all(|(v, x)| v.contains(*x)),
+                    s.variables().iter().zip(p).all(|(v, x)| v.contains(*x)),
                     "{p:?}"
                 );
             }

@@ -26,7 +26,7 @@ pub struct SweepConfig {
 /// The base point of a sweep, in variable order.
 pub fn base_point(cfg: &SweepConfig, space: &DesignSpace) -> Result<Vec<f64>, Error> {
     for k in cfg.base.keys() {
-        if !space.variables.iter().any(|v| v.name() == k) {
+        if !space.variables().iter().any(|v| v.name() == k) {
             return Err(Error::input(
                 "optimiser",
                 format!("base.{k}"),
@@ -35,7 +35,7 @@ pub fn base_point(cfg: &SweepConfig, space: &DesignSpace) -> Result<Vec<f64>, Er
         }
     }
     Ok(space
-        .variables
+        .variables()
         .iter()
         .map(|v| {
             let mid = match v {
@@ -62,7 +62,7 @@ impl Sweep {
     pub fn new(cfg: SweepConfig, space: &DesignSpace) -> Result<Self, Error> {
         let base = base_point(&cfg, space)?;
         let mut points = vec![base.clone()];
-        for (i, v) in space.variables.iter().enumerate() {
+        for (i, v) in space.variables().iter().enumerate() {
             for a in axis(v, cfg.points.unwrap_or(7)) {
                 let mut x = base.clone();
                 x[i] = a;
@@ -139,7 +139,7 @@ pub fn sensitivity(
     evaluated: &[(Vec<f64>, Option<serde_json::Value>)],
 ) -> Vec<Panel> {
     let mut panels = Vec::new();
-    for (i, var) in space.variables.iter().enumerate() {
+    for (i, var) in space.variables().iter().enumerate() {
         let mut pts: Vec<(f64, serde_json::Value)> = evaluated
             .iter()
             .filter(|(x, _)| {

@@ -782,11 +782,6 @@ fn register(
     e.register_fn(
         "integer",
         |s: &mut SpaceRef, name: &str, lo: i64, hi: i64, step: i64| -> Rhai<()> {
-            if step < 1 || hi < lo {
-                return err(format!(
-                    "integer(\"{name}\"): need lo ≤ hi and step ≥ 1, got {lo}, {hi}, {step}"
-                ));
-            }
             push(
                 s,
                 Variable::Integer {
@@ -801,9 +796,6 @@ fn register(
     e.register_fn(
         "float",
         |s: &mut SpaceRef, name: &str, lo: f64, hi: f64| -> Rhai<()> {
-            if lo >= hi || lo.is_nan() || hi.is_nan() {
-                return err(format!("float(\"{name}\"): need lo < hi, got {lo}, {hi}"));
-            }
             push(
                 s,
                 Variable::Float {
@@ -818,11 +810,6 @@ fn register(
     e.register_fn(
         "float",
         |s: &mut SpaceRef, name: &str, lo: f64, hi: f64, step: f64| -> Rhai<()> {
-            if lo >= hi || step <= 0.0 || lo.is_nan() || hi.is_nan() || step.is_nan() {
-                return err(format!(
-                    "float(\"{name}\"): need lo < hi and step > 0, got {lo}, {hi}, {step}"
-                ));
-            }
             push(
                 s,
                 Variable::Float {
@@ -838,9 +825,6 @@ fn register(
         "choice",
         |s: &mut SpaceRef, name: &str, values: Array| -> Rhai<()> {
             let v = numbers(&values, "choice")?;
-            if v.is_empty() {
-                return err(format!("choice(\"{name}\"): no values"));
-            }
             push(
                 s,
                 Variable::Choice {
@@ -850,7 +834,7 @@ fn register(
             )
         },
     );
-    e.register_get("size", |s: &mut SpaceRef| s.0.variables.len() as i64);
+    e.register_get("size", |s: &mut SpaceRef| s.0.variables().len() as i64);
     // Optimisers.
     e.register_type_with_name::<OptimiserSpec>("Optimiser");
     // One constructor per registered optimiser: the registry is the one list.
@@ -1010,7 +994,7 @@ fn study_of(
     let space = get("space")
         .and_then(|d| d.try_cast::<SpaceRef>())
         .ok_or(format!("{what}: `space` must be a design_space()"))?;
-    if space.0.variables.is_empty() {
+    if space.0.variables().is_empty() {
         return err(format!("{what}: the design space has no variables"));
     }
     let mut optimiser = get("optimiser")
@@ -1182,9 +1166,5 @@ fn comparison_of(m: &Map) -> Rhai<Comparison> {
 }
 
 fn push(s: &mut SpaceRef, v: Variable) -> Rhai<()> {
-    if s.0.variables.iter().any(|x| x.name() == v.name()) {
-        return err(format!("design variable \"{}\" is defined twice", v.name()));
-    }
-    s.0.variables.push(v);
-    Ok(())
+    s.0.push(v).or_else(err)
 }

@@ -343,7 +343,9 @@ impl Tree {
                             "--posture",
                             &j.name,
                             format!(
-                                "a value within the joint limits [{lo}, {hi}], got {}{why}",
+                                "a value within the joint limits [{}, {}], got {}{why}",
+                                handopt_core::short(lo),
+                                handopt_core::short(hi),
                                 handopt_core::short(q)
                             ),
                         ));

@@ -362,3 +362,30 @@ fn from_urdf_quotes_names_and_keeps_existing_files() {
     assert!(err.contains("does not overwrite"), "{err}");
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "mine");
 }
+
+/// Found by the fuzz test: a URDF whose mimic joint lands outside its own
+/// limits at the default posture (no --posture given) is the file's
+/// problem — `hand frames` names the file, the joint and its driver, with
+/// the limits short (a lower limit of 1e-320 printed 320 digits).
+#[test]
+fn a_mimic_outside_its_limits_by_default_is_blamed_on_the_file() {
+    let text = std::fs::read_to_string(repo().join("hands/urdf/inspire_hand_right.urdf"))
+        .unwrap()
+        .replace(
+            r#"<limit lower="-0.04545" upper="1.56""#,
+            r#"<limit lower="1e-320" upper="1.56""#,
+        );
+    let dir = temp_dir("urdf-mimic-limits");
+    let u = dir.join("hand.urdf");
+    std::fs::write(&u, text).unwrap();
+    let (code, _, err) = cli(&["hand", "frames", u.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(u.to_str().unwrap())
+            && err.contains("_intermediate_joint")
+            && err.contains("(it follows ")
+            && err.contains("[1e-320, 1.56]"),
+        "{err}"
+    );
+    assert!(err.len() < 400, "{err}");
+}
