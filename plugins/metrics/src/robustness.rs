@@ -826,10 +826,11 @@ pub struct Pgr;
 /// most this many.
 const TRIED_LISTED: usize = 1000;
 
-/// CPU time of one PGR combination (rank test + barrier minimisation),
-/// measured on the bundled hand's 9-contact power grasp (0.32 s for 3^9 on
-/// 2 cores, rounded up); used only for the estimate of a refusal.
-const PGR_CPU_SECONDS: f64 = 4e-5;
+/// CPU time per combination of the bounded exact search (most are only
+/// rank-tested), measured on the paradigmatic hand's benchmark grasps of
+/// 12–16 contacts (2.6–3.3 µs, `tests/fixtures/paradigmatic20_bench.toml`,
+/// rounded up); used only for the estimate of a refusal.
+const PGR_CPU_SECONDS: f64 = 5e-6;
 
 impl QualityMetric for Pgr {
     fn id(&self) -> &str {
