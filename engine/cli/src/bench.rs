@@ -5,7 +5,7 @@
 
 use clap::Args;
 use handopt_core::{Error, Registry};
-use serde_json::json;
+use serde_json::{Value, json};
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -24,8 +24,8 @@ pub struct BenchArgs {
     #[arg(long = "plugin", value_name = "LIB")]
     pub plugins: Vec<PathBuf>,
     /// PGR definition timed: consistent (default) or syngrasp.
-    #[arg(long)]
-    pub mode: Option<String>,
+    #[arg(long, value_parser = crate::args::mode_parser())]
+    pub mode: Option<handopt_metrics::keys::Mode>,
     /// Timed evaluations per grasp and metric.
     #[arg(long, default_value_t = 20)]
     pub repeat: usize,
@@ -48,15 +48,6 @@ pub fn run(registry: &Registry, a: &BenchArgs, out: &mut dyn Write) -> Result<()
     if a.repeat == 0 {
         return Err(Error::input("--repeat", "", "at least 1"));
     }
-    if let Some(m) = &a.mode {
-        if m != "consistent" && m != "syngrasp" {
-            return Err(Error::input(
-                "--mode",
-                "",
-                format!("consistent or syngrasp, got {m:?}"),
-            ));
-        }
-    }
     let hand = registry.load_hand(&a.file)?;
     let grasps = if a.grasp.is_empty() {
         hand.grasps()
@@ -76,10 +67,10 @@ pub fn run(registry: &Registry, a: &BenchArgs, out: &mut dyn Write) -> Result<()
         for id in &metrics {
             let m = registry.metric(id)?;
             let mut params = gs.params.clone();
-            if let Some(mode) = &a.mode {
+            if let Some(mode) = a.mode {
                 // Only the metrics that have a mode take it.
                 if m.metric.keys().iter().any(|k| k.name() == "mode") {
-                    params.set("mode", mode, m.metric.keys())?;
+                    params.set("mode", mode.name(), m.metric.keys())?;
                 }
             }
             // Warm-up (also fills caches such as pgr_margin's bounds).
@@ -93,14 +84,18 @@ pub fn run(registry: &Registry, a: &BenchArgs, out: &mut dyn Write) -> Result<()
                 .collect();
             t.sort_by(f64::total_cmp);
             let (median, fastest) = (t[t.len() / 2], t[0]);
-            let value = match &first {
-                Ok(v) => json!(v.value),
-                Err(e) => json!(e.to_string()),
-            };
-            rows.push(
-                json!({"grasp": g, "metric": id, "median_s": median, "fastest_s": fastest,
-                "repeat": a.repeat, "value": value, "provenance": m.provenance.to_string()}),
-            );
+            rows.push(BenchRow {
+                grasp: g.to_string(),
+                metric: id.to_string(),
+                median_s: median,
+                fastest_s: fastest,
+                repeat: a.repeat,
+                value: match &first {
+                    Ok(v) => json!(v.value),
+                    Err(e) => json!(e.to_string()),
+                },
+                provenance: m.provenance.to_string(),
+            });
         }
     }
     if a.json {
@@ -116,12 +111,25 @@ pub fn run(registry: &Registry, a: &BenchArgs, out: &mut dyn Write) -> Result<()
         let _ = writeln!(
             out,
             "{:<14} {:<18} {:>10} {:>10}  {}",
-            r["grasp"].as_str().unwrap_or(""),
-            r["metric"].as_str().unwrap_or(""),
-            human(r["median_s"].as_f64().unwrap_or(0.0)),
-            human(r["fastest_s"].as_f64().unwrap_or(0.0)),
-            r["provenance"].as_str().unwrap_or("")
+            r.grasp,
+            r.metric,
+            human(r.median_s),
+            human(r.fastest_s),
+            r.provenance
         );
     }
     Ok(())
+}
+
+/// One (grasp, metric) timing of `handopt bench` (a row of `--json`).
+#[derive(serde::Serialize)]
+struct BenchRow {
+    grasp: String,
+    metric: String,
+    median_s: f64,
+    fastest_s: f64,
+    repeat: usize,
+    /// The value, or the error's message.
+    value: Value,
+    provenance: String,
 }

@@ -2,7 +2,7 @@
 //! [--design FILE] [--json]`.
 
 use clap::Args;
-use handopt_core::{Error, MetricParams, ParamKey, Registry};
+use handopt_core::{Error, MetricParams, MetricStatus, MetricValue, ParamKey, Registry};
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::PathBuf;
@@ -35,8 +35,8 @@ pub struct EvalArgs {
     #[arg(long)]
     pub metric: Vec<String>,
     /// PGR definition: consistent (default) or syngrasp.
-    #[arg(long)]
-    pub mode: Option<String>,
+    #[arg(long, value_parser = crate::args::mode_parser())]
+    pub mode: Option<handopt_metrics::keys::Mode>,
     /// Override a metric parameter, KEY=VALUE.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -53,7 +53,7 @@ pub struct EvalArgs {
 
 pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(), Error> {
     let hand = registry.load_hand(&a.file)?;
-    let arg = crate::design_arg::DesignArg::load(a.design.as_deref())?;
+    let arg = crate::args::DesignArg::load(a.design.as_deref())?;
     let design = &arg.design;
     let metric_ids: Vec<String> = if a.metric.is_empty() {
         DEFAULT_METRICS.iter().map(|s| s.to_string()).collect()
@@ -65,8 +65,8 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
         .map(|id| registry.metric(id).map(|e| e.metric.clone()))
         .collect::<Result<Vec<_>, _>>()?;
     let mut sets: Vec<(String, String)> = Vec::new();
-    if let Some(m) = &a.mode {
-        sets.push(("mode".into(), m.clone()));
+    if let Some(m) = a.mode {
+        sets.push(("mode".into(), m.name().into()));
     }
     for s in &a.set {
         let (k, v) = s
@@ -117,13 +117,16 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
                     m.id()
                 )));
             }
-            let mut details = mv.details.clone();
-            details.insert("status".into(), Value::String(mv.status.to_string()));
-            results.push(json!({"grasp": gname, "metric": m.id(), "value": mv.value, "details": Value::Object(details)}));
+            results.push(EvalRow {
+                grasp: gname.clone(),
+                metric: m.id().to_string(),
+                value: mv,
+            });
         }
     }
     if a.json {
-        let doc = json!({ "results": results });
+        let rows: Vec<Value> = results.iter().map(EvalRow::json).collect();
+        let doc = json!({ "results": rows });
         let _ = writeln!(
             out,
             "{}",
@@ -140,21 +143,36 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
             let _ = writeln!(
                 out,
                 "{:<14} {:<14} {:>14.6e}  {}",
-                r["grasp"].as_str().unwrap_or(""),
-                r["metric"].as_str().unwrap_or(""),
-                r["value"].as_f64().unwrap_or(0.0),
-                r["details"]["status"].as_str().unwrap_or("")
+                r.grasp, r.metric, r.value.value, r.value.status
             );
         }
         // Why a value is missing, below the table (e.g. a refused search).
         for r in &results {
-            if r["details"]["status"] != "ok" {
-                if let Some(why) = r["details"]["reason"].as_str() {
-                    let (g, m) = (r["grasp"].as_str(), r["metric"].as_str());
-                    let _ = writeln!(out, "  {} {}: {why}", g.unwrap_or(""), m.unwrap_or(""));
+            if r.value.status != MetricStatus::Ok {
+                if let Some(why) = r.value.details.get("reason").and_then(Value::as_str) {
+                    let _ = writeln!(out, "  {} {}: {why}", r.grasp, r.metric);
                 }
             }
         }
     }
     Ok(())
+}
+
+/// One (grasp, metric) answer of `handopt eval`.
+struct EvalRow {
+    grasp: String,
+    metric: String,
+    value: MetricValue,
+}
+
+impl EvalRow {
+    /// The row of `--json`: the status among the details, as documented.
+    fn json(&self) -> Value {
+        let mut details = self.value.details.clone();
+        details.insert(
+            "status".into(),
+            Value::String(self.value.status.to_string()),
+        );
+        json!({"grasp": self.grasp, "metric": self.metric, "value": self.value.value, "details": Value::Object(details)})
+    }
 }

@@ -8,16 +8,16 @@
 //! | file | role |
 //! |---|---|
 //! | `lib.rs` | argument parsing, dispatch, exit codes |
-//! | `design_arg.rs` | `--design FILE`, errors blamed on it |
+//! | `args.rs` | arguments shared by commands: `--design FILE` (errors blamed on it), `--mode` |
 //! | `eval.rs` | `handopt eval` |
 //! | `hand.rs` | `handopt hand validate`, `handopt hand show` |
 //! | `picture.rs` | SVG drawing of a grasp (orthographic views) |
 
 #![forbid(unsafe_code)]
 
+mod args;
 mod bench;
 mod compare;
-mod design_arg;
 mod eval;
 mod hand;
 mod picture;

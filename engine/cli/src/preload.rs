@@ -133,7 +133,7 @@ pub fn run(
     err: &mut dyn Write,
 ) -> Result<(), Error> {
     let hand = registry.load_hand(&a.file)?;
-    let arg = crate::design_arg::DesignArg::load(a.design.as_deref())?;
+    let arg = crate::args::DesignArg::load(a.design.as_deref())?;
     let design = &arg.design;
     let names = if a.grasp.is_empty() {
         hand.grasps()

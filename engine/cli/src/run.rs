@@ -141,7 +141,8 @@ pub fn run(
     let mut report = report_of(&study, &manifest, &summary, &history, replay.len(), threads);
     // The report first, so a failing `finish` loses nothing of the run.
     dir.write_report(&report)?;
-    write_plots(&dir, &study, &manifest, &summary, &history)?;
+    let caps = registry.optimiser_capabilities(&study.optimiser.name)?;
+    write_plots(&dir, &study, &manifest, &summary, &history, caps)?;
     // Stages and `finish` only after a whole study (a resume completes them).
     let stages = match summary.termination {
         Termination::Interrupted => None,
@@ -394,7 +395,10 @@ fn prepare_new(registry: &Registry, a: &RunArgs, err: &mut dyn Write) -> Result<
                 format!("K/N with 0 ≤ K < N, got {sh:?}"),
             )
         })?;
-        if !matches!(study.optimiser.name.as_str(), "grid" | "sweep") {
+        if !registry
+            .optimiser_capabilities(&study.optimiser.name)?
+            .shardable
+        {
             return Err(Error::input(
                 "handopt run",
                 "--shard",
@@ -914,6 +918,7 @@ fn write_plots(
     manifest: &Manifest,
     s: &Summary,
     h: &History,
+    caps: handopt_core::Capabilities,
 ) -> Result<(), Error> {
     let names: Vec<String> = study
         .space
@@ -957,7 +962,7 @@ fn write_plots(
             plot::pareto((&study.objectives[0], &study.objectives[1]), &pts, &fr).as_bytes(),
         )?;
     }
-    if study.optimiser.name == "sweep" {
+    if caps.sweep {
         write_sensitivity(dir, study, manifest, h)?;
     }
     Ok(())

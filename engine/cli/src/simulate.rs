@@ -117,7 +117,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
         }
     }
     let hand = TomlHand::load(&a.file)?;
-    let arg = crate::design_arg::DesignArg::load(a.design.as_deref())?;
+    let arg = crate::args::DesignArg::load(a.design.as_deref())?;
     let design = &arg.design;
     let grasps = if a.grasp.is_empty() {
         hand.grasps()

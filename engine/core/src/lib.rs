@@ -40,7 +40,8 @@ pub use grasp::{
 };
 pub use params::{Key, MetricParams, ParamKey};
 pub use registry::{
-    GraspTool, HandLoader, HandTool, MetricEntry, OptimiserFactory, Provenance, Registry,
+    Capabilities, GraspTool, HandLoader, HandTool, MetricEntry, OptimiserFactory, Provenance,
+    Registry,
 };
 pub use traits::{HandModel, MetricStatus, MetricValue, Optimiser, QualityMetric};
 

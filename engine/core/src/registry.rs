@@ -37,6 +37,17 @@ pub type HandLoader = fn(&InputFile) -> Result<Box<dyn HandModel>, Error>;
 pub type OptimiserFactory =
     fn(&serde_json::Value, &crate::DesignSpace) -> Result<Box<dyn Optimiser>, Error>;
 
+/// What a run may ask of an optimiser beyond ask/tell, declared when it is
+/// registered (so no caller matches on its name).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Capabilities {
+    /// Its designs are fixed in advance, so `run --shard K/N` can split them.
+    pub shardable: bool,
+    /// It varies one variable at a time around a base point: a run writes
+    /// the sensitivity table and plot.
+    pub sweep: bool,
+}
+
 /// A design tool: from a design's grasps of one hand and a JSON map of
 /// options to a JSON report (e.g. `preload`: the optimal spring pre-loads).
 /// Scripts call each as `name(hand, design, opts)`.
@@ -68,7 +79,7 @@ pub struct MetricEntry {
 pub struct Registry {
     metrics: BTreeMap<String, MetricEntry>,
     hand_loaders: BTreeMap<String, HandLoader>,
-    optimisers: BTreeMap<String, OptimiserFactory>,
+    optimisers: BTreeMap<String, (OptimiserFactory, Capabilities)>,
     tools: BTreeMap<String, GraspTool>,
     hand_tools: BTreeMap<String, HandTool>,
 }
@@ -101,9 +112,19 @@ impl Registry {
         self.hand_loaders.insert(schema.to_string(), loader);
     }
 
-    /// Register an optimiser factory.
+    /// Register an optimiser factory (no capabilities beyond ask/tell).
     pub fn add_optimiser(&mut self, name: &str, factory: OptimiserFactory) {
-        self.optimisers.insert(name.to_string(), factory);
+        self.add_optimiser_with(name, factory, Capabilities::default());
+    }
+
+    /// Register an optimiser factory with its capabilities.
+    pub fn add_optimiser_with(
+        &mut self,
+        name: &str,
+        factory: OptimiserFactory,
+        caps: Capabilities,
+    ) {
+        self.optimisers.insert(name.to_string(), (factory, caps));
     }
 
     /// A metric by id.
@@ -183,6 +204,15 @@ impl Registry {
 
     /// An optimiser factory by name.
     pub fn optimiser(&self, name: &str) -> Result<OptimiserFactory, Error> {
+        self.optimiser_entry(name).map(|e| e.0)
+    }
+
+    /// What an optimiser can do, by name.
+    pub fn optimiser_capabilities(&self, name: &str) -> Result<Capabilities, Error> {
+        self.optimiser_entry(name).map(|e| e.1)
+    }
+
+    fn optimiser_entry(&self, name: &str) -> Result<(OptimiserFactory, Capabilities), Error> {
         self.optimisers
             .get(name)
             .copied()

@@ -84,12 +84,6 @@ impl std::fmt::Display for MetricStatus {
     }
 }
 
-impl PartialEq<&str> for MetricStatus {
-    fn eq(&self, other: &&str) -> bool {
-        self.as_str() == *other
-    }
-}
-
 /// Outcome of a metric: the value, what it means, and details.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MetricValue {

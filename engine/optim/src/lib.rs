@@ -25,7 +25,7 @@ pub mod runner;
 pub mod sa;
 pub mod sweep;
 
-use handopt_core::{DesignSpace, Error, Optimiser, Registry};
+use handopt_core::{Capabilities, DesignSpace, Error, Optimiser, Registry};
 use serde_json::Value;
 
 fn config<T: serde::de::DeserializeOwned>(name: &str, v: &Value) -> Result<T, Error> {
@@ -66,9 +66,20 @@ fn make_grid(v: &Value, space: &DesignSpace) -> Result<Box<dyn Optimiser>, Error
 /// Register every optimiser.
 pub fn register(r: &mut Registry) {
     r.add_optimiser("simulated_annealing", make_sa);
-    r.add_optimiser("grid", make_grid);
+    let fixed = Capabilities {
+        shardable: true,
+        sweep: false,
+    };
+    r.add_optimiser_with("grid", make_grid, fixed);
     r.add_optimiser("nsga2", make_nsga2);
-    r.add_optimiser("sweep", make_sweep);
+    r.add_optimiser_with(
+        "sweep",
+        make_sweep,
+        Capabilities {
+            sweep: true,
+            ..fixed
+        },
+    );
     r.add_optimiser("argmin_sa", |v, _| {
         make_argmin(argmin_adapter::Method::SimulatedAnnealing, "argmin_sa", v)
     });

@@ -11,6 +11,7 @@
 //! | `margin.rs` | `pcr_margin`, `pgr_margin` (SOCPs with clarabel) |
 //! | `wrench.rs` | primitive wrenches, `force_closure` (LP with clarabel) |
 //! | `hull.rs` | six-dimensional convex hulls: expanding polytope and quickhull |
+//! | `conic.rs` | the one clarabel call: named tolerances, status → result |
 //! | `nnls.rs` | Lawson–Hanson non-negative least squares with free variables |
 //! | `unbalanced.rs` | `unbalanced_torque`, the pre-load solvers (convex QP/SOCP, exhaustive grid) |
 //! | `gws.rs` | `q_eps`, `gws_volume` (L1 and L∞ wrench spaces) |
@@ -19,6 +20,7 @@
 
 pub mod barrier;
 pub mod classic;
+pub mod conic;
 pub mod diagnostics;
 pub mod gws;
 pub mod hull;

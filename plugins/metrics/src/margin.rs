@@ -22,10 +22,7 @@ use crate::keys::{
     KS, MAX_COMBINATIONS, MODE, Mode, PCR_MARGIN_KEYS, PGR_MARGIN_KEYS, PGR_SEARCH, Search,
 };
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT,
-    SolverStatus, SupportedConeT,
-};
+use clarabel::solver::{NonnegativeConeT, SecondOrderConeT, SupportedConeT};
 use handopt_core::linalg::{pinv, singular_values};
 use handopt_core::tangent_basis;
 use handopt_core::{
@@ -138,24 +135,10 @@ pub fn margin_of(
     let pm = CscMatrix::<f64>::zeros((n, n));
     let mut q = vec![0.0; n];
     q[h] = -1.0;
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(1e-10)
-        .tol_gap_rel(1e-10)
-        .tol_feas(1e-10)
-        .build()
-        .map_err(|e| format!("{e:?}"))?;
-    let mut solver = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings)
-        .map_err(|e| format!("clarabel setup: {e:?}"))?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {
-            let x = &solver.solution.x;
-            let y = DVector::from_column_slice(&x[..h]);
-            Ok((x[h], lambda0 + e * y))
-        }
-        s => Err(format!("clarabel stopped with status {s:?}")),
-    }
+    let x = crate::conic::solve(&pm, &q, &a, &b, &cones, crate::conic::MARGIN_TOL)
+        .map_err(|e| e.to_string())?;
+    let y = DVector::from_column_slice(&x[..h]);
+    Ok((x[h], lambda0 + e * y))
 }
 
 /// The `pcr_margin` metric.

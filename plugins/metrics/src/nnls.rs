@@ -128,9 +128,7 @@ pub fn solve(a: &DMatrix<f64>, b: &DVector<f64>, nonneg: &[bool]) -> Nnls {
 mod tests {
     use super::*;
     use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{
-        DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
-    };
+    use clarabel::solver::{NonnegativeConeT, ZeroConeT};
 
     /// The same problem as a QP for clarabel, in residual form:
     /// min ½‖r‖² over (x, r) with A x − r = b and x_N ≥ 0.
@@ -162,28 +160,13 @@ mod tests {
             rhs.push(0.0);
         }
         let ac = CscMatrix::from(rows.iter());
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .tol_gap_abs(1e-12)
-            .tol_gap_rel(1e-12)
-            .tol_feas(1e-12)
-            .build()
-            .unwrap();
         let mut cones = vec![ZeroConeT(m)];
         if k > 0 {
             cones.push(NonnegativeConeT(k));
         }
-        let mut s = DefaultSolver::new(&p, &q, &ac, &rhs, &cones, settings).unwrap();
-        s.solve();
-        assert!(
-            matches!(
-                s.solution.status,
-                SolverStatus::Solved | SolverStatus::AlmostSolved
-            ),
-            "clarabel: {:?} on {m}×{n}",
-            s.solution.status
-        );
-        DVector::from_vec(s.solution.x[..n].to_vec())
+        let x = crate::conic::solve(&p, &q, &ac, &rhs, &cones, crate::conic::LP_TOL)
+            .unwrap_or_else(|e| panic!("{e} on {m}×{n}"));
+        DVector::from_vec(x[..n].to_vec())
     }
 
     #[test]

@@ -21,10 +21,7 @@
 
 use crate::nnls;
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT,
-    SolverStatus, SupportedConeT, ZeroConeT,
-};
+use clarabel::solver::{NonnegativeConeT, SecondOrderConeT, SupportedConeT, ZeroConeT};
 use handopt_core::{Actuation, Error, GraspSystem, MetricParams, MetricValue, QualityMetric};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -322,12 +319,6 @@ pub struct Preload {
     pub grid_points: u64,
 }
 
-fn clarabel_failed(s: SolverStatus) -> Error {
-    Error::Failed(format!(
-        "the pre-load problem did not solve (clarabel: {s:?})"
-    ))
-}
-
 /// Exact continuous optimum of Q over θ0 in its box and all tensions and
 /// drive torques: one QP (`l2`) or SOCP (`sum`, `max`) by clarabel.
 pub fn solve_convex(m: &TorqueModel, agg: Aggregate) -> Result<(Vec<f64>, f64), Error> {
@@ -429,26 +420,14 @@ pub fn solve_convex(m: &TorqueModel, agg: Aggregate) -> Result<(Vec<f64>, f64), 
             }
         }
     }
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(1e-11)
-        .tol_gap_rel(1e-11)
-        .tol_feas(1e-11)
-        .build()
-        .map_err(|e| Error::Failed(format!("clarabel settings: {e:?}")))?;
     let pm = CscMatrix::from(p.iter());
     let am = CscMatrix::from(rows.iter());
-    let mut solver = DefaultSolver::new(&pm, &qv, &am, &b, &cones, settings)
-        .map_err(|e| Error::Failed(format!("clarabel: {e:?}")))?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-        s => return Err(clarabel_failed(s)),
-    }
+    let x = crate::conic::solve(&pm, &qv, &am, &b, &cones, crate::conic::PRELOAD_TOL)
+        .map_err(|e| Error::Failed(format!("the pre-load problem did not solve ({e})")))?;
     let mut theta0 = m.preload.clone();
     for (v, &j) in vars.iter().enumerate() {
         let (lo, hi) = m.bounds[j];
-        theta0[j] = solver.solution.x[v].clamp(lo, hi);
+        theta0[j] = x[v].clamp(lo, hi);
     }
     let q = m.objective(&theta0, agg);
     Ok((theta0, q))

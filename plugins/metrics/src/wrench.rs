@@ -12,9 +12,7 @@
 
 use crate::keys::{CONE_KEYS, EDGE_UNIT, NUM_EDGES};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
-};
+use clarabel::solver::{NonnegativeConeT, ZeroConeT};
 use handopt_core::linalg::rank;
 use handopt_core::{
     Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey, QualityMetric,
@@ -106,19 +104,8 @@ pub fn min_weight(w: &DMatrix<f64>) -> Option<f64> {
     let mut q = vec![0.0; n + 1];
     q[n] = -1.0;
     let cones = [ZeroConeT(7), NonnegativeConeT(n)];
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(1e-12)
-        .tol_gap_rel(1e-12)
-        .tol_feas(1e-12)
-        .build()
-        .ok()?;
-    let mut solver = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).ok()?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => Some(solver.solution.x[n]),
-        _ => None,
-    }
+    let x = crate::conic::solve(&pm, &q, &a, &b, &cones, crate::conic::LP_TOL).ok()?;
+    Some(x[n])
 }
 
 /// The `force_closure` metric: 1 or 0, with rank and the LP optimum.

@@ -1,7 +1,7 @@
 //! Primitive wrenches, rank and force closure against the independent
 //! implementation in `tests/reference/qeps/` (its suggested tolerances).
 
-use handopt_core::QualityMetric;
+use handopt_core::{MetricStatus, QualityMetric};
 use handopt_metrics::gws;
 use handopt_metrics::wrench::{ForceClosure, primitive_wrenches};
 use handopt_model::spec::ContactsSpec;
@@ -80,7 +80,7 @@ fn rank_and_force_closure_match_the_reference() {
             );
         }
         if e["l1"]["status"] == "low_rank" {
-            assert_eq!(mv.status, "low_rank", "{id}");
+            assert_eq!(mv.status, MetricStatus::LowRank, "{id}");
         }
     }
 }
@@ -140,8 +140,8 @@ fn l1_q_eps_and_volume_match_the_reference() {
         let q = gws::evaluate(g, &g.params, false).unwrap();
         let v = gws::evaluate(g, &g.params, true).unwrap();
         let want_status = e["status"].as_str().unwrap();
-        assert_eq!(q.status, want_status, "{id}: status");
-        assert_eq!(v.status, want_status, "{id}: status (full hull)");
+        assert_eq!(q.status.as_str(), want_status, "{id}: status");
+        assert_eq!(v.status.as_str(), want_status, "{id}: status (full hull)");
         let (qe, qs, vol) = (
             e["q_eps"].as_f64().unwrap(),
             e["q_signed"].as_f64().unwrap(),
@@ -198,7 +198,7 @@ fn linf_q_eps_and_volume_match_the_reference() {
         } else {
             status
         };
-        assert_eq!(r.status, want, "{id}");
+        assert_eq!(r.status.as_str(), want, "{id}");
         let qs = e["q_signed"].as_f64().unwrap();
         assert!(
             close(r.q_signed, qs, 1e-9, 1e-7),
@@ -312,7 +312,7 @@ fn linf_refuses_large_grasps_with_a_reason() {
     p.set("gws", "linf", &handopt_metrics::keys::GWS_KEYS)
         .unwrap();
     let mv = gws::QEps.evaluate(&g, &p).unwrap();
-    assert_eq!(mv.status, "refused");
+    assert_eq!(mv.status, MetricStatus::Refused);
     assert_eq!(mv.value, 0.0);
     let why = mv.details["reason"].as_str().unwrap();
     assert!(

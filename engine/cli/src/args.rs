@@ -1,8 +1,21 @@
-//! `--design FILE`, shared by `eval`, `preload` and `simulate`: the design,
-//! and errors about its values blamed on the design file.
+//! Arguments several commands share, as types: `--design FILE` (the design,
+//! errors about its values blamed on the design file) and `--mode`.
 
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use handopt_core::{Design, Error};
+use handopt_metrics::keys::Mode;
 use std::path::{Path, PathBuf};
+
+/// `--mode consistent|syngrasp`, parsed into the PGR definition.
+pub fn mode_parser() -> impl TypedValueParser<Value = Mode> {
+    PossibleValuesParser::new(["consistent", "syngrasp"]).map(|s| {
+        if s == "syngrasp" {
+            Mode::Syngrasp
+        } else {
+            Mode::Consistent
+        }
+    })
+}
 
 /// A design given with `--design FILE`, or none (the hand file's values).
 pub struct DesignArg {
