@@ -567,11 +567,8 @@ fn innermost(e: &EvalAltResult) -> Position {
     }
 }
 
-// Long (≈360 lines) for a reason: it is the script language's function
-// table, one `register_fn` per script function in the order of
-// `scripts/handopt.d.rhai`, each a few lines; the split into one module per
-// topic (hands, metrics, statistics, space, optimisers) is issue 21, part 4.
-// The hand tools moved out to `register_hand_tools`.
+/// The script language's function table, in the order of
+/// `scripts/handopt.d.rhai`, one function per topic.
 fn register(
     e: &mut Engine,
     registry: Arc<Registry>,
@@ -580,13 +577,28 @@ fn register(
     sink: Arc<Mutex<Option<Study>>>,
     inputs: Arc<Mutex<Vec<String>>>,
 ) {
-    let optimisers = registry.optimiser_names();
-    let tools: Vec<(String, handopt_core::GraspTool)> =
-        registry.tools().map(|(n, t)| (n.clone(), *t)).collect();
     let hand_tools: Vec<(String, handopt_core::HandTool)> = registry
         .hand_tools()
         .map(|(n, t)| (n.clone(), *t))
         .collect();
+    register_hands(e, registry.clone(), dir, roots, inputs);
+    register_metrics(e, registry.clone());
+    register_design_tools(e, &registry);
+    register_hand_tools(e, hand_tools);
+    register_statistics(e);
+    register_spaces(e);
+    register_optimisers(e, &registry);
+    register_study(e, sink);
+}
+
+/// `load_hand` (confined to the script's folder and the project) and a hand's getters.
+fn register_hands(
+    e: &mut Engine,
+    registry: Arc<Registry>,
+    dir: PathBuf,
+    roots: Vec<PathBuf>,
+    inputs: Arc<Mutex<Vec<String>>>,
+) {
     // Hands.
     e.register_type_with_name::<HandRef>("Hand");
     {
@@ -622,6 +634,10 @@ fn register(
     e.register_fn("grasps", |h: &mut HandRef| -> Array {
         h.model.grasps().into_iter().map(Dynamic::from).collect()
     });
+}
+
+/// `metric(hand, grasp, id, design[, params])`.
+fn register_metrics(e: &mut Engine, registry: Arc<Registry>) {
     // Metrics.
     let metric =
         move |h: &HandRef, grasp: &str, id: &str, design: &Map, params: &Map| -> Rhai<f64> {
@@ -687,6 +703,12 @@ fn register(
             metric(h, g, id, &d, &p)
         },
     );
+}
+
+/// The registry's design tools (`preload`, …): hand, design map, options map → a map.
+fn register_design_tools(e: &mut Engine, registry: &Registry) {
+    let tools: Vec<(String, handopt_core::GraspTool)> =
+        registry.tools().map(|(n, t)| (n.clone(), *t)).collect();
     // Design tools (`preload`, …): hand, design map, options map → a map.
     for (name, tool) in tools {
         let n2 = name.clone();
@@ -714,7 +736,10 @@ fn register(
             },
         );
     }
-    register_hand_tools(e, hand_tools);
+}
+
+/// Statistics over arrays of numbers.
+fn register_statistics(e: &mut Engine) {
     // Statistics.
     fn mean(x: &[f64]) -> Rhai<f64> {
         if x.is_empty() {
@@ -776,6 +801,10 @@ fn register(
             Ok((x - lo) / (hi - lo))
         },
     );
+}
+
+/// Design spaces and their variables (checked by `DesignSpace` itself).
+fn register_spaces(e: &mut Engine) {
     // Design spaces.
     e.register_type_with_name::<SpaceRef>("DesignSpace");
     e.register_fn("design_space", SpaceRef::default);
@@ -835,6 +864,11 @@ fn register(
         },
     );
     e.register_get("size", |s: &mut SpaceRef| s.0.variables().len() as i64);
+}
+
+/// One constructor per registered optimiser (the registry is the one list), and `optimiser(name, config)`.
+fn register_optimisers(e: &mut Engine, registry: &Registry) {
+    let optimisers = registry.optimiser_names();
     // Optimisers.
     e.register_type_with_name::<OptimiserSpec>("Optimiser");
     // One constructor per registered optimiser: the registry is the one list.
@@ -854,6 +888,10 @@ fn register(
         name: name.into(),
         config: to_json(&Dynamic::from_map(cfg)),
     });
+}
+
+/// `study(#{…})` and `compare(#{…})`: the one declaration a script makes.
+fn register_study(e: &mut Engine, sink: Arc<Mutex<Option<Study>>>) {
     // The study, or a comparison of several objectives (one or the other).
     let sink2 = sink.clone();
     e.register_fn("study", move |m: Map| -> Rhai<()> {

@@ -397,13 +397,8 @@ impl HandSpec {
 
     /// Every problem of the file: shapes, signs, finiteness, references.
     //
-    // Long (≈470 lines) for a reason: it is one flat list of independent
-    // checks in file order (URDF joints, fingers, actuation, grasps), each
-    // pushing a problem with its key path, so every problem of a file comes
-    // out at once and in the order of the file. The split into one function
-    // per section (named for what it checks) is issue 21, part 4; it was not
-    // done in the session that added the pre-load bound checks here, to keep
-    // that change small.
+    // One function per section of the file, in file order, each pushing its
+    // problems with their key paths: every problem of a file comes out at once.
     pub fn validate(&self, file: &str, kin: &Names) -> Vec<Problem> {
         let mut out = Vec::new();
         let p = &mut out;
@@ -419,50 +414,70 @@ impl HandSpec {
                 p.push(problem(file, format!("parameters.{k}"), "a finite number"));
             }
         }
-        let check_num =
-            |p: &mut Vec<Problem>, key: String, n: &Num, nonneg: bool, positive: bool| match n {
-                Num::Value(v) => {
-                    if !v.is_finite() {
-                        p.push(problem(
-                            file,
-                            key,
-                            format!("a finite number, got {}", short(*v)),
-                        ));
-                    } else if positive && *v <= 0.0 {
-                        p.push(problem(
-                            file,
-                            key,
-                            format!("a number > 0, got {}", short(*v)),
-                        ));
-                    } else if nonneg && *v < 0.0 {
-                        p.push(problem(
-                            file,
-                            key,
-                            format!("a number ≥ 0, got {}", short(*v)),
-                        ));
-                    }
-                }
-                Num::Param(name) => match self.parameters.get(name) {
-                    None => p.push(problem(
+        self.validate_layout(file, p);
+        self.validate_urdf_joints(file, kin, p);
+        self.validate_fingers(file, p);
+        self.validate_actuation(file, kin, p);
+        self.validate_grasps(file, kin, p);
+        out
+    }
+
+    /// One number of the file (a value, or a [parameters] name): finite,
+    /// and > 0 or ≥ 0 when asked.
+    fn check_num(
+        &self,
+        file: &str,
+        p: &mut Vec<Problem>,
+        key: String,
+        n: &Num,
+        nonneg: bool,
+        positive: bool,
+    ) {
+        match n {
+            Num::Value(v) => {
+                if !v.is_finite() {
+                    p.push(problem(
                         file,
                         key,
-                        format!(
-                            "a number or the name of a [parameters] entry; no parameter {name:?}"
-                        ),
-                    )),
-                    Some(v) if positive && *v <= 0.0 => p.push(problem(
+                        format!("a finite number, got {}", short(*v)),
+                    ));
+                } else if positive && *v <= 0.0 {
+                    p.push(problem(
                         file,
-                        format!("parameters.{name}"),
-                        format!("a number > 0 (used by {key}), got {}", short(*v)),
-                    )),
-                    Some(v) if nonneg && *v < 0.0 => p.push(problem(
+                        key,
+                        format!("a number > 0, got {}", short(*v)),
+                    ));
+                } else if nonneg && *v < 0.0 {
+                    p.push(problem(
                         file,
-                        format!("parameters.{name}"),
-                        format!("a number ≥ 0 (used by {key}), got {}", short(*v)),
-                    )),
-                    _ => {}
-                },
-            };
+                        key,
+                        format!("a number ≥ 0, got {}", short(*v)),
+                    ));
+                }
+            }
+            Num::Param(name) => match self.parameters.get(name) {
+                None => p.push(problem(
+                    file,
+                    key,
+                    format!("a number or the name of a [parameters] entry; no parameter {name:?}"),
+                )),
+                Some(v) if positive && *v <= 0.0 => p.push(problem(
+                    file,
+                    format!("parameters.{name}"),
+                    format!("a number > 0 (used by {key}), got {}", short(*v)),
+                )),
+                Some(v) if nonneg && *v < 0.0 => p.push(problem(
+                    file,
+                    format!("parameters.{name}"),
+                    format!("a number ≥ 0 (used by {key}), got {}", short(*v)),
+                )),
+                _ => {}
+            },
+        }
+    }
+
+    /// DH fingers or a URDF, and `[joints]` only with a URDF.
+    fn validate_layout(&self, file: &str, p: &mut Vec<Problem>) {
         match (self.urdf.is_some(), self.fingers.is_empty()) {
             (false, true) => p.push(problem(
                 file,
@@ -483,6 +498,10 @@ impl HandSpec {
                 "only for a URDF hand; a DH hand gives these keys in fingers[].joints[]",
             ));
         }
+    }
+
+    /// A URDF hand's `[joints.NAME]` tables.
+    fn validate_urdf_joints(&self, file: &str, kin: &Names, p: &mut Vec<Problem>) {
         for (jn, j) in &self.joints {
             let jk = format!("joints.{jn}");
             if !kin.joints.contains(jn) {
@@ -493,16 +512,23 @@ impl HandSpec {
                 ));
             }
             if let Some(n) = &j.stiffness_nm_per_rad {
-                check_num(p, format!("{jk}.stiffness_nm_per_rad"), n, false, true);
+                self.check_num(
+                    file,
+                    p,
+                    format!("{jk}.stiffness_nm_per_rad"),
+                    n,
+                    false,
+                    true,
+                );
             }
             if let Some(n) = &j.spring_nm_per_rad {
-                check_num(p, format!("{jk}.spring_nm_per_rad"), n, true, false);
+                self.check_num(file, p, format!("{jk}.spring_nm_per_rad"), n, true, false);
             }
             if let Some(n) = &j.preload_rad {
-                check_num(p, format!("{jk}.preload_rad"), n, false, false);
+                self.check_num(file, p, format!("{jk}.preload_rad"), n, false, false);
             }
             if let Some(n) = &j.coupling {
-                check_num(p, format!("{jk}.coupling"), n, false, false);
+                self.check_num(file, p, format!("{jk}.coupling"), n, false, false);
             }
             if let Some(b) = &j.preload_bounds_rad {
                 check_preload_bounds(p, file, format!("{jk}.preload_bounds_rad"), b);
@@ -516,8 +542,12 @@ impl HandSpec {
                 p.push(problem(file, format!("{jk}.link_radius_m"), "a radius ≥ 0"));
             }
         }
+    }
+
+    /// The drive stiffness and the DH fingers: bases, rows, joints.
+    fn validate_fingers(&self, file: &str, p: &mut Vec<Problem>) {
         if let Some(n) = &self.drive_stiffness_nm_per_rad {
-            check_num(p, "drive_stiffness_nm_per_rad".into(), n, false, true);
+            self.check_num(file, p, "drive_stiffness_nm_per_rad".into(), n, false, true);
         }
         let mut names = std::collections::BTreeSet::new();
         for (fi, f) in self.fingers.iter().enumerate() {
@@ -587,19 +617,30 @@ impl HandSpec {
                     p.push(problem(file, format!("{jk}.link_radius_m"), "a radius ≥ 0"));
                 }
                 if let Some(n) = &j.stiffness_nm_per_rad {
-                    check_num(p, format!("{jk}.stiffness_nm_per_rad"), n, false, true);
+                    self.check_num(
+                        file,
+                        p,
+                        format!("{jk}.stiffness_nm_per_rad"),
+                        n,
+                        false,
+                        true,
+                    );
                 }
                 if let Some(n) = &j.spring_nm_per_rad {
-                    check_num(p, format!("{jk}.spring_nm_per_rad"), n, true, false);
+                    self.check_num(file, p, format!("{jk}.spring_nm_per_rad"), n, true, false);
                 }
                 if let Some(n) = &j.preload_rad {
-                    check_num(p, format!("{jk}.preload_rad"), n, false, false);
+                    self.check_num(file, p, format!("{jk}.preload_rad"), n, false, false);
                 }
                 if let Some(b) = &j.preload_bounds_rad {
                     check_preload_bounds(p, file, format!("{jk}.preload_bounds_rad"), b);
                 }
             }
         }
+    }
+
+    /// Synergies, or tendons and actuators, against the joints.
+    fn validate_actuation(&self, file: &str, kin: &Names, p: &mut Vec<Problem>) {
         let names: std::collections::BTreeSet<String> = kin.joints.iter().cloned().collect();
         let nq = kin.joints.len();
         let tendon_form = !self.tendons.is_empty() || !self.actuators.is_empty();
@@ -661,7 +702,8 @@ impl HandSpec {
         }
         for (ti, t) in self.tendons.iter().enumerate() {
             let tk = format!("tendons[{ti}]");
-            check_num(
+            self.check_num(
+                file,
                 p,
                 format!("{tk}.stiffness_n_per_m"),
                 &t.stiffness_n_per_m,
@@ -679,7 +721,7 @@ impl HandSpec {
                         format!("a joint name; no joint {jn:?}"),
                     ));
                 }
-                check_num(p, format!("{tk}.radii_m.{jn}"), r, false, true);
+                self.check_num(file, p, format!("{tk}.radii_m.{jn}"), r, false, true);
             }
         }
         for (ai, a) in self.actuators.iter().enumerate() {
@@ -691,7 +733,8 @@ impl HandSpec {
                     format!("a joint name; no joint {:?}", a.joint),
                 ));
             }
-            check_num(
+            self.check_num(
+                file,
                 p,
                 format!("{ak}.stiffness_nm_per_rad"),
                 &a.stiffness_nm_per_rad,
@@ -699,6 +742,12 @@ impl HandSpec {
                 true,
             );
         }
+    }
+
+    /// The default parameters and the grasps: postures, objects, contacts.
+    fn validate_grasps(&self, file: &str, kin: &Names, p: &mut Vec<Problem>) {
+        let names: std::collections::BTreeSet<String> = kin.joints.iter().cloned().collect();
+        let nq = kin.joints.len();
         validate_params(file, "defaults", &self.defaults, p);
         let mut gnames = std::collections::BTreeSet::new();
         for (gi, g) in self.grasps.iter().enumerate() {
@@ -780,100 +829,118 @@ impl HandSpec {
                 ));
             }
             for (ci, c) in g.contacts.iter().enumerate() {
-                let ck = format!("{gk}.contacts[{ci}]");
-                match (&c.link, &c.palm_point_m) {
-                    (Some(l), None) if kin.links.is_some() => {
-                        let links = kin.links.as_deref().unwrap_or_default();
-                        if !links.contains(l) {
-                            p.push(problem(
-                                file,
-                                format!("{ck}.link"),
-                                format!("a link of the URDF; no link {l:?}"),
-                            ));
-                        }
-                        if c.at.is_some() {
-                            p.push(problem(
-                                file,
-                                format!("{ck}.at"),
-                                "point_m (a point in the link frame) on a URDF link, not at",
-                            ));
-                        }
-                        if c.point_m
-                            .is_some_and(|pt| pt.iter().any(|x| !x.is_finite()))
-                        {
-                            p.push(problem(file, format!("{ck}.point_m"), "finite coordinates"));
-                        }
-                    }
-                    (Some(l), None) => {
-                        if c.point_m.is_some() {
-                            p.push(problem(
-                                file,
-                                format!("{ck}.point_m"),
-                                "at (a position along the DH link); point_m is for URDF links",
-                            ));
-                        }
-                        if !names.contains(l) {
-                            p.push(problem(file, format!("{ck}.link"), format!("the name of a joint (its link carries the contact); no joint {l:?}")));
-                        }
-                        match c.at {
-                            Some(a) if (0.0..=1.0).contains(&a) => {}
-                            Some(a) => p.push(problem(
-                                file,
-                                format!("{ck}.at"),
-                                format!("a position along the link in [0, 1], got {a}"),
-                            )),
-                            None => p.push(problem(
-                                file,
-                                format!("{ck}.at"),
-                                "a position along the link in [0, 1]",
-                            )),
-                        }
-                    }
-                    (None, Some(pt)) => {
-                        if pt.iter().any(|x| !x.is_finite()) {
-                            p.push(problem(
-                                file,
-                                format!("{ck}.palm_point_m"),
-                                "finite coordinates",
-                            ));
-                        }
-                        if c.at.is_some() {
-                            p.push(problem(
-                                file,
-                                format!("{ck}.at"),
-                                "no `at` on a palm contact",
-                            ));
-                        }
-                    }
-                    _ => p.push(problem(
-                        file,
-                        ck.clone(),
-                        "exactly one of `link` (with `at`) or `palm_point_m`",
-                    )),
-                }
-                if let Some(o) = c.offset_m {
-                    if !o.is_finite() || o < 0.0 {
-                        p.push(problem(
-                            file,
-                            format!("{ck}.offset_m"),
-                            format!("an offset ≥ 0, got {o}"),
-                        ));
-                    }
-                }
-                if let Some(n) = c.normal {
-                    let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-                    if !norm.is_finite() || norm < 1e-9 {
-                        p.push(problem(
-                            file,
-                            format!("{ck}.normal"),
-                            "a non-zero finite direction",
-                        ));
-                    }
-                }
+                self.validate_contact(file, kin, &names, &format!("{gk}.contacts[{ci}]"), c, p);
             }
             validate_params(file, &format!("{gk}.params"), &g.params, p);
         }
-        out
+    }
+
+    /// One contact of a grasp: its link or palm point, position and normal.
+    fn validate_contact(
+        &self,
+        file: &str,
+        kin: &Names,
+        names: &std::collections::BTreeSet<String>,
+        ck: &str,
+        c: &ContactSpec,
+        p: &mut Vec<Problem>,
+    ) {
+        let ck = ck.to_string();
+        match (&c.link, &c.palm_point_m) {
+            (Some(l), None) if kin.links.is_some() => {
+                let links = kin.links.as_deref().unwrap_or_default();
+                if !links.contains(l) {
+                    p.push(problem(
+                        file,
+                        format!("{ck}.link"),
+                        format!("a link of the URDF; no link {l:?}"),
+                    ));
+                }
+                if c.at.is_some() {
+                    p.push(problem(
+                        file,
+                        format!("{ck}.at"),
+                        "point_m (a point in the link frame) on a URDF link, not at",
+                    ));
+                }
+                if c.point_m
+                    .is_some_and(|pt| pt.iter().any(|x| !x.is_finite()))
+                {
+                    p.push(problem(file, format!("{ck}.point_m"), "finite coordinates"));
+                }
+            }
+            (Some(l), None) => {
+                if c.point_m.is_some() {
+                    p.push(problem(
+                        file,
+                        format!("{ck}.point_m"),
+                        "at (a position along the DH link); point_m is for URDF links",
+                    ));
+                }
+                if !names.contains(l) {
+                    p.push(problem(
+                        file,
+                        format!("{ck}.link"),
+                        format!(
+                            "the name of a joint (its link carries the contact); no joint {l:?}"
+                        ),
+                    ));
+                }
+                match c.at {
+                    Some(a) if (0.0..=1.0).contains(&a) => {}
+                    Some(a) => p.push(problem(
+                        file,
+                        format!("{ck}.at"),
+                        format!("a position along the link in [0, 1], got {a}"),
+                    )),
+                    None => p.push(problem(
+                        file,
+                        format!("{ck}.at"),
+                        "a position along the link in [0, 1]",
+                    )),
+                }
+            }
+            (None, Some(pt)) => {
+                if pt.iter().any(|x| !x.is_finite()) {
+                    p.push(problem(
+                        file,
+                        format!("{ck}.palm_point_m"),
+                        "finite coordinates",
+                    ));
+                }
+                if c.at.is_some() {
+                    p.push(problem(
+                        file,
+                        format!("{ck}.at"),
+                        "no `at` on a palm contact",
+                    ));
+                }
+            }
+            _ => p.push(problem(
+                file,
+                ck.clone(),
+                "exactly one of `link` (with `at`) or `palm_point_m`",
+            )),
+        }
+        if let Some(o) = c.offset_m {
+            if !o.is_finite() || o < 0.0 {
+                p.push(problem(
+                    file,
+                    format!("{ck}.offset_m"),
+                    format!("an offset ≥ 0, got {o}"),
+                ));
+            }
+        }
+        if let Some(n) = c.normal {
+            let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            if !norm.is_finite() || norm < 1e-9 {
+                p.push(problem(
+                    file,
+                    format!("{ck}.normal"),
+                    "a non-zero finite direction",
+                ));
+            }
+        }
     }
 }
 

@@ -56,7 +56,10 @@ fn margin_is_the_best_internal_force_and_agrees_with_pcr_feasibility() {
         // Feasible (positive margin) exactly when PCR finds every constraint kept.
         let pcr_ok = 1.0 / min.v > 1e-6;
         assert_eq!(d > 0.0, pcr_ok, "{name}: margin {d}, PCR {}", 1.0 / min.v);
-        assert_eq!(mv.status.as_str(), if d > 0.0 { "ok" } else { "infeasible" });
+        assert_eq!(
+            mv.status.as_str(),
+            if d > 0.0 { "ok" } else { "infeasible" }
+        );
         if d > 0.0 {
             assert!(mv.value > 0.0);
         } else {
