@@ -316,6 +316,79 @@ pub struct Compliance {
 }
 
 impl GraspSystem {
+    /// This system, if its matrices agree in shape (G 6 × 3nc, J 3nc × nq,
+    /// Kc 3nc × 3nc, Cq nq × nq, the actuation and the joint state sized to
+    /// nq) and every entry is finite with ρ > 0; else what does not. Every
+    /// builder (hand, linearised-grasp and contact-set files, the
+    /// simulation's) passes its system through here once, so the metrics
+    /// can index without checking.
+    pub fn checked(self) -> Result<Self, String> {
+        let (nc, nq) = (self.contacts.len(), self.j.ncols());
+        let shape = |what: &str, m: &DMatrix<f64>, r: usize, c: usize| {
+            if m.shape() != (r, c) {
+                Err(format!(
+                    "{what} is {} × {}, expected {r} × {c}",
+                    m.nrows(),
+                    m.ncols()
+                ))
+            } else if m.iter().any(|x| !x.is_finite()) {
+                Err(format!("{what} has a non-finite entry"))
+            } else {
+                Ok(())
+            }
+        };
+        shape("G", &self.g, 6, 3 * nc)?;
+        shape("J", &self.j, 3 * nc, nq)?;
+        shape("Kc", &self.kc, 3 * nc, 3 * nc)?;
+        shape("Cq", &self.cq, nq, nq)?;
+        if self.joint_names.len() != nq {
+            return Err(format!(
+                "{} joint names for {nq} joints",
+                self.joint_names.len()
+            ));
+        }
+        if !(self.torque_scale.is_finite() && self.torque_scale > 0.0) {
+            return Err(format!("torque scale {} (expected > 0)", self.torque_scale));
+        }
+        match &self.actuation {
+            Actuation::Synergy { s, kz, active } => {
+                let nz = s.ncols();
+                shape("S", s, nq, nz)?;
+                shape("Kz", kz, nz, nz)?;
+                if let Some(a) = active.iter().find(|&&a| a >= nz) {
+                    return Err(format!("active synergy {a} of {nz}"));
+                }
+            }
+            Actuation::Tendon { r, kt, ks } => {
+                shape("R", r, nq, r.ncols())?;
+                if kt.len() != r.ncols() || ks.len() != nq {
+                    return Err(format!(
+                        "{} actuator and {} spring stiffnesses for {} actuators and {nq} joints",
+                        kt.len(),
+                        ks.len(),
+                        r.ncols()
+                    ));
+                }
+                if kt.iter().chain(ks).any(|x| !x.is_finite()) {
+                    return Err("a non-finite stiffness".into());
+                }
+            }
+        }
+        if let Some(js) = &self.joints {
+            let lens = [
+                js.posture.len(),
+                js.preload.len(),
+                js.preload_bounds.len(),
+                js.preload_names.len(),
+                js.finger.len(),
+            ];
+            if lens.iter().any(|&n| n != nq) {
+                return Err(format!("joint state of lengths {lens:?} for {nq} joints"));
+            }
+        }
+        Ok(self)
+    }
+
     /// Number of contacts.
     pub fn n_contacts(&self) -> usize {
         self.contacts.len()
@@ -454,5 +527,73 @@ mod tests {
             assert!(t1.dot(&n).abs() < 1e-15 && t2.dot(&n).abs() < 1e-15);
             assert!((t1.cross(&t2) - n).norm() < 1e-12);
         }
+    }
+}
+
+#[cfg(test)]
+mod checked_tests {
+    use super::*;
+
+    /// Issue 21, part 3: a system whose matrices disagree in shape is
+    /// refused once, by `checked`, with what disagrees.
+    #[test]
+    fn checked_refuses_inconsistent_shapes() {
+        let c = Contact {
+            label: "c1".into(),
+            point: Vector3::new(0.01, 0.0, 0.0),
+            normal: Vector3::new(-1.0, 0.0, 0.0),
+            kind: ContactKind::HardFinger,
+        };
+        let ok = GraspSystem {
+            name: "g".into(),
+            contacts: vec![c.clone()],
+            object_center: Vector3::zeros(),
+            torque_scale: 0.01,
+            g: GraspSystem::grasp_matrix(&[c], &Vector3::zeros()),
+            j: DMatrix::zeros(3, 2),
+            kc: DMatrix::identity(3, 3),
+            cq: DMatrix::zeros(2, 2),
+            joint_names: vec!["a".into(), "b".into()],
+            actuation: Actuation::Synergy {
+                s: DMatrix::identity(2, 1),
+                kz: DMatrix::identity(1, 1),
+                active: vec![0],
+            },
+            params: MetricParams::default(),
+            length_unit: LengthUnit::M,
+            joints: None,
+        };
+        assert!(ok.clone().checked().is_ok());
+        let mut bad = ok.clone();
+        bad.j = DMatrix::zeros(4, 2);
+        assert!(
+            bad.checked()
+                .unwrap_err()
+                .contains("J is 4 × 2, expected 3 × 2")
+        );
+        let mut bad = ok.clone();
+        bad.joint_names.pop();
+        assert!(
+            bad.checked()
+                .unwrap_err()
+                .contains("1 joint names for 2 joints")
+        );
+        let mut bad = ok.clone();
+        bad.actuation = Actuation::Synergy {
+            s: DMatrix::identity(2, 1),
+            kz: DMatrix::identity(1, 1),
+            active: vec![1],
+        };
+        assert!(bad.checked().unwrap_err().contains("active synergy 1 of 1"));
+        let mut bad = ok.clone();
+        bad.kc[(0, 0)] = f64::NAN;
+        assert!(
+            bad.checked()
+                .unwrap_err()
+                .contains("Kc has a non-finite entry")
+        );
+        let mut bad = ok;
+        bad.torque_scale = 0.0;
+        assert!(bad.checked().unwrap_err().contains("torque scale"));
     }
 }

@@ -169,7 +169,9 @@ impl ContactSet {
             params,
             length_unit: LengthUnit::M,
             joints: None,
-        };
+        }
+        .checked()
+        .map_err(|e| Error::Failed(format!("{file}: the contact set is inconsistent: {e}")))?;
         Ok(SingleGrasp::new(grasp, "a contact set"))
     }
 }

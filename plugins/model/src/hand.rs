@@ -879,7 +879,7 @@ impl HandModel for TomlHand {
                 .map(|c| (c.point - o).norm())
                 .fold(0.0, f64::max)
         });
-        Ok(GraspSystem {
+        GraspSystem {
             name: grasp.to_string(),
             contacts,
             object_center: o,
@@ -893,6 +893,8 @@ impl HandModel for TomlHand {
             params,
             length_unit: LengthUnit::M,
             joints: Some(self.joint_state(gi, design)?),
-        })
+        }
+        .checked()
+        .map_err(|e| Error::Failed(format!("{}: grasp {grasp}: {e}", self.file)))
     }
 }

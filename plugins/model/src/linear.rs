@@ -327,7 +327,9 @@ impl LinearGrasp {
             params,
             length_unit: unit,
             joints: None,
-        };
+        }
+        .checked()
+        .map_err(|e| Error::Failed(format!("{file}: the linearised grasp is inconsistent: {e}")))?;
         Ok(SingleGrasp::new(grasp, "a linearised grasp"))
     }
 }
