@@ -43,6 +43,15 @@ pub fn builtin_registry() -> Registry {
     r
 }
 
+/// The process's built-in registry, made once: every command of one process
+/// (a test binary runs many in-process) shares its metric objects, and with
+/// them the caches they own (`pgr_margin`'s per-geometry bounds). Plugins
+/// are loaded into a clone, so they never leak into another command.
+fn shared_builtin_registry() -> Registry {
+    static BUILTIN: std::sync::OnceLock<Registry> = std::sync::OnceLock::new();
+    BUILTIN.get_or_init(builtin_registry).clone()
+}
+
 #[derive(Parser, Debug)]
 #[command(
     name = "handopt",
@@ -156,7 +165,7 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
             return code;
         }
     };
-    let mut registry = builtin_registry();
+    let mut registry = shared_builtin_registry();
     let result = match cli.command {
         Command::Eval(a) => {
             load_plugins(&mut registry, &a.plugins, err).and_then(|_| eval::run(&registry, &a, out))

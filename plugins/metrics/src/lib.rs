@@ -50,7 +50,7 @@ pub fn register(registry: &mut Registry) {
         Arc::new(robustness::Pcr::default()),
         Arc::new(robustness::Pgr),
         Arc::new(margin::PcrMargin),
-        Arc::new(margin::PgrMargin),
+        Arc::new(margin::PgrMargin::default()),
         Arc::new(wrench::ForceClosure),
         Arc::new(gws::QEps),
         Arc::new(gws::GwsVolume),

@@ -206,13 +206,19 @@ impl QualityMetric for PcrMargin {
 /// whatever K is), and σ_max(Ĝ_K^R) ≥ 1/σ_min(Ĝ_C) (any right inverse of
 /// Ĝ_C is at least as large as the pseudo-inverse). So
 /// d*(C)/σ_max ≤ U(C) = d̄(C) σ_min(Ĝ_C). U and d̄ are computed once per grasp
-/// geometry and kept (a process-wide cache keyed by G, the contact normals
+/// geometry and kept (a cache of the metric object, keyed by G, the contact normals
 /// and the parameters); each evaluation then visits combinations in
 /// decreasing U, reuses d̄ wherever E_C = N(G_C), solves an SOCP only for the
 /// others — unless d̄(C)/σ_max(Ĝ_K^R(C)), which needs no SOCP, already
 /// cannot beat the best value found — and stops when U falls below it.
-#[derive(Clone, Copy, Debug)]
-pub struct PgrMargin;
+///
+/// The bounds are kept by the metric object itself (the registry's one
+/// instance serves a whole run), not by the process: two instances share
+/// nothing, and no value or detail depends on what was evaluated before.
+#[derive(Debug, Default)]
+pub struct PgrMargin {
+    bounds: BoundsCache,
+}
 
 /// CPU time of one combination's bound (an SOCP), measured on the bundled
 /// hand's 9-contact power grasp (2.95 s for 3^9 on 2 cores, rounded up); used
@@ -227,10 +233,20 @@ struct Bounds {
     socps: usize,
 }
 
-/// Bounds by geometry key. Concurrent first evaluations of one grasp may
-/// both compute them (the first stored wins); waiting on a lock instead
-/// could deadlock, as rayon runs other evaluations on a thread that waits.
-static BOUNDS: Mutex<Vec<(u64, Arc<Bounds>)>> = Mutex::new(Vec::new());
+/// Bounds by geometry key, the last [`BOUNDS_KEEP`] geometries. Concurrent
+/// first evaluations of one grasp may both compute them (the first stored
+/// wins); waiting on a lock instead could deadlock, as rayon runs other
+/// evaluations on a thread that waits.
+#[derive(Default)]
+struct BoundsCache(Mutex<Vec<(u64, Arc<Bounds>)>>);
+
+impl std::fmt::Debug for BoundsCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.0.lock().map_or(0, |c| c.len());
+        write!(f, "BoundsCache({n} geometries)")
+    }
+}
+
 const BOUNDS_KEEP: usize = 32;
 
 fn fnv(h: &mut u64, x: u64) {
@@ -306,13 +322,14 @@ impl QualityMetric for PgrMargin {
         };
         let rho = grasp.torque_scale;
         let key = geometry_key(grasp, p, mode, &search);
-        let cached = BOUNDS
+        let cached = self
+            .bounds
+            .0
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .iter()
             .find(|(k, _)| *k == key)
             .map(|(_, b)| b.clone());
-        let reused = cached.is_some();
         let bounds = match cached {
             Some(b) => b,
             None => {
@@ -345,7 +362,7 @@ impl QualityMetric for PgrMargin {
                     admissible,
                     socps: admissible,
                 });
-                let mut c = BOUNDS.lock().unwrap_or_else(|e| e.into_inner());
+                let mut c = self.bounds.0.lock().unwrap_or_else(|e| e.into_inner());
                 if !c.iter().any(|(k, _)| *k == key) {
                     if c.len() >= BOUNDS_KEEP {
                         c.remove(0);
@@ -413,8 +430,7 @@ impl QualityMetric for PgrMargin {
             .detail("candidates", cands.len())
             .detail("visited", visited)
             .detail("socp_solved", solved)
-            .detail("bounds_reused", reused)
-            .detail("bound_socps", if reused { 0 } else { bounds.socps })
+            .detail("bound_socps", bounds.socps)
             .detail("combinations", bounds.combinations)
             .detail("search", search.name())
             .detail("torque_scale", rho);

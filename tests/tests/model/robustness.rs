@@ -472,6 +472,7 @@ fn pgr_winners_on_the_bundled_grasps_control_every_internal_force() {
 #[test]
 fn pgr_margin_depends_on_pulley_radii_and_spring_stiffness_on_the_larger_grasps() {
     use handopt_metrics::margin::PgrMargin;
+    let pgr_margin = PgrMargin::default();
     let hand = anthropomorphic();
     let ds = designs();
     for grasp in ["power", "cylindrical"] {
@@ -479,7 +480,7 @@ fn pgr_margin_depends_on_pulley_radii_and_spring_stiffness_on_the_larger_grasps(
             .iter()
             .map(|d| {
                 let g = hand.grasp_system(grasp, d).unwrap();
-                PgrMargin.evaluate(&g, &g.params).unwrap().value
+                pgr_margin.evaluate(&g, &g.params).unwrap().value
             })
             .collect();
         assert!(v[0] > 0.0, "{grasp}: PGR margin {}", v[0]);
@@ -498,11 +499,12 @@ fn pgr_margin_depends_on_pulley_radii_and_spring_stiffness_on_the_larger_grasps(
 #[test]
 fn pgr_margin_bounds() {
     use handopt_metrics::margin::{PcrMargin, PgrMargin};
+    let pgr_margin = PgrMargin::default();
     let hand = anthropomorphic();
     for grasp in ["precision", "pinch"] {
         let g = hand.grasp_system(grasp, &Design::new()).unwrap();
         let pcr = PcrMargin.evaluate(&g, &g.params).unwrap().value;
-        let exact = PgrMargin.evaluate(&g, &g.params).unwrap();
+        let exact = pgr_margin.evaluate(&g, &g.params).unwrap();
         assert!(pcr > 0.0);
         assert!(
             exact.value >= pcr * (1.0 - 1e-9),
@@ -511,7 +513,7 @@ fn pgr_margin_bounds() {
         );
         let mut p = g.params.clone();
         p.set("pgr_search", "h3:2", &PGR_KEYS).unwrap();
-        let h3 = PgrMargin.evaluate(&g, &p).unwrap().value;
+        let h3 = pgr_margin.evaluate(&g, &p).unwrap().value;
         assert!(
             h3 <= exact.value * (1.0 + 1e-9),
             "{grasp}: h3 {h3} > exact {}",
@@ -527,6 +529,7 @@ fn pgr_margin_bounds() {
 #[test]
 fn pgr_margin_equals_the_brute_force_over_every_combination() {
     use handopt_metrics::margin::{PgrMargin, margin_of};
+    let pgr_margin = PgrMargin::default();
     use handopt_metrics::robustness::{Definition, Prepared};
     let hand = anthropomorphic();
     for d in designs().iter().take(3) {
@@ -550,7 +553,7 @@ fn pgr_margin_equals_the_brute_force_over_every_combination() {
                 brute = brute.max(dstar / smax);
             }
         }
-        let fast = PgrMargin.evaluate(&g, p).unwrap();
+        let fast = pgr_margin.evaluate(&g, p).unwrap();
         assert!(brute > 0.0);
         assert!(
             (fast.value - brute).abs() <= 1e-9 * brute,
