@@ -538,3 +538,74 @@ study(#{ space: s, objective: "objective", optimiser: grid(#{ points: 4, batch: 
     assert_eq!(code, 2);
     assert!(err.contains("a grid or sweep study"), "{err}");
 }
+
+/// Issue 21, part 5: the README's headline comparison runs end to end at a
+/// small budget — five objectives, one seed, eight designs each — and every
+/// best design gets a finite panel (the five grasps' PGR margins and Q_eps,
+/// the summaries, the optimised unbalanced torque), each unit's best value
+/// the objective of its own panel where the panel has it.
+#[test]
+fn the_headline_comparison_runs_at_a_small_budget() {
+    let out = temp_dir("compare-headline").join("out");
+    let script = repo().join("scripts/compare_objectives.rhai");
+    let (code, o, err) = cli(&[
+        "compare",
+        script.to_str().unwrap(),
+        "--budget",
+        "8",
+        "--seeds",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let names = [
+        "cv_pgr",
+        "mean_pgr",
+        "min_pgr",
+        "pgr_and_q",
+        "unbalanced_torque",
+    ];
+    for n in names {
+        assert!(
+            o.lines().any(|l| l.starts_with(&format!("| {n} |"))),
+            "{n}: {o}"
+        );
+    }
+    let doc = json(&out.join("compare.json"));
+    let objs = doc["objectives"].as_array().unwrap();
+    assert_eq!(objs.len(), 5);
+    let labels: Vec<&str> = objs.iter().filter_map(|o| o["label"].as_str()).collect();
+    assert_eq!(labels, names, "{doc}");
+    for obj in objs {
+        let unit = &obj["units"][0];
+        assert_eq!(obj["evaluations"], 8.0, "{obj}");
+        let panel = unit["panel"].as_object().unwrap();
+        for g in ["power", "cylindrical", "precision", "pinch", "oblique"] {
+            for m in ["pgr_margin", "q_eps"] {
+                let v = panel[&format!("{m}.{g}")].as_f64().unwrap();
+                assert!(v.is_finite() && v >= 0.0, "{m}.{g} = {v}");
+            }
+        }
+        for k in [
+            "cv_pgr_margin",
+            "mean_pgr_margin",
+            "min_pgr_margin",
+            "mean_q_eps",
+            "unbalanced_torque",
+        ] {
+            assert!(panel[k].as_f64().is_some_and(f64::is_finite), "{k}: {unit}");
+        }
+        let best = unit["best_value"].as_f64().unwrap();
+        let own = match obj["label"].as_str().unwrap_or("") {
+            "cv_pgr" => Some(panel["cv_pgr_margin"].as_f64().unwrap()),
+            "mean_pgr" => Some(-panel["mean_pgr_margin"].as_f64().unwrap()),
+            "min_pgr" => Some(-panel["min_pgr_margin"].as_f64().unwrap()),
+            "unbalanced_torque" => Some(panel["unbalanced_torque"].as_f64().unwrap()),
+            _ => None,
+        };
+        if let Some(v) = own {
+            assert!((best - v).abs() <= 1e-9 * v.abs().max(1e-12), "{obj}");
+        }
+    }
+}
