@@ -43,6 +43,24 @@ pub fn builtin_registry() -> Registry {
     r
 }
 
+/// Whether `err` is the process's own stderr (set by the binary's entry
+/// [`main_with_args`]; in-process callers such as the tests pass buffers).
+static ERR_IS_STDERR: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// The binary's entry: [`run`] with the process's stdout and stderr, where
+/// progress bars may draw when stderr is a terminal.
+pub fn main_with_args(args: &[String]) -> i32 {
+    ERR_IS_STDERR.store(true, std::sync::atomic::Ordering::SeqCst);
+    run(args, &mut std::io::stdout(), &mut std::io::stderr())
+}
+
+/// Draw a progress bar: `err` is the process's stderr and a terminal.
+/// Otherwise progress goes to `err` as plain lines (a log, a test's buffer).
+pub(crate) fn bar_on_stderr() -> bool {
+    use std::io::IsTerminal;
+    ERR_IS_STDERR.load(std::sync::atomic::Ordering::SeqCst) && std::io::stderr().is_terminal()
+}
+
 /// The process's built-in registry, made once: every command of one process
 /// (a test binary runs many in-process) shares its metric objects, and with
 /// them the caches they own (`pgr_margin`'s per-geometry bounds). Plugins

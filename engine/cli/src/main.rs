@@ -3,6 +3,6 @@
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let code = handopt_cli::run(&args, &mut std::io::stdout(), &mut std::io::stderr());
+    let code = handopt_cli::main_with_args(&args);
     std::process::exit(code);
 }

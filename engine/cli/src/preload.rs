@@ -10,7 +10,7 @@ use handopt_metrics::preload::{PreloadMethod, PreloadOptions, PreloadReport};
 use handopt_metrics::unbalanced::Aggregate;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::cell::RefCell;
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -102,7 +102,7 @@ pub fn solve(
         e => e,
     };
     let o = PreloadOptions::new(a.method, a.aggregate, a.step).map_err(flags)?;
-    let bar = std::io::stderr().is_terminal().then(|| {
+    let bar = crate::bar_on_stderr().then(|| {
         let b = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr_with_hz(10));
         b.set_style(
             ProgressStyle::with_template(

@@ -5,7 +5,7 @@
 use handopt_core::Error;
 use handopt_optim::runner::{Evaluation, Observer};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::time::Instant;
 
 /// The progress observer of `handopt run`.
@@ -20,7 +20,7 @@ pub struct Progress<'a> {
 impl<'a> Progress<'a> {
     /// A bar when stderr is a terminal and `interactive`, else plain lines to `out`.
     pub fn new(total: usize, interactive: bool, out: &'a mut dyn Write) -> Self {
-        let bar = (interactive && std::io::stderr().is_terminal()).then(|| {
+        let bar = (interactive && crate::bar_on_stderr()).then(|| {
             let b = ProgressBar::with_draw_target(
                 Some(total as u64),
                 ProgressDrawTarget::stderr_with_hz(10),

@@ -361,6 +361,12 @@ impl Script {
                 )
                 .collect();
         }
+        // The step after the run is looked up the same way, now rather
+        // than after the whole run has been spent (it failed then with
+        // "Function not found" and no position).
+        if let Some(f) = &study.finish {
+            wanted.push(("study finish".into(), f.clone()));
+        }
         for (what, f) in wanted {
             if !has_fn(&f) {
                 return Err(format!(

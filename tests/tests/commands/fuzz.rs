@@ -298,7 +298,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
 
     /// A study map with a random extra key and a random budget: refused
-    /// with the script position, or run for exactly that budget.
+    /// naming the script (its position, or the study key at fault), or run.
     #[test]
     fn random_study_maps_are_answered_not_crashed(
         key in prop::sample::select(STUDY_MAP_KEYS.to_vec()),
@@ -317,7 +317,10 @@ proptest! {
         let (code, err) = run_script("fuzz-study", &body);
         match code {
             0 => {}
-            2 => prop_assert!(err.contains("line ") || err.contains('^'), "no script position: {err}\n{body}"),
+            2 => prop_assert!(
+                err.contains("script.rhai") && (err.contains('^') || err.contains("study")),
+                "names neither the script's position nor its study: {err}\n{body}"
+            ),
             c => prop_assert!(false, "exit {c}: {err}\n{body}"),
         }
     }

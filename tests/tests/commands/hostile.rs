@@ -549,3 +549,20 @@ fn an_out_path_that_is_a_file_is_refused_before_work() {
         assert_eq!(std::fs::read_to_string(&f).unwrap(), "x");
     }
 }
+
+/// Found by the study-map fuzz: a `finish` naming no function of the script
+/// ran the whole study first and then failed with "Function not found" and
+/// no position; it is refused before the run, like a misnamed objective.
+#[test]
+fn a_finish_naming_no_function_is_refused_before_the_run() {
+    let (code, err) = run_script(
+        "finish-missing",
+        "let s = design_space();\ns.float(\"x\", 0.0, 1.0);\nfn objective(d, c) { d.x }\nstudy(#{ space: s, objective: \"objective\", optimiser: simulated_annealing(), budget: 3, finish: \"x\" });\n",
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("study finish \"x\" must name a function of two parameters"),
+        "{err}"
+    );
+    assert!(!err.contains("evaluation 1/"), "the study ran first: {err}");
+}
