@@ -561,6 +561,42 @@ struct Best {
 }
 
 impl Best {
+    /// One combination visited and not minimised.
+    fn visited() -> Best {
+        Best {
+            visited: 1,
+            ..Best::default()
+        }
+    }
+
+    /// One combination visited and, if admissible, minimised.
+    fn minimised(prep: &Prepared, k: usize, c: Vec<ContactState>) -> Best {
+        match prep.combination(&c) {
+            Combo::Evaluated { min, .. } => Best {
+                admissible: 1,
+                evaluated: 1,
+                best: Some((1.0 / min.v, k, c, min)),
+                ..Best::visited()
+            },
+            Combo::Rejected { .. } => Best::visited(),
+        }
+    }
+
+    fn into_result(self) -> PgrResult {
+        let (value, best, best_min) = match self.best {
+            Some((v, _, c, m)) => (v, Some(c), Some(m)),
+            None => (0.0, None, None),
+        };
+        PgrResult {
+            value,
+            best,
+            best_min,
+            admissible: self.admissible,
+            evaluated: self.evaluated,
+            visited: self.visited,
+        }
+    }
+
     fn merge(self, o: Best) -> Best {
         let best = match (self.best, o.best) {
             (Some(a), Some(b)) => Some(if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
@@ -635,37 +671,21 @@ pub fn pgr(prep: &Prepared, search: &Search, pcr_friction: Option<&[f64]>) -> Pg
                 if !search.admits(&c, pcr_friction) {
                     return Best::default();
                 }
-                let mut one = Best {
-                    visited: 1,
-                    ..Best::default()
-                };
                 if bound == f64::NEG_INFINITY {
-                    return one;
+                    Best::visited()
+                } else if skip {
+                    Best {
+                        admissible: prep.rank_admits(&c) as usize,
+                        ..Best::visited()
+                    }
+                } else {
+                    Best::minimised(prep, k, c)
                 }
-                if skip {
-                    one.admissible = prep.rank_admits(&c) as usize;
-                } else if let Combo::Evaluated { min, .. } = prep.combination(&c) {
-                    one.admissible = 1;
-                    one.evaluated = 1;
-                    one.best = Some((1.0 / min.v, k, c, min));
-                }
-                one
             })
             .reduce(Best::default, Best::merge);
         acc = acc.merge(part);
     }
-    let (value, best, best_min) = match acc.best {
-        Some((v, _, c, m)) => (v, Some(c), Some(m)),
-        None => (0.0, None, None),
-    };
-    PgrResult {
-        value,
-        best,
-        best_min,
-        admissible: acc.admissible,
-        evaluated: acc.evaluated,
-        visited: acc.visited,
-    }
+    acc.into_result()
 }
 
 /// Plain enumeration (every admissible combination minimised): the
@@ -674,31 +694,9 @@ pub fn pgr_enumerated(prep: &Prepared, search: &Search, pcr_friction: Option<&[f
     let nc = prep.grasp.n_contacts();
     let r = search
         .visit(nc, pcr_friction)
-        .map(|(k, c)| {
-            let mut one = Best {
-                visited: 1,
-                ..Best::default()
-            };
-            if let Combo::Evaluated { min, .. } = prep.combination(&c) {
-                one.admissible = 1;
-                one.evaluated = 1;
-                one.best = Some((1.0 / min.v, k, c, min));
-            }
-            one
-        })
+        .map(|(k, c)| Best::minimised(prep, k, c))
         .reduce(Best::default, Best::merge);
-    let (value, best, best_min) = match r.best {
-        Some((v, _, c, m)) => (v, Some(c), Some(m)),
-        None => (0.0, None, None),
-    };
-    PgrResult {
-        value,
-        best,
-        best_min,
-        admissible: r.admissible,
-        evaluated: r.evaluated,
-        visited: r.visited,
-    }
+    r.into_result()
 }
 
 /// PCR of a grasp: the all-full combination of the grasp's own model.
