@@ -1,29 +1,12 @@
 //! `handopt compare SCRIPT [--seeds 1,2,3] [--budget N] [--shard K/N]` and
-//! `handopt compare --merge DIR…`: several objectives of one comparison
-//! script (`compare(#{…})`), each optimised under the same optimiser, budget
-//! and seeds, then every best design cross-scored on one panel.
-//!
-//! Each (objective, seed) is a unit: an ordinary run directory
-//! `OUT/units/<label>-seed<N>` made by `handopt run --unit`, so it resumes
-//! like any run and a rerun of the same command continues where it stopped.
-//! A shard runs the units `i` with `i mod N = K` (stable: the units are in
-//! label order, then seed order) and writes `shard.json`; `--merge` checks
-//! that the shards cover every unit exactly once and builds the same tables
-//! as an unsharded run.
+//! `handopt compare --merge DIR…`: the arguments of
+//! `handopt_study::Comparison`, and what it wrote, printed.
 
-use crate::plot;
-use crate::run as run_cmd;
 use clap::Args;
-use handopt_core::{Design, Error, GraspSystem, Registry};
-use handopt_optim::rundir::{fnv1a, write_atomic};
-use handopt_script::study::{Script, Study};
-use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
-use serde_json::{Value, json};
-use std::collections::BTreeMap;
+use handopt_core::{Error, Registry};
+use handopt_study::{CompareConfig, CompareOutcome, Comparison, Shard};
 use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct CompareArgs {
@@ -44,7 +27,7 @@ pub struct CompareArgs {
     pub out: Option<PathBuf>,
     /// Run only shard K of N (0 ≤ K < N), e.g. --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT.
     #[arg(long, value_name = "K/N")]
-    pub shard: Option<String>,
+    pub shard: Option<Shard>,
     /// Build the tables from these shards' output directories.
     #[arg(long, num_args = 1.., value_name = "DIR")]
     pub merge: Vec<PathBuf>,
@@ -52,48 +35,6 @@ pub struct CompareArgs {
     #[arg(long = "plugin", value_name = "LIB")]
     pub plugins: Vec<PathBuf>,
 }
-
-/// What identifies a comparison: every shard of it must agree.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Plan {
-    /// The script.
-    pub script: String,
-    /// Its hash.
-    pub script_hash: String,
-    /// Objective labels, in order.
-    pub labels: Vec<String>,
-    /// Seeds, in order.
-    pub seeds: Vec<u64>,
-    /// Evaluations per run.
-    pub budget: usize,
-}
-
-impl Plan {
-    /// Every unit name, in the stable order shards split.
-    pub fn units(&self) -> Vec<(String, u64)> {
-        self.labels
-            .iter()
-            .flat_map(|l| self.seeds.iter().map(move |&s| (l.clone(), s)))
-            .collect()
-    }
-}
-
-fn unit_name(label: &str, seed: u64) -> String {
-    format!("{label}-seed{seed}")
-}
-
-/// `shard.json` of a sharded run.
-#[derive(Debug, Serialize, Deserialize)]
-struct ShardFile {
-    schema: String,
-    plan: Plan,
-    shard: usize,
-    of: usize,
-    units: Vec<String>,
-}
-
-const SHARD_SCHEMA: &str = "handopt-compare-shard/1";
-const COMPARE_SCHEMA: &str = "handopt-compare/1";
 
 fn bad(key: &str, message: impl Into<String>) -> Error {
     Error::input("handopt compare", key, message)
@@ -116,667 +57,59 @@ fn parse_seeds(s: &str) -> Result<Vec<u64>, Error> {
     Ok(seeds)
 }
 
-pub(crate) fn parse_shard(s: &str) -> Result<(usize, usize), Error> {
-    let msg = || bad("--shard", format!("K/N with 0 ≤ K < N, got {s:?}"));
-    let (k, n) = s.split_once('/').ok_or_else(msg)?;
-    let (k, n): (usize, usize) = (
-        k.trim().parse().map_err(|_| msg())?,
-        n.trim().parse().map_err(|_| msg())?,
-    );
-    if n == 0 || k >= n {
-        return Err(msg());
-    }
-    Ok((k, n))
-}
-
 pub fn run(
     registry: &Registry,
     a: &CompareArgs,
     out: &mut dyn Write,
     err: &mut dyn Write,
 ) -> Result<(), Error> {
-    if !a.merge.is_empty() {
-        return merge(registry, a, out, err);
-    }
-    let script_path = a
-        .script
-        .clone()
-        .ok_or_else(|| bad("SCRIPT", "a comparison script, or --merge DIR…"))?;
-    if let Some(b) = a
-        .budget
-        .filter(|&b| b == 0 || b as i64 > handopt_script::study::MAX_BUDGET)
-    {
-        return Err(bad(
-            "--budget",
-            format!(
-                "1 to {} evaluations, got {b}",
-                handopt_script::study::MAX_BUDGET
-            ),
-        ));
-    }
-    let seeds = parse_seeds(&a.seeds)?;
-    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
-    let mut reg = registry.clone();
-    crate::load_plugins(&mut reg, &a.plugins, err)?;
-    let reg = Arc::new(reg);
-    let (script, study) = Script::load(&script_path, reg.clone()).map_err(Error::Script)?;
-    let Some(c) = &study.compare else {
-        return Err(Error::input(
-            script_path.display().to_string(),
-            "",
-            "a comparison script: it must call compare(#{ objectives: #{ label: \"function\", … }, … }), not study()",
-        ));
-    };
-    let source = std::fs::read(&script_path).map_err(|e| Error::Io {
-        path: script_path.display().to_string(),
-        source: e,
-    })?;
-    let plan = Plan {
-        script: script_path.display().to_string(),
-        script_hash: fnv1a(&source),
-        labels: c.objectives.iter().map(|o| o.0.clone()).collect(),
-        seeds,
-        budget: a.budget.unwrap_or(study.budget),
-    };
-    // Each shard its own default directory: shards never share shard.json.
-    let dir = a.out.clone().unwrap_or_else(|| {
-        let stem = script_path
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("compare");
-        let tail = shard.map_or(String::new(), |(k, n)| format!("-shard{k}of{n}"));
-        PathBuf::from("runs").join(format!("{stem}-compare{tail}"))
-    });
-    if dir.exists() && !dir.is_dir() {
-        return Err(Error::input(
-            dir.display().to_string(),
-            "--out",
-            "a directory for the comparison (this path is a file)",
-        ));
-    }
-    let units = plan.units();
-    let mine: Vec<usize> = (0..units.len())
-        .filter(|i| shard.is_none_or(|(k, n)| i % n == k))
-        .collect();
-    for (done, &i) in mine.iter().enumerate() {
-        let (label, seed) = &units[i];
-        let t = std::time::Instant::now();
-        run_unit(
-            registry,
-            a,
-            &script_path,
-            &dir,
-            label,
-            *seed,
-            plan.budget,
-            err,
-        )?;
-        let _ = writeln!(
-            err,
-            "unit {}/{} {}: done in {:.1} s",
-            done + 1,
-            mine.len(),
-            unit_name(label, *seed),
-            t.elapsed().as_secs_f64()
-        );
-    }
-    if let Some((k, n)) = shard {
-        // A shard with no units (a job array larger than the comparison) is
-        // still a shard: its file says so, and the merge accepts it.
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| Error::input(dir.display().to_string(), "--out", e.to_string()))?;
-        let f = ShardFile {
-            schema: SHARD_SCHEMA.into(),
-            plan: plan.clone(),
-            shard: k,
-            of: n,
-            units: mine
-                .iter()
-                .map(|&i| unit_name(&units[i].0, units[i].1))
-                .collect(),
-        };
-        write_json(
-            &dir.join("shard.json"),
-            &serde_json::to_value(&f).expect("serialisable"),
-        )?;
-        let _ = writeln!(
-            out,
-            "shard {k}/{n}: {} units in {}; merge with handopt compare --merge DIR…",
-            f.units.len(),
-            dir.display()
-        );
-        return Ok(());
-    }
-    let sources: BTreeMap<String, PathBuf> = units
-        .iter()
-        .map(|(l, s)| (unit_name(l, *s), dir.join("units").join(unit_name(l, *s))))
-        .collect();
-    tables(&script, &study, &reg, &plan, &sources, &dir, out)
-}
-
-/// Run (or resume, or keep) one unit; Err when it was interrupted.
-#[allow(clippy::too_many_arguments)]
-fn run_unit(
-    registry: &Registry,
-    a: &CompareArgs,
-    script: &Path,
-    dir: &Path,
-    label: &str,
-    seed: u64,
-    budget: usize,
-    err: &mut dyn Write,
-) -> Result<(), Error> {
-    let udir = dir.join("units").join(unit_name(label, seed));
-    let unit = run_cmd::Unit {
-        script,
-        dir: &udir,
-        label,
-        seed,
-        budget,
-        threads: a.threads,
-        plugins: a.plugins.clone(),
-    };
-    let report = unit.run(registry, err)?;
-    if report.termination == handopt_optim::runner::Termination::Interrupted {
-        return Err(Error::Interrupted(format!(
-            "in {}; run the same command again to continue",
-            udir.display()
-        )));
-    }
-    Ok(())
-}
-
-fn write_json(path: &Path, v: &Value) -> Result<(), Error> {
-    let text = serde_json::to_string_pretty(v).expect("serialisable");
-    write_atomic(path, format!("{text}\n").as_bytes())
-}
-
-/// `--merge DIR…`: check the shards, then the tables.
-fn merge(
-    registry: &Registry,
-    a: &CompareArgs,
-    out: &mut dyn Write,
-    err: &mut dyn Write,
-) -> Result<(), Error> {
-    if a.script.is_some() || a.shard.is_some() {
-        return Err(bad(
-            "--merge",
-            "only shard directories (no SCRIPT, no --shard)",
-        ));
-    }
-    let mut shards = Vec::new();
-    for d in &a.merge {
-        let p = d.join("shard.json");
-        let text = std::fs::read_to_string(&p).map_err(|e| {
-            Error::input(
-                p.display().to_string(),
-                "",
-                format!("a shard of handopt compare --shard: {e}"),
-            )
-        })?;
-        let f: ShardFile = serde_json::from_str(&text)
-            .map_err(|e| Error::input(p.display().to_string(), "", format!("a shard file: {e}")))?;
-        if f.schema != SHARD_SCHEMA {
-            return Err(Error::input(
-                p.display().to_string(),
-                "schema",
-                format!("\"{SHARD_SCHEMA}\", got {:?}", f.schema),
-            ));
-        }
-        shards.push((d.clone(), f));
-    }
-    let (d0, f0) = &shards[0];
-    for (d, f) in &shards[1..] {
-        if f.plan != f0.plan {
+    let outcome = if !a.merge.is_empty() {
+        if a.script.is_some() || a.shard.is_some() {
             return Err(bad(
                 "--merge",
-                format!(
-                    "{} and {} are shards of different comparisons (script, seeds, objectives or budget differ)",
-                    d0.display(),
-                    d.display()
-                ),
+                "only shard directories (no SCRIPT, no --shard)",
             ));
         }
-    }
-    let plan = f0.plan.clone();
-    let mut sources: BTreeMap<String, PathBuf> = BTreeMap::new();
-    for (d, f) in &shards {
-        for u in &f.units {
-            if let Some(prev) = sources.insert(u.clone(), d.join("units").join(u)) {
-                return Err(bad(
-                    "--merge",
-                    format!(
-                        "unit {u} is in two shards: {} and {}",
-                        prev.display(),
-                        d.display()
-                    ),
-                ));
-            }
-        }
-    }
-    let missing: Vec<String> = plan
-        .units()
-        .iter()
-        .map(|(l, s)| unit_name(l, *s))
-        .filter(|u| !sources.contains_key(u))
-        .collect();
-    if !missing.is_empty() {
-        let shards_seen: Vec<String> = shards
-            .iter()
-            .map(|(_, f)| format!("{}/{}", f.shard, f.of))
-            .collect();
-        return Err(bad(
-            "--merge",
-            format!(
-                "missing units {} (shards given: {}; a shard K/N holds units i with i mod N = K)",
-                missing.join(", "),
-                shards_seen.join(", ")
-            ),
-        ));
-    }
-    let mut reg = registry.clone();
-    crate::load_plugins(&mut reg, &a.plugins, err)?;
-    let reg = Arc::new(reg);
-    // The shards' script, unchanged: it scores the panel.
-    let source = std::fs::read(&plan.script).map_err(|e| Error::Io {
-        path: plan.script.clone(),
-        source: e,
-    })?;
-    if fnv1a(&source) != plan.script_hash {
-        return Err(Error::input(
-            &plan.script,
-            "",
-            "changed since the shards ran (its hash differs from shard.json's); merge with the script they ran",
-        ));
-    }
-    let (script, study) =
-        Script::load(Path::new(&plan.script), reg.clone()).map_err(Error::Script)?;
-    let dir = a
-        .out
-        .clone()
-        .unwrap_or_else(|| d0.parent().unwrap_or(Path::new(".")).join("merged"));
-    tables(&script, &study, &reg, &plan, &sources, &dir, out)
-}
-
-/// The comparison of a study (loaded scripts are checked to have one).
-fn comparison(study: &Study) -> Result<&handopt_script::study::Comparison, Error> {
-    study
-        .compare
-        .as_ref()
-        .ok_or_else(|| Error::Failed("the script no longer calls compare(#{…})".into()))
-}
-
-/// One unit's outcome.
-struct UnitResult {
-    label: String,
-    seed: u64,
-    evaluations: usize,
-    seconds: f64,
-    best_value: Option<f64>,
-    design: BTreeMap<String, f64>,
-    panel: BTreeMap<String, f64>,
-    best_so_far: Vec<f64>,
-}
-
-/// Score every unit's best design on the panel; write the tables and plots.
-fn tables(
-    script: &Script,
-    study: &Study,
-    registry: &Registry,
-    plan: &Plan,
-    sources: &BTreeMap<String, PathBuf>,
-    dir: &Path,
-    out: &mut dyn Write,
-) -> Result<(), Error> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::Io {
-        path: dir.display().to_string(),
-        source: e,
-    })?;
-    // Cross-scoring: the designs in parallel (results in unit order).
-    let t = std::time::Instant::now();
-    let results: Vec<UnitResult> = plan
-        .units()
-        .into_par_iter()
-        .map(|(label, seed)| {
-            unit_result(
-                script,
-                study,
-                registry,
-                &sources[&unit_name(&label, seed)],
-                label,
-                seed,
-            )
-        })
-        .collect::<Result<_, _>>()?;
-    let scoring = t.elapsed().as_secs_f64();
-    let doc = document(plan, &results);
-    write_json(&dir.join("compare.json"), &doc)?;
-    write_atomic(&dir.join("compare.csv"), csv(&results).as_bytes())?;
-    let md = markdown(plan, &results);
-    write_atomic(&dir.join("report.md"), md.as_bytes())?;
-    write_plots(dir, plan, study, &results)?;
-    let _ = writeln!(out, "{md}");
-    let _ = writeln!(
-        out,
-        "tables and plots in {} (cross-scoring {} designs: {scoring:.1} s)",
-        dir.display(),
-        results.len()
-    );
-    Ok(())
-}
-
-/// One unit's report, trace and the panel scores of its best design.
-fn unit_result(
-    script: &Script,
-    study: &Study,
-    registry: &Registry,
-    udir: &Path,
-    label: String,
-    seed: u64,
-) -> Result<UnitResult, Error> {
-    let report = run_cmd::read_report(udir)?.ok_or_else(|| {
-        Error::input(
-            udir.display().to_string(),
-            "report.json",
-            "a finished unit run (rerun the compare command to finish it)",
-        )
-    })?;
-    let panel = match &report.best {
-        Some(b) => panel(script, study, registry, &Design(b.design.clone()))?,
-        None => BTreeMap::new(),
-    };
-    let best = report.best.as_ref();
-    Ok(UnitResult {
-        label,
-        seed,
-        evaluations: report.evaluations,
-        seconds: report.seconds,
-        best_value: best.and_then(|b| b.values.first().copied()),
-        design: best.map(|b| b.design.clone()).unwrap_or_default(),
-        panel,
-        best_so_far: best_so_far(udir, report.evaluations)?,
-    })
-}
-
-/// The panel scores of one design, every objective's best alike: per grasp
-/// pgr_margin, pgr, pcr, q_eps and plugin metrics; across grasps the CV,
-/// mean and minimum of the PGRs, mean and minimum Q_eps, and the unbalanced
-/// torque with its pre-loads optimised (the `preload` tool, QP).
-fn panel(
-    script: &Script,
-    study: &Study,
-    registry: &Registry,
-    design: &Design,
-) -> Result<BTreeMap<String, f64>, Error> {
-    let c = comparison(study)?;
-    let hd = script.hand_design(study, design).map_err(Error::Script)?;
-    let systems: Vec<GraspSystem> = c
-        .grasps
-        .iter()
-        .map(|g| c.hand.grasp_system(g, &hd))
-        .collect::<Result<_, _>>()?;
-    let mut ids: Vec<String> = ["pgr_margin", "pgr", "pcr", "q_eps"]
-        .map(String::from)
-        .to_vec();
-    for (id, e) in registry.metrics() {
-        if matches!(e.provenance, handopt_core::Provenance::Library { .. }) {
-            ids.push(id.clone());
-        }
-    }
-    let mut p = BTreeMap::new();
-    let mut per: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
-    for id in &ids {
-        let m = registry.metric(id)?;
-        for (g, sys) in c.grasps.iter().zip(&systems) {
-            let v = m
-                .metric
-                .evaluate(sys, &sys.params)
-                .map_err(|e| Error::Failed(format!("panel: metric {id} on grasp {g}: {e}")))?;
-            p.insert(format!("{id}.{g}"), v.value);
-            per.entry(id.as_str()).or_default().push(v.value);
-        }
-    }
-    let stats = |x: &[f64]| {
-        let n = x.len() as f64;
-        let mean = x.iter().sum::<f64>() / n;
-        let sd = (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
-        let min = x.iter().copied().fold(f64::INFINITY, f64::min);
-        (mean, if mean != 0.0 { sd / mean } else { f64::NAN }, min)
-    };
-    for id in ["pgr_margin", "pgr"] {
-        let (mean, cv, min) = stats(&per[id]);
-        p.insert(format!("cv_{id}"), cv);
-        p.insert(format!("mean_{id}"), mean);
-        p.insert(format!("min_{id}"), min);
-    }
-    let (mean_q, _, min_q) = stats(&per["q_eps"]);
-    p.insert("mean_q_eps".into(), mean_q);
-    p.insert("min_q_eps".into(), min_q);
-    if let Some((_, tool)) = registry.tools().find(|(n, _)| n.as_str() == "preload") {
-        let r = tool(&systems, &json!({}))?;
-        if let Some(v) = r.get("objective").and_then(|v| v.as_f64()) {
-            p.insert("unbalanced_torque".into(), v);
-        }
-    }
-    Ok(p)
-}
-
-/// The best value after each evaluation, from the unit's trace, which must
-/// hold every evaluation its report counts (an emptied or cut trace gave
-/// a comparison with a curve missing and exit 0: issue 22, item 7).
-fn best_so_far(udir: &Path, evaluations: usize) -> Result<Vec<f64>, Error> {
-    let p = udir.join("trace.jsonl");
-    let records = handopt_optim::rundir::read_trace(&p)?;
-    if records.len() != evaluations {
-        return Err(Error::input(
-            p.display().to_string(),
-            "",
-            format!(
-                "the trace of the {evaluations} evaluations its report.json counts, got {}: the trace was cut or emptied; remove this unit's directory and run the comparison (or its shard) again",
-                records.len()
-            ),
-        ));
-    }
-    let mut best = f64::INFINITY;
-    Ok(records
-        .iter()
-        .map(|r| {
-            if let Some(x) = r.values.as_ref().and_then(|x| x.first()) {
-                best = best.min(*x);
-            }
-            best
-        })
-        .collect())
-}
-
-/// The panel's summary columns, in table order.
-const COLUMNS: [&str; 7] = [
-    "cv_pgr_margin",
-    "mean_pgr_margin",
-    "min_pgr_margin",
-    "mean_pgr",
-    "mean_q_eps",
-    "min_q_eps",
-    "unbalanced_torque",
-];
-
-/// Median, min and max (of finite values).
-fn spread(x: &[f64]) -> Option<(f64, f64, f64)> {
-    let mut v: Vec<f64> = x.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    let med = if n % 2 == 1 {
-        v[n / 2]
+        Comparison::merge(registry, &a.merge, a.out.as_deref(), &a.plugins, err)?
     } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
+        let script = a
+            .script
+            .as_deref()
+            .ok_or_else(|| bad("SCRIPT", "a comparison script, or --merge DIR…"))?;
+        crate::run::check_budget("handopt compare", a.budget)?;
+        let config = CompareConfig {
+            seeds: parse_seeds(&a.seeds)?,
+            budget: a.budget,
+            threads: a.threads,
+            out: a.out.clone(),
+            shard: a.shard,
+            plugins: a.plugins.clone(),
+            interrupt: Some(crate::run::catch_ctrl_c()),
+        };
+        Comparison::run(registry, script, &config, err)?
     };
-    Some((med, v[0], v[n - 1]))
-}
-
-fn of_label<'a>(results: &'a [UnitResult], label: &'a str) -> impl Iterator<Item = &'a UnitResult> {
-    results.iter().filter(move |r| r.label == label)
-}
-
-/// Every panel score's key, sorted.
-fn panel_keys(results: &[UnitResult]) -> Vec<String> {
-    let set: std::collections::BTreeSet<&String> =
-        results.iter().flat_map(|r| r.panel.keys()).collect();
-    set.into_iter().cloned().collect()
-}
-
-fn document(plan: &Plan, results: &[UnitResult]) -> Value {
-    let keys = panel_keys(results);
-    let objectives: Vec<Value> = plan
-        .labels
-        .iter()
-        .map(|l| {
-            let rs: Vec<&UnitResult> = of_label(results, l).collect();
-            let summary: serde_json::Map<String, Value> = keys
-                .iter()
-                .filter_map(|k| {
-                    let x: Vec<f64> = rs.iter().filter_map(|r| r.panel.get(k).copied()).collect();
-                    spread(&x)
-                        .map(|(m, lo, hi)| (k.clone(), json!({"median": m, "min": lo, "max": hi})))
-                })
-                .collect();
-            let evals: Vec<f64> = rs.iter().map(|r| r.evaluations as f64).collect();
-            json!({
-                "label": l,
-                "units": rs.iter().map(|r| json!({
-                    "seed": r.seed,
-                    "evaluations": r.evaluations,
-                    "seconds": r.seconds,
-                    "best_value": r.best_value,
-                    "design": r.design,
-                    "panel": r.panel,
-                })).collect::<Vec<_>>(),
-                "panel": summary,
-                "evaluations": spread(&evals).map(|s| s.0),
-                "seconds": rs.iter().map(|r| r.seconds).sum::<f64>(),
-            })
-        })
-        .collect();
-    json!({
-        "schema": COMPARE_SCHEMA,
-        "plan": plan,
-        "panel_keys": keys,
-        "objectives": objectives,
-    })
-}
-
-fn csv(results: &[UnitResult]) -> String {
-    let keys = panel_keys(results);
-    let mut s = format!(
-        "objective,seed,evaluations,seconds,best_value,{}\n",
-        keys.join(",")
-    );
-    for r in results {
-        let cells: Vec<String> = keys
-            .iter()
-            .map(|k| r.panel.get(k).map_or(String::new(), |v| format!("{v:e}")))
-            .collect();
-        s += &format!(
-            "{},{},{},{:.3},{},{}\n",
-            r.label,
-            r.seed,
-            r.evaluations,
-            r.seconds,
-            r.best_value.map_or(String::new(), |v| format!("{v:e}")),
-            cells.join(",")
-        );
+    match outcome {
+        CompareOutcome::Shard { shard, units, dir } => {
+            let _ = writeln!(
+                out,
+                "shard {shard}: {} units in {}; merge with handopt compare --merge DIR…",
+                units.len(),
+                dir.display()
+            );
+        }
+        CompareOutcome::Tables {
+            markdown,
+            dir,
+            designs,
+            scoring_seconds,
+        } => {
+            let _ = writeln!(out, "{markdown}");
+            let _ = writeln!(
+                out,
+                "tables and plots in {} (cross-scoring {designs} designs: {scoring_seconds:.1} s)",
+                dir.display()
+            );
+        }
     }
-    s
-}
-
-fn cell(s: Option<(f64, f64, f64)>) -> String {
-    match s {
-        Some((m, lo, hi)) => format!("{m:.4} [{lo:.4}–{hi:.4}]"),
-        None => "—".into(),
-    }
-}
-
-fn markdown(plan: &Plan, results: &[UnitResult]) -> String {
-    let mut s = format!(
-        "# Objective comparison\n\n{} objectives × seeds {:?} × {} evaluations, script `{}`; every best design scored on the same panel (median [min–max] over seeds).\n\n",
-        plan.labels.len(),
-        plan.seeds,
-        plan.budget,
-        plan.script
-    );
-    s += &format!(
-        "| objective | {} | evaluations | seconds |\n",
-        COLUMNS.join(" | ")
-    );
-    s += &format!("|---|{}---|---|\n", "---|".repeat(COLUMNS.len()));
-    for l in &plan.labels {
-        let rs: Vec<&UnitResult> = of_label(results, l).collect();
-        let cols: Vec<String> = COLUMNS
-            .iter()
-            .map(|k| {
-                let x: Vec<f64> = rs.iter().filter_map(|r| r.panel.get(*k).copied()).collect();
-                cell(spread(&x))
-            })
-            .collect();
-        let evals: Vec<f64> = rs.iter().map(|r| r.evaluations as f64).collect();
-        s += &format!(
-            "| {l} | {} | {} | {:.1} |\n",
-            cols.join(" | "),
-            spread(&evals).map_or(0.0, |x| x.0),
-            rs.iter().map(|r| r.seconds).sum::<f64>()
-        );
-    }
-    s += "\nCV, mean and min of PGR over the grasps (pgr_margin: N, the article's Appendix B form); Q_eps of the L1 grasp wrench space (dimensionless); unbalanced torque in N·m with the pre-loads optimised (QP). Lower CV and torque, higher PGR and Q_eps are better. Plots: convergence.svg, panel.svg.\n";
-    s
-}
-
-fn write_plots(
-    dir: &Path,
-    plan: &Plan,
-    study: &Study,
-    results: &[UnitResult],
-) -> Result<(), Error> {
-    let bands: Vec<(String, plot::Band)> = plan
-        .labels
-        .iter()
-        .map(|l| {
-            let curves: Vec<&Vec<f64>> = of_label(results, l).map(|r| &r.best_so_far).collect();
-            let n = curves.iter().map(|c| c.len()).max().unwrap_or(0);
-            let band = (0..n)
-                .filter_map(|i| {
-                    let x: Vec<f64> = curves.iter().filter_map(|c| c.get(i).copied()).collect();
-                    spread(&x)
-                })
-                .collect();
-            (l.clone(), band)
-        })
-        .collect();
-    write_atomic(&dir.join("convergence.svg"), plot::bands(&bands).as_bytes())?;
-    let c = comparison(study)?;
-    let groups: Vec<(String, Vec<f64>)> = plan
-        .labels
-        .iter()
-        .map(|l| {
-            let v = c
-                .grasps
-                .iter()
-                .map(|g| {
-                    let x: Vec<f64> = of_label(results, l)
-                        .filter_map(|r| r.panel.get(&format!("pgr_margin.{g}")).copied())
-                        .collect();
-                    spread(&x).map_or(0.0, |s| s.0)
-                })
-                .collect();
-            (l.clone(), v)
-        })
-        .collect();
-    let svg = plot::grouped_bars(
-        "PGR (pgr_margin) of each objective's best designs, per grasp (median over seeds)",
-        &c.grasps,
-        &groups,
-        "PGR margin (N)",
-    );
-    write_atomic(&dir.join("panel.svg"), svg.as_bytes())
+    Ok(())
 }

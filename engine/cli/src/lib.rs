@@ -21,7 +21,6 @@ mod compare;
 mod eval;
 mod hand;
 mod picture;
-mod plot;
 mod plugins;
 mod preload;
 mod progress;
@@ -245,21 +244,7 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     }
 }
 
-/// Load plugin libraries into the registry; a metric whose constructor
-/// failed is reported on `err` and left out.
-pub fn load_plugins(
-    registry: &mut Registry,
-    libs: &[PathBuf],
-    err: &mut dyn Write,
-) -> Result<(), Error> {
-    for lib in libs {
-        let p = handopt_plugin::host::register(registry, lib)?;
-        for m in p.metrics.iter().filter_map(|m| m.as_ref().err()) {
-            let _ = writeln!(err, "warning: {m}; the plugin's other metrics are loaded");
-        }
-    }
-    Ok(())
-}
+pub use handopt_study::load_plugins;
 
 fn list_metrics(registry: &Registry, out: &mut dyn Write) -> Result<(), Error> {
     for (id, entry) in registry.metrics() {

@@ -176,7 +176,7 @@ fn write_out(
         let svg = crate::picture::svg(&scene, &title);
         crate::write_atomic(&dir.join(format!("{}.svg", r.grasp)), svg.as_bytes())?;
         let (points, rho) = handopt_sim::weighted_wrench_points(hand, design, r)?;
-        let gws = crate::plot::gws_projections(
+        let gws = handopt_study::plot::gws_projections(
             &format!(
                 "{} — {}: force-weighted grasp wrench space (ρ = {:.1} mm)",
                 hand.spec.name,

@@ -364,6 +364,24 @@ pub fn read_manifest(dir: &Path) -> Result<Manifest, Error> {
     Ok(m)
 }
 
+/// Whether `dir` holds a run (its manifest).
+pub fn holds_run(dir: &Path) -> bool {
+    dir.join("manifest.json").exists()
+}
+
+/// A run directory's `report.json`, if it has one (a run that stopped
+/// before its first report has none).
+pub fn read_report(dir: &Path) -> Result<Option<Report>, Error> {
+    let path = dir.join("report.json");
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| Error::input(path.display().to_string(), "", format!("a run report: {e}")))
+}
+
 /// Take `dir/lock`, or say who holds it. A lock whose process is gone
 /// (a crash) is taken over.
 fn take_lock(dir: &Path) -> Result<PathBuf, Error> {
