@@ -11,6 +11,7 @@
 //! that the shards cover every unit exactly once and builds the same tables
 //! as an unsharded run.
 
+use crate::panel::{Column, Panel};
 use crate::stages::Unit;
 use crate::{Shard, io, plot, with_plugins};
 use handopt_core::{Design, Error, GraspSystem, Registry};
@@ -407,7 +408,7 @@ struct UnitResult {
     seconds: f64,
     best_value: Option<f64>,
     design: BTreeMap<String, f64>,
-    panel: BTreeMap<String, f64>,
+    panel: Panel,
     best_so_far: Vec<f64>,
 }
 
@@ -473,7 +474,7 @@ fn unit_result(
     })?;
     let panel = match &report.best {
         Some(b) => panel(script, study, registry, &Design(b.design.clone()))?,
-        None => BTreeMap::new(),
+        None => Panel::default(),
     };
     let best = report.best.as_ref();
     Ok(UnitResult {
@@ -488,16 +489,13 @@ fn unit_result(
     })
 }
 
-/// The panel scores of one design, every objective's best alike: per grasp
-/// pgr_margin, pgr, pcr, q_eps and plugin metrics; across grasps the CV,
-/// mean and minimum of the PGRs, mean and minimum Q_eps, and the unbalanced
-/// torque with its pre-loads optimised (the `preload` tool, QP).
+/// The panel scores of one design (see [`crate::panel`]).
 fn panel(
     script: &Script,
     study: &Study,
     registry: &Registry,
     design: &Design,
-) -> Result<BTreeMap<String, f64>, Error> {
+) -> Result<Panel, Error> {
     let c = comparison(study)?;
     let hd = script.hand_design(study, design).map_err(Error::Script)?;
     let systems: Vec<GraspSystem> = c
@@ -505,50 +503,7 @@ fn panel(
         .iter()
         .map(|g| c.hand.grasp_system(g, &hd))
         .collect::<Result<_, _>>()?;
-    let mut ids: Vec<String> = ["pgr_margin", "pgr", "pcr", "q_eps"]
-        .map(String::from)
-        .to_vec();
-    for (id, e) in registry.metrics() {
-        if matches!(e.provenance, handopt_core::Provenance::Library { .. }) {
-            ids.push(id.clone());
-        }
-    }
-    let mut p = BTreeMap::new();
-    let mut per: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
-    for id in &ids {
-        let m = registry.metric(id)?;
-        for (g, sys) in c.grasps.iter().zip(&systems) {
-            let v = m
-                .metric
-                .evaluate(sys, &sys.params)
-                .map_err(|e| Error::Failed(format!("panel: metric {id} on grasp {g}: {e}")))?;
-            p.insert(format!("{id}.{g}"), v.value);
-            per.entry(id.as_str()).or_default().push(v.value);
-        }
-    }
-    let stats = |x: &[f64]| {
-        let n = x.len() as f64;
-        let mean = x.iter().sum::<f64>() / n;
-        let sd = (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
-        let min = x.iter().copied().fold(f64::INFINITY, f64::min);
-        (mean, if mean != 0.0 { sd / mean } else { f64::NAN }, min)
-    };
-    for id in ["pgr_margin", "pgr"] {
-        let (mean, cv, min) = stats(&per[id]);
-        p.insert(format!("cv_{id}"), cv);
-        p.insert(format!("mean_{id}"), mean);
-        p.insert(format!("min_{id}"), min);
-    }
-    let (mean_q, _, min_q) = stats(&per["q_eps"]);
-    p.insert("mean_q_eps".into(), mean_q);
-    p.insert("min_q_eps".into(), min_q);
-    if let Some((_, tool)) = registry.tools().find(|(n, _)| n.as_str() == "preload") {
-        let r = tool(&systems, &json!({}))?;
-        if let Some(v) = r.get("objective").and_then(|v| v.as_f64()) {
-            p.insert("unbalanced_torque".into(), v);
-        }
-    }
-    Ok(p)
+    Panel::score(registry, &c.grasps, &systems)
 }
 
 /// The best value after each evaluation, from the unit's trace, which must
@@ -579,17 +534,6 @@ fn best_so_far(udir: &Path, evaluations: usize) -> Result<Vec<f64>, Error> {
         .collect())
 }
 
-/// The panel's summary columns, in table order.
-const COLUMNS: [&str; 7] = [
-    "cv_pgr_margin",
-    "mean_pgr_margin",
-    "min_pgr_margin",
-    "mean_pgr",
-    "mean_q_eps",
-    "min_q_eps",
-    "unbalanced_torque",
-];
-
 /// Median, min and max (of finite values).
 fn spread(x: &[f64]) -> Option<(f64, f64, f64)> {
     let mut v: Vec<f64> = x.iter().copied().filter(|x| x.is_finite()).collect();
@@ -612,9 +556,11 @@ fn of_label<'a>(results: &'a [UnitResult], label: &'a str) -> impl Iterator<Item
 
 /// Every panel score's key, sorted.
 fn panel_keys(results: &[UnitResult]) -> Vec<String> {
-    let set: std::collections::BTreeSet<&String> =
-        results.iter().flat_map(|r| r.panel.keys()).collect();
-    set.into_iter().cloned().collect()
+    let set: std::collections::BTreeSet<String> = results
+        .iter()
+        .flat_map(|r| r.panel.columns().into_keys())
+        .collect();
+    set.into_iter().collect()
 }
 
 fn document(plan: &Plan, results: &[UnitResult]) -> Value {
@@ -627,7 +573,10 @@ fn document(plan: &Plan, results: &[UnitResult]) -> Value {
             let summary: serde_json::Map<String, Value> = keys
                 .iter()
                 .filter_map(|k| {
-                    let x: Vec<f64> = rs.iter().filter_map(|r| r.panel.get(k).copied()).collect();
+                    let x: Vec<f64> = rs
+                        .iter()
+                        .filter_map(|r| r.panel.columns().get(k).copied())
+                        .collect();
                     spread(&x)
                         .map(|(m, lo, hi)| (k.clone(), json!({"median": m, "min": lo, "max": hi})))
                 })
@@ -641,7 +590,7 @@ fn document(plan: &Plan, results: &[UnitResult]) -> Value {
                     "seconds": r.seconds,
                     "best_value": r.best_value,
                     "design": r.design,
-                    "panel": r.panel,
+                    "panel": r.panel.columns(),
                 })).collect::<Vec<_>>(),
                 "panel": summary,
                 "evaluations": spread(&evals).map(|s| s.0),
@@ -664,9 +613,10 @@ fn csv(results: &[UnitResult]) -> String {
         keys.join(",")
     );
     for r in results {
+        let columns = r.panel.columns();
         let cells: Vec<String> = keys
             .iter()
-            .map(|k| r.panel.get(k).map_or(String::new(), |v| format!("{v:e}")))
+            .map(|k| columns.get(k).map_or(String::new(), |v| format!("{v:e}")))
             .collect();
         s += &format!(
             "{},{},{},{:.3},{},{}\n",
@@ -698,15 +648,15 @@ fn markdown(plan: &Plan, results: &[UnitResult]) -> String {
     );
     s += &format!(
         "| objective | {} | evaluations | seconds |\n",
-        COLUMNS.join(" | ")
+        Column::TABLE.map(Column::name).join(" | ")
     );
-    s += &format!("|---|{}---|---|\n", "---|".repeat(COLUMNS.len()));
+    s += &format!("|---|{}---|---|\n", "---|".repeat(Column::TABLE.len()));
     for l in &plan.labels {
         let rs: Vec<&UnitResult> = of_label(results, l).collect();
-        let cols: Vec<String> = COLUMNS
+        let cols: Vec<String> = Column::TABLE
             .iter()
-            .map(|k| {
-                let x: Vec<f64> = rs.iter().filter_map(|r| r.panel.get(*k).copied()).collect();
+            .map(|&k| {
+                let x: Vec<f64> = rs.iter().filter_map(|r| r.panel.get(k)).collect();
                 cell(spread(&x))
             })
             .collect();
@@ -754,7 +704,7 @@ fn write_plots(
                 .iter()
                 .map(|g| {
                     let x: Vec<f64> = of_label(results, l)
-                        .filter_map(|r| r.panel.get(&format!("pgr_margin.{g}")).copied())
+                        .filter_map(|r| r.panel.on("pgr_margin", g))
                         .collect();
                     spread(&x).map_or(0.0, |s| s.0)
                 })

@@ -16,17 +16,20 @@
 //! | [`stages`] | [`Unit`]: one run of a comparison's objective or a study's stage, kept, resumed or new |
 //! | [`merge`] | the shards of a grid or sweep study merged into one run |
 //! | [`compare`] | [`Comparison`]: the units of a comparison script, the panel, its tables and plots |
+//! | [`panel`] | [`Panel`]: one design scored on every metric and grasp, its summaries by [`panel::Column`] |
 //! | [`plot`] | the SVG plots (plotters) |
 
 #![forbid(unsafe_code)]
 
 pub mod compare;
 pub mod merge;
+pub mod panel;
 pub mod plot;
 pub mod run;
 pub mod stages;
 
 pub use compare::{CompareConfig, CompareOutcome, Comparison};
+pub use panel::Panel;
 pub use run::{Optimised, RunConfig, RunOutcome, StageResult, StudyRun};
 pub use stages::Unit;
 
