@@ -10,7 +10,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use handopt_cli::builtin_registry;
-use handopt_core::{Design, DesignSpace, Optimiser};
+use handopt_core::{Design, DesignSpace, Optimiser, Point, Told};
 use handopt_optim::runner::{RunOptions, run};
 use handopt_script::study::Script;
 use std::path::Path;
@@ -32,8 +32,8 @@ impl Optimiser for Fixed {
         self.1 = true;
         self.0.clone()
     }
-    fn tell(&mut self, _: &[Result<Vec<f64>, String>]) {}
-    fn best(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+    fn tell(&mut self, _: &[Told]) {}
+    fn best(&self) -> Option<Point> {
         None
     }
 }

@@ -149,7 +149,7 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
         // Why a value is missing, below the table (e.g. a refused search).
         for r in &results {
             if r.value.status != MetricStatus::Ok {
-                if let Some(why) = r.value.details.get("reason").and_then(Value::as_str) {
+                if let Some(why) = r.value.reason() {
                     let _ = writeln!(out, "  {} {}: {why}", r.grasp, r.metric);
                 }
             }

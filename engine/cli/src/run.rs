@@ -163,14 +163,14 @@ fn print_summary(out: &mut dyn Write, o: &RunOutcome) {
         s.failures,
         s.seconds
     );
-    if let Some((x, v)) = &s.best {
+    if let Some(best) = &s.best {
         let _ = writeln!(
             out,
             "best {} = {:.6}",
             o.report.objectives.first().map_or("objective", |s| s),
-            v[0]
+            best.values[0]
         );
-        for (name, val) in o.variables.iter().zip(x) {
+        for (name, val) in o.variables.iter().zip(&best.x) {
             let _ = writeln!(out, "  {name} = {val}");
         }
     }

@@ -43,7 +43,9 @@ pub use registry::{
     Capabilities, GraspTool, HandLoader, HandTool, MetricEntry, OptimiserFactory, Provenance,
     Registry,
 };
-pub use traits::{HandModel, MetricStatus, MetricValue, Optimiser, QualityMetric};
+pub use traits::{
+    EvaluationFailed, HandModel, MetricStatus, MetricValue, Optimiser, Point, QualityMetric, Told,
+};
 
 /// handopt's version, for manifests and plugin checks.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -128,6 +128,13 @@ impl MetricValue {
         }
     }
 
+    /// Why the value is not a plain value (set by [`singular`](Self::singular)
+    /// and [`refused`](Self::refused); the `reason` of the details in JSON).
+    /// Readers ask this rather than fetching the detail by name.
+    pub fn reason(&self) -> Option<&str> {
+        self.details.get("reason").and_then(Value::as_str)
+    }
+
     /// Add a detail.
     pub fn detail(mut self, key: &str, value: impl Into<Value>) -> Self {
         self.details.insert(key.into(), value.into());
@@ -158,13 +165,37 @@ pub trait Optimiser: Send {
     fn name(&self) -> &str;
     /// Propose the next batch of points (empty when finished).
     fn ask(&mut self, space: &DesignSpace) -> Vec<Vec<f64>>;
-    /// Results for the last batch, in the order asked: one objective vector per point.
-    fn tell(&mut self, results: &[Result<Vec<f64>, String>]);
+    /// Results for the last batch, in the order asked: one objective vector
+    /// per point, or why the point has none.
+    fn tell(&mut self, results: &[Told]);
     /// Best point so far and its objective values.
-    fn best(&self) -> Option<(Vec<f64>, Vec<f64>)>;
-    /// For multi-objective optimisers: the non-dominated points found
-    /// (point, objective values). Empty for single-objective ones.
-    fn front(&self) -> Vec<(Vec<f64>, Vec<f64>)> {
+    fn best(&self) -> Option<Point>;
+    /// For multi-objective optimisers: the non-dominated points found.
+    /// Empty for single-objective ones.
+    fn front(&self) -> Vec<Point> {
         Vec::new()
     }
 }
+
+/// A point of the design space (the optimiser's coordinates) and its
+/// objective values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Point {
+    /// The point.
+    pub x: Vec<f64>,
+    /// Its objective values (the first is minimised by single-objective solvers).
+    pub values: Vec<f64>,
+}
+
+/// Why an evaluation gave no objective values: the objective's message.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EvaluationFailed(pub String);
+
+impl std::fmt::Display for EvaluationFailed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// What an optimiser is told of one point.
+pub type Told = Result<Vec<f64>, EvaluationFailed>;

@@ -21,7 +21,7 @@ use argmin::core::{CostFunction, Error as ArgminError, Executor, SyncAlias};
 use argmin::solver::neldermead::NelderMead;
 use argmin::solver::particleswarm::ParticleSwarm;
 use argmin::solver::simulatedannealing::{Anneal, SimulatedAnnealing};
-use handopt_core::{DesignSpace, Error, Optimiser, Variable};
+use handopt_core::{DesignSpace, Error, EvaluationFailed, Optimiser, Point, Told, Variable};
 use serde::{Deserialize, Serialize};
 use std::borrow::Borrow;
 use std::sync::Mutex;
@@ -72,7 +72,7 @@ impl Default for ArgminConfig {
 }
 
 /// One batch of outcomes, runner → argmin.
-type Outcomes = Vec<Result<Vec<f64>, String>>;
+type Outcomes = Vec<Told>;
 
 enum ToRunner {
     Ask(Vec<Vec<f64>>),
@@ -311,7 +311,7 @@ impl Optimiser for ArgminAdapter {
             }
         }
     }
-    fn tell(&mut self, results: &[Result<Vec<f64>, String>]) {
+    fn tell(&mut self, results: &[Told]) {
         for (x, r) in self.asked.iter().zip(results) {
             if let Some(&f) = r.as_ref().ok().and_then(|v| v.first()) {
                 if self.best.as_ref().is_none_or(|b| f < b.1) {
@@ -321,13 +321,19 @@ impl Optimiser for ArgminAdapter {
         }
         // A truncated batch (budget spent) is padded; the run stops next.
         let mut all: Outcomes = results.to_vec();
-        all.resize(self.asked.len(), Err("not evaluated".into()));
+        all.resize(
+            self.asked.len(),
+            Err(EvaluationFailed("not evaluated".into())),
+        );
         if let Some(tx) = &self.to_solver {
             let _ = tx.send(all);
         }
     }
-    fn best(&self) -> Option<(Vec<f64>, Vec<f64>)> {
-        self.best.as_ref().map(|(x, f)| (x.clone(), vec![*f]))
+    fn best(&self) -> Option<Point> {
+        self.best.as_ref().map(|(x, f)| Point {
+            x: x.clone(),
+            values: vec![*f],
+        })
     }
 }
 
@@ -365,7 +371,7 @@ mod tests {
                 .collect();
             o.tell(&r);
         }
-        let (x, f) = o.best().unwrap();
+        let Point { x, values: f } = o.best().unwrap();
         (f[0], x)
     }
 

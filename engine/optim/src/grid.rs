@@ -4,7 +4,7 @@
 //! evenly spaced values (ends included). A grid larger than `max_points` is
 //! refused with its size.
 
-use handopt_core::{DesignSpace, Error, Optimiser, Variable};
+use handopt_core::{DesignSpace, Error, Optimiser, Point, Told, Variable};
 use serde::{Deserialize, Serialize};
 
 /// Configuration.
@@ -157,7 +157,7 @@ impl Optimiser for Grid {
         self.next = end;
         self.asked.clone()
     }
-    fn tell(&mut self, results: &[Result<Vec<f64>, String>]) {
+    fn tell(&mut self, results: &[Told]) {
         for (x, r) in self.asked.iter().zip(results) {
             if let Ok(v) = r {
                 if let Some(&f) = v.first().filter(|f| f.is_finite()) {
@@ -168,8 +168,11 @@ impl Optimiser for Grid {
             }
         }
     }
-    fn best(&self) -> Option<(Vec<f64>, Vec<f64>)> {
-        self.best.as_ref().map(|(x, f)| (x.clone(), vec![*f]))
+    fn best(&self) -> Option<Point> {
+        self.best.as_ref().map(|(x, f)| Point {
+            x: x.clone(),
+            values: vec![*f],
+        })
     }
 }
 
@@ -221,7 +224,7 @@ mod tests {
                 .map(|p| Ok(vec![(p[0] - 1.0).abs() + p[1]]))
                 .collect::<Vec<_>>(),
         );
-        assert_eq!(g.best().unwrap().0, vec![1.0, 1.0]);
+        assert_eq!(g.best().unwrap().x, vec![1.0, 1.0]);
         assert!(g.ask(&space).is_empty());
     }
 }

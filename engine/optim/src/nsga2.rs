@@ -8,7 +8,7 @@
 
 use crate::rng::Rng;
 use crate::sa::random_point;
-use handopt_core::{DesignSpace, Error, Optimiser, Variable};
+use handopt_core::{DesignSpace, Error, Optimiser, Point, Told, Variable};
 use serde::{Deserialize, Serialize};
 
 /// Configuration.
@@ -232,7 +232,7 @@ impl Optimiser for Nsga2 {
         };
         self.asked.clone()
     }
-    fn tell(&mut self, results: &[Result<Vec<f64>, String>]) {
+    fn tell(&mut self, results: &[Told]) {
         let m = results
             .iter()
             .find_map(|r| r.as_ref().ok().map(|v| v.len()))
@@ -267,12 +267,12 @@ impl Optimiser for Nsga2 {
             self.pop = keep.into_iter().map(|i| self.pop[i].clone()).collect();
         }
     }
-    fn best(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+    fn best(&self) -> Option<Point> {
         self.front()
             .into_iter()
-            .min_by(|a, b| a.1[0].total_cmp(&b.1[0]))
+            .min_by(|a, b| a.values[0].total_cmp(&b.values[0]))
     }
-    fn front(&self) -> Vec<(Vec<f64>, Vec<f64>)> {
+    fn front(&self) -> Vec<Point> {
         let f: Vec<Vec<f64>> = self.pop.iter().map(|p| p.1.clone()).collect();
         let Some(first) = fronts(&f).into_iter().next() else {
             return Vec::new();
@@ -284,7 +284,9 @@ impl Optimiser for Nsga2 {
             .collect();
         out.sort_by(|a, b| a.1[0].total_cmp(&b.1[0]));
         out.dedup_by(|a, b| a.0 == b.0);
-        out
+        out.into_iter()
+            .map(|(x, values)| Point { x, values })
+            .collect()
     }
 }
 
@@ -313,10 +315,10 @@ mod tests {
         }
         let front = o.front();
         assert!(front.len() >= 10, "{}", front.len());
-        for (x, _) in &front {
+        for Point { x, .. } in &front {
             assert!((-0.05..=2.05).contains(&x[0]), "{x:?}");
         }
-        let xs: Vec<f64> = front.iter().map(|p| p.0[0]).collect();
+        let xs: Vec<f64> = front.iter().map(|p| p.x[0]).collect();
         assert!(xs.iter().cloned().fold(f64::INFINITY, f64::min) < 0.3);
         assert!(xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max) > 1.7);
     }

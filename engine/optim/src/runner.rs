@@ -9,7 +9,9 @@
 //! trace holds is told from the record instead of recomputed, so the
 //! continued run is bit-identical to an uninterrupted one.
 
-use handopt_core::{Design, DesignSpace, Error, Objective, Optimiser};
+use handopt_core::{
+    Design, DesignSpace, Error, EvaluationFailed, Objective, Optimiser, Point, Told,
+};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -110,9 +112,9 @@ pub struct Summary {
     /// Evaluations that failed.
     pub failures: usize,
     /// The optimiser's best point and values.
-    pub best: Option<(Vec<f64>, Vec<f64>)>,
+    pub best: Option<Point>,
     /// Its non-dominated front (multi-objective optimisers).
-    pub front: Vec<(Vec<f64>, Vec<f64>)>,
+    pub front: Vec<Point>,
     /// Wall time (s).
     pub seconds: f64,
 }
@@ -349,12 +351,12 @@ pub fn run(
             });
             cache.insert(key(&asked[i]), r);
         }
-        let results: Vec<Result<Vec<f64>, String>> = asked[..told]
+        let results: Vec<Told> = asked[..told]
             .iter()
             .map(
                 |x| match cache.get(&key(x)).expect("told points are evaluated") {
                     Ok(v) => Ok(v.values.clone()),
-                    Err(e) => Err(e.clone()),
+                    Err(e) => Err(EvaluationFailed(e.clone())),
                 },
             )
             .collect();
@@ -417,6 +419,6 @@ mod tests {
         assert_eq!(s.evaluations, 4);
         assert_eq!(s.failures, 1);
         assert!(errors[0].contains("bad design 2"), "{errors:?}");
-        assert_eq!(s.best.unwrap().0, vec![0.0]);
+        assert_eq!(s.best.unwrap().x, vec![0.0]);
     }
 }

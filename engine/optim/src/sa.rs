@@ -17,7 +17,7 @@
 //!   counts distinct evaluations. Failed evaluations count as +∞ (rejected).
 
 use crate::rng::Rng;
-use handopt_core::{DesignSpace, Error, Optimiser, Variable};
+use handopt_core::{DesignSpace, Error, Optimiser, Point, Told, Variable};
 use serde::{Deserialize, Serialize};
 
 /// Configuration (every field has a default).
@@ -222,8 +222,8 @@ impl Optimiser for SimulatedAnnealing {
         self.asked.clone()
     }
 
-    fn tell(&mut self, results: &[Result<Vec<f64>, String>]) {
-        let value = |r: &Result<Vec<f64>, String>| match r {
+    fn tell(&mut self, results: &[Told]) {
+        let value = |r: &Told| match r {
             Ok(v) if !v.is_empty() && v[0].is_finite() => v[0],
             _ => f64::INFINITY,
         };
@@ -276,11 +276,14 @@ impl Optimiser for SimulatedAnnealing {
         }
     }
 
-    fn best(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+    fn best(&self) -> Option<Point> {
         self.best
             .as_ref()
             .filter(|b| b.1.is_finite())
-            .map(|(x, v)| (x.clone(), vec![*v]))
+            .map(|(x, v)| Point {
+                x: x.clone(),
+                values: vec![*v],
+            })
     }
 }
 
@@ -324,7 +327,7 @@ mod tests {
                 .collect();
             sa.tell(&r);
         }
-        let (x, f) = sa.best().unwrap();
+        let Point { x, values: f } = sa.best().unwrap();
         assert_eq!(x[0], 7.0);
         assert!((x[1] - 0.3).abs() < 0.05, "{x:?}");
         assert!(f[0] < 3e-3);

@@ -4,7 +4,7 @@
 //! objective's report against each variable (`sensitivity.svg`).
 
 use crate::grid::axis;
-use handopt_core::{DesignSpace, Error, Optimiser, Variable};
+use handopt_core::{DesignSpace, Error, Optimiser, Point, Told, Variable};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -104,7 +104,7 @@ impl Optimiser for Sweep {
         self.asked = self.points.clone();
         self.asked.clone()
     }
-    fn tell(&mut self, results: &[Result<Vec<f64>, String>]) {
+    fn tell(&mut self, results: &[Told]) {
         for (x, r) in self.asked.iter().zip(results) {
             if let Some(&f) = r.as_ref().ok().and_then(|v| v.first()) {
                 if self.best.as_ref().is_none_or(|b| f < b.1) {
@@ -113,8 +113,11 @@ impl Optimiser for Sweep {
             }
         }
     }
-    fn best(&self) -> Option<(Vec<f64>, Vec<f64>)> {
-        self.best.as_ref().map(|(x, f)| (x.clone(), vec![*f]))
+    fn best(&self) -> Option<Point> {
+        self.best.as_ref().map(|(x, f)| Point {
+            x: x.clone(),
+            values: vec![*f],
+        })
     }
 }
 

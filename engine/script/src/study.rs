@@ -679,11 +679,7 @@ fn register_metrics(e: &mut Engine, registry: Arc<Registry>) {
             if r.status == handopt_core::MetricStatus::Refused {
                 // Too large for every design alike: a 0 would be a silent
                 // wrong answer, so the study stops with the reason.
-                let why = r
-                    .details
-                    .get("reason")
-                    .and_then(|v| v.as_str())
-                    .unwrap_or("");
+                let why = r.reason().unwrap_or("");
                 return Err(script_bug(format!(
                     "metric(\"{id}\") on grasp \"{grasp}\" refused: {why}"
                 )));

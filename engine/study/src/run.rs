@@ -230,14 +230,14 @@ impl Optimised {
             Termination::Interrupted => None,
             _ => stages::run_stages(&run, threads, log)?,
         };
-        if let (Some((x, _)), Some(stages)) = (&summary.best, &stages) {
+        if let (Some(best), Some(stages)) = (&summary.best, &stages) {
             let bests: Vec<(String, Design)> = stages
                 .iter()
                 .map(|s| (s.label.clone(), Design(s.best.design.clone())))
                 .collect();
             report.finish = run
                 .script
-                .finish(&run.study, &run.study.space.design(x), &bests)
+                .finish(&run.study, &run.study.space.design(&best.x), &bests)
                 .map_err(Error::Script)?;
             if let Some(f) = &report.finish {
                 run.dir.write_report(&report)?;
@@ -605,11 +605,11 @@ fn report_of(run: &StudyRun, s: &Summary, h: &History, threads: usize) -> Report
         best: s
             .best
             .as_ref()
-            .map(|(x, v)| scored(study, x, v, h.report_of(x))),
+            .map(|p| scored(study, &p.x, &p.values, h.report_of(&p.x))),
         pareto_front: s
             .front
             .iter()
-            .map(|(x, v)| scored(study, x, v, None))
+            .map(|p| scored(study, &p.x, &p.values, None))
             .collect(),
         objectives: study.objectives.clone(),
         evaluations: s.evaluations,
@@ -647,7 +647,7 @@ fn write_plots(
         "convergence.svg",
         plot::convergence(objective, &h.values, &h.best_x, &names, &bounds).as_bytes(),
     )?;
-    if let Some(Value::Object(m)) = s.best.as_ref().and_then(|(x, _)| h.report_of(x)) {
+    if let Some(Value::Object(m)) = s.best.as_ref().and_then(|p| h.report_of(&p.x)) {
         let items: Vec<(String, f64)> = m
             .iter()
             .filter_map(|(k, v)| v.as_f64().map(|x| (k.clone(), x)))
@@ -666,7 +666,7 @@ fn write_plots(
             .filter_map(|(_, v)| v.as_ref().filter(|v| v.values.len() >= 2))
             .map(|v| (v.values[0], v.values[1]))
             .collect();
-        let fr: Vec<(f64, f64)> = s.front.iter().map(|(_, v)| (v[0], v[1])).collect();
+        let fr: Vec<(f64, f64)> = s.front.iter().map(|p| (p.values[0], p.values[1])).collect();
         dir.write_file(
             "pareto.svg",
             plot::pareto((&study.objectives[0], &study.objectives[1]), &pts, &fr).as_bytes(),
