@@ -73,8 +73,10 @@ pub fn run(registry: &Registry, a: &BenchArgs, out: &mut dyn Write) -> Result<()
                     params.set("mode", mode.name(), m.metric.keys())?;
                 }
             }
-            // Warm-up (also fills caches such as pgr_margin's bounds).
-            let first = m.metric.evaluate(&gs, &params);
+            // Warm-up, through the registry's checks (also fills caches
+            // such as pgr_margin's bounds); the timed calls go straight to
+            // the metric.
+            let first = m.evaluate(&gs, &params);
             let mut t: Vec<f64> = (0..a.repeat)
                 .map(|_| {
                     let s = Instant::now();

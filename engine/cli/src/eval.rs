@@ -62,7 +62,7 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
     };
     let metrics = metric_ids
         .iter()
-        .map(|id| registry.metric(id).map(|e| e.metric.clone()))
+        .map(|id| registry.metric(id))
         .collect::<Result<Vec<_>, _>>()?;
     let mut sets: Vec<(String, String)> = Vec::new();
     if let Some(m) = a.mode {
@@ -76,7 +76,7 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
     }
     let known: Vec<&dyn ParamKey> = metrics
         .iter()
-        .flat_map(|m| m.keys().iter().copied())
+        .flat_map(|m| m.metric.keys().iter().copied())
         .collect();
     // Check every --set value once, before any grasp is built.
     let mut checked = MetricParams::default();
@@ -105,21 +105,14 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
         for (k, v) in &sets {
             params.set(k, v, &known)?;
         }
-        params.validate()?;
         for m in &metrics {
             let mv = m.evaluate(&grasp, &params).map_err(|e| match e {
                 Error::Input(_) => e,
-                e => Error::Failed(format!("metric {} on grasp {gname}: {e}", m.id())),
+                e => Error::Failed(format!("metric {} on grasp {gname}: {e}", m.metric.id())),
             })?;
-            if !mv.value.is_finite() {
-                return Err(Error::Failed(format!(
-                    "metric {} gave a non-finite value on grasp {gname}",
-                    m.id()
-                )));
-            }
             results.push(EvalRow {
                 grasp: gname.clone(),
-                metric: m.id().to_string(),
+                metric: m.metric.id().to_string(),
                 value: mv,
             });
         }

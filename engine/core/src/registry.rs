@@ -74,6 +74,30 @@ pub struct MetricEntry {
     pub provenance: Provenance,
 }
 
+impl MetricEntry {
+    /// Evaluate through the registry: the parameters are checked first
+    /// ([`MetricParams::validate`](crate::MetricParams::validate): every
+    /// physics key in range, f_min < f_max) and a non-finite value is an
+    /// error naming the metric, never a number passed on. Every caller
+    /// (eval, bench, scripts, the compare panel) goes this way.
+    pub fn evaluate(
+        &self,
+        grasp: &crate::GraspSystem,
+        params: &crate::MetricParams,
+    ) -> Result<crate::MetricValue, Error> {
+        params.validate()?;
+        let v = self.metric.evaluate(grasp, params)?;
+        if !v.value.is_finite() {
+            return Err(Error::Failed(format!(
+                "metric {} gave a non-finite value ({})",
+                self.metric.id(),
+                v.value
+            )));
+        }
+        Ok(v)
+    }
+}
+
 /// The one registry.
 #[derive(Default, Clone)]
 pub struct Registry {

@@ -673,7 +673,6 @@ fn register_metrics(e: &mut Engine, registry: Arc<Registry>) {
             p.validate()
                 .map_err(|x| script_bug(format!("metric(\"{id}\"): {x}")))?;
             let r = m
-                .metric
                 .evaluate(&g, &p)
                 .map_err(|x| format!("metric(\"{id}\") on grasp \"{grasp}\": {x}"))?;
             if r.status == handopt_core::MetricStatus::Refused {
@@ -684,12 +683,7 @@ fn register_metrics(e: &mut Engine, registry: Arc<Registry>) {
                     "metric(\"{id}\") on grasp \"{grasp}\" refused: {why}"
                 )));
             }
-            if !r.value.is_finite() {
-                return err(format!(
-                    "metric(\"{id}\") on grasp \"{grasp}\" returned {}",
-                    r.value
-                ));
-            }
+            // A non-finite value is the registry's error above, never a number here.
             Ok(r.value)
         };
     let m2 = metric.clone();

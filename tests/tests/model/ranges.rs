@@ -290,3 +290,48 @@ fn design_values_out_of_range_are_refused_from_design_files_and_scripts() {
         );
     }
 }
+
+/// A metric that answers NaN: the registry's evaluate turns it into an error
+/// naming the metric, and refuses parameters out of range before calling it.
+#[test]
+fn the_registry_checks_parameters_and_values_around_every_metric() {
+    use handopt_core::{
+        Error, GraspSystem, MetricEntry, MetricParams, MetricValue, Provenance, QualityMetric,
+    };
+    struct Nan;
+    impl QualityMetric for Nan {
+        fn id(&self) -> &str {
+            "nan"
+        }
+        fn description(&self) -> &str {
+            "always NaN"
+        }
+        fn evaluate(&self, _: &GraspSystem, _: &MetricParams) -> Result<MetricValue, Error> {
+            Ok(MetricValue::ok(f64::NAN))
+        }
+    }
+    let dir = temp_dir("registry-evaluate");
+    let path = dir.join("g.json");
+    std::fs::write(
+        &path,
+        linear_grasp_json(&load_case("paradigmatic_4tips_syn4_load")).to_string(),
+    )
+    .unwrap();
+    let g = handopt_model::LinearGrasp::load(&path)
+        .unwrap()
+        .grasp()
+        .clone();
+    let entry = MetricEntry {
+        metric: std::sync::Arc::new(Nan),
+        provenance: Provenance::BuiltIn("test"),
+    };
+    let e = entry.evaluate(&g, &g.params).unwrap_err().to_string();
+    assert!(
+        e.contains("metric nan gave a non-finite value (NaN)"),
+        "{e}"
+    );
+    let mut p = g.params.clone();
+    p.fmin = p.fmax + 1.0;
+    let e = entry.evaluate(&g, &p).unwrap_err();
+    assert!(e.is_input() && e.to_string().contains("fmin < fmax"), "{e}");
+}
