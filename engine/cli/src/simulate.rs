@@ -76,6 +76,24 @@ pub struct SimulateArgs {
     /// Joint damping, N·m·s/rad.
     #[arg(long, default_value_t = SimOptions::default().damping_nms_per_rad)]
     pub damping: f64,
+    /// After the release, the disturbance resistance: a slowly ramped
+    /// wrench on the object along ±x, ±y, ±z forces and ±x, ±y, ±z torques
+    /// (÷ the torque scale ρ), each from the rested grasp, until it moves
+    /// 2 mm or turns 2°.
+    #[arg(long)]
+    pub resist: bool,
+    /// With --resist: N more directions spread on the 6-D sphere (seeded).
+    #[arg(long, value_name = "N")]
+    pub directions: Option<usize>,
+    /// Seed of the extra directions.
+    #[arg(long, default_value_t = SimOptions::default().resist_seed)]
+    pub resist_seed: u64,
+    /// Ramp rate of the load, N/s.
+    #[arg(long, default_value_t = SimOptions::default().resist_rate_n_per_s)]
+    pub resist_rate: f64,
+    /// Cap of the load, N.
+    #[arg(long, default_value_t = SimOptions::default().resist_cap_n)]
+    pub resist_cap: f64,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -87,8 +105,22 @@ pub struct SimulateArgs {
 }
 
 impl SimulateArgs {
-    fn options(&self) -> SimOptions {
-        SimOptions {
+    fn options(&self) -> Result<SimOptions, Error> {
+        if self.directions == Some(0) {
+            return Err(Error::input(
+                "--directions",
+                "",
+                "1 or more extra directions (the 12 axis directions are always loaded)",
+            ));
+        }
+        if self.directions.is_some() && !self.resist {
+            return Err(Error::input(
+                "--directions",
+                "",
+                "--resist (the directions are the resistance load's)",
+            ));
+        }
+        Ok(SimOptions {
             tendon_force_n: self.tendon_force,
             gravity: self.gravity,
             shake: self.shake,
@@ -100,12 +132,17 @@ impl SimulateArgs {
             damping_nms_per_rad: self.damping,
             protocol: self.protocol.into(),
             multibody: self.multibody,
-        }
+            resist: self.resist,
+            resist_directions: self.directions.unwrap_or(0),
+            resist_seed: self.resist_seed,
+            resist_rate_n_per_s: self.resist_rate,
+            resist_cap_n: self.resist_cap,
+        })
     }
 }
 
 pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
-    let opts = a.options();
+    let opts = a.options()?;
     opts.check()?;
     if let Some(dir) = &a.out {
         if dir.exists() && !dir.is_dir() {
@@ -146,6 +183,9 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
         return Ok(());
     }
     table(out, &hand, &opts, &results);
+    if opts.resist {
+        resist_table(out, &opts, &results);
+    }
     Ok(())
 }
 
@@ -250,5 +290,64 @@ fn table(out: &mut dyn Write, hand: &TomlHand, opts: &SimOptions, results: &[Sim
         if let Some(why) = &r.reason {
             let _ = writeln!(out, "{:<12} {why}", "");
         }
+    }
+}
+
+/// The axis directions' names, in `resist::directions` order.
+const AXES: [&str; 12] = [
+    "+fx", "-fx", "+fy", "-fy", "+fz", "-fz", "+mx", "-mx", "+my", "-my", "+mz", "-mz",
+];
+
+/// The resistance per grasp: min, mean, the weakest direction, then each
+/// axis direction's resisted load (N; torques in N of ρ-scaled torque;
+/// `≥` where capped).
+fn resist_table(out: &mut dyn Write, opts: &SimOptions, results: &[SimResult]) {
+    let _ = writeln!(
+        out,
+        "\nresistance: load ramped at {} N/s to {} N until the object moves 2 mm or turns 2° (torques ÷ ρ)",
+        opts.resist_rate_n_per_s, opts.resist_cap_n
+    );
+    let _ = writeln!(
+        out,
+        "{:<12} {:>7} {:>7} {:<10} {}",
+        "grasp",
+        "min N",
+        "mean N",
+        "weakest",
+        AXES.map(|a| format!("{a:>6}")).join("")
+    );
+    for r in results {
+        let Some(res) = &r.resist else { continue };
+        let Some(m) = res else {
+            let why = r.resist_reason.as_deref().unwrap_or("");
+            let _ = writeln!(out, "{:<12} — {why}", r.grasp);
+            continue;
+        };
+        let weakest = m
+            .directions
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.resisted.total_cmp(&b.1.resisted))
+            .map_or("—".to_string(), |(k, d)| {
+                let name = AXES.get(k).map_or(format!("extra {}", k - 11), |a| a.to_string());
+                match d.first_slip.is_empty() {
+                    true => name,
+                    false => format!("{name} ({})", d.first_slip.join(", ")),
+                }
+            });
+        let cells: String = m
+            .directions
+            .iter()
+            .take(AXES.len())
+            .map(|d| {
+                let c = if d.capped { "≥" } else { "" };
+                format!("{:>6}", format!("{c}{:.2}", d.resisted))
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "{:<12} {:>7.3} {:>7.3} {:<10} {cells}",
+            r.grasp, m.min, m.mean, weakest
+        );
     }
 }

@@ -29,15 +29,17 @@
 
 mod contacts;
 mod options;
+mod resist;
 mod statics;
 mod step;
 mod world;
 
 pub use contacts::SimContact;
 pub use options::{
-    HELD_DISTANCE_M, HELD_TURN_RAD, MAX_REST_PENETRATION_M, MAX_TENDON_FORCE_N, Protocol,
-    SimOptions,
+    HELD_DISTANCE_M, HELD_TURN_RAD, MAX_RESIST_DIRECTIONS, MAX_REST_PENETRATION_M,
+    MAX_TENDON_FORCE_N, Protocol, RESIST_CAP_N, RESIST_RATE_N_PER_S, SimOptions,
 };
+pub use resist::{AXIS_DIRECTIONS, RampEnd, ResistDirection, Resistance};
 pub use step::SimStatus;
 pub use world::PGS_ITERATIONS;
 
@@ -155,6 +157,14 @@ pub struct SimResult {
     /// After the release, gravity along each axis in turn (`--shake`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shake: Option<Vec<ShakeStep>>,
+    /// After the release, the disturbance resistance (`--resist`): absent
+    /// when not asked, null (with `resist_reason`) when the grasp had no
+    /// rested release to load.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resist: Option<Option<Resistance>>,
+    /// Why `resist` is null.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resist_reason: Option<String>,
     /// The tendon force used (N).
     pub tendon_force_n: f64,
     /// The opening the start posture used (rad; less than asked where a
@@ -237,6 +247,8 @@ pub fn simulate(
         closing,
         release: None,
         shake: None,
+        resist: None,
+        resist_reason: None,
         tendon_force_n: opts.tendon_force_n,
         open_rad: p.open_used,
         settings: settings(opts),
@@ -250,6 +262,10 @@ pub fn simulate(
                 "the closing ended {}: the object was not released",
                 result.status.name()
             ));
+            if opts.resist {
+                result.resist = Some(None);
+                result.resist_reason = result.reason.clone();
+            }
         }
         Protocol::TwoPhase => release(hand, &p, &mut w, &planned, opts, &mut result)?,
     }
@@ -273,6 +289,19 @@ fn release(
     result.held = planned.holds(&r);
     result.q_eps = r.q_eps;
     result.release = Some(r);
+    if opts.resist {
+        match resist::why_not(result.status) {
+            None => {
+                let dirs = resist::directions(opts.resist_directions, opts.resist_seed);
+                let m = resist::measure(w, p.gs.torque_scale, p.gs.params.mu, opts, &dirs);
+                result.resist = Some(Some(m));
+            }
+            Some(why) => {
+                result.resist = Some(None);
+                result.resist_reason = Some(why);
+            }
+        }
+    }
     if opts.shake && result.status == SimStatus::Settled {
         let mut steps = Vec::new();
         for (name, d) in SHAKE {
@@ -564,6 +593,8 @@ fn stopped(grasp: &str, q: &[f64], opts: &SimOptions, reason: String) -> SimResu
         closing,
         release: None,
         shake: None,
+        resist: opts.resist.then_some(None),
+        resist_reason: opts.resist.then(|| reason.clone()),
         tendon_force_n: opts.tendon_force_n,
         open_rad: 0.0,
         settings: settings(opts),

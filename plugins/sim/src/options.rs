@@ -62,7 +62,21 @@ pub struct SimOptions {
     pub protocol: Protocol,
     /// Multibody (reduced-coordinate) joints instead of impulse joints.
     pub multibody: bool,
+    /// After the release, the disturbance resistance: a ramped wrench on
+    /// the object along each direction (two-phase protocol only).
+    pub resist: bool,
+    /// Directions beyond the 12 axis ones, spread on the 6-D sphere.
+    pub resist_directions: usize,
+    /// Seed of the extra directions.
+    pub resist_seed: u64,
+    /// Ramp rate of the load (N/s; N of ρ-scaled torque for torques).
+    pub resist_rate_n_per_s: f64,
+    /// The load's cap (N).
+    pub resist_cap_n: f64,
 }
+
+/// The most extra resistance directions accepted.
+pub const MAX_RESIST_DIRECTIONS: usize = 10_000;
 
 /// The largest tendon force accepted (N): 100 N on a 9 mm pulley is 0.9 N·m
 /// at a finger joint, past what the prosthetic and robotic hands handopt
@@ -76,6 +90,13 @@ pub const HELD_TURN_RAD: f64 = 2.0 * std::f64::consts::PI / 180.0;
 /// A closing whose contacts penetrate deeper than this at rest is reported
 /// as `penetrating`, never with its numbers as if valid (m).
 pub const MAX_REST_PENETRATION_M: f64 = 1e-3;
+
+/// The default ramp rate of the resistance load (N/s): slow enough that
+/// halving it changes the bundled hand's minimum by less than 3 % (README,
+/// "Disturbance resistance").
+pub const RESIST_RATE_N_PER_S: f64 = 5.0;
+/// The default cap of the resistance load (N): twice the largest tendon force.
+pub const RESIST_CAP_N: f64 = 20.0;
 
 impl Default for SimOptions {
     fn default() -> Self {
@@ -91,6 +112,11 @@ impl Default for SimOptions {
             damping_nms_per_rad: 2e-3,
             protocol: Protocol::TwoPhase,
             multibody: false,
+            resist: false,
+            resist_directions: 0,
+            resist_seed: 1,
+            resist_rate_n_per_s: RESIST_RATE_N_PER_S,
+            resist_cap_n: RESIST_CAP_N,
         }
     }
 }
@@ -142,6 +168,20 @@ impl SimOptions {
                 10.0,
                 "a joint damping in N·m·s/rad, > 0 and ≤ 10",
             ),
+            (
+                "--resist-rate",
+                self.resist_rate_n_per_s,
+                0.0,
+                1e4,
+                "a load ramp rate in N/s, > 0 and ≤ 10000",
+            ),
+            (
+                "--resist-cap",
+                self.resist_cap_n,
+                0.0,
+                1e4,
+                "a load cap in N, > 0 and ≤ 10000",
+            ),
         ];
         for (key, x, lo, hi, what) in checks {
             if !(x.is_finite() && x > lo && x <= hi) {
@@ -159,6 +199,38 @@ impl SimOptions {
                 format!(
                     "solver iterations per step, 1 to 1000, got {}",
                     self.iterations
+                ),
+            ));
+        }
+        if self.resist_directions > MAX_RESIST_DIRECTIONS {
+            return Err(Error::input(
+                "--directions",
+                "",
+                format!(
+                    "1 to {MAX_RESIST_DIRECTIONS} extra directions, got {}",
+                    self.resist_directions
+                ),
+            ));
+        }
+        if self.resist && self.protocol != Protocol::TwoPhase {
+            return Err(Error::input(
+                "--resist",
+                "",
+                format!(
+                    "the two-phase protocol (the load follows the release), got --protocol {}",
+                    self.protocol.name()
+                ),
+            ));
+        }
+        if self.resist && self.resist_cap_n / self.resist_rate_n_per_s / self.dt_s > 1e8 {
+            return Err(Error::input(
+                "--resist-rate",
+                "",
+                format!(
+                    "a ramp that reaches its cap within 10^8 steps, got {} N/s to {} N at dt {} s",
+                    handopt_core::short(self.resist_rate_n_per_s),
+                    handopt_core::short(self.resist_cap_n),
+                    handopt_core::short(self.dt_s)
                 ),
             ));
         }
@@ -182,7 +254,7 @@ impl SimOptions {
                 "simulate",
                 "options",
                 format!(
-                    "{e} (keys: tendon_force_n, gravity, shake, open_rad, max_time_s, dt_s, iterations, contact_hz, damping_nms_per_rad, protocol, multibody)"
+                    "{e} (keys: tendon_force_n, gravity, shake, open_rad, max_time_s, dt_s, iterations, contact_hz, damping_nms_per_rad, protocol, multibody, resist, resist_directions, resist_seed, resist_rate_n_per_s, resist_cap_n)"
                 ),
             )
         })?;

@@ -111,7 +111,7 @@ impl Snapshot {
 
 /// One time step: the tendon torques on the two bodies of each joint, then
 /// the engine.
-fn advance(w: &mut World) {
+pub(crate) fn advance(w: &mut World) {
     for j in &w.joints {
         w.world.bodies[j.child].reset_torques(true);
         w.world.bodies[j.parent].reset_torques(true);

@@ -34,6 +34,7 @@ const HAND: Group = Group::GROUP_1;
 const OBJECT: Group = Group::GROUP_2;
 
 /// One hand joint in the world.
+#[derive(Clone)]
 pub(crate) struct SimJoint {
     pub child: RigidBodyHandle,
     pub parent: RigidBodyHandle,
