@@ -304,12 +304,12 @@ const AXES: [&str; 12] = [
 fn resist_table(out: &mut dyn Write, opts: &SimOptions, results: &[SimResult]) {
     let _ = writeln!(
         out,
-        "\nresistance: load ramped at {} N/s to {} N until the object moves 2 mm or turns 2° (torques ÷ ρ)",
+        "\nresistance: the largest load held (at rest within 2 mm and 2°; each trial ramped in at {} N/s, then held), cap {} N, torques ÷ ρ",
         opts.resist_rate_n_per_s, opts.resist_cap_n
     );
     let _ = writeln!(
         out,
-        "{:<12} {:>7} {:>7} {:<10} {}",
+        "{:<12} {:>7} {:>7} {:<24} {}",
         "grasp",
         "min N",
         "mean N",
@@ -329,7 +329,9 @@ fn resist_table(out: &mut dyn Write, opts: &SimOptions, results: &[SimResult]) {
             .enumerate()
             .min_by(|a, b| a.1.resisted.total_cmp(&b.1.resisted))
             .map_or("—".to_string(), |(k, d)| {
-                let name = AXES.get(k).map_or(format!("extra {}", k - 11), |a| a.to_string());
+                let name = AXES
+                    .get(k)
+                    .map_or(format!("extra {}", k - 11), |a| a.to_string());
                 match d.first_slip.is_empty() {
                     true => name,
                     false => format!("{name} ({})", d.first_slip.join(", ")),
@@ -346,7 +348,7 @@ fn resist_table(out: &mut dyn Write, opts: &SimOptions, results: &[SimResult]) {
             .collect();
         let _ = writeln!(
             out,
-            "{:<12} {:>7.3} {:>7.3} {:<10} {cells}",
+            "{:<12} {:>7.3} {:>7.3} {:<24} {cells}",
             r.grasp, m.min, m.mean, weakest
         );
     }

@@ -39,7 +39,7 @@ pub use options::{
     HELD_DISTANCE_M, HELD_TURN_RAD, MAX_RESIST_DIRECTIONS, MAX_REST_PENETRATION_M,
     MAX_TENDON_FORCE_N, Protocol, RESIST_CAP_N, RESIST_RATE_N_PER_S, SimOptions,
 };
-pub use resist::{AXIS_DIRECTIONS, RampEnd, ResistDirection, Resistance};
+pub use resist::{AXIS_DIRECTIONS, RESIST_TOLERANCE, RampEnd, ResistDirection, Resistance};
 pub use step::SimStatus;
 pub use world::PGS_ITERATIONS;
 

@@ -69,7 +69,8 @@ pub struct SimOptions {
     pub resist_directions: usize,
     /// Seed of the extra directions.
     pub resist_seed: u64,
-    /// Ramp rate of the load (N/s; N of ρ-scaled torque for torques).
+    /// Rate each trial load is ramped in at before it is held (N/s; N of
+    /// ρ-scaled torque for torques).
     pub resist_rate_n_per_s: f64,
     /// The load's cap (N).
     pub resist_cap_n: f64,
@@ -91,10 +92,10 @@ pub const HELD_TURN_RAD: f64 = 2.0 * std::f64::consts::PI / 180.0;
 /// as `penetrating`, never with its numbers as if valid (m).
 pub const MAX_REST_PENETRATION_M: f64 = 1e-3;
 
-/// The default ramp rate of the resistance load (N/s): slow enough that
-/// halving it changes the bundled hand's minimum by less than 3 % (README,
-/// "Disturbance resistance").
-pub const RESIST_RATE_N_PER_S: f64 = 5.0;
+/// The default rate each resistance trial load is ramped in at (N/s); the
+/// load is then held until rest, and halving the rate changes the bundled
+/// hand's minimum by less than 3 % (README, "Disturbance resistance").
+pub const RESIST_RATE_N_PER_S: f64 = 10.0;
 /// The default cap of the resistance load (N): twice the largest tendon force.
 pub const RESIST_CAP_N: f64 = 20.0;
 

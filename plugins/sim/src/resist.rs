@@ -1,15 +1,24 @@
 //! Simulated disturbance resistance (issue 23): from the released grasp at
-//! rest, a slowly ramped external wrench on the object along each of a set
-//! of directions until the object has moved 2 mm or turned 2° from its
-//! rested pose, or the ramp reaches its cap. What Q_eps promises ("the
-//! largest perturbation wrench the grasp can resist in any direction"),
-//! measured in the engine.
+//! rest, the largest external wrench along each of a set of directions
+//! under which the object comes to rest within 2 mm and 2° of its rested
+//! pose. What Q_eps promises ("the largest perturbation wrench the grasp
+//! can resist in any direction"), measured in the engine.
 //!
 //! A direction is a unit 6-vector `[f; m/ρ]` (ρ the grasp's torque scale,
-//! as Q_eps uses): the wrench applied at ramp value s is the force s f (N)
-//! at the object's centre and the torque s ρ (m/ρ) (N·m). Each direction
-//! runs on its own copy of the rested world (in parallel; each copy steps
-//! alone, so the results do not depend on the threads).
+//! as Q_eps uses): the wrench at load s is the force s f (N) at the
+//! object's centre and the torque s ρ (m/ρ) (N·m).
+//!
+//! Quasi-static by construction: each trial load is ramped in at the rate
+//! and then *held until the hand and object rest* (the closing's rest
+//! test), so the answer does not follow the rate. A continuous ramp did:
+//! the hand yields through its joint damping with a time constant of a
+//! few tenths of a second, so the object reached 2 mm later than the load
+//! that moves it there, and halving the rate lowered the minimum by 12–30 %
+//! (measured on the bundled hand; README, "Disturbance resistance"). The
+//! resisted load is found by bisection between a load held and one not
+//! held, to 1 % of the load. Each trial runs on its own copy of the rested
+//! world; directions run in parallel, each trial alone, so the results do
+//! not depend on the threads.
 
 use crate::contacts;
 use crate::options::{HELD_DISTANCE_M, HELD_TURN_RAD, SimOptions};
@@ -23,15 +32,20 @@ use serde::Serialize;
 /// The 12 axis directions: ±x, ±y, ±z forces, then ±x, ±y, ±z torques.
 pub const AXIS_DIRECTIONS: usize = 12;
 
-/// How one direction's ramp ended.
+/// Relative resolution of the bisection on the load.
+pub const RESIST_TOLERANCE: f64 = 0.01;
+
+/// How one direction's search ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RampEnd {
-    /// The object moved 2 mm or turned 2° from its rested pose.
-    Moved,
-    /// The ramp reached its cap (and held it 0.2 s) with the object in place.
+    /// Bracketed: `resisted` held, 1 % more did not.
+    Bracketed,
+    /// The cap itself was held: `resisted` is a lower bound.
     Capped,
-    /// The state became non-finite.
+    /// Not even 10⁻⁴ of the cap was held.
+    Nothing,
+    /// The state became non-finite in a trial.
     Diverged,
 }
 
@@ -40,20 +54,23 @@ pub enum RampEnd {
 pub struct ResistDirection {
     /// The unit wrench direction `[fx, fy, fz, mx/ρ, my/ρ, mz/ρ]`.
     pub wrench: [f64; 6],
-    /// The ramp value the grasp resisted (N; for the torque part, N of
-    /// ρ-scaled torque): the last value before the object left its place.
+    /// The largest load held (N; for the torque part, N of ρ-scaled torque).
     pub resisted: f64,
-    /// The ramp reached its cap: `resisted` is a lower bound.
+    /// The smallest load not held (N; the cap when capped).
+    pub failed_at: f64,
+    /// The cap was held: `resisted` is a lower bound.
     pub capped: bool,
-    /// How the ramp ended.
+    /// How the search ended.
     pub end: RampEnd,
-    /// The links whose contacts first reached their friction limit during
-    /// the ramp (sampled every 10 ms; at rest already at the limit do not
-    /// count), else those at the limit when the object left its place.
+    /// The links whose contacts were at their friction limit under the
+    /// largest load held and not at rest (else all at the limit under it):
+    /// where the slip that loses the grasp begins.
     pub first_slip: Vec<String>,
-    /// The deepest contact penetration seen during the ramp (m).
+    /// The deepest contact penetration at rest under a held load (m).
     pub max_penetration_m: f64,
-    /// Simulated time of the ramp (s).
+    /// Trials (load levels) run.
+    pub trials: usize,
+    /// Simulated time of every trial (s).
     pub time_s: f64,
 }
 
@@ -62,14 +79,16 @@ pub struct ResistDirection {
 pub struct Resistance {
     /// Every direction, the 12 axis ones first.
     pub directions: Vec<ResistDirection>,
-    /// The smallest resisted value (N).
+    /// The smallest resisted load (N).
     pub min: f64,
-    /// The mean resisted value (N).
+    /// The mean resisted load (N).
     pub mean: f64,
-    /// The ramp rate (N/s).
+    /// The rate each trial load is ramped in at (N/s).
     pub rate_n_per_s: f64,
     /// The cap (N).
     pub cap_n: f64,
+    /// The bisection's relative resolution.
+    pub tolerance: f64,
     /// The torque scale ρ the torque parts are divided by (m).
     pub torque_scale_m: f64,
 }
@@ -142,15 +161,16 @@ pub(crate) fn measure(
     opts: &SimOptions,
     dirs: &[[f64; 6]],
 ) -> Resistance {
-    let at_rest: Vec<String> = contacts::read(w, opts.dt_s, mu)
-        .contacts
-        .iter()
-        .filter(|c| c.at_friction_limit)
-        .map(|c| c.link.clone())
-        .collect();
+    let at_rest = at_limit(&contacts::read(w, opts.dt_s, mu));
     let directions: Vec<ResistDirection> = dirs
         .par_iter()
-        .map(|d| ramp(fork(w), d, rho, mu, opts, &at_rest))
+        .map(|d| {
+            let load = Load {
+                force: Vector3::new(d[0], d[1], d[2]),
+                torque: Vector3::new(d[3], d[4], d[5]) * rho,
+            };
+            search(w, d, &load, mu, opts, &at_rest)
+        })
         .collect();
     let n = directions.len().max(1) as f64;
     Resistance {
@@ -162,85 +182,178 @@ pub(crate) fn measure(
         directions,
         rate_n_per_s: opts.resist_rate_n_per_s,
         cap_n: opts.resist_cap_n,
+        tolerance: RESIST_TOLERANCE,
         torque_scale_m: rho,
     }
 }
 
-/// One direction's ramp on its own world.
-fn ramp(
-    mut w: World,
-    d: &[f64; 6],
-    rho: f64,
-    mu: f64,
-    opts: &SimOptions,
-    at_rest: &[String],
-) -> ResistDirection {
+/// The wrench of unit load along one direction: force (N) and torque (N·m).
+struct Load {
+    force: Vector3<f64>,
+    torque: Vector3<f64>,
+}
+
+/// One load level: held (at rest within 2 mm and 2°) or not.
+struct Trial {
+    held: bool,
+    /// The load at which the object left (during the ramp: below the load asked).
+    gone_at: Option<f64>,
+    diverged: bool,
+    at_limit: Vec<String>,
+    penetration: f64,
+    time: f64,
+}
+
+fn at_limit(r: &contacts::ContactReading) -> Vec<String> {
+    r.contacts
+        .iter()
+        .filter(|c| c.at_friction_limit)
+        .map(|c| c.link.clone())
+        .collect()
+}
+
+/// Ramp the load s in at the rate on a copy of the rested world, then hold
+/// it until the hand and object rest (or the object leaves 2 mm / 2°).
+fn trial(base: &World, load: &Load, s: f64, mu: f64, opts: &SimOptions) -> Trial {
+    let mut w = fork(base);
     let (x0, r0) = {
         let b = &w.world.bodies[w.object];
         (b.translation(), *b.rotation())
     };
-    let force = Vector3::new(d[0], d[1], d[2]);
-    let torque = Vector3::new(d[3], d[4], d[5]) * rho;
+    let gone = |w: &World| {
+        let b = &w.world.bodies[w.object];
+        (b.translation() - x0).length() > HELD_DISTANCE_M
+            || b.rotation().angle_between(r0) > HELD_TURN_RAD
+    };
     let dt = opts.dt_s;
-    let (rate, cap) = (opts.resist_rate_n_per_s, opts.resist_cap_n);
-    let sample = ((0.01 / dt).round() as usize).max(1);
-    let hold = (0.2 / dt).round() as usize;
-    let ramp_steps = (cap / rate / dt).ceil() as usize;
+    let n = (s / opts.resist_rate_n_per_s / dt).ceil().max(1.0) as usize;
+    let mut out = Trial {
+        held: false,
+        gone_at: None,
+        diverged: false,
+        at_limit: Vec::new(),
+        penetration: 0.0,
+        time: 0.0,
+    };
+    for k in 1..=n {
+        let b = &mut w.world.bodies[w.object];
+        let sk = s * k as f64 / n as f64;
+        b.reset_forces(true);
+        b.reset_torques(true);
+        b.add_force(v(&(load.force * sk)), true);
+        b.add_torque(v(&(load.torque * sk)), true);
+        step::advance(&mut w);
+        out.time += dt;
+        let b = &w.world.bodies[w.object];
+        if !(b.translation().is_finite() && b.linvel().is_finite()) {
+            out.diverged = true;
+            return out;
+        }
+        if gone(&w) {
+            out.gone_at = Some(sk);
+            return out;
+        }
+    }
+    // The load stays applied (the engine keeps user forces) while it rests.
+    let (status, t) = step::run_until(&mut w, opts, x0, gone);
+    out.time += t;
+    out.diverged = status == SimStatus::Diverged;
+    out.held = status == SimStatus::Settled;
+    if status == SimStatus::Lost {
+        out.gone_at = Some(s);
+    }
+    if out.held {
+        let r = contacts::read(&w, dt, mu);
+        out.at_limit = at_limit(&r);
+        out.penetration = r.max_penetration_m;
+    }
+    out
+}
+
+/// The largest load held along one direction: the cap, else a bracket —
+/// a load not held is at most where its ramp lost the object (the hand
+/// lags the ramp, so the load that moves it there is lower still); halve
+/// down from there until one is held — then bisected to 1 %.
+fn search(
+    base: &World,
+    d: &[f64; 6],
+    load: &Load,
+    mu: f64,
+    opts: &SimOptions,
+    at_rest: &[String],
+) -> ResistDirection {
+    let cap = opts.resist_cap_n;
     let mut out = ResistDirection {
         wrench: *d,
         resisted: 0.0,
+        failed_at: cap,
         capped: false,
-        end: RampEnd::Capped,
+        end: RampEnd::Nothing,
         first_slip: Vec::new(),
         max_penetration_m: 0.0,
+        trials: 0,
         time_s: 0.0,
     };
-    let mut last_at_limit: Vec<String> = Vec::new();
-    for k in 1..=ramp_steps + hold {
-        let s = (rate * k as f64 * dt).min(cap);
-        {
-            let b = &mut w.world.bodies[w.object];
-            b.reset_forces(true);
-            b.reset_torques(true);
-            b.add_force(v(&(force * s)), true);
-            b.add_torque(v(&(torque * s)), true);
+    let run = |s: f64, out: &mut ResistDirection| {
+        let t = trial(base, load, s, mu, opts);
+        out.trials += 1;
+        out.time_s += t.time;
+        if t.held {
+            out.max_penetration_m = out.max_penetration_m.max(t.penetration);
         }
-        step::advance(&mut w);
-        out.time_s = k as f64 * dt;
-        let b = &w.world.bodies[w.object];
-        if !(b.translation().is_finite() && b.linvel().is_finite()) {
+        t
+    };
+    let mut held: Option<(f64, Trial)> = None;
+    let mut s = cap;
+    while s >= cap * 1e-4 {
+        let t = run(s, &mut out);
+        if t.diverged {
             out.end = RampEnd::Diverged;
-            break;
-        }
-        let moved = (b.translation() - x0).length() > HELD_DISTANCE_M
-            || b.rotation().angle_between(r0) > HELD_TURN_RAD;
-        if moved {
-            out.end = RampEnd::Moved;
-            if out.first_slip.is_empty() {
-                out.first_slip = last_at_limit;
-            }
             return out;
         }
-        out.resisted = s;
-        if k % sample == 0 {
-            let reading = contacts::read(&w, dt, mu);
-            out.max_penetration_m = out.max_penetration_m.max(reading.max_penetration_m);
-            last_at_limit = reading
-                .contacts
-                .iter()
-                .filter(|c| c.at_friction_limit)
-                .map(|c| c.link.clone())
-                .collect();
-            if out.first_slip.is_empty() {
-                out.first_slip = last_at_limit
-                    .iter()
-                    .filter(|l| !at_rest.contains(l))
-                    .cloned()
-                    .collect();
+        if t.held {
+            held = Some((s, t));
+            break;
+        }
+        out.failed_at = t.gone_at.unwrap_or(s).min(s);
+        s = out.failed_at / 2.0;
+    }
+    let Some((mut lo, mut lo_trial)) = held else {
+        return out;
+    };
+    if lo == cap {
+        out.capped = true;
+        out.end = RampEnd::Capped;
+    } else {
+        out.end = RampEnd::Bracketed;
+        while out.failed_at - lo > RESIST_TOLERANCE * out.failed_at {
+            let mid = 0.5 * (lo + out.failed_at);
+            let t = run(mid, &mut out);
+            if t.diverged {
+                out.end = RampEnd::Diverged;
+                break;
+            }
+            if t.held {
+                (lo, lo_trial) = (mid, t);
+            } else {
+                // Where its ramp lost the object, when that is still above
+                // the load held (a dynamic overshoot could put it lower).
+                out.failed_at = t.gone_at.filter(|&g| g > lo).unwrap_or(mid).min(mid);
             }
         }
     }
-    out.capped = out.end == RampEnd::Capped;
+    out.resisted = lo;
+    let fresh: Vec<String> = lo_trial
+        .at_limit
+        .iter()
+        .filter(|l| !at_rest.contains(l))
+        .cloned()
+        .collect();
+    out.first_slip = if fresh.is_empty() {
+        lo_trial.at_limit
+    } else {
+        fresh
+    };
     out
 }
 

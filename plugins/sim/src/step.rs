@@ -48,6 +48,18 @@ impl SimStatus {
 /// rolling in place keeps its centre). `origin`: where a lost object is
 /// measured from.
 pub(crate) fn run(w: &mut World, opts: &SimOptions, origin: Vector) -> (SimStatus, f64) {
+    run_until(w, opts, origin, |_| false)
+}
+
+/// [`run`], stopping early (status `lost`, at the time it happened) as
+/// soon as `gone` says the object has left where it was to be measured
+/// (the resistance's 2 mm or 2°), checked every step.
+pub(crate) fn run_until(
+    w: &mut World,
+    opts: &SimOptions,
+    origin: Vector,
+    mut gone: impl FnMut(&World) -> bool,
+) -> (SimStatus, f64) {
     let steps = (opts.max_time_s / opts.dt_s).ceil() as usize;
     let window = (0.2 / opts.dt_s).round().max(1.0) as usize;
     let mut reference = Snapshot::of(w, 0);
@@ -59,7 +71,7 @@ pub(crate) fn run(w: &mut World, opts: &SimOptions, origin: Vector) -> (SimStatu
         if !(x.is_finite() && o.linvel().is_finite() && o.angvel().is_finite()) {
             return (SimStatus::Diverged, t);
         }
-        if (x - origin).length() > 0.5 {
+        if (x - origin).length() > 0.5 || gone(w) {
             return (SimStatus::Lost, t);
         }
         if step - reference.step < window {

@@ -482,6 +482,12 @@ fn bad_simulation_input_is_refused_by_name() {
         ("--iterations", &["0", "1001"][..], "solver iterations"),
         ("--max-time", &["0", "61"][..], "a time limit"),
         ("--damping", &["0", "nan"][..], "a joint damping"),
+        (
+            "--resist-rate",
+            &["0", "-1", "nan", "1e5"][..],
+            "a load ramp rate in N/s",
+        ),
+        ("--resist-cap", &["0", "-1", "inf"][..], "a load cap in N"),
     ] {
         for v in values {
             let arg = format!("{flag}={v}");
@@ -502,6 +508,39 @@ fn bad_simulation_input_is_refused_by_name() {
         err.contains("--shake") && err.contains("two-phase"),
         "{err}"
     );
+    for (args, flag, what) in [
+        (
+            &["--resist", "--directions", "0"][..],
+            "--directions",
+            "1 or more extra directions",
+        ),
+        (
+            &["--resist", "--directions", "10001"][..],
+            "--directions",
+            "1 to 10000 extra directions",
+        ),
+        (
+            &["--directions", "3"][..],
+            "--directions",
+            "--resist (the directions",
+        ),
+        (
+            &["--resist", "--protocol", "fixed"][..],
+            "--resist",
+            "the two-phase protocol",
+        ),
+        (
+            &["--resist", "--directions=-1"][..],
+            "--directions",
+            "invalid value",
+        ),
+    ] {
+        let mut a = vec![f.as_str()];
+        a.extend_from_slice(args);
+        let (code, _, err) = sim(&a);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(flag) && err.contains(what), "{args:?}: {err}");
+    }
     let (code, _, err) = sim(&[&path("hands/paradigmatic20.toml")]);
     assert_eq!(code, 2);
     assert!(err.contains("a tendon-form hand"), "{err}");
@@ -650,4 +689,96 @@ fn the_design_files_evaluate() {
         let (code, _, err) = cli(&["eval", &hand, "--design", &f, "--metric", "pgr_margin"]);
         assert_eq!(code, 0, "{d}: {err}");
     }
+}
+
+/// Three straight fingers at 120° press a ball on its equator (μ 0.5,
+/// joint torque τ = 0.1 N·m at the lever a = 30 mm, capsule radius r =
+/// 5 mm). A load along the fingers is carried by friction alone; it drags
+/// each link along its axis, and the friction's lever r about the joint
+/// changes the normal force: N = (τ ∓ r f)/a. Upward (+z), sliding lowers
+/// N further, so the slip at f = μN runs away: F = 3μτ/(a + μr) = 4.615 N.
+/// Downward (−z), sliding moves the contacts toward the joints and raises
+/// N: the ball slides and sticks again, and leaves its 2 mm only when
+/// f = μ(τ + r f)/(a − 2 mm): F = 3μτ/(a − 2 mm − μr) = 5.882 N. Both from
+/// the planned geometry. A lost release gets `resist` null with the reason.
+#[test]
+fn the_resistance_equals_the_slip_force_of_the_statics() {
+    let f = path("tests/fixtures/three_finger_resist.toml");
+    let (code, doc, err) = sim(&[&f, "--resist"]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert_eq!(r["held"], true, "{r}");
+    let res = &r["resist"];
+    let dirs = res["directions"].as_array().unwrap();
+    assert_eq!(dirs.len(), 12);
+    let (mu, tau, a, lever): (f64, f64, f64, f64) = (0.5, 0.1, 0.03, 0.005);
+    let up = 3.0 * mu * tau / (a + mu * lever);
+    let down = 3.0 * mu * tau / (a - 2e-3 - mu * lever);
+    for (k, expect) in [(4, up), (5, down)] {
+        let d = &dirs[k];
+        let got = num(&d["resisted"]);
+        assert!(
+            (got - expect).abs() < 0.05 * expect,
+            "direction {k}: {got} N against {expect} N: {d}"
+        );
+        assert_eq!(d["capped"], false);
+        assert_eq!(d["end"], "bracketed");
+        assert!(
+            num(&d["failed_at"]) > got && num(&d["failed_at"]) < 1.011 * got,
+            "{d}"
+        );
+        // All three contacts at their friction limit when it goes.
+        assert_eq!(d["first_slip"].as_array().unwrap().len(), 3, "{d}");
+        assert!(num(&d["max_penetration_m"]) < 1e-4, "{d}");
+    }
+    let wz = dirs[4]["wrench"].as_array().unwrap();
+    assert_eq!(
+        wz.iter().map(num).collect::<Vec<_>>(),
+        [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+    );
+    let min = dirs
+        .iter()
+        .map(|d| num(&d["resisted"]))
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(num(&res["min"]), min);
+    assert!(min > 1.0, "{res}");
+    // Same inputs, same numbers, whatever the threads.
+    let (_, again, _) = sim(&[&f, "--resist"]);
+    assert_eq!(again["results"][0]["resist"], *res);
+    // Extra directions: unit 6-vectors after the 12 axis ones.
+    let (code, doc, err) = sim(&[&f, "--resist", "--directions", "2", "--resist-seed", "7"]);
+    assert_eq!(code, 0, "{err}");
+    let extra = doc["results"][0]["resist"]["directions"]
+        .as_array()
+        .unwrap();
+    assert_eq!(extra.len(), 14);
+    for d in &extra[12..] {
+        let w: Vec<f64> = d["wrench"].as_array().unwrap().iter().map(num).collect();
+        assert!(
+            (w.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12,
+            "{w:?}"
+        );
+        assert!(w.iter().filter(|x| x.abs() > 1e-6).count() > 1, "{w:?}");
+    }
+    // The bundled hand's precision grasp is lost in its release: no rested
+    // grasp, so `resist` is null with the reason, never zeros.
+    let (code, doc, err) = sim(&[
+        &path("hands/anthropomorphic16.toml"),
+        "--grasp",
+        "precision",
+        "--resist",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert!(
+        r["resist"].is_null() && r.as_object().unwrap().contains_key("resist"),
+        "{r}"
+    );
+    assert!(
+        r["resist_reason"]
+            .as_str()
+            .unwrap()
+            .contains("no rested grasp to load"),
+        "{r}"
+    );
 }
