@@ -1,0 +1,142 @@
+//! What a closing simulation reports: the result, its phases, the shake,
+//! the resistance and the engine settings (the `handopt simulate --json`
+//! contract).
+
+use crate::contacts::SimContact;
+use crate::options::Protocol;
+use crate::resist::Resistance;
+use crate::step::SimStatus;
+use nalgebra::Vector3;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// One phase of a closing at its end.
+#[derive(Clone, Debug, Serialize)]
+pub struct Phase {
+    /// How it ended.
+    pub status: SimStatus,
+    /// Simulated time of this phase (s).
+    pub time_s: f64,
+    /// How far the object is from its planned place (m).
+    pub object_displacement_m: f64,
+    /// How far it turned from its planned orientation (rad).
+    pub object_turn_rad: f64,
+    /// Contacts at the end.
+    pub contacts: Vec<SimContact>,
+    /// Contacts per link (joint name → count of force-bearing engine points).
+    pub contacts_per_link: BTreeMap<String, usize>,
+    /// The deepest force-bearing contact point inside the object (m).
+    pub max_penetration_m: f64,
+    /// Q_eps of the force-weighted grasp wrench space.
+    pub q_eps: f64,
+    /// Q_eps of the unweighted (unit normal force) grasp wrench space.
+    pub q_eps_unweighted: f64,
+    /// The contacts at rest resist every small wrench (`q_eps_unweighted` > 0).
+    pub force_closure: bool,
+    /// max_j |J_cᵀ f_c + R f_t − K(q + θ0)| (servos k(q* − q)) over joints
+    /// off their limits (N·m).
+    pub torque_balance_residual: f64,
+    /// |Σ contact forces on the object| at rest (N; gravity included when
+    /// on). In the closing phase the fixture carries it.
+    pub object_force_residual: f64,
+    /// Closing phase: the wrench the fixture holding the object carries,
+    /// [fx, fy, fz] (N) and [mx, my, mz] about the object's centre (N·m):
+    /// the part of the grip that does not balance.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fixture_force_n: Option<[f64; 3]>,
+    /// See `fixture_force_n`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fixture_moment_nm: Option<[f64; 3]>,
+    /// Closing phase: the normal force of each contact (in `contacts`'
+    /// order) that the quasi-static compliant model predicts for the same
+    /// tendon forces at this posture (object held; negative: a pull).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_normal_forces: Option<Vec<f64>>,
+    /// Closing phase: the friction (tangential force magnitude) of each
+    /// contact in the same model (its contacts stick: K_c has a tangential
+    /// stiffness), which may lie outside the friction cone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_tangential_forces: Option<Vec<f64>>,
+    /// Joint angles at the end (rad), in the hand's joint order.
+    pub posture_rad: Vec<f64>,
+    /// The object's final pose: rotation since the start and centre (m).
+    #[serde(skip)]
+    pub object_motion: (nalgebra::Matrix3<f64>, Vector3<f64>),
+}
+
+/// One direction of the shake: gravity along it until rest.
+#[derive(Clone, Debug, Serialize)]
+pub struct ShakeStep {
+    /// "+x", "−x", … (world axes).
+    pub direction: String,
+    /// How it ended.
+    pub status: SimStatus,
+    /// Distance and turn from the planned pose at its end (m, rad).
+    pub object_displacement_m: f64,
+    /// See `object_displacement_m`.
+    pub object_turn_rad: f64,
+    /// Settled within 2 mm and 2° of the planned pose.
+    pub held: bool,
+}
+
+/// The engine settings a result was computed with.
+#[derive(Clone, Debug, Serialize)]
+pub struct Settings {
+    /// Contact natural frequency (Hz).
+    pub contact_hz: f64,
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Solver iterations per step.
+    pub iterations: usize,
+}
+
+/// The result of one closing simulation.
+#[derive(Clone, Debug, Serialize)]
+pub struct SimResult {
+    /// The grasp.
+    pub grasp: String,
+    /// The protocol.
+    pub protocol: Protocol,
+    /// How it ended: the first phase that did not settle, else `settled`.
+    pub status: SimStatus,
+    /// Two-phase and free protocols: the object at rest within 2 mm and 2°
+    /// of its planned pose after the release, its contacts in force closure
+    /// (and, with `--shake`, within 2 mm and 2° after every shake
+    /// direction). Always false with a fixed object.
+    pub held: bool,
+    /// Q_eps of the reported phase (the release; the closing with a fixed object).
+    pub q_eps: f64,
+    /// Phase 1 (the object held; the only phase of `free`, with the object free).
+    pub closing: Phase,
+    /// Phase 2: the object released (two-phase protocol).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub release: Option<Phase>,
+    /// After the release, gravity along each axis in turn (`--shake`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shake: Option<Vec<ShakeStep>>,
+    /// After the release, the disturbance resistance (`--resist`): absent
+    /// when not asked, null (with `resist_reason`) when the grasp had no
+    /// rested release to load.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resist: Option<Option<Resistance>>,
+    /// Why `resist` is null.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resist_reason: Option<String>,
+    /// The tendon force used (N).
+    pub tendon_force_n: f64,
+    /// The opening the start posture used (rad; less than asked where a
+    /// link would start inside the object).
+    pub open_rad: f64,
+    /// Engine settings.
+    pub settings: Settings,
+    /// Why it stopped early, when it did (e.g. the link starting inside the object).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+impl SimResult {
+    /// The last phase run (the release when there is one).
+    pub fn last(&self) -> &Phase {
+        self.release.as_ref().unwrap_or(&self.closing)
+    }
+}
