@@ -30,6 +30,7 @@ pub mod input;
 pub mod linalg;
 pub mod params;
 mod registry;
+pub mod stats;
 mod traits;
 
 pub use design::{Design, DesignSpace, Objective, Scored, Variable};

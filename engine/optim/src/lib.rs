@@ -10,6 +10,7 @@
 //! | `sa.rs` | simulated annealing (Metropolis, reannealing, lattice moves) |
 //! | `grid.rs` | exhaustive grid search with a size check |
 //! | `nsga2.rs` | NSGA-II, a Pareto front of several objectives |
+//! | `sample.rs` | uniform random sampling (`random_sample`) |
 //! | `sweep.rs` | one-at-a-time sweeps around a design (sensitivity) |
 //! | `runner.rs` | the executor: parallel batches, cache, budget, observers, resume by replay |
 //! | `rundir.rs` | the run directory (`handopt-run/1`): manifest, trace, report, lock |
@@ -23,6 +24,7 @@ pub mod rng;
 pub mod rundir;
 pub mod runner;
 pub mod sa;
+pub mod sample;
 pub mod sweep;
 
 use handopt_core::{Capabilities, DesignSpace, Error, Optimiser, Registry};
@@ -59,6 +61,10 @@ fn make_argmin(
     )?))
 }
 
+fn make_sample(v: &Value, _: &DesignSpace) -> Result<Box<dyn Optimiser>, Error> {
+    Ok(Box::new(sample::Sample::new(config("random_sample", v)?)?))
+}
+
 fn make_grid(v: &Value, space: &DesignSpace) -> Result<Box<dyn Optimiser>, Error> {
     Ok(Box::new(grid::Grid::new(config("grid", v)?, space)?))
 }
@@ -72,6 +78,7 @@ pub fn register(r: &mut Registry) {
     };
     r.add_optimiser_with("grid", make_grid, fixed);
     r.add_optimiser("nsga2", make_nsga2);
+    r.add_optimiser("random_sample", make_sample);
     r.add_optimiser_with(
         "sweep",
         make_sweep,

@@ -445,34 +445,53 @@ impl Script {
     /// Call the study's `finish` function with the best design and the
     /// context; its result as JSON (None when the study has no `finish`).
     /// `stages` are the best designs of the study's stages, seen by `finish`
-    /// as `context.stages.<label>`.
+    /// as `context.stages.<label>`; `evaluations` every evaluation of the
+    /// run in order, as `context.evaluations`: an array of
+    /// `#{ design, values, report }` (`values` and `report` unit () where
+    /// the evaluation failed or had no report).
     pub fn finish(
         &self,
         study: &Study,
         design: &Design,
         stages: &[(String, Design)],
+        evaluations: &[Evaluated],
     ) -> Result<Option<Value>, String> {
         let Some(name) = &study.finish else {
             return Ok(None);
         };
         let mut with = study.clone();
+        let mut ctx = study
+            .context
+            .read_lock::<Map>()
+            .map(|m| m.clone())
+            .unwrap_or_default();
         if !stages.is_empty() {
-            let mut ctx = study
-                .context
-                .read_lock::<Map>()
-                .map(|m| m.clone())
-                .unwrap_or_default();
-            let mut bests = Map::new();
-            for (label, d) in stages {
-                let m: Map =
-                    d.0.iter()
-                        .map(|(k, v)| (k.as_str().into(), Dynamic::from_float(*v)))
-                        .collect();
-                bests.insert(label.as_str().into(), Dynamic::from_map(m));
-            }
+            let bests: Map = stages
+                .iter()
+                .map(|(label, d)| (label.as_str().into(), Dynamic::from_map(design_map(d))))
+                .collect();
             ctx.insert("stages".into(), Dynamic::from_map(bests));
-            with.context = Dynamic::from_map(ctx);
         }
+        let all: rhai::Array = evaluations
+            .iter()
+            .map(|e| {
+                let mut m = Map::new();
+                m.insert("design".into(), Dynamic::from_map(design_map(&e.design)));
+                m.insert(
+                    "values".into(),
+                    e.values.as_ref().map_or(Dynamic::UNIT, |v| {
+                        Dynamic::from_array(v.iter().map(|x| Dynamic::from_float(*x)).collect())
+                    }),
+                );
+                m.insert(
+                    "report".into(),
+                    e.report.as_ref().map_or(Dynamic::UNIT, from_json),
+                );
+                Dynamic::from_map(m)
+            })
+            .collect();
+        ctx.insert("evaluations".into(), Dynamic::from_array(all));
+        with.context = Dynamic::from_map(ctx);
         let out = self
             .call_with_design(name, &with, design)
             .map_err(|e| self.explain_in(&e, Some(name)))?;
@@ -607,27 +626,36 @@ fn register_hands(
 ) {
     // Hands.
     e.register_type_with_name::<HandRef>("Hand");
-    {
-        let registry = registry.clone();
-        e.register_fn("load_hand", move |p: &str| -> Rhai<HandRef> {
+    // A file below the script's folder or the project, recorded as an input
+    // (a resumed run checks it is unchanged).
+    let confined = {
+        let inputs = inputs.clone();
+        Arc::new(move |call: &str, p: &str| -> Rhai<PathBuf> {
             let full = dir.join(p);
             let canon = full
                 .canonicalize()
-                .map_err(|x| format!("load_hand(\"{p}\"): {}: {x}", full.display()))?;
+                .map_err(|x| format!("{call}(\"{p}\"): {}: {x}", full.display()))?;
             if !roots.iter().any(|r| canon.starts_with(r)) {
                 let below: Vec<String> = roots.iter().map(|r| r.display().to_string()).collect();
                 return err(format!(
-                    "load_hand(\"{p}\"): scripts may only read files below {}",
+                    "{call}(\"{p}\"): scripts may only read files below {}",
                     below.join(" or ")
                 ));
             }
-            let model = registry
-                .load_hand(&canon)
-                .map_err(|x| format!("load_hand(\"{p}\"): {x}"))?;
             inputs
                 .lock()
                 .expect("inputs")
                 .push(canon.display().to_string());
+            Ok(canon)
+        })
+    };
+    {
+        let confined = confined.clone();
+        e.register_fn("load_hand", move |p: &str| -> Rhai<HandRef> {
+            let canon = confined("load_hand", p)?;
+            let model = registry
+                .load_hand(&canon)
+                .map_err(|x| format!("load_hand(\"{p}\"): {x}"))?;
             Ok(HandRef {
                 model: Arc::from(model),
                 path: p.to_string(),
@@ -635,6 +663,12 @@ fn register_hands(
             })
         });
     }
+    // A design file (TOML or JSON table of parameter = value) as a map.
+    e.register_fn("load_design", move |p: &str| -> Rhai<Map> {
+        let canon = confined("load_design", p)?;
+        let d = Design::load(&canon).map_err(|x| format!("load_design(\"{p}\"): {x}"))?;
+        Ok(design_map(&d))
+    });
     e.register_get("name", |h: &mut HandRef| h.model.name().to_string());
     e.register_get("path", |h: &mut HandRef| h.path.clone());
     e.register_fn("grasps", |h: &mut HandRef| -> Array {
@@ -748,6 +782,32 @@ fn register_statistics(e: &mut Engine) {
         Ok((x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64).sqrt())
     }
     e.register_fn("mean", |a: Array| mean(&numbers(&a, "mean")?));
+    // Spearman's rank correlation and its 95 % bootstrap interval (unit ()
+    // where ρ is undefined: fewer than 3 pairs, a constant sample).
+    e.register_fn("spearman", |a: Array, b: Array| -> Rhai<Dynamic> {
+        let (x, y) = (numbers(&a, "spearman")?, numbers(&b, "spearman")?);
+        if x.len() != y.len() {
+            return err(format!(
+                "spearman: arrays of one length, got {} and {}",
+                x.len(),
+                y.len()
+            ));
+        }
+        Ok(handopt_core::stats::spearman(&x, &y).map_or(Dynamic::UNIT, Dynamic::from_float))
+    });
+    e.register_fn(
+        "spearman_ci",
+        |a: Array, b: Array, resamples: i64, seed: i64| -> Rhai<Dynamic> {
+            let (x, y) = (numbers(&a, "spearman_ci")?, numbers(&b, "spearman_ci")?);
+            if x.len() != y.len() || !(1..=1_000_000).contains(&resamples) {
+                return err("spearman_ci: arrays of one length and 1 to 10^6 resamples");
+            }
+            let ci = handopt_core::stats::spearman_ci(&x, &y, resamples as usize, seed as u64);
+            Ok(ci.map_or(Dynamic::UNIT, |(lo, hi)| {
+                Dynamic::from_array(vec![Dynamic::from_float(lo), Dynamic::from_float(hi)])
+            }))
+        },
+    );
     e.register_fn("std", |a: Array| std(&numbers(&a, "std")?));
     e.register_fn("cv", |a: Array| -> Rhai<f64> {
         let x = numbers(&a, "cv")?;
@@ -860,6 +920,23 @@ fn register_spaces(e: &mut Engine) {
         },
     );
     e.register_get("size", |s: &mut SpaceRef| s.0.variables().len() as i64);
+}
+
+/// One evaluation of a run, as `finish` sees it.
+#[derive(Clone, Debug)]
+pub struct Evaluated {
+    /// The design.
+    pub design: Design,
+    /// Its objective values (None: it failed).
+    pub values: Option<Vec<f64>>,
+    /// The objective's report, if it gave one.
+    pub report: Option<Value>,
+}
+
+fn design_map(d: &Design) -> Map {
+    d.0.iter()
+        .map(|(k, v)| (k.as_str().into(), Dynamic::from_float(*v)))
+        .collect()
 }
 
 /// One constructor per registered optimiser (the registry is the one list), and `optimiser(name, config)`.

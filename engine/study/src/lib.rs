@@ -17,12 +17,14 @@
 //! | [`merge`] | the shards of a grid or sweep study merged into one run |
 //! | [`compare`] | [`Comparison`]: the units of a comparison script, the panel, its tables and plots |
 //! | [`panel`] | [`Panel`]: one design scored on every metric and grasp, its summaries by [`panel::Column`] |
+//! | [`outputs`] | the files and scatter plots a study's `finish` asks for |
 //! | [`plot`] | the SVG plots (plotters) |
 
 #![forbid(unsafe_code)]
 
 pub mod compare;
 pub mod merge;
+pub mod outputs;
 pub mod panel;
 pub mod plot;
 pub mod run;

@@ -277,6 +277,39 @@ pub fn pareto(names: (&str, &str), all: &[(f64, f64)], front: &[(f64, f64)]) -> 
     })
 }
 
+/// A scatter plot: one colour per named group of (x, y) points.
+pub fn scatter(title: &str, labels: (&str, &str), groups: &[(String, Vec<(f64, f64)>)]) -> String {
+    let pts = || groups.iter().flat_map(|g| g.1.iter());
+    let (x0, x1) = range(pts().map(|p| p.0));
+    let (y0, y1) = range(pts().map(|p| p.1));
+    render(760, 460, |root| {
+        let mut c = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        c.configure_mesh()
+            .x_desc(labels.0)
+            .y_desc(labels.1)
+            .draw()
+            .map_err(err)?;
+        for (k, (name, points)) in groups.iter().enumerate() {
+            let col = colour(k);
+            c.draw_series(points.iter().map(|p| Circle::new(*p, 3, col.filled())))
+                .map_err(err)?
+                .label(name.as_str())
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, col.filled()));
+        }
+        c.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)
+    })
+}
+
 /// One panel per design variable: every series of the report against that
 /// variable, as the change from the base design in percent.
 pub fn sensitivity(panels: &[(String, Series)]) -> String {

@@ -17,7 +17,7 @@ use handopt_optim::rundir::{
 use handopt_optim::runner::{
     Evaluation, Executor, Observer, Outcome, Scored, Summary, Termination,
 };
-use handopt_script::study::{Script, Study};
+use handopt_script::study::{Evaluated, Script, Study};
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -174,12 +174,22 @@ impl StudyRun {
             .registry
             .optimiser_capabilities(&self.study.optimiser.name)?;
         write_plots(&self, &summary, &history, caps)?;
+        let evaluated = history
+            .all
+            .iter()
+            .map(|(x, r)| Evaluated {
+                design: self.study.space.design(x),
+                values: r.as_ref().map(|s| s.values.clone()),
+                report: r.as_ref().and_then(|s| s.report.clone()),
+            })
+            .collect();
         Ok(Optimised {
             run: self,
             summary,
             report,
             threads,
             first_error: history.first_error,
+            evaluated,
         })
     }
 
@@ -213,6 +223,8 @@ pub struct Optimised {
     report: Report,
     threads: usize,
     first_error: Option<String>,
+    /// Every evaluation (for `finish`).
+    evaluated: Vec<Evaluated>,
 }
 
 impl Optimised {
@@ -225,6 +237,7 @@ impl Optimised {
             mut report,
             threads,
             first_error,
+            evaluated,
         } = self;
         let stages = match summary.termination {
             Termination::Interrupted => None,
@@ -237,13 +250,19 @@ impl Optimised {
                 .collect();
             report.finish = run
                 .script
-                .finish(&run.study, &run.study.space.design(&best.x), &bests)
+                .finish(
+                    &run.study,
+                    &run.study.space.design(&best.x),
+                    &bests,
+                    &evaluated,
+                )
                 .map_err(Error::Script)?;
             if let Some(f) = &report.finish {
                 run.dir.write_report(&report)?;
                 if let Some(md) = f.get("markdown").and_then(|m| m.as_str()) {
                     run.dir.write_file("report.md", md.as_bytes())?;
                 }
+                crate::outputs::write(&run.dir, &run.manifest.script, f)?;
             }
         }
         let variables = run

@@ -782,3 +782,56 @@ fn the_resistance_equals_the_slip_force_of_the_statics() {
         "{r}"
     );
 }
+
+/// The machinery of `scripts/metrics_vs_physics.rhai` on the three-finger
+/// fixture (`tests/fixtures/physics_study.rhai`): random designs, a design
+/// file, the resistance in a script, `finish` with every evaluation, the
+/// rank statistics, and the files and scatter plot `finish` asks for.
+#[test]
+fn a_study_scores_measures_against_the_simulated_resistance() {
+    let out = temp_dir("physics-study").join("run");
+    let script = path("tests/fixtures/physics_study.rhai");
+    let (code, _, err) = cli(&["run", &script, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let f = &report["finish"];
+    assert_eq!(f["evaluations"], 3, "{f}");
+    assert_eq!(f["n"], 4, "{f}");
+    let rho = num(&f["rho"]);
+    assert!((-1.0..=1.0).contains(&rho), "{f}");
+    let ci = f["ci"].as_array().unwrap();
+    assert!(num(&ci[0]) <= num(&ci[1]), "{f}");
+    let rows: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("rows.json")).unwrap()).unwrap();
+    let rows = rows["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    // The fixture's own design resists as the statics test measured.
+    assert!(
+        (num(&rows[0]["resist_min"]) - 2.31).abs() < 0.05,
+        "{}",
+        rows[0]
+    );
+    let svg = std::fs::read_to_string(out.join("scatter.svg")).unwrap();
+    assert!(svg.contains("pgr_margin against resistance") && svg.contains("tripod"));
+    assert!(
+        std::fs::read_to_string(out.join("report.md"))
+            .unwrap()
+            .contains("ρ =")
+    );
+    // finish may not write outside the run directory or over its files.
+    for (files, what) in [
+        ("#{ \"../x.json\": \"1\" }", "a plain file name"),
+        ("#{ \"trace.jsonl\": \"1\" }", "the run's own trace.jsonl"),
+        ("#{ \"a.json\": 1 }", "text (a string)"),
+    ] {
+        let (code, err) = run_script(
+            "physics-files",
+            &format!(
+                "let s = design_space();\ns.float(\"x\", 0.0, 1.0);\nfn o(d, c) {{ d.x }}\nfn finish(b, c) {{ #{{ files: {files} }} }}\nstudy(#{{ space: s, objective: \"o\", optimiser: random_sample(), budget: 2, finish: \"finish\" }});\n"
+            ),
+        );
+        assert_eq!(code, 2, "{files}: {err}");
+        assert!(err.contains(what), "{files}: {err}");
+    }
+}
