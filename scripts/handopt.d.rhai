@@ -8,6 +8,9 @@ module static;
 /// Load a hand, linearised-grasp or contact-set file (path relative to the
 /// script; only below the script's directory or the project root).
 fn load_hand(path: String) -> Hand;
+/// A design file (TOML or JSON table of parameter = value, as `--design`
+/// takes) as a map; the same confinement as `load_hand`.
+fn load_design(path: String) -> Map;
 /// The hand's name.
 fn get name(hand: Hand) -> String;
 /// The path the script gave.
@@ -32,7 +35,9 @@ fn preload(hand: Hand, design: Map, opts: Map) -> Map;
 /// `opts` may hold `tendon_force_n` (default 10), `protocol` ("two_phase",
 /// "fixed", "free"), `gravity`, `shake`, `open_rad` (0.3), `max_time_s`
 /// (10, per phase), `dt_s`, `iterations`, `contact_hz`,
-/// `damping_nms_per_rad`, `multibody`; other keys are refused. Returns the
+/// `damping_nms_per_rad`, `multibody`, `resist` (the disturbance
+/// resistance after the release) with `resist_directions`, `resist_seed`,
+/// `resist_rate_n_per_s`, `resist_cap_n`; other keys are refused. Returns the
 /// map of one result of `handopt simulate --json`: `status`, `held`,
 /// `q_eps`, `closing`, `release`, ….
 fn simulate(hand: Hand, grasp: String, design: Map, opts: Map) -> Map;
@@ -45,6 +50,12 @@ fn mean(xs: Array) -> f64;
 fn std(xs: Array) -> f64;
 /// Coefficient of variation, std / mean.
 fn cv(xs: Array) -> f64;
+/// Spearman's rank correlation of paired samples (average ranks for ties);
+/// () where undefined (fewer than 3 pairs, a constant sample).
+fn spearman(xs: Array, ys: Array) -> ?;
+/// Its 95 % percentile bootstrap interval [lo, hi] from `resamples`
+/// resamplings of the pairs, drawn from a stream of `seed`; () where undefined.
+fn spearman_ci(xs: Array, ys: Array, resamples: i64, seed: i64) -> ?;
 fn min_of(xs: Array) -> f64;
 fn max_of(xs: Array) -> f64;
 fn sum_of(xs: Array) -> f64;
@@ -80,6 +91,9 @@ fn nelder_mead() -> Optimiser;
 fn nelder_mead(options: Map) -> Optimiser;
 fn particle_swarm() -> Optimiser;
 fn particle_swarm(options: Map) -> Optimiser;
+/// Uniform random designs of the space, `batch` (8) at a time from `seed`.
+fn random_sample() -> Optimiser;
+fn random_sample(options: Map) -> Optimiser;
 /// Any registered optimiser by name.
 fn optimiser(name: String, options: Map) -> Optimiser;
 
@@ -88,7 +102,12 @@ fn optimiser(name: String, options: Map) -> Optimiser;
 /// objectives: [names], context, finish: "fn name", stages: #{ label:
 /// #{ objective: "fn name", objectives: [names], budget } } }. The objective is called as
 /// `objective(design, context)` and returns a number, an array of numbers
-/// or #{ value, report }.
+/// or #{ value, report }. `finish(best, context)` runs once after the run;
+/// its context holds `stages` (their best designs) and `evaluations` (every
+/// evaluation: #{ design, values, report }); it may return `markdown`
+/// (report.md), `files: #{ name: text }` and `scatter: [#{ file, title,
+/// x_label, y_label, groups: #{ name: [[x, y], …] } }]`, written to the run
+/// directory.
 fn study(options: Map);
 /// Declare a comparison instead (handopt compare): #{ space, objectives:
 /// #{ label: "fn name", … }, optimiser, budget, context, hand, grasps,
