@@ -34,6 +34,11 @@ pub struct CompareArgs {
     /// Load metric plugins (their metrics join the panel).
     #[arg(long = "plugin", value_name = "LIB")]
     pub plugins: Vec<PathBuf>,
+    /// Close each best design in the physics engine: the released grasps'
+    /// Q_eps and their disturbance resistance join the panel (a tendon-form
+    /// hand; minutes per design on the bundled hand).
+    #[arg(long)]
+    pub simulate: bool,
 }
 
 fn bad(key: &str, message: impl Into<String>) -> Error {
@@ -70,7 +75,14 @@ pub fn run(
                 "only shard directories (no SCRIPT, no --shard)",
             ));
         }
-        Comparison::merge(registry, &a.merge, a.out.as_deref(), &a.plugins, err)?
+        Comparison::merge(
+            registry,
+            &a.merge,
+            a.out.as_deref(),
+            &a.plugins,
+            a.simulate,
+            err,
+        )?
     } else {
         let script = a
             .script
@@ -85,6 +97,7 @@ pub fn run(
             shard: a.shard,
             plugins: a.plugins.clone(),
             interrupt: Some(crate::run::catch_ctrl_c()),
+            simulate: a.simulate,
         };
         Comparison::run(registry, script, &config, err)?
     };

@@ -104,6 +104,8 @@ pub struct Comparison {
     pub objectives: Vec<(String, String)>,
     /// The hand the best designs are cross-scored on.
     pub hand: Arc<dyn HandModel>,
+    /// Its file (canonical; hand tools such as `simulate` read it).
+    pub hand_file: PathBuf,
     /// Its grasps to score (default all).
     pub grasps: Vec<String>,
     /// `fn(design, context)` giving the hand file's parameters of a design
@@ -1271,6 +1273,7 @@ fn comparison_of(m: &Map) -> Rhai<Comparison> {
     Ok(Comparison {
         objectives,
         hand: hand.model.clone(),
+        hand_file: hand.file.clone(),
         grasps,
         hand_design,
     })

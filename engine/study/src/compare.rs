@@ -43,6 +43,9 @@ pub struct CompareConfig {
     pub plugins: Vec<PathBuf>,
     /// The caller's Ctrl-C.
     pub interrupt: Option<&'static AtomicBool>,
+    /// Add each best design's closing simulations to the panel: the
+    /// released grasp's Q_eps and the disturbance resistance per grasp.
+    pub simulate: bool,
 }
 
 /// What a comparison (or one shard of it) produced.
@@ -197,7 +200,7 @@ impl Comparison {
             .iter()
             .map(|(l, s)| (unit_name(l, *s), dir.join("units").join(unit_name(l, *s))))
             .collect();
-        tables(&script, &study, &reg, &plan, &sources, &dir)
+        tables(&script, &study, &reg, &plan, &sources, &dir, a.simulate)
     }
 }
 
@@ -286,6 +289,7 @@ impl Comparison {
         shard_dirs: &[PathBuf],
         out: Option<&Path>,
         plugins: &[PathBuf],
+        simulate: bool,
         log: &mut dyn Write,
     ) -> Result<CompareOutcome, Error> {
         let shards = read_shards(shard_dirs)?;
@@ -307,7 +311,7 @@ impl Comparison {
         let dir = out
             .map(Path::to_path_buf)
             .unwrap_or_else(|| d0.parent().unwrap_or(Path::new(".")).join("merged"));
-        tables(&script, &study, &reg, &plan, &sources, &dir)
+        tables(&script, &study, &reg, &plan, &sources, &dir, simulate)
     }
 }
 
@@ -420,6 +424,7 @@ fn tables(
     plan: &Plan,
     sources: &BTreeMap<String, PathBuf>,
     dir: &Path,
+    simulate: bool,
 ) -> Result<CompareOutcome, Error> {
     std::fs::create_dir_all(dir).map_err(|e| Error::Io {
         path: dir.display().to_string(),
@@ -436,8 +441,8 @@ fn tables(
                 study,
                 registry,
                 &sources[&unit_name(&label, seed)],
-                label,
-                seed,
+                (label, seed),
+                simulate,
             )
         })
         .collect::<Result<_, _>>()?;
@@ -462,8 +467,8 @@ fn unit_result(
     study: &Study,
     registry: &Registry,
     udir: &Path,
-    label: String,
-    seed: u64,
+    (label, seed): (String, u64),
+    simulate: bool,
 ) -> Result<UnitResult, Error> {
     let report = rundir::read_report(udir)?.ok_or_else(|| {
         Error::input(
@@ -473,7 +478,7 @@ fn unit_result(
         )
     })?;
     let panel = match &report.best {
-        Some(b) => panel(script, study, registry, &Design(b.design.clone()))?,
+        Some(b) => panel(script, study, registry, &Design(b.design.clone()), simulate)?,
         None => Panel::default(),
     };
     let best = report.best.as_ref();
@@ -495,6 +500,7 @@ fn panel(
     study: &Study,
     registry: &Registry,
     design: &Design,
+    simulate: bool,
 ) -> Result<Panel, Error> {
     let c = comparison(study)?;
     let hd = script.hand_design(study, design).map_err(Error::Script)?;
@@ -503,7 +509,11 @@ fn panel(
         .iter()
         .map(|g| c.hand.grasp_system(g, &hd))
         .collect::<Result<_, _>>()?;
-    Panel::score(registry, &c.grasps, &systems)
+    let mut p = Panel::score(registry, &c.grasps, &systems)?;
+    if simulate {
+        p.simulate(registry, &c.hand_file, &hd)?;
+    }
+    Ok(p)
 }
 
 /// The best value after each evaluation, from the unit's trace, which must
@@ -639,6 +649,13 @@ fn cell(s: Option<(f64, f64, f64)>) -> String {
 }
 
 fn markdown(plan: &Plan, results: &[UnitResult]) -> String {
+    let simulated = results
+        .iter()
+        .any(|r| r.panel.metric(crate::panel::SIM_Q_EPS).is_some());
+    let columns: Vec<Column> = Column::TABLE
+        .into_iter()
+        .chain(Column::SIMULATED.into_iter().filter(|_| simulated))
+        .collect();
     let mut s = format!(
         "# Objective comparison\n\n{} objectives × seeds {:?} × {} evaluations, script `{}`; every best design scored on the same panel (median [min–max] over seeds).\n\n",
         plan.labels.len(),
@@ -648,12 +665,16 @@ fn markdown(plan: &Plan, results: &[UnitResult]) -> String {
     );
     s += &format!(
         "| objective | {} | evaluations | seconds |\n",
-        Column::TABLE.map(Column::name).join(" | ")
+        columns
+            .iter()
+            .map(|c| c.name())
+            .collect::<Vec<_>>()
+            .join(" | ")
     );
-    s += &format!("|---|{}---|---|\n", "---|".repeat(Column::TABLE.len()));
+    s += &format!("|---|{}---|---|\n", "---|".repeat(columns.len()));
     for l in &plan.labels {
         let rs: Vec<&UnitResult> = of_label(results, l).collect();
-        let cols: Vec<String> = Column::TABLE
+        let cols: Vec<String> = columns
             .iter()
             .map(|&k| {
                 let x: Vec<f64> = rs.iter().filter_map(|r| r.panel.get(k)).collect();
@@ -669,6 +690,9 @@ fn markdown(plan: &Plan, results: &[UnitResult]) -> String {
         );
     }
     s += "\nCV, mean and min of PGR over the grasps (pgr_margin: N, the article's Appendix B form); Q_eps of the L1 grasp wrench space (dimensionless); unbalanced torque in N·m with the pre-loads optimised (QP). Lower CV and torque, higher PGR and Q_eps are better. Plots: convergence.svg, panel.svg.\n";
+    if simulated {
+        s += "\nWith --simulate: each best design closed in the physics engine (two-phase, 10 N per tendon): mean_sim_q_eps the released grasps' force-weighted Q_eps; min_resistance and mean_resistance (N) the disturbance resistance (the largest load held along 12 directions; min over grasps of the weakest direction, mean over grasps of the mean), over the grasps whose release rested.\n";
+    }
     s
 }
 

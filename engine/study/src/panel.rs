@@ -12,6 +12,14 @@ use handopt_core::{Error, GraspSystem, Provenance, Registry};
 use serde_json::json;
 use std::collections::BTreeMap;
 
+/// The simulated rows `--simulate` adds: the closing's Q_eps after the
+/// release, and the disturbance resistance (min and mean over directions).
+pub const SIM_Q_EPS: &str = "sim_q_eps";
+/// See [`SIM_Q_EPS`].
+pub const RESIST_MIN: &str = "resist_min";
+/// See [`SIM_Q_EPS`].
+pub const RESIST_MEAN: &str = "resist_mean";
+
 /// The built-in metrics every panel scores, in order.
 pub const METRICS: [&str; 4] = ["pgr_margin", "pgr", "pcr", "q_eps"];
 
@@ -36,11 +44,20 @@ pub enum Column {
     MinQEps,
     /// The unbalanced torque with optimised pre-loads, N·m.
     UnbalancedTorque,
+    /// With `--simulate`: the mean over grasps of the closing's Q_eps
+    /// (force-weighted, after the release).
+    MeanSimQEps,
+    /// With `--simulate`: the smallest disturbance resistance over the
+    /// grasps with one (N).
+    MinResistance,
+    /// With `--simulate`: the mean over those grasps of their mean
+    /// resistance (N).
+    MeanResistance,
 }
 
 impl Column {
     /// Every summary, in `compare.json`'s names' order of appearance.
-    pub const ALL: [Column; 9] = [
+    pub const ALL: [Column; 12] = [
         Column::CvPgrMargin,
         Column::MeanPgrMargin,
         Column::MinPgrMargin,
@@ -50,6 +67,16 @@ impl Column {
         Column::MeanQEps,
         Column::MinQEps,
         Column::UnbalancedTorque,
+        Column::MeanSimQEps,
+        Column::MinResistance,
+        Column::MeanResistance,
+    ];
+
+    /// The simulation's columns (`--simulate`), after [`TABLE`](Self::TABLE).
+    pub const SIMULATED: [Column; 3] = [
+        Column::MeanSimQEps,
+        Column::MinResistance,
+        Column::MeanResistance,
     ];
 
     /// The columns of the comparison's table, in order.
@@ -75,6 +102,9 @@ impl Column {
             Column::MeanQEps => "mean_q_eps",
             Column::MinQEps => "min_q_eps",
             Column::UnbalancedTorque => "unbalanced_torque",
+            Column::MeanSimQEps => "mean_sim_q_eps",
+            Column::MinResistance => "min_resistance",
+            Column::MeanResistance => "mean_resistance",
         }
     }
 }
@@ -140,6 +170,39 @@ impl Panel {
         })
     }
 
+    /// Add the closing simulations of the design (the registry's `simulate`
+    /// hand tool, resistance on): per grasp the released grasp's Q_eps and
+    /// its resistance, NaN where the release did not rest.
+    pub fn simulate(
+        &mut self,
+        registry: &Registry,
+        hand_file: &std::path::Path,
+        design: &handopt_core::Design,
+    ) -> Result<(), Error> {
+        let Some((_, tool)) = registry
+            .hand_tools()
+            .find(|(n, _)| n.as_str() == "simulate")
+        else {
+            return Err(Error::Failed(
+                "--simulate: no simulate tool is registered".into(),
+            ));
+        };
+        let opts = json!({ "resist": true });
+        let (mut q, mut lo, mut mean) = (Vec::new(), Vec::new(), Vec::new());
+        for g in &self.grasps {
+            let r = tool(hand_file, g, design, &opts)?;
+            let num =
+                |v: Option<&serde_json::Value>| v.and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+            q.push(num(r.get("q_eps")));
+            lo.push(num(r.pointer("/resist/min")));
+            mean.push(num(r.pointer("/resist/mean")));
+        }
+        self.metrics.push((SIM_Q_EPS.into(), q));
+        self.metrics.push((RESIST_MIN.into(), lo));
+        self.metrics.push((RESIST_MEAN.into(), mean));
+        Ok(())
+    }
+
     /// A metric's values per grasp.
     pub fn metric(&self, id: &str) -> Option<&[f64]> {
         self.metrics
@@ -155,8 +218,19 @@ impl Panel {
     }
 
     /// A summary across the grasps (None when its metric or tool is absent).
+    /// Simulated values are NaN on a grasp the simulation could not measure
+    /// (a lost release): the summaries of those skip it.
     pub fn get(&self, c: Column) -> Option<f64> {
         let of = |id: &str| self.metric(id).filter(|v| !v.is_empty()).map(stats);
+        let finite = |id: &str| {
+            let v: Vec<f64> = self
+                .metric(id)?
+                .iter()
+                .copied()
+                .filter(|x| x.is_finite())
+                .collect();
+            (!v.is_empty()).then(|| stats(&v))
+        };
         match c {
             Column::CvPgrMargin => of("pgr_margin").map(|s| s.1),
             Column::MeanPgrMargin => of("pgr_margin").map(|s| s.0),
@@ -167,6 +241,9 @@ impl Panel {
             Column::MeanQEps => of("q_eps").map(|s| s.0),
             Column::MinQEps => of("q_eps").map(|s| s.2),
             Column::UnbalancedTorque => self.unbalanced_torque,
+            Column::MeanSimQEps => finite(SIM_Q_EPS).map(|s| s.0),
+            Column::MinResistance => finite(RESIST_MIN).map(|s| s.2),
+            Column::MeanResistance => finite(RESIST_MEAN).map(|s| s.0),
         }
     }
 
@@ -176,7 +253,9 @@ impl Panel {
         let mut out = BTreeMap::new();
         for (id, values) in &self.metrics {
             for (g, v) in self.grasps.iter().zip(values) {
-                out.insert(format!("{id}.{g}"), *v);
+                if v.is_finite() {
+                    out.insert(format!("{id}.{g}"), *v);
+                }
             }
         }
         for c in Column::ALL {

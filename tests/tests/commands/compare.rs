@@ -609,3 +609,49 @@ fn the_headline_comparison_runs_at_a_small_budget() {
         }
     }
 }
+
+/// `--simulate` closes each best design in the physics engine: the released
+/// grasp's Q_eps and the disturbance resistance join the panel, the JSON
+/// and the table (the three-finger statics fixture: its weakest direction
+/// resists 2.31 N whatever the spring, its tendon torque being the same).
+#[test]
+fn compare_simulate_adds_the_closing_and_the_resistance_to_the_panel() {
+    let out = temp_dir("compare-simulate").join("out");
+    let script = repo().join("tests/fixtures/physics_compare.rhai");
+    let (code, text, err) = cli(&[
+        "compare",
+        script.to_str().unwrap(),
+        "--seeds",
+        "1",
+        "--simulate",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        text.contains("min_resistance") && text.contains("With --simulate"),
+        "{text}"
+    );
+    let doc: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("compare.json")).unwrap()).unwrap();
+    for o in doc["objectives"].as_array().unwrap() {
+        let p = &o["units"][0]["panel"];
+        let lo = p["resist_min.tripod"].as_f64().unwrap();
+        assert!((lo - 2.31).abs() < 0.05, "{p}");
+        assert_eq!(p["min_resistance"], p["resist_min.tripod"]);
+        assert!(p["sim_q_eps.tripod"].as_f64().unwrap() > 0.5, "{p}");
+        assert!(p["mean_resistance"].as_f64().unwrap() >= lo, "{p}");
+    }
+    // Without it the panel has no simulated keys.
+    let plain = temp_dir("compare-simulate").join("plain");
+    let (code, text, err) = cli(&[
+        "compare",
+        script.to_str().unwrap(),
+        "--seeds",
+        "1",
+        "--out",
+        plain.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!text.contains("min_resistance"), "{text}");
+}
