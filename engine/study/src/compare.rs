@@ -19,7 +19,7 @@ use handopt_optim::rundir::{self, fnv1a, write_atomic};
 use handopt_script::study::{Script, Study};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use serde_json::{Value, json};
+use serde_json::Value;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -447,7 +447,7 @@ fn tables(
         })
         .collect::<Result<_, _>>()?;
     let scoring = t.elapsed().as_secs_f64();
-    let doc = document(plan, &results);
+    let doc = serde_json::to_value(document(plan, &results)).expect("serialisable");
     write_json(&dir.join("compare.json"), &doc)?;
     write_atomic(&dir.join("compare.csv"), csv(&results).as_bytes())?;
     let md = markdown(plan, &results);
@@ -573,47 +573,105 @@ fn panel_keys(results: &[UnitResult]) -> Vec<String> {
     set.into_iter().collect()
 }
 
-fn document(plan: &Plan, results: &[UnitResult]) -> Value {
+/// `compare.json` (schema `handopt-compare/1`).
+#[derive(Debug, Serialize, Deserialize)]
+pub struct CompareDoc {
+    /// `handopt-compare/1`.
+    pub schema: String,
+    /// What was compared.
+    pub plan: Plan,
+    /// Every panel key (flattened: `<metric>.<grasp>` and the summaries), sorted.
+    pub panel_keys: Vec<String>,
+    /// Per objective, in the plan's label order.
+    pub objectives: Vec<ObjectiveDoc>,
+}
+
+/// One objective of `compare.json`.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct ObjectiveDoc {
+    /// Its label.
+    pub label: String,
+    /// One entry per seed.
+    pub units: Vec<UnitDoc>,
+    /// Median, min and max over seeds of every panel key.
+    pub panel: BTreeMap<String, Spread>,
+    /// Median evaluations per seed.
+    pub evaluations: Option<f64>,
+    /// Summed run time over seeds (s).
+    pub seconds: f64,
+}
+
+/// One (objective, seed) of `compare.json`.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct UnitDoc {
+    /// Its seed.
+    pub seed: u64,
+    /// Evaluations made.
+    pub evaluations: usize,
+    /// Run time (s).
+    pub seconds: f64,
+    /// Its best objective value.
+    pub best_value: Option<f64>,
+    /// Its best design.
+    pub design: BTreeMap<String, f64>,
+    /// The best design's panel, flattened.
+    pub panel: BTreeMap<String, f64>,
+}
+
+/// Median, min and max over seeds.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct Spread {
+    /// Median.
+    pub median: f64,
+    /// Smallest.
+    pub min: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+fn document(plan: &Plan, results: &[UnitResult]) -> CompareDoc {
     let keys = panel_keys(results);
-    let objectives: Vec<Value> = plan
+    let objectives = plan
         .labels
         .iter()
         .map(|l| {
             let rs: Vec<&UnitResult> = of_label(results, l).collect();
-            let summary: serde_json::Map<String, Value> = keys
+            let columns: Vec<BTreeMap<String, f64>> =
+                rs.iter().map(|r| r.panel.columns()).collect();
+            let panel = keys
                 .iter()
                 .filter_map(|k| {
-                    let x: Vec<f64> = rs
-                        .iter()
-                        .filter_map(|r| r.panel.columns().get(k).copied())
-                        .collect();
-                    spread(&x)
-                        .map(|(m, lo, hi)| (k.clone(), json!({"median": m, "min": lo, "max": hi})))
+                    let x: Vec<f64> = columns.iter().filter_map(|c| c.get(k).copied()).collect();
+                    spread(&x).map(|(median, min, max)| (k.clone(), Spread { median, min, max }))
                 })
                 .collect();
             let evals: Vec<f64> = rs.iter().map(|r| r.evaluations as f64).collect();
-            json!({
-                "label": l,
-                "units": rs.iter().map(|r| json!({
-                    "seed": r.seed,
-                    "evaluations": r.evaluations,
-                    "seconds": r.seconds,
-                    "best_value": r.best_value,
-                    "design": r.design,
-                    "panel": r.panel.columns(),
-                })).collect::<Vec<_>>(),
-                "panel": summary,
-                "evaluations": spread(&evals).map(|s| s.0),
-                "seconds": rs.iter().map(|r| r.seconds).sum::<f64>(),
-            })
+            ObjectiveDoc {
+                label: l.clone(),
+                units: rs
+                    .iter()
+                    .zip(columns)
+                    .map(|(r, panel)| UnitDoc {
+                        seed: r.seed,
+                        evaluations: r.evaluations,
+                        seconds: r.seconds,
+                        best_value: r.best_value,
+                        design: r.design.clone(),
+                        panel,
+                    })
+                    .collect(),
+                panel,
+                evaluations: spread(&evals).map(|s| s.0),
+                seconds: rs.iter().map(|r| r.seconds).sum(),
+            }
         })
         .collect();
-    json!({
-        "schema": COMPARE_SCHEMA,
-        "plan": plan,
-        "panel_keys": keys,
-        "objectives": objectives,
-    })
+    CompareDoc {
+        schema: COMPARE_SCHEMA.into(),
+        plan: plan.clone(),
+        panel_keys: keys,
+        objectives,
+    }
 }
 
 fn csv(results: &[UnitResult]) -> String {
