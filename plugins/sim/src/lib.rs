@@ -164,8 +164,13 @@ fn release(
         match resist::why_not(result.status) {
             None => {
                 let dirs = resist::directions(opts.resist_directions, opts.resist_seed);
-                let m = resist::measure(w, p.gs.torque_scale, p.gs.params.mu, opts, &dirs);
-                result.resist = Some(Some(m));
+                match resist::measure(w, p.gs.torque_scale, p.gs.params.mu, opts, &dirs) {
+                    Ok(m) => result.resist = Some(Some(m)),
+                    Err(why) => {
+                        result.resist = Some(None);
+                        result.resist_reason = Some(why);
+                    }
+                }
             }
             Some(why) => {
                 result.resist = Some(None);

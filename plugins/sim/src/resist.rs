@@ -79,10 +79,12 @@ pub struct ResistDirection {
 pub struct Resistance {
     /// Every direction, the 12 axis ones first.
     pub directions: Vec<ResistDirection>,
-    /// The smallest resisted load (N).
+    /// The smallest resisted load (N), over the directions that did not diverge.
     pub min: f64,
-    /// The mean resisted load (N).
+    /// The mean resisted load (N), over the same.
     pub mean: f64,
+    /// Directions whose engine state diverged (left out of min and mean).
+    pub diverged: usize,
     /// The rate each trial load is ramped in at (N/s).
     pub rate_n_per_s: f64,
     /// The cap (N).
@@ -160,7 +162,7 @@ pub(crate) fn measure(
     mu: f64,
     opts: &SimOptions,
     dirs: &[[f64; 6]],
-) -> Resistance {
+) -> Result<Resistance, String> {
     let at_rest = at_limit(&contacts::read(w, opts.dt_s, mu));
     let directions: Vec<ResistDirection> = dirs
         .par_iter()
@@ -172,19 +174,29 @@ pub(crate) fn measure(
             search(w, d, &load, mu, opts, &at_rest)
         })
         .collect();
-    let n = directions.len().max(1) as f64;
-    Resistance {
-        min: directions
-            .iter()
-            .map(|d| d.resisted)
-            .fold(f64::INFINITY, f64::min),
-        mean: directions.iter().map(|d| d.resisted).sum::<f64>() / n,
+    // A direction whose engine state diverged measured nothing: it is
+    // reported, counted, and kept out of the min and mean.
+    let measured: Vec<f64> = directions
+        .iter()
+        .filter(|d| d.end != RampEnd::Diverged)
+        .map(|d| d.resisted)
+        .collect();
+    if measured.is_empty() {
+        return Err(format!(
+            "the engine diverged in every one of the {} directions",
+            directions.len()
+        ));
+    }
+    Ok(Resistance {
+        min: measured.iter().copied().fold(f64::INFINITY, f64::min),
+        mean: measured.iter().sum::<f64>() / measured.len() as f64,
+        diverged: directions.len() - measured.len(),
         directions,
         rate_n_per_s: opts.resist_rate_n_per_s,
         cap_n: opts.resist_cap_n,
         tolerance: RESIST_TOLERANCE,
         torque_scale_m: rho,
-    }
+    })
 }
 
 /// The wrench of unit load along one direction: force (N) and torque (N·m).
