@@ -10,20 +10,40 @@
 //! `#{ value: …, report: #{…} }` whose report is kept with the evaluation.
 //!
 //! Modules (all global functions; declared for editors in
-//! `scripts/handopt.d.rhai`, listed by `handopt script-functions`):
-//! - hands: `load_hand(path)`, `h.name`, `h.grasps()`;
-//! - metrics: `metric(h, grasp, id, design)` and
-//!   `metric(h, grasp, id, design, params)`, through the one registry;
-//! - statistics: `mean`, `std` (population), `cv` (std/mean), `min_of`,
-//!   `max_of`, `sum_of`, `weighted_sum(xs, ws)`, `normalise(x, lo, hi)`;
-//! - design spaces: `design_space()`, `s.integer(name, lo, hi, step)`,
+//! `scripts/handopt.d.rhai`, listed by `handopt script-functions`), one
+//! file per topic in `study/`:
+//! - `hands.rs`: `load_hand(path)`, `load_design(path)`, `h.name`, `h.grasps()`;
+//! - `metrics.rs`: `metric(h, grasp, id, design[, params])` through the one
+//!   registry, the design tools (`preload`) and hand tools (`simulate`);
+//! - `statistics.rs`: `mean`, `std` (population), `cv` (std/mean), `min_of`,
+//!   `max_of`, `sum_of`, `weighted_sum(xs, ws)`, `normalise(x, lo, hi)`,
+//!   `spearman(xs, ys)`, `spearman_ci(xs, ys, resamples, seed)`;
+//! - `space.rs`: `design_space()`, `s.integer(name, lo, hi, step)`,
 //!   `s.float(name, lo, hi)`, `s.float(name, lo, hi, step)`,
 //!   `s.choice(name, values)`;
-//! - optimisers: `simulated_annealing(#{…})`, `grid(#{…})`, `nsga2(#{…})`,
-//!   `sweep(#{…})` and any registered name with `optimiser(name, #{…})`.
+//! - `optimisers.rs`: one constructor per registered optimiser
+//!   (`simulated_annealing(#{…})`, `grid`, `nsga2`, `sweep`, `random_sample`, …)
+//!   and `optimiser(name, #{…})`;
+//! - `declare.rs`: `study(#{…})` and `compare(#{…})`.
+//!
+//! This file: the shared value conversions, the loaded `Script` and its calls.
 //!
 //! Files: `load_hand` reads only below the script's directory or the
 //! project root (the nearest ancestor with `.git` or a workspace `Cargo.toml`).
+
+mod declare;
+mod hands;
+mod metrics;
+mod optimisers;
+mod space;
+mod statistics;
+
+use declare::register_study;
+use hands::register_hands;
+use metrics::{register_design_tools, register_hand_tools, register_metrics};
+use optimisers::register_optimisers;
+use space::register_spaces;
+use statistics::register_statistics;
 
 use crate::{engine, render};
 use handopt_core::{Design, DesignSpace, HandModel, Registry, Variable};
@@ -618,312 +638,6 @@ fn register(
     register_study(e, sink);
 }
 
-/// `load_hand` (confined to the script's folder and the project) and a hand's getters.
-fn register_hands(
-    e: &mut Engine,
-    registry: Arc<Registry>,
-    dir: PathBuf,
-    roots: Vec<PathBuf>,
-    inputs: Arc<Mutex<Vec<String>>>,
-) {
-    // Hands.
-    e.register_type_with_name::<HandRef>("Hand");
-    // A file below the script's folder or the project, recorded as an input
-    // (a resumed run checks it is unchanged).
-    let confined = {
-        let inputs = inputs.clone();
-        Arc::new(move |call: &str, p: &str| -> Rhai<PathBuf> {
-            let full = dir.join(p);
-            let canon = full
-                .canonicalize()
-                .map_err(|x| format!("{call}(\"{p}\"): {}: {x}", full.display()))?;
-            if !roots.iter().any(|r| canon.starts_with(r)) {
-                let below: Vec<String> = roots.iter().map(|r| r.display().to_string()).collect();
-                return err(format!(
-                    "{call}(\"{p}\"): scripts may only read files below {}",
-                    below.join(" or ")
-                ));
-            }
-            inputs
-                .lock()
-                .expect("inputs")
-                .push(canon.display().to_string());
-            Ok(canon)
-        })
-    };
-    {
-        let confined = confined.clone();
-        e.register_fn("load_hand", move |p: &str| -> Rhai<HandRef> {
-            let canon = confined("load_hand", p)?;
-            let model = registry
-                .load_hand(&canon)
-                .map_err(|x| format!("load_hand(\"{p}\"): {x}"))?;
-            Ok(HandRef {
-                model: Arc::from(model),
-                path: p.to_string(),
-                file: canon,
-            })
-        });
-    }
-    // A design file (TOML or JSON table of parameter = value) as a map.
-    e.register_fn("load_design", move |p: &str| -> Rhai<Map> {
-        let canon = confined("load_design", p)?;
-        let d = Design::load(&canon).map_err(|x| format!("load_design(\"{p}\"): {x}"))?;
-        Ok(design_map(&d))
-    });
-    e.register_get("name", |h: &mut HandRef| h.model.name().to_string());
-    e.register_get("path", |h: &mut HandRef| h.path.clone());
-    e.register_fn("grasps", |h: &mut HandRef| -> Array {
-        h.model.grasps().into_iter().map(Dynamic::from).collect()
-    });
-}
-
-/// `metric(hand, grasp, id, design[, params])`.
-fn register_metrics(e: &mut Engine, registry: Arc<Registry>) {
-    // Metrics.
-    let metric =
-        move |h: &HandRef, grasp: &str, id: &str, design: &Map, params: &Map| -> Rhai<f64> {
-            let m = registry
-                .metric(id)
-                .map_err(|x| script_bug(format!("metric(\"{id}\"): {x}")))?;
-            if !h.model.grasps().iter().any(|g| g == grasp) {
-                return Err(script_bug(format!(
-                    "metric(\"{id}\"): unknown grasp \"{grasp}\"; the hand has {}",
-                    h.model.grasps().join(", ")
-                )));
-            }
-            let d = design_of(design)?;
-            let g = h
-                .model
-                .grasp_system(grasp, &d)
-                .map_err(|x| format!("metric(\"{id}\") on grasp \"{grasp}\": {x}"))?;
-            let mut p = g.params.clone();
-            for (k, v) in params {
-                let text = number(v)
-                    .map(|x| x.to_string())
-                    .unwrap_or_else(|| v.to_string());
-                // The same for every design: a script bug, not a failed evaluation.
-                p.set(k, &text, m.metric.keys())
-                    .map_err(|x| script_bug(format!("metric(\"{id}\") parameter {k}: {x}")))?;
-            }
-            p.validate()
-                .map_err(|x| script_bug(format!("metric(\"{id}\"): {x}")))?;
-            let r = m
-                .evaluate(&g, &p)
-                .map_err(|x| format!("metric(\"{id}\") on grasp \"{grasp}\": {x}"))?;
-            if r.status == handopt_core::MetricStatus::Refused {
-                // Too large for every design alike: a 0 would be a silent
-                // wrong answer, so the study stops with the reason.
-                let why = r.reason().unwrap_or("");
-                return Err(script_bug(format!(
-                    "metric(\"{id}\") on grasp \"{grasp}\" refused: {why}"
-                )));
-            }
-            // A non-finite value is the registry's error above, never a number here.
-            Ok(r.value)
-        };
-    let m2 = metric.clone();
-    e.register_fn(
-        "metric",
-        move |h: &mut HandRef, g: &str, id: &str, d: Map| -> Rhai<f64> {
-            m2(h, g, id, &d, &Map::new())
-        },
-    );
-    e.register_fn(
-        "metric",
-        move |h: &mut HandRef, g: &str, id: &str, d: Map, p: Map| -> Rhai<f64> {
-            metric(h, g, id, &d, &p)
-        },
-    );
-}
-
-/// The registry's design tools (`preload`, …): hand, design map, options map → a map.
-fn register_design_tools(e: &mut Engine, registry: &Registry) {
-    let tools: Vec<(String, handopt_core::GraspTool)> =
-        registry.tools().map(|(n, t)| (n.clone(), *t)).collect();
-    // Design tools (`preload`, …): hand, design map, options map → a map.
-    for (name, tool) in tools {
-        let n2 = name.clone();
-        e.register_fn(
-            &name,
-            move |h: &mut HandRef, design: Map, opts: Map| -> Rhai<Dynamic> {
-                let d = design_of(&design)?;
-                let grasps: Vec<String> = match opts.get("grasps") {
-                    Some(g) => g
-                        .read_lock::<Array>()
-                        .ok_or_else(|| format!("{n2}: grasps must be an array of grasp names"))?
-                        .iter()
-                        .map(|x| x.to_string())
-                        .collect(),
-                    None => h.model.grasps(),
-                };
-                let systems = grasps
-                    .iter()
-                    .map(|g| h.model.grasp_system(g, &d))
-                    .collect::<Result<Vec<_>, _>>()
-                    .map_err(|x| format!("{n2}: {x}"))?;
-                let json = to_json(&Dynamic::from_map(opts));
-                let r = tool(&systems, &json).map_err(|x| format!("{n2}: {x}"))?;
-                Ok(from_json(&r))
-            },
-        );
-    }
-}
-
-/// Statistics over arrays of numbers.
-fn register_statistics(e: &mut Engine) {
-    // Statistics.
-    fn mean(x: &[f64]) -> Rhai<f64> {
-        if x.is_empty() {
-            return err("mean of an empty array");
-        }
-        Ok(x.iter().sum::<f64>() / x.len() as f64)
-    }
-    fn std(x: &[f64]) -> Rhai<f64> {
-        let m = mean(x)?;
-        Ok((x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64).sqrt())
-    }
-    e.register_fn("mean", |a: Array| mean(&numbers(&a, "mean")?));
-    // Spearman's rank correlation and its 95 % bootstrap interval (unit ()
-    // where ρ is undefined: fewer than 3 pairs, a constant sample).
-    e.register_fn("spearman", |a: Array, b: Array| -> Rhai<Dynamic> {
-        let (x, y) = (numbers(&a, "spearman")?, numbers(&b, "spearman")?);
-        if x.len() != y.len() {
-            return err(format!(
-                "spearman: arrays of one length, got {} and {}",
-                x.len(),
-                y.len()
-            ));
-        }
-        Ok(handopt_core::stats::spearman(&x, &y).map_or(Dynamic::UNIT, Dynamic::from_float))
-    });
-    e.register_fn(
-        "spearman_ci",
-        |a: Array, b: Array, resamples: i64, seed: i64| -> Rhai<Dynamic> {
-            let (x, y) = (numbers(&a, "spearman_ci")?, numbers(&b, "spearman_ci")?);
-            if x.len() != y.len() || !(1..=1_000_000).contains(&resamples) {
-                return err("spearman_ci: arrays of one length and 1 to 10^6 resamples");
-            }
-            let ci = handopt_core::stats::spearman_ci(&x, &y, resamples as usize, seed as u64);
-            Ok(ci.map_or(Dynamic::UNIT, |(lo, hi)| {
-                Dynamic::from_array(vec![Dynamic::from_float(lo), Dynamic::from_float(hi)])
-            }))
-        },
-    );
-    e.register_fn("std", |a: Array| std(&numbers(&a, "std")?));
-    e.register_fn("cv", |a: Array| -> Rhai<f64> {
-        let x = numbers(&a, "cv")?;
-        let m = mean(&x)?;
-        if m == 0.0 {
-            return err("cv: the mean is 0");
-        }
-        Ok(std(&x)? / m)
-    });
-    e.register_fn("min_of", |a: Array| -> Rhai<f64> {
-        let x = numbers(&a, "min_of")?;
-        x.iter()
-            .copied()
-            .reduce(f64::min)
-            .ok_or_else(|| "min_of an empty array".into())
-    });
-    e.register_fn("max_of", |a: Array| -> Rhai<f64> {
-        let x = numbers(&a, "max_of")?;
-        x.iter()
-            .copied()
-            .reduce(f64::max)
-            .ok_or_else(|| "max_of an empty array".into())
-    });
-    e.register_fn("sum_of", |a: Array| -> Rhai<f64> {
-        Ok(numbers(&a, "sum_of")?.iter().sum())
-    });
-    e.register_fn("weighted_sum", |a: Array, w: Array| -> Rhai<f64> {
-        let (x, w) = (numbers(&a, "weighted_sum")?, numbers(&w, "weighted_sum")?);
-        if x.len() != w.len() {
-            return err(format!(
-                "weighted_sum: {} values but {} weights",
-                x.len(),
-                w.len()
-            ));
-        }
-        Ok(x.iter().zip(&w).map(|(a, b)| a * b).sum())
-    });
-    e.register_fn(
-        "normalise",
-        |x: Dynamic, lo: Dynamic, hi: Dynamic| -> Rhai<f64> {
-            let (Some(x), Some(lo), Some(hi)) = (number(&x), number(&lo), number(&hi)) else {
-                return err("normalise(x, lo, hi): expected numbers");
-            };
-            if hi == lo {
-                return err("normalise: hi equals lo");
-            }
-            Ok((x - lo) / (hi - lo))
-        },
-    );
-}
-
-/// Design spaces and their variables (checked by `DesignSpace` itself).
-fn register_spaces(e: &mut Engine) {
-    // Design spaces.
-    e.register_type_with_name::<SpaceRef>("DesignSpace");
-    e.register_fn("design_space", SpaceRef::default);
-    e.register_fn(
-        "integer",
-        |s: &mut SpaceRef, name: &str, lo: i64, hi: i64, step: i64| -> Rhai<()> {
-            push(
-                s,
-                Variable::Integer {
-                    name: name.into(),
-                    lo,
-                    hi,
-                    step,
-                },
-            )
-        },
-    );
-    e.register_fn(
-        "float",
-        |s: &mut SpaceRef, name: &str, lo: f64, hi: f64| -> Rhai<()> {
-            push(
-                s,
-                Variable::Float {
-                    name: name.into(),
-                    lo,
-                    hi,
-                    step: None,
-                },
-            )
-        },
-    );
-    e.register_fn(
-        "float",
-        |s: &mut SpaceRef, name: &str, lo: f64, hi: f64, step: f64| -> Rhai<()> {
-            push(
-                s,
-                Variable::Float {
-                    name: name.into(),
-                    lo,
-                    hi,
-                    step: Some(step),
-                },
-            )
-        },
-    );
-    e.register_fn(
-        "choice",
-        |s: &mut SpaceRef, name: &str, values: Array| -> Rhai<()> {
-            let v = numbers(&values, "choice")?;
-            push(
-                s,
-                Variable::Choice {
-                    name: name.into(),
-                    values: v,
-                },
-            )
-        },
-    );
-    e.register_get("size", |s: &mut SpaceRef| s.0.variables().len() as i64);
-}
-
 /// One evaluation of a run, as `finish` sees it.
 #[derive(Clone, Debug)]
 pub struct Evaluated {
@@ -939,107 +653,6 @@ fn design_map(d: &Design) -> Map {
     d.0.iter()
         .map(|(k, v)| (k.as_str().into(), Dynamic::from_float(*v)))
         .collect()
-}
-
-/// One constructor per registered optimiser (the registry is the one list), and `optimiser(name, config)`.
-fn register_optimisers(e: &mut Engine, registry: &Registry) {
-    let optimisers = registry.optimiser_names();
-    // Optimisers.
-    e.register_type_with_name::<OptimiserSpec>("Optimiser");
-    // One constructor per registered optimiser: the registry is the one list.
-    for name in optimisers {
-        let n2 = name.clone();
-        e.register_fn(&name, move |cfg: Map| OptimiserSpec {
-            name: n2.clone(),
-            config: to_json(&Dynamic::from_map(cfg)),
-        });
-        let n3 = name.clone();
-        e.register_fn(&name, move || OptimiserSpec {
-            name: n3.clone(),
-            config: Value::Object(Default::default()),
-        });
-    }
-    e.register_fn("optimiser", |name: &str, cfg: Map| OptimiserSpec {
-        name: name.into(),
-        config: to_json(&Dynamic::from_map(cfg)),
-    });
-}
-
-/// `study(#{…})` and `compare(#{…})`: the one declaration a script makes.
-fn register_study(e: &mut Engine, sink: Arc<Mutex<Option<Study>>>) {
-    // The study, or a comparison of several objectives (one or the other).
-    let sink2 = sink.clone();
-    e.register_fn("study", move |m: Map| -> Rhai<()> {
-        known_keys(&m, "study", &[STUDY_KEYS, &["objective"]].concat())?;
-        let objective = m
-            .get("objective")
-            .cloned()
-            .and_then(|d| d.into_immutable_string().ok())
-            .ok_or("study: `objective` must be the name of a function, e.g. \"objective\"")?
-            .to_string();
-        let objectives = match m.get("objectives").cloned() {
-            Some(a) => a
-                .into_array()
-                .map_err(|_| "study: `objectives` must be an array of names")?
-                .iter()
-                .map(|x| x.to_string())
-                .collect(),
-            None => vec!["objective".to_string()],
-        };
-        let study = study_of(&m, "study", objective, objectives, None)?;
-        declare(&sink, study)
-    });
-    e.register_fn("compare", move |m: Map| -> Rhai<()> {
-        known_keys(
-            &m,
-            "compare",
-            &[STUDY_KEYS, &["hand", "grasps", "hand_design"]].concat(),
-        )?;
-        let c = comparison_of(&m)?;
-        let (label, f) = c.objectives[0].clone();
-        let study = study_of(&m, "compare", f, vec![label], Some(c))?;
-        declare(&sink2, study)
-    });
-}
-
-/// Hand tools (`simulate`, …): hand, grasp, design map, options map → a
-/// map; with an array of grasps, the grasps in parallel → an array of maps
-/// in the same order.
-fn register_hand_tools(e: &mut Engine, hand_tools: Vec<(String, handopt_core::HandTool)>) {
-    for (name, tool) in hand_tools {
-        let n2 = name.clone();
-        e.register_fn(
-            &name,
-            move |h: &mut HandRef, g: &str, design: Map, opts: Map| -> Rhai<Dynamic> {
-                let d = design_of(&design)?;
-                let json = to_json(&Dynamic::from_map(opts));
-                let r = tool(&h.file, g, &d, &json).map_err(|x| format!("{n2}: {x}"))?;
-                Ok(from_json(&r))
-            },
-        );
-        let n3 = name.clone();
-        e.register_fn(
-            &name,
-            move |h: &mut HandRef, gs: Array, design: Map, opts: Map| -> Rhai<Array> {
-                use rayon::prelude::*;
-                let d = design_of(&design)?;
-                let json = to_json(&Dynamic::from_map(opts));
-                let names = gs
-                    .iter()
-                    .map(|g| {
-                        g.clone()
-                            .into_string()
-                            .map_err(|_| format!("{n3}: grasp names are strings"))
-                    })
-                    .collect::<Result<Vec<String>, _>>()?;
-                let rs = names
-                    .par_iter()
-                    .map(|g| tool(&h.file, g, &d, &json).map_err(|x| format!("{n3}: {x}")))
-                    .collect::<Result<Vec<_>, _>>()?;
-                Ok(rs.iter().map(from_json).collect())
-            },
-        );
-    }
 }
 
 /// The most evaluations a study, stage or `--budget` may ask for: the

@@ -1,0 +1,138 @@
+//! `metric(...)`, the registry's design tools (`preload`) and hand tools (`simulate`).
+
+use super::*;
+
+/// `metric(hand, grasp, id, design[, params])`.
+pub(super) fn register_metrics(e: &mut Engine, registry: Arc<Registry>) {
+    // Metrics.
+    let metric =
+        move |h: &HandRef, grasp: &str, id: &str, design: &Map, params: &Map| -> Rhai<f64> {
+            let m = registry
+                .metric(id)
+                .map_err(|x| script_bug(format!("metric(\"{id}\"): {x}")))?;
+            if !h.model.grasps().iter().any(|g| g == grasp) {
+                return Err(script_bug(format!(
+                    "metric(\"{id}\"): unknown grasp \"{grasp}\"; the hand has {}",
+                    h.model.grasps().join(", ")
+                )));
+            }
+            let d = design_of(design)?;
+            let g = h
+                .model
+                .grasp_system(grasp, &d)
+                .map_err(|x| format!("metric(\"{id}\") on grasp \"{grasp}\": {x}"))?;
+            let mut p = g.params.clone();
+            for (k, v) in params {
+                let text = number(v)
+                    .map(|x| x.to_string())
+                    .unwrap_or_else(|| v.to_string());
+                // The same for every design: a script bug, not a failed evaluation.
+                p.set(k, &text, m.metric.keys())
+                    .map_err(|x| script_bug(format!("metric(\"{id}\") parameter {k}: {x}")))?;
+            }
+            p.validate()
+                .map_err(|x| script_bug(format!("metric(\"{id}\"): {x}")))?;
+            let r = m
+                .evaluate(&g, &p)
+                .map_err(|x| format!("metric(\"{id}\") on grasp \"{grasp}\": {x}"))?;
+            if r.status == handopt_core::MetricStatus::Refused {
+                // Too large for every design alike: a 0 would be a silent
+                // wrong answer, so the study stops with the reason.
+                let why = r.reason().unwrap_or("");
+                return Err(script_bug(format!(
+                    "metric(\"{id}\") on grasp \"{grasp}\" refused: {why}"
+                )));
+            }
+            // A non-finite value is the registry's error above, never a number here.
+            Ok(r.value)
+        };
+    let m2 = metric.clone();
+    e.register_fn(
+        "metric",
+        move |h: &mut HandRef, g: &str, id: &str, d: Map| -> Rhai<f64> {
+            m2(h, g, id, &d, &Map::new())
+        },
+    );
+    e.register_fn(
+        "metric",
+        move |h: &mut HandRef, g: &str, id: &str, d: Map, p: Map| -> Rhai<f64> {
+            metric(h, g, id, &d, &p)
+        },
+    );
+}
+
+/// The registry's design tools (`preload`, …): hand, design map, options map → a map.
+pub(super) fn register_design_tools(e: &mut Engine, registry: &Registry) {
+    let tools: Vec<(String, handopt_core::GraspTool)> =
+        registry.tools().map(|(n, t)| (n.clone(), *t)).collect();
+    // Design tools (`preload`, …): hand, design map, options map → a map.
+    for (name, tool) in tools {
+        let n2 = name.clone();
+        e.register_fn(
+            &name,
+            move |h: &mut HandRef, design: Map, opts: Map| -> Rhai<Dynamic> {
+                let d = design_of(&design)?;
+                let grasps: Vec<String> = match opts.get("grasps") {
+                    Some(g) => g
+                        .read_lock::<Array>()
+                        .ok_or_else(|| format!("{n2}: grasps must be an array of grasp names"))?
+                        .iter()
+                        .map(|x| x.to_string())
+                        .collect(),
+                    None => h.model.grasps(),
+                };
+                let systems = grasps
+                    .iter()
+                    .map(|g| h.model.grasp_system(g, &d))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|x| format!("{n2}: {x}"))?;
+                let json = to_json(&Dynamic::from_map(opts));
+                let r = tool(&systems, &json).map_err(|x| format!("{n2}: {x}"))?;
+                Ok(from_json(&r))
+            },
+        );
+    }
+}
+
+/// Hand tools (`simulate`, …): hand, grasp, design map, options map → a
+/// map; with an array of grasps, the grasps in parallel → an array of maps
+/// in the same order.
+pub(super) fn register_hand_tools(
+    e: &mut Engine,
+    hand_tools: Vec<(String, handopt_core::HandTool)>,
+) {
+    for (name, tool) in hand_tools {
+        let n2 = name.clone();
+        e.register_fn(
+            &name,
+            move |h: &mut HandRef, g: &str, design: Map, opts: Map| -> Rhai<Dynamic> {
+                let d = design_of(&design)?;
+                let json = to_json(&Dynamic::from_map(opts));
+                let r = tool(&h.file, g, &d, &json).map_err(|x| format!("{n2}: {x}"))?;
+                Ok(from_json(&r))
+            },
+        );
+        let n3 = name.clone();
+        e.register_fn(
+            &name,
+            move |h: &mut HandRef, gs: Array, design: Map, opts: Map| -> Rhai<Array> {
+                use rayon::prelude::*;
+                let d = design_of(&design)?;
+                let json = to_json(&Dynamic::from_map(opts));
+                let names = gs
+                    .iter()
+                    .map(|g| {
+                        g.clone()
+                            .into_string()
+                            .map_err(|_| format!("{n3}: grasp names are strings"))
+                    })
+                    .collect::<Result<Vec<String>, _>>()?;
+                let rs = names
+                    .par_iter()
+                    .map(|g| tool(&h.file, g, &d, &json).map_err(|x| format!("{n3}: {x}")))
+                    .collect::<Result<Vec<_>, _>>()?;
+                Ok(rs.iter().map(from_json).collect())
+            },
+        );
+    }
+}

@@ -1,0 +1,94 @@
+//! Statistics over arrays of numbers: mean, std, cv, extremes, weighted sums, Spearman's ρ and its bootstrap interval.
+
+use super::*;
+
+/// Statistics over arrays of numbers.
+pub(super) fn register_statistics(e: &mut Engine) {
+    // Statistics.
+    fn mean(x: &[f64]) -> Rhai<f64> {
+        if x.is_empty() {
+            return err("mean of an empty array");
+        }
+        Ok(x.iter().sum::<f64>() / x.len() as f64)
+    }
+    fn std(x: &[f64]) -> Rhai<f64> {
+        let m = mean(x)?;
+        Ok((x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64).sqrt())
+    }
+    e.register_fn("mean", |a: Array| mean(&numbers(&a, "mean")?));
+    // Spearman's rank correlation and its 95 % bootstrap interval (unit ()
+    // where ρ is undefined: fewer than 3 pairs, a constant sample).
+    e.register_fn("spearman", |a: Array, b: Array| -> Rhai<Dynamic> {
+        let (x, y) = (numbers(&a, "spearman")?, numbers(&b, "spearman")?);
+        if x.len() != y.len() {
+            return err(format!(
+                "spearman: arrays of one length, got {} and {}",
+                x.len(),
+                y.len()
+            ));
+        }
+        Ok(handopt_core::stats::spearman(&x, &y).map_or(Dynamic::UNIT, Dynamic::from_float))
+    });
+    e.register_fn(
+        "spearman_ci",
+        |a: Array, b: Array, resamples: i64, seed: i64| -> Rhai<Dynamic> {
+            let (x, y) = (numbers(&a, "spearman_ci")?, numbers(&b, "spearman_ci")?);
+            if x.len() != y.len() || !(1..=1_000_000).contains(&resamples) {
+                return err("spearman_ci: arrays of one length and 1 to 10^6 resamples");
+            }
+            let ci = handopt_core::stats::spearman_ci(&x, &y, resamples as usize, seed as u64);
+            Ok(ci.map_or(Dynamic::UNIT, |(lo, hi)| {
+                Dynamic::from_array(vec![Dynamic::from_float(lo), Dynamic::from_float(hi)])
+            }))
+        },
+    );
+    e.register_fn("std", |a: Array| std(&numbers(&a, "std")?));
+    e.register_fn("cv", |a: Array| -> Rhai<f64> {
+        let x = numbers(&a, "cv")?;
+        let m = mean(&x)?;
+        if m == 0.0 {
+            return err("cv: the mean is 0");
+        }
+        Ok(std(&x)? / m)
+    });
+    e.register_fn("min_of", |a: Array| -> Rhai<f64> {
+        let x = numbers(&a, "min_of")?;
+        x.iter()
+            .copied()
+            .reduce(f64::min)
+            .ok_or_else(|| "min_of an empty array".into())
+    });
+    e.register_fn("max_of", |a: Array| -> Rhai<f64> {
+        let x = numbers(&a, "max_of")?;
+        x.iter()
+            .copied()
+            .reduce(f64::max)
+            .ok_or_else(|| "max_of an empty array".into())
+    });
+    e.register_fn("sum_of", |a: Array| -> Rhai<f64> {
+        Ok(numbers(&a, "sum_of")?.iter().sum())
+    });
+    e.register_fn("weighted_sum", |a: Array, w: Array| -> Rhai<f64> {
+        let (x, w) = (numbers(&a, "weighted_sum")?, numbers(&w, "weighted_sum")?);
+        if x.len() != w.len() {
+            return err(format!(
+                "weighted_sum: {} values but {} weights",
+                x.len(),
+                w.len()
+            ));
+        }
+        Ok(x.iter().zip(&w).map(|(a, b)| a * b).sum())
+    });
+    e.register_fn(
+        "normalise",
+        |x: Dynamic, lo: Dynamic, hi: Dynamic| -> Rhai<f64> {
+            let (Some(x), Some(lo), Some(hi)) = (number(&x), number(&lo), number(&hi)) else {
+                return err("normalise(x, lo, hi): expected numbers");
+            };
+            if hi == lo {
+                return err("normalise: hi equals lo");
+            }
+            Ok((x - lo) / (hi - lo))
+        },
+    );
+}
