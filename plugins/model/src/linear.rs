@@ -123,11 +123,9 @@ impl LinearGrasp {
         Self::from_spec(&file, &name, &spec)
     }
 
-    /// Build from a parsed spec.
-    // Long (≈200 lines) for a reason: it reads each of the file's matrices
-    // with its own shape check and pushes every problem before returning, so
-    // a bad file is reported whole; splitting it into per-matrix readers is
-    // issue 21, part 4.
+    /// Build from a parsed spec: every problem of the file is collected
+    /// (ranges, shapes, contacts, definiteness) before any is returned, so a
+    /// bad file is reported whole.
     pub fn from_spec(file: &str, name: &str, s: &LinearGraspSpec) -> Result<SingleGrasp, Error> {
         let mut p = Vec::new();
         if s.schema != LINEAR_SCHEMA {
@@ -137,51 +135,7 @@ impl LinearGrasp {
                 message: format!("\"{LINEAR_SCHEMA}\", got {:?}", s.schema),
             });
         }
-        let bad = |key: &str, message: String| Problem {
-            file: file.into(),
-            key: key.into(),
-            message,
-        };
-        // The same ranges as hand files and `--set`.
-        {
-            use handopt_core::params::{
-                EPSILON_RANGE, FMAX_RANGE, FMIN_RANGE, MU_RANGE, Range, STIFFNESS_RANGE,
-            };
-            const SCALE: Range = Range {
-                what: "a length in m",
-                lo: 0.0,
-                lo_open: true,
-                hi: 1e3,
-            };
-            for (k, v, range) in [
-                ("mu", s.mu, MU_RANGE),
-                ("fmin", s.fmin, FMIN_RANGE),
-                ("fmax", s.fmax, FMAX_RANGE),
-                ("epsilon", s.epsilon, EPSILON_RANGE),
-                ("ks", s.ks, STIFFNESS_RANGE),
-                ("torque_scale", s.torque_scale, SCALE),
-            ] {
-                if let Some(Err(e)) = v.map(|v| range.check(v)) {
-                    p.push(bad(k, e));
-                }
-            }
-            for (i, &x) in s.w.iter().flatten().enumerate() {
-                if let Err(e) = handopt_core::params::W_RANGE.check(x) {
-                    p.push(bad(&format!("w[{i}]"), e));
-                }
-            }
-        }
-        let (fmin, fmax) = (s.fmin.unwrap_or(1.0), s.fmax.unwrap_or(30.0));
-        if fmin >= fmax {
-            p.push(bad(
-                "fmin",
-                format!(
-                    "fmin < fmax, got fmin = {} and fmax = {}",
-                    handopt_core::short(fmin),
-                    handopt_core::short(fmax)
-                ),
-            ));
-        }
+        check_ranges(file, s, &mut p);
         let nc = s.normals.len();
         let nl = 3 * nc;
         if s.contact_points.len() != nc {
@@ -202,18 +156,7 @@ impl LinearGrasp {
         let kq = shape(file, "Kq", &s.Kq, nq, nq, &mut p);
         let sm = shape(file, "S", &s.S, nq, nz, &mut p);
         let kz = shape(file, "Kz", &s.Kz, nz, nz, &mut p);
-        let unit = match s.length_unit.as_deref() {
-            None | Some("m") => LengthUnit::M,
-            Some("mm") => LengthUnit::Mm,
-            Some(u) => {
-                p.push(Problem {
-                    file: file.into(),
-                    key: "length_unit".into(),
-                    message: format!("\"m\" or \"mm\", got {u:?}"),
-                });
-                LengthUnit::M
-            }
-        };
+        let unit = length_unit(file, s, &mut p);
         let active = s.active.clone().unwrap_or_else(|| (0..nz).collect());
         for (i, &a) in active.iter().enumerate() {
             if a >= nz {
@@ -224,75 +167,15 @@ impl LinearGrasp {
                 });
             }
         }
-        let mut contacts = Vec::new();
-        for (i, (n, pt)) in s.normals.iter().zip(&s.contact_points).enumerate() {
-            let n = Vector3::new(n[0], n[1], n[2]);
-            let pt = Vector3::new(pt[0], pt[1], pt[2]);
-            if !(n.norm().is_finite() && (n.norm() - 1.0).abs() < 1e-6) {
-                p.push(Problem {
-                    file: file.into(),
-                    key: format!("normals[{i}]"),
-                    message: format!("a unit vector, got norm {}", n.norm()),
-                });
-            }
-            if !pt.iter().all(|x| x.is_finite()) {
-                p.push(Problem {
-                    file: file.into(),
-                    key: format!("contact_points[{i}]"),
-                    message: "finite coordinates".into(),
-                });
-            } else if let Some(rho) = s.torque_scale.filter(|r| *r > 0.0) {
-                let o = Vector3::new(s.object_center[0], s.object_center[1], s.object_center[2]);
-                let r = (pt - o).norm();
-                if r.is_nan() || r > crate::contacts::MAX_REACH * rho {
-                    p.push(Problem {
-                        file: file.into(),
-                        key: format!("contact_points[{i}]"),
-                        message: format!(
-                            "a point within {} × torque_scale of object_center, got {r:.3e} away",
-                            crate::contacts::MAX_REACH
-                        ),
-                    });
-                }
-            }
-            contacts.push(Contact {
-                label: format!("c{}", i + 1),
-                point: pt,
-                normal: n.normalize(),
-                kind: ContactKind::HardFinger,
-            });
-        }
+        let contacts = read_contacts(file, s, &mut p);
         let mut params = MetricParams::with_values(s.mu, s.fmin, s.fmax, s.epsilon, s.w);
         if let Some(ks) = s.ks {
             params = params.with_setting("ks", ks);
         }
-        let cq = kq.as_ref().and_then(|k| {
-            let inv = spd_inverse(k);
-            if inv.is_none() {
-                p.push(Problem {
-                    file: file.into(),
-                    key: "Kq".into(),
-                    message: "a symmetric positive-definite matrix".into(),
-                });
-            }
-            inv
-        });
-        if let Some(kc) = &kc {
-            if spd_inverse(kc).is_none() {
-                p.push(Problem {
-                    file: file.into(),
-                    key: "Kc".into(),
-                    message: "a symmetric positive-definite matrix".into(),
-                });
-            }
-        }
-        if let Some(kz) = &kz {
-            if spd_inverse(kz).is_none() {
-                p.push(Problem {
-                    file: file.into(),
-                    key: "Kz".into(),
-                    message: "a symmetric positive-definite matrix".into(),
-                });
+        let cq = kq.as_ref().and_then(|k| spd(file, "Kq", k, &mut p));
+        for (key, m) in [("Kc", &kc), ("Kz", &kz)] {
+            if let Some(m) = m {
+                spd(file, key, m, &mut p);
             }
         }
         if !p.is_empty() {
@@ -332,4 +215,125 @@ impl LinearGrasp {
         .map_err(|e| Error::Failed(format!("{file}: the linearised grasp is inconsistent: {e}")))?;
         Ok(SingleGrasp::new(grasp, "a linearised grasp"))
     }
+}
+
+fn problem(file: &str, key: impl Into<String>, message: impl Into<String>) -> Problem {
+    Problem {
+        file: file.into(),
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+/// The physics keys in the ranges of hand files and `--set`, f_min < f_max.
+fn check_ranges(file: &str, s: &LinearGraspSpec, p: &mut Vec<Problem>) {
+    let bad = |key: &str, message: String| problem(file, key, message);
+    // The same ranges as hand files and `--set`.
+    {
+        use handopt_core::params::{
+            EPSILON_RANGE, FMAX_RANGE, FMIN_RANGE, MU_RANGE, Range, STIFFNESS_RANGE,
+        };
+        const SCALE: Range = Range {
+            what: "a length in m",
+            lo: 0.0,
+            lo_open: true,
+            hi: 1e3,
+        };
+        for (k, v, range) in [
+            ("mu", s.mu, MU_RANGE),
+            ("fmin", s.fmin, FMIN_RANGE),
+            ("fmax", s.fmax, FMAX_RANGE),
+            ("epsilon", s.epsilon, EPSILON_RANGE),
+            ("ks", s.ks, STIFFNESS_RANGE),
+            ("torque_scale", s.torque_scale, SCALE),
+        ] {
+            if let Some(Err(e)) = v.map(|v| range.check(v)) {
+                p.push(bad(k, e));
+            }
+        }
+        for (i, &x) in s.w.iter().flatten().enumerate() {
+            if let Err(e) = handopt_core::params::W_RANGE.check(x) {
+                p.push(bad(&format!("w[{i}]"), e));
+            }
+        }
+    }
+    let (fmin, fmax) = (s.fmin.unwrap_or(1.0), s.fmax.unwrap_or(30.0));
+    if fmin >= fmax {
+        p.push(bad(
+            "fmin",
+            format!(
+                "fmin < fmax, got fmin = {} and fmax = {}",
+                handopt_core::short(fmin),
+                handopt_core::short(fmax)
+            ),
+        ));
+    }
+}
+
+/// `length_unit`: "m" (default) or "mm".
+fn length_unit(file: &str, s: &LinearGraspSpec, p: &mut Vec<Problem>) -> LengthUnit {
+    match s.length_unit.as_deref() {
+        None | Some("m") => LengthUnit::M,
+        Some("mm") => LengthUnit::Mm,
+        Some(u) => {
+            p.push(Problem {
+                file: file.into(),
+                key: "length_unit".into(),
+                message: format!("\"m\" or \"mm\", got {u:?}"),
+            });
+            LengthUnit::M
+        }
+    }
+}
+
+/// The contacts: unit normals, finite points within reach of the object's centre.
+fn read_contacts(file: &str, s: &LinearGraspSpec, p: &mut Vec<Problem>) -> Vec<Contact> {
+    let mut contacts = Vec::new();
+    for (i, (n, pt)) in s.normals.iter().zip(&s.contact_points).enumerate() {
+        let n = Vector3::new(n[0], n[1], n[2]);
+        let pt = Vector3::new(pt[0], pt[1], pt[2]);
+        if !(n.norm().is_finite() && (n.norm() - 1.0).abs() < 1e-6) {
+            p.push(Problem {
+                file: file.into(),
+                key: format!("normals[{i}]"),
+                message: format!("a unit vector, got norm {}", n.norm()),
+            });
+        }
+        if !pt.iter().all(|x| x.is_finite()) {
+            p.push(Problem {
+                file: file.into(),
+                key: format!("contact_points[{i}]"),
+                message: "finite coordinates".into(),
+            });
+        } else if let Some(rho) = s.torque_scale.filter(|r| *r > 0.0) {
+            let o = Vector3::new(s.object_center[0], s.object_center[1], s.object_center[2]);
+            let r = (pt - o).norm();
+            if r.is_nan() || r > crate::contacts::MAX_REACH * rho {
+                p.push(Problem {
+                    file: file.into(),
+                    key: format!("contact_points[{i}]"),
+                    message: format!(
+                        "a point within {} × torque_scale of object_center, got {r:.3e} away",
+                        crate::contacts::MAX_REACH
+                    ),
+                });
+            }
+        }
+        contacts.push(Contact {
+            label: format!("c{}", i + 1),
+            point: pt,
+            normal: n.normalize(),
+            kind: ContactKind::HardFinger,
+        });
+    }
+    contacts
+}
+
+/// The inverse of a symmetric positive-definite matrix, or a problem named `key`.
+fn spd(file: &str, key: &str, m: &DMatrix<f64>, p: &mut Vec<Problem>) -> Option<DMatrix<f64>> {
+    let inv = spd_inverse(m);
+    if inv.is_none() {
+        p.push(problem(file, key, "a symmetric positive-definite matrix"));
+    }
+    inv
 }
