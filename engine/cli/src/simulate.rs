@@ -76,10 +76,10 @@ pub struct SimulateArgs {
     /// Joint damping, N·m·s/rad.
     #[arg(long, default_value_t = SimOptions::default().damping_nms_per_rad)]
     pub damping: f64,
-    /// After the release, the disturbance resistance: a slowly ramped
-    /// wrench on the object along ±x, ±y, ±z forces and ±x, ±y, ±z torques
-    /// (÷ the torque scale ρ), each from the rested grasp, until it moves
-    /// 2 mm or turns 2°.
+    /// After the release, the disturbance resistance: along ±x, ±y, ±z
+    /// forces and ±x, ±y, ±z torques (÷ the torque scale ρ), each from the
+    /// rested grasp, the largest load under which the object comes to rest
+    /// within 2 mm and 2° (each trial load ramped in, then held until rest).
     #[arg(long)]
     pub resist: bool,
     /// With --resist: N more directions spread on the 6-D sphere (seeded).

@@ -166,7 +166,7 @@ pub struct ArgminAdapter {
     to_solver: Option<SyncSender<Outcomes>>,
     thread: Option<JoinHandle<()>>,
     asked: Vec<Vec<f64>>,
-    best: Option<(Vec<f64>, f64)>,
+    best: crate::Incumbent,
     finished: Option<String>,
 }
 
@@ -199,7 +199,7 @@ impl ArgminAdapter {
             to_solver: None,
             thread: None,
             asked: Vec::new(),
-            best: None,
+            best: Default::default(),
             finished: None,
         })
     }
@@ -312,13 +312,7 @@ impl Optimiser for ArgminAdapter {
         }
     }
     fn tell(&mut self, results: &[Told]) {
-        for (x, r) in self.asked.iter().zip(results) {
-            if let Some(&f) = r.as_ref().ok().and_then(|v| v.first()) {
-                if self.best.as_ref().is_none_or(|b| f < b.1) {
-                    self.best = Some((x.clone(), f));
-                }
-            }
-        }
+        self.best.tell(&self.asked, results);
         // A truncated batch (budget spent) is padded; the run stops next.
         let mut all: Outcomes = results.to_vec();
         all.resize(
@@ -330,10 +324,7 @@ impl Optimiser for ArgminAdapter {
         }
     }
     fn best(&self) -> Option<Point> {
-        self.best.as_ref().map(|(x, f)| Point {
-            x: x.clone(),
-            values: vec![*f],
-        })
+        self.best.point()
     }
 }
 

@@ -45,7 +45,7 @@ pub struct Grid {
     shard: (u64, u64),
     batch: usize,
     asked: Vec<Vec<f64>>,
-    best: Option<(Vec<f64>, f64)>,
+    best: crate::Incumbent,
 }
 
 /// A shard `[K, N]` as (K, N), checked; (0, 1) for none.
@@ -107,7 +107,7 @@ impl Grid {
                 shard: shard_of(cfg.shard)?,
                 batch: cfg.batch.max(1),
                 asked: Vec::new(),
-                best: None,
+                best: Default::default(),
             }),
             _ => {
                 let size: String = axes
@@ -158,21 +158,10 @@ impl Optimiser for Grid {
         self.asked.clone()
     }
     fn tell(&mut self, results: &[Told]) {
-        for (x, r) in self.asked.iter().zip(results) {
-            if let Ok(v) = r {
-                if let Some(&f) = v.first().filter(|f| f.is_finite()) {
-                    if self.best.as_ref().is_none_or(|b| f < b.1) {
-                        self.best = Some((x.clone(), f));
-                    }
-                }
-            }
-        }
+        self.best.tell(&self.asked, results);
     }
     fn best(&self) -> Option<Point> {
-        self.best.as_ref().map(|(x, f)| Point {
-            x: x.clone(),
-            values: vec![*f],
-        })
+        self.best.point()
     }
 }
 

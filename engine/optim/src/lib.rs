@@ -27,8 +27,35 @@ pub mod sa;
 pub mod sample;
 pub mod sweep;
 
-use handopt_core::{Capabilities, DesignSpace, Error, Optimiser, Registry};
+use handopt_core::{Capabilities, DesignSpace, Error, Optimiser, Point, Registry, Told};
 use serde_json::Value;
+
+/// The best point told so far of a single-objective optimiser: the lowest
+/// finite first value (the grid, sweep, sampler and argmin adapter keep it
+/// alike).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Incumbent(Option<(Vec<f64>, f64)>);
+
+impl Incumbent {
+    /// Offer the results of the points asked, in order.
+    pub(crate) fn tell(&mut self, asked: &[Vec<f64>], results: &[Told]) {
+        for (x, r) in asked.iter().zip(results) {
+            if let Some(&f) = r.as_ref().ok().and_then(|v| v.first()) {
+                if f.is_finite() && self.0.as_ref().is_none_or(|b| f < b.1) {
+                    self.0 = Some((x.clone(), f));
+                }
+            }
+        }
+    }
+
+    /// The best point and its value.
+    pub(crate) fn point(&self) -> Option<Point> {
+        self.0.as_ref().map(|(x, f)| Point {
+            x: x.clone(),
+            values: vec![*f],
+        })
+    }
+}
 
 fn config<T: serde::de::DeserializeOwned>(name: &str, v: &Value) -> Result<T, Error> {
     serde_json::from_value(v.clone())

@@ -31,7 +31,7 @@ pub struct Sample {
     rng: Rng,
     batch: usize,
     asked: Vec<Vec<f64>>,
-    best: Option<(Vec<f64>, f64)>,
+    best: crate::Incumbent,
 }
 
 impl Sample {
@@ -48,7 +48,7 @@ impl Sample {
             rng: Rng::new(c.seed),
             batch: c.batch,
             asked: Vec::new(),
-            best: None,
+            best: Default::default(),
         })
     }
 }
@@ -64,19 +64,10 @@ impl Optimiser for Sample {
         self.asked.clone()
     }
     fn tell(&mut self, results: &[Told]) {
-        for (x, r) in self.asked.iter().zip(results) {
-            if let Some(&f) = r.as_ref().ok().and_then(|v| v.first()) {
-                if f.is_finite() && self.best.as_ref().is_none_or(|b| f < b.1) {
-                    self.best = Some((x.clone(), f));
-                }
-            }
-        }
+        self.best.tell(&self.asked, results);
     }
     fn best(&self) -> Option<Point> {
-        self.best.as_ref().map(|(x, f)| Point {
-            x: x.clone(),
-            values: vec![*f],
-        })
+        self.best.point()
     }
 }
 

@@ -54,7 +54,7 @@ pub struct Sweep {
     points: Vec<Vec<f64>>,
     done: bool,
     asked: Vec<Vec<f64>>,
-    best: Option<(Vec<f64>, f64)>,
+    best: crate::Incumbent,
 }
 
 impl Sweep {
@@ -82,7 +82,7 @@ impl Sweep {
             points,
             done: false,
             asked: Vec::new(),
-            best: None,
+            best: Default::default(),
         })
     }
 
@@ -105,19 +105,10 @@ impl Optimiser for Sweep {
         self.asked.clone()
     }
     fn tell(&mut self, results: &[Told]) {
-        for (x, r) in self.asked.iter().zip(results) {
-            if let Some(&f) = r.as_ref().ok().and_then(|v| v.first()) {
-                if self.best.as_ref().is_none_or(|b| f < b.1) {
-                    self.best = Some((x.clone(), f));
-                }
-            }
-        }
+        self.best.tell(&self.asked, results);
     }
     fn best(&self) -> Option<Point> {
-        self.best.as_ref().map(|(x, f)| Point {
-            x: x.clone(),
-            values: vec![*f],
-        })
+        self.best.point()
     }
 }
 

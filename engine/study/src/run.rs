@@ -174,9 +174,12 @@ impl StudyRun {
             .registry
             .optimiser_capabilities(&self.study.optimiser.name)?;
         write_plots(&self, &summary, &history, caps)?;
+        // Only a `finish` reads them (a 2000-design study without one
+        // copies nothing).
         let evaluated = history
             .all
             .iter()
+            .filter(|_| self.study.finish.is_some())
             .map(|(x, r)| Evaluated {
                 design: self.study.space.design(x),
                 values: r.as_ref().map(|s| s.values.clone()),
