@@ -9,7 +9,8 @@
 //! returns a number, an array of numbers (several objectives), or a map
 //! `#{ value: …, report: #{…} }` whose report is kept with the evaluation.
 //!
-//! Modules (all global functions; declared for editors in
+//! Modules (one `rhai::Module` per topic, registered globally, so every
+//! function is called unqualified; declared for editors in
 //! `scripts/handopt.d.rhai`, listed by `handopt script-functions`), one
 //! file per topic in `study/`:
 //! - `hands.rs`: `load_hand(path)`, `load_design(path)`, `h.name`, `h.grasps()`;
@@ -24,7 +25,8 @@
 //! - `optimisers.rs`: one constructor per registered optimiser
 //!   (`simulated_annealing(#{…})`, `grid`, `nsga2`, `sweep`, `random_sample`, …)
 //!   and `optimiser(name, #{…})`;
-//! - `declare.rs`: `study(#{…})` and `compare(#{…})`.
+//! - `declare.rs`: `study(#{…})` and `compare(#{…})`;
+//! - `topic.rs`: `Topic`, the module builder the others use.
 //!
 //! This file: the shared value conversions, the loaded `Script` and its calls.
 //!
@@ -37,17 +39,15 @@ mod metrics;
 mod optimisers;
 mod space;
 mod statistics;
+mod topic;
 
-use declare::register_study;
-use hands::register_hands;
-use metrics::{register_design_tools, register_hand_tools, register_metrics};
-use optimisers::register_optimisers;
-use space::register_spaces;
-use statistics::register_statistics;
+use topic::Topic;
 
 use crate::{engine, render};
 use handopt_core::{Design, DesignSpace, HandModel, Registry, Variable};
-use rhai::{AST, Array, CallFnOptions, Dynamic, Engine, EvalAltResult, Map, Position, Scope};
+use rhai::{
+    AST, Array, CallFnOptions, Dynamic, Engine, EvalAltResult, Map, Module, Position, Scope,
+};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -614,8 +614,8 @@ fn innermost(e: &EvalAltResult) -> Position {
     }
 }
 
-/// The script language's function table, in the order of
-/// `scripts/handopt.d.rhai`, one function per topic.
+/// The script language's function table: one `rhai::Module` per topic
+/// (`study/*.rs`), registered globally so scripts call them unqualified.
 fn register(
     e: &mut Engine,
     registry: Arc<Registry>,
@@ -624,18 +624,17 @@ fn register(
     sink: Arc<Mutex<Option<Study>>>,
     inputs: Arc<Mutex<Vec<String>>>,
 ) {
-    let hand_tools: Vec<(String, handopt_core::HandTool)> = registry
-        .hand_tools()
-        .map(|(n, t)| (n.clone(), *t))
-        .collect();
-    register_hands(e, registry.clone(), dir, roots, inputs);
-    register_metrics(e, registry.clone());
-    register_design_tools(e, &registry);
-    register_hand_tools(e, hand_tools);
-    register_statistics(e);
-    register_spaces(e);
-    register_optimisers(e, &registry);
-    register_study(e, sink);
+    let topics = [
+        hands::module(registry.clone(), dir, roots, inputs),
+        metrics::module(registry.clone()),
+        statistics::module(),
+        space::module(),
+        optimisers::module(&registry),
+        declare::module(sink),
+    ];
+    for m in topics {
+        e.register_global_module(m.into());
+    }
 }
 
 /// One evaluation of a run, as `finish` sees it.

@@ -3,10 +3,11 @@
 use super::*;
 
 /// `study(#{…})` and `compare(#{…})`: the one declaration a script makes.
-pub(super) fn register_study(e: &mut Engine, sink: Arc<Mutex<Option<Study>>>) {
+pub(super) fn module(sink: Arc<Mutex<Option<Study>>>) -> Module {
+    let mut t = Topic::default();
     // The study, or a comparison of several objectives (one or the other).
     let sink2 = sink.clone();
-    e.register_fn("study", move |m: Map| -> Rhai<()> {
+    t.func("study", move |m: Map| -> Rhai<()> {
         known_keys(&m, "study", &[STUDY_KEYS, &["objective"]].concat())?;
         let objective = m
             .get("objective")
@@ -26,7 +27,7 @@ pub(super) fn register_study(e: &mut Engine, sink: Arc<Mutex<Option<Study>>>) {
         let study = study_of(&m, "study", objective, objectives, None)?;
         declare(&sink, study)
     });
-    e.register_fn("compare", move |m: Map| -> Rhai<()> {
+    t.func("compare", move |m: Map| -> Rhai<()> {
         known_keys(
             &m,
             "compare",
@@ -37,4 +38,5 @@ pub(super) fn register_study(e: &mut Engine, sink: Arc<Mutex<Option<Study>>>) {
         let study = study_of(&m, "compare", f, vec![label], Some(c))?;
         declare(&sink2, study)
     });
+    t.into_module()
 }

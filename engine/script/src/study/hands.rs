@@ -3,15 +3,15 @@
 use super::*;
 
 /// `load_hand` (confined to the script's folder and the project) and a hand's getters.
-pub(super) fn register_hands(
-    e: &mut Engine,
+pub(super) fn module(
     registry: Arc<Registry>,
     dir: PathBuf,
     roots: Vec<PathBuf>,
     inputs: Arc<Mutex<Vec<String>>>,
-) {
+) -> Module {
+    let mut t = Topic::default();
     // Hands.
-    e.register_type_with_name::<HandRef>("Hand");
+    t.named_type::<HandRef>("Hand");
     // A file below the script's folder or the project, recorded as an input
     // (a resumed run checks it is unchanged).
     let confined = {
@@ -37,7 +37,7 @@ pub(super) fn register_hands(
     };
     {
         let confined = confined.clone();
-        e.register_fn("load_hand", move |p: &str| -> Rhai<HandRef> {
+        t.func("load_hand", move |p: &str| -> Rhai<HandRef> {
             let canon = confined("load_hand", p)?;
             let model = registry
                 .load_hand(&canon)
@@ -50,14 +50,15 @@ pub(super) fn register_hands(
         });
     }
     // A design file (TOML or JSON table of parameter = value) as a map.
-    e.register_fn("load_design", move |p: &str| -> Rhai<Map> {
+    t.func("load_design", move |p: &str| -> Rhai<Map> {
         let canon = confined("load_design", p)?;
         let d = Design::load(&canon).map_err(|x| format!("load_design(\"{p}\"): {x}"))?;
         Ok(design_map(&d))
     });
-    e.register_get("name", |h: &mut HandRef| h.model.name().to_string());
-    e.register_get("path", |h: &mut HandRef| h.path.clone());
-    e.register_fn("grasps", |h: &mut HandRef| -> Array {
+    t.getter("name", |h: &mut HandRef| h.model.name().to_string());
+    t.getter("path", |h: &mut HandRef| h.path.clone());
+    t.func("grasps", |h: &mut HandRef| -> Array {
         h.model.grasps().into_iter().map(Dynamic::from).collect()
     });
+    t.into_module()
 }

@@ -2,8 +2,17 @@
 
 use super::*;
 
+/// `metric(…)` through the one registry, its design tools and its hand tools.
+pub(super) fn module(registry: Arc<Registry>) -> Module {
+    let mut t = Topic::default();
+    add_design_tools(&mut t, &registry);
+    add_hand_tools(&mut t, &registry);
+    add_metric(&mut t, registry);
+    t.into_module()
+}
+
 /// `metric(hand, grasp, id, design[, params])`.
-pub(super) fn register_metrics(e: &mut Engine, registry: Arc<Registry>) {
+fn add_metric(t: &mut Topic, registry: Arc<Registry>) {
     // Metrics.
     let metric =
         move |h: &HandRef, grasp: &str, id: &str, design: &Map, params: &Map| -> Rhai<f64> {
@@ -47,13 +56,13 @@ pub(super) fn register_metrics(e: &mut Engine, registry: Arc<Registry>) {
             Ok(r.value)
         };
     let m2 = metric.clone();
-    e.register_fn(
+    t.func(
         "metric",
         move |h: &mut HandRef, g: &str, id: &str, d: Map| -> Rhai<f64> {
             m2(h, g, id, &d, &Map::new())
         },
     );
-    e.register_fn(
+    t.func(
         "metric",
         move |h: &mut HandRef, g: &str, id: &str, d: Map, p: Map| -> Rhai<f64> {
             metric(h, g, id, &d, &p)
@@ -62,13 +71,13 @@ pub(super) fn register_metrics(e: &mut Engine, registry: Arc<Registry>) {
 }
 
 /// The registry's design tools (`preload`, …): hand, design map, options map → a map.
-pub(super) fn register_design_tools(e: &mut Engine, registry: &Registry) {
+fn add_design_tools(t: &mut Topic, registry: &Registry) {
     let tools: Vec<(String, handopt_core::GraspTool)> =
         registry.tools().map(|(n, t)| (n.clone(), *t)).collect();
     // Design tools (`preload`, …): hand, design map, options map → a map.
     for (name, tool) in tools {
         let n2 = name.clone();
-        e.register_fn(
+        t.func(
             &name,
             move |h: &mut HandRef, design: Map, opts: Map| -> Rhai<Dynamic> {
                 let d = design_of(&design)?;
@@ -97,13 +106,14 @@ pub(super) fn register_design_tools(e: &mut Engine, registry: &Registry) {
 /// Hand tools (`simulate`, …): hand, grasp, design map, options map → a
 /// map; with an array of grasps, the grasps in parallel → an array of maps
 /// in the same order.
-pub(super) fn register_hand_tools(
-    e: &mut Engine,
-    hand_tools: Vec<(String, handopt_core::HandTool)>,
-) {
+fn add_hand_tools(t: &mut Topic, registry: &Registry) {
+    let hand_tools: Vec<(String, handopt_core::HandTool)> = registry
+        .hand_tools()
+        .map(|(n, t)| (n.clone(), *t))
+        .collect();
     for (name, tool) in hand_tools {
         let n2 = name.clone();
-        e.register_fn(
+        t.func(
             &name,
             move |h: &mut HandRef, g: &str, design: Map, opts: Map| -> Rhai<Dynamic> {
                 let d = design_of(&design)?;
@@ -113,7 +123,7 @@ pub(super) fn register_hand_tools(
             },
         );
         let n3 = name.clone();
-        e.register_fn(
+        t.func(
             &name,
             move |h: &mut HandRef, gs: Array, design: Map, opts: Map| -> Rhai<Array> {
                 use rayon::prelude::*;

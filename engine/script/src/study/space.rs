@@ -3,11 +3,12 @@
 use super::*;
 
 /// Design spaces and their variables (checked by `DesignSpace` itself).
-pub(super) fn register_spaces(e: &mut Engine) {
+pub(super) fn module() -> Module {
+    let mut t = Topic::default();
     // Design spaces.
-    e.register_type_with_name::<SpaceRef>("DesignSpace");
-    e.register_fn("design_space", SpaceRef::default);
-    e.register_fn(
+    t.named_type::<SpaceRef>("DesignSpace");
+    t.func("design_space", SpaceRef::default);
+    t.func(
         "integer",
         |s: &mut SpaceRef, name: &str, lo: i64, hi: i64, step: i64| -> Rhai<()> {
             push(
@@ -21,7 +22,7 @@ pub(super) fn register_spaces(e: &mut Engine) {
             )
         },
     );
-    e.register_fn(
+    t.func(
         "float",
         |s: &mut SpaceRef, name: &str, lo: f64, hi: f64| -> Rhai<()> {
             push(
@@ -35,7 +36,7 @@ pub(super) fn register_spaces(e: &mut Engine) {
             )
         },
     );
-    e.register_fn(
+    t.func(
         "float",
         |s: &mut SpaceRef, name: &str, lo: f64, hi: f64, step: f64| -> Rhai<()> {
             push(
@@ -49,7 +50,7 @@ pub(super) fn register_spaces(e: &mut Engine) {
             )
         },
     );
-    e.register_fn(
+    t.func(
         "choice",
         |s: &mut SpaceRef, name: &str, values: Array| -> Rhai<()> {
             let v = numbers(&values, "choice")?;
@@ -62,5 +63,6 @@ pub(super) fn register_spaces(e: &mut Engine) {
             )
         },
     );
-    e.register_get("size", |s: &mut SpaceRef| s.0.variables().len() as i64);
+    t.getter("size", |s: &mut SpaceRef| s.0.variables().len() as i64);
+    t.into_module()
 }

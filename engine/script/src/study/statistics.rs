@@ -3,7 +3,8 @@
 use super::*;
 
 /// Statistics over arrays of numbers.
-pub(super) fn register_statistics(e: &mut Engine) {
+pub(super) fn module() -> Module {
+    let mut t = Topic::default();
     // Statistics.
     fn mean(x: &[f64]) -> Rhai<f64> {
         if x.is_empty() {
@@ -15,10 +16,10 @@ pub(super) fn register_statistics(e: &mut Engine) {
         let m = mean(x)?;
         Ok((x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64).sqrt())
     }
-    e.register_fn("mean", |a: Array| mean(&numbers(&a, "mean")?));
+    t.func("mean", |a: Array| mean(&numbers(&a, "mean")?));
     // Spearman's rank correlation and its 95 % bootstrap interval (unit ()
     // where ρ is undefined: fewer than 3 pairs, a constant sample).
-    e.register_fn("spearman", |a: Array, b: Array| -> Rhai<Dynamic> {
+    t.func("spearman", |a: Array, b: Array| -> Rhai<Dynamic> {
         let (x, y) = (numbers(&a, "spearman")?, numbers(&b, "spearman")?);
         if x.len() != y.len() {
             return err(format!(
@@ -29,7 +30,7 @@ pub(super) fn register_statistics(e: &mut Engine) {
         }
         Ok(handopt_core::stats::spearman(&x, &y).map_or(Dynamic::UNIT, Dynamic::from_float))
     });
-    e.register_fn(
+    t.func(
         "spearman_ci",
         |a: Array, b: Array, resamples: i64, seed: i64| -> Rhai<Dynamic> {
             let (x, y) = (numbers(&a, "spearman_ci")?, numbers(&b, "spearman_ci")?);
@@ -42,8 +43,8 @@ pub(super) fn register_statistics(e: &mut Engine) {
             }))
         },
     );
-    e.register_fn("std", |a: Array| std(&numbers(&a, "std")?));
-    e.register_fn("cv", |a: Array| -> Rhai<f64> {
+    t.func("std", |a: Array| std(&numbers(&a, "std")?));
+    t.func("cv", |a: Array| -> Rhai<f64> {
         let x = numbers(&a, "cv")?;
         let m = mean(&x)?;
         if m == 0.0 {
@@ -51,24 +52,24 @@ pub(super) fn register_statistics(e: &mut Engine) {
         }
         Ok(std(&x)? / m)
     });
-    e.register_fn("min_of", |a: Array| -> Rhai<f64> {
+    t.func("min_of", |a: Array| -> Rhai<f64> {
         let x = numbers(&a, "min_of")?;
         x.iter()
             .copied()
             .reduce(f64::min)
             .ok_or_else(|| "min_of an empty array".into())
     });
-    e.register_fn("max_of", |a: Array| -> Rhai<f64> {
+    t.func("max_of", |a: Array| -> Rhai<f64> {
         let x = numbers(&a, "max_of")?;
         x.iter()
             .copied()
             .reduce(f64::max)
             .ok_or_else(|| "max_of an empty array".into())
     });
-    e.register_fn("sum_of", |a: Array| -> Rhai<f64> {
+    t.func("sum_of", |a: Array| -> Rhai<f64> {
         Ok(numbers(&a, "sum_of")?.iter().sum())
     });
-    e.register_fn("weighted_sum", |a: Array, w: Array| -> Rhai<f64> {
+    t.func("weighted_sum", |a: Array, w: Array| -> Rhai<f64> {
         let (x, w) = (numbers(&a, "weighted_sum")?, numbers(&w, "weighted_sum")?);
         if x.len() != w.len() {
             return err(format!(
@@ -79,7 +80,7 @@ pub(super) fn register_statistics(e: &mut Engine) {
         }
         Ok(x.iter().zip(&w).map(|(a, b)| a * b).sum())
     });
-    e.register_fn(
+    t.func(
         "normalise",
         |x: Dynamic, lo: Dynamic, hi: Dynamic| -> Rhai<f64> {
             let (Some(x), Some(lo), Some(hi)) = (number(&x), number(&lo), number(&hi)) else {
@@ -91,4 +92,5 @@ pub(super) fn register_statistics(e: &mut Engine) {
             Ok((x - lo) / (hi - lo))
         },
     );
+    t.into_module()
 }
