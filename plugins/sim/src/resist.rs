@@ -10,7 +10,7 @@
 //!
 //! Quasi-static by construction: each trial load is ramped in at the rate
 //! and then *held until the hand and object rest* (the closing's rest
-//! test), so the answer does not follow the rate. A continuous ramp did:
+//! test, over 0.1 s windows), so the answer does not follow the rate. A continuous ramp did:
 //! the hand yields through its joint damping with a time constant of a
 //! few tenths of a second, so the object reached 2 mm later than the load
 //! that moves it there, and halving the rate lowered the minimum by 12–30 %
@@ -34,6 +34,12 @@ pub const AXIS_DIRECTIONS: usize = 12;
 
 /// Relative resolution of the bisection on the load.
 pub const RESIST_TOLERANCE: f64 = 0.01;
+
+/// The rest test's window under a held load (s): half the closing's, at
+/// the same rates of motion. Measured on the bundled hand against 0.2 s:
+/// the minima and means move by ≤ 1.8 %, a trial takes ~30 % less time
+/// (README, "Disturbance resistance").
+pub const RESIST_REST_WINDOW_S: f64 = 0.1;
 
 /// How one direction's search ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -228,6 +234,12 @@ fn at_limit(r: &contacts::ContactReading) -> Vec<String> {
 /// it until the hand and object rest (or the object leaves 2 mm / 2°).
 fn trial(base: &World, load: &Load, s: f64, mu: f64, opts: &SimOptions) -> Trial {
     let mut w = fork(base);
+    // No CCD: a trial stops once the object has moved 2 mm, and nothing
+    // moves fast (it is for the closing's links at the largest tendon
+    // force). Measured: the same results to the bit on the pinch grasp, ~8 % less time.
+    for (_, b) in w.world.bodies.iter_mut() {
+        b.enable_ccd(false);
+    }
     let (x0, r0) = {
         let b = &w.world.bodies[w.object];
         (b.translation(), *b.rotation())
@@ -267,7 +279,7 @@ fn trial(base: &World, load: &Load, s: f64, mu: f64, opts: &SimOptions) -> Trial
         }
     }
     // The load stays applied (the engine keeps user forces) while it rests.
-    let (status, t) = step::run_until(&mut w, opts, x0, gone);
+    let (status, t) = step::run_until(&mut w, opts, x0, RESIST_REST_WINDOW_S, gone);
     out.time += t;
     out.diverged = status == SimStatus::Diverged;
     out.held = status == SimStatus::Settled;

@@ -40,6 +40,9 @@ impl SimStatus {
     }
 }
 
+/// The rest test's window of a closing (s).
+pub(crate) const REST_WINDOW_S: f64 = 0.2;
+
 /// Step until rest, divergence or the time limit; returns the status and
 /// the simulated time. At rest: over the last 0.2 s no joint moved more
 /// than 2 mrad, and the object neither more than 0.1 mm nor turned more
@@ -48,20 +51,24 @@ impl SimStatus {
 /// rolling in place keeps its centre). `origin`: where a lost object is
 /// measured from.
 pub(crate) fn run(w: &mut World, opts: &SimOptions, origin: Vector) -> (SimStatus, f64) {
-    run_until(w, opts, origin, |_| false)
+    run_until(w, opts, origin, REST_WINDOW_S, |_| false)
 }
 
-/// [`run`], stopping early (status `lost`, at the time it happened) as
-/// soon as `gone` says the object has left where it was to be measured
-/// (the resistance's 2 mm or 2°), checked every step.
+/// [`run`] with the rest test over windows of `window_s` (the movements it
+/// allows scaled with it: the same rates, 10 mrad/s of a joint, 0.5 mm/s
+/// and 10 mrad/s of the object), stopping early (status `lost`, at the
+/// time it happened) as soon as `gone` says the object has left where it
+/// was to be measured (the resistance's 2 mm or 2°), checked every step.
 pub(crate) fn run_until(
     w: &mut World,
     opts: &SimOptions,
     origin: Vector,
+    window_s: f64,
     mut gone: impl FnMut(&World) -> bool,
 ) -> (SimStatus, f64) {
     let steps = (opts.max_time_s / opts.dt_s).ceil() as usize;
-    let window = (0.2 / opts.dt_s).round().max(1.0) as usize;
+    let window = (window_s / opts.dt_s).round().max(1.0) as usize;
+    let scale = window as f64 * opts.dt_s / REST_WINDOW_S;
     let mut reference = Snapshot::of(w, 0);
     for step in 1..=steps {
         advance(w);
@@ -81,7 +88,7 @@ pub(crate) fn run_until(
         if now.q.iter().any(|a| !a.is_finite()) {
             return (SimStatus::Diverged, t);
         }
-        if now.rests_since(&reference) {
+        if now.rests_since(&reference, scale) {
             return (SimStatus::Settled, t);
         }
         reference = now;
@@ -108,7 +115,8 @@ impl Snapshot {
         }
     }
 
-    fn rests_since(&self, before: &Snapshot) -> bool {
+    /// Moved less than the closing's limits × `scale` since `before`.
+    fn rests_since(&self, before: &Snapshot, scale: f64) -> bool {
         let dq = self
             .q
             .iter()
@@ -117,7 +125,7 @@ impl Snapshot {
             .fold(0.0, f64::max);
         let dx = (self.x - before.x).length();
         let turn = self.r.angle_between(before.r);
-        dq < 2e-3 && dx < 1e-4 && turn < 2e-3
+        dq < 2e-3 * scale && dx < 1e-4 * scale && turn < 2e-3 * scale
     }
 }
 
