@@ -1,4 +1,5 @@
-//! `handopt hand validate FILE` and `handopt hand show FILE --grasp NAME --out PICTURE`.
+//! `handopt hand validate FILE`, `handopt hand show FILE --grasp NAME --out PICTURE`
+//! and `handopt hand export FILE --mjcf OUT.xml`.
 
 use handopt_core::{Design, Error, HandModel};
 use handopt_model::TomlHand;
@@ -227,5 +228,34 @@ pub fn frames(
             );
         }
     }
+    Ok(())
+}
+
+/// `handopt hand export FILE --mjcf OUT.xml [--design D] [--grasp G]`.
+pub fn export(
+    file: &Path,
+    mjcf: &Path,
+    design: Option<&Path>,
+    grasp: Option<&str>,
+    tendon_force: f64,
+    out: &mut dyn Write,
+) -> Result<(), Error> {
+    if mjcf.extension().and_then(|e| e.to_str()) != Some("xml") {
+        return Err(Error::input(
+            "--mjcf",
+            mjcf.display().to_string(),
+            "a path ending in .xml",
+        ));
+    }
+    let hand = TomlHand::load(file)?;
+    let arg = crate::args::DesignArg::load(design)?;
+    let opts = handopt_sim::SimOptions {
+        tendon_force_n: tendon_force,
+        ..Default::default()
+    };
+    let xml =
+        handopt_sim::mjcf::export(&hand, &arg.design, grasp, &opts).map_err(|e| arg.blame(e))?;
+    crate::write_atomic(mjcf, xml.as_bytes())?;
+    let _ = writeln!(out, "wrote {}", mjcf.display());
     Ok(())
 }

@@ -18,6 +18,7 @@
 mod args;
 mod bench;
 mod compare;
+mod crosscheck;
 mod eval;
 mod hand;
 mod picture;
@@ -89,6 +90,9 @@ enum Command {
     /// Close the hand on each grasp's object in a physics engine (rapier3d):
     /// contact forces, held or not, the force-weighted Q_eps.
     Simulate(simulate::SimulateArgs),
+    /// Close each grasp in rapier and in MuJoCo (the exported MJCF, run by
+    /// scripts/mujoco/close.py) and tabulate both, scored alike.
+    Crosscheck(crosscheck::CrosscheckArgs),
     /// Check or draw hand files.
     Hand {
         #[command(subcommand)]
@@ -154,6 +158,26 @@ enum HandCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Write the hand (and a grasp's object) as an MJCF model for MuJoCo:
+    /// the bodies, joints, springs, capsules, tendons and motors `handopt
+    /// simulate` uses, for a design.
+    Export {
+        /// A tendon-form hand file.
+        file: PathBuf,
+        /// The MJCF file to write (.xml).
+        #[arg(long)]
+        mjcf: PathBuf,
+        /// Design file (TOML or JSON table of parameter = value).
+        #[arg(long)]
+        design: Option<PathBuf>,
+        /// Add this grasp's object (free body held by the weld `hold`) and
+        /// the keyframe `open` (the closing's start posture and tendon forces).
+        #[arg(long)]
+        grasp: Option<String>,
+        /// Each tendon's force in the keyframe, N.
+        #[arg(long, default_value_t = handopt_sim::SimOptions::default().tendon_force_n)]
+        tendon_force: f64,
+    },
     /// Draw a grasp: hand, object, contacts and normals in three orthogonal views (SVG).
     Show {
         /// The hand file.
@@ -201,6 +225,23 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         } => hand::validate(&file, out),
         Command::Hand {
             command:
+                HandCommand::Export {
+                    file,
+                    mjcf,
+                    design,
+                    grasp,
+                    tendon_force,
+                },
+        } => hand::export(
+            &file,
+            &mjcf,
+            design.as_deref(),
+            grasp.as_deref(),
+            tendon_force,
+            out,
+        ),
+        Command::Hand {
+            command:
                 HandCommand::Show {
                     file,
                     grasp,
@@ -219,6 +260,7 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
             command: HandCommand::FromUrdf { file, out: to },
         } => hand::from_urdf(&file, to.as_deref(), out),
         Command::Simulate(a) => simulate::run(&a, out),
+        Command::Crosscheck(a) => crosscheck::run(&a, out),
         Command::Metrics => list_metrics(&registry, out),
         Command::Run(a) => run::run(&registry, &a, out, err),
         Command::Compare(a) => compare::run(&registry, &a, out, err),

@@ -22,6 +22,8 @@
 //! | `contacts.rs` | the engine's contacts merged per link, friction, penetration |
 //! | `result.rs` | what a closing reports: `SimResult`, its phases, shake steps, settings |
 //! | `resist.rs` | the disturbance resistance after the release (`--resist`) |
+//! | `crosscheck.rs` | another engine's closing (MuJoCo's, `handopt crosscheck`) scored as rapier's is |
+//! | `mjcf.rs` | the MJCF export: the same model for MuJoCo (`handopt hand export --mjcf`) |
 //! | `statics.rs` | torque balance, fixture wrench, the compliant model's forces, wrench spaces |
 //!
 //! One thread, fixed order: the same inputs give bit-identical results on
@@ -30,6 +32,8 @@
 #![forbid(unsafe_code)]
 
 mod contacts;
+pub mod crosscheck;
+pub mod mjcf;
 mod options;
 mod resist;
 mod result;

@@ -117,7 +117,7 @@ pub(crate) fn build(s: &Setup, opts: &SimOptions) -> Result<World, Error> {
     configure(&mut world.integration_parameters, opts);
     let palm = world.insert_body(RigidBodyBuilder::fixed());
     let mut links = Vec::new();
-    if let Some(slab) = palm_slab(&hand.spec.palm_outline_m, &s.object.center()) {
+    if let Some(slab) = palm_slab(&hand.spec.palm_outline_m, Some(&s.object.center())) {
         if let Some(c) = ColliderBuilder::convex_hull(&slab) {
             let c = world.insert_collider(
                 c.friction(s.mu).collision_groups(groups(HAND, OBJECT)),
@@ -270,8 +270,12 @@ fn insert_joints(
 
 /// The palm outline as a 4 mm slab behind its plane, on the side away from
 /// the object (an object resting on the palm touches its surface; a slab
-/// centred on the plane put 2 mm of it inside the power grasp's cylinder).
-fn palm_slab(outline: &[[f64; 3]], object: &Vector3<f64>) -> Option<Vec<Vector>> {
+/// centred on the plane put 2 mm of it inside the power grasp's cylinder;
+/// without an object, behind the outline's own normal).
+pub(crate) fn palm_slab(
+    outline: &[[f64; 3]],
+    object: Option<&Vector3<f64>>,
+) -> Option<Vec<Vector>> {
     if outline.len() < 3 {
         return None;
     }
@@ -290,7 +294,7 @@ fn palm_slab(outline: &[[f64; 3]], object: &Vector3<f64>) -> Option<Vec<Vector>>
         );
     }
     let mut n = n.try_normalize(1e-12)?;
-    if n.dot(&(object - p[0])) < 0.0 {
+    if object.is_some_and(|o| n.dot(&(o - p[0])) < 0.0) {
         n = -n;
     }
     Some(p.iter().flat_map(|x| [v(x), v(&(x - n * 0.004))]).collect())

@@ -835,3 +835,69 @@ fn a_study_scores_measures_against_the_simulated_resistance() {
         assert!(err.contains(what), "{files}: {err}");
     }
 }
+
+/// `hand export --mjcf`: the model `simulate` closes, in MJCF (MuJoCo
+/// itself checks it in tests/mujoco/): one fixed tendon per tendon whose
+/// coefficients are the design's pulley radii, a motor on each, the held
+/// object and the opened keyframe; bad requests name what is wrong.
+#[test]
+fn hand_export_writes_the_closing_as_mjcf() {
+    let dir = temp_dir("mjcf-export");
+    let xml = dir.join("a16.xml");
+    let hand = path("hands/anthropomorphic16.toml");
+    let design = path("hands/designs/article_table4.toml");
+    let (code, _, err) = cli(&[
+        "hand",
+        "export",
+        &hand,
+        "--mjcf",
+        xml.to_str().unwrap(),
+        "--design",
+        &design,
+        "--grasp",
+        "power",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&xml).unwrap();
+    let count = |s: &str| text.matches(s).count();
+    assert_eq!(count("<fixed "), 5, "{text}");
+    assert_eq!(count("<motor "), 5);
+    assert_eq!(count("<position "), 1, "the thumb's rotation servo");
+    assert_eq!(count("type=\"hinge\""), 16);
+    assert_eq!(count("<freejoint name=\"object\"/>"), 1);
+    assert_eq!(count("<weld name=\"hold\" body1=\"object\"/>"), 1);
+    assert_eq!(count("<key name=\"open\""), 1);
+    // Table IV's index MCP pulley is 9 mm, its spring 0.05 N·m/rad.
+    assert!(
+        text.contains("<joint joint=\"index_mcp\" coef=\"0.009\"/>"),
+        "{text}"
+    );
+    assert!(text.contains("stiffness=\"0.05\""), "{text}");
+    let bad = |args: &[&str], needle: &str| {
+        let (code, _, err) = cli(args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    };
+    let out = xml.to_str().unwrap();
+    bad(&["hand", "export", &hand, "--mjcf", "a16.txt"], "--mjcf");
+    bad(
+        &["hand", "export", &hand, "--mjcf", out, "--grasp", "nope"],
+        "nope",
+    );
+    bad(
+        &[
+            "hand",
+            "export",
+            &path("hands/paradigmatic20.toml"),
+            "--mjcf",
+            out,
+            "--grasp",
+            "tips3",
+        ],
+        "tendon",
+    );
+    bad(
+        &["hand", "export", &hand, "--mjcf", out, "--tendon-force=-1"],
+        "tendon",
+    );
+}

@@ -1,0 +1,468 @@
+//! MJCF export (issue 25): the model `handopt simulate` closes, as a
+//! MuJoCo model a researcher can open, script and simulate.
+//!
+//! What is written, and how it maps the article's Eq. 19
+//! (τ = R f_t − K(q + θ0) − τ_d q̇):
+//! - the kinematic tree as nested bodies (`pos`, `quat` of each joint's
+//!   origin in its parent's frame), `hinge`/`slide` joints on their axes
+//!   with their ranges, `stiffness` = k and `springref` = −θ0 (MuJoCo's
+//!   spring is −k(q − springref)), `damping` = the simulation's τ_d;
+//! - one capsule per link along its segment with the phalanx radius, and
+//!   the palm as the 4 mm slab `simulate` builds (a convex mesh), the same
+//!   shapes the closing uses; links touch only the object (contype 1,
+//!   conaffinity 0 on the hand; 0 and 1 on the object), point contacts
+//!   with Coulomb friction μ (`condim` 3), as stiff as MuJoCo allows at the
+//!   time step (see [`stiff_defaults`]);
+//! - one fixed tendon per handopt tendon, its coefficients the design's
+//!   pulley radii (so its moment arms are R), and a `motor` on it whose
+//!   control is the tendon force in N; a direct drive is a `position`
+//!   actuator of its servo stiffness; a mimic joint is a joint `equality`;
+//! - with a grasp: the object as a free body at its planned pose, held by
+//!   the weld `hold` (phase 1; deactivate it to release, phase 2), and the
+//!   keyframe `open`: the opened start posture of the closing, each tendon
+//!   at the closing's force.
+//!
+//! A synergy-form hand (or one coupled by its URDF's mimic joints) is
+//! written without tendons or springs: its kinematics, shapes and mimic
+//! equalities (a synergy subspace is no MuJoCo joint coupling).
+//!
+//! Names are handopt's: bodies are links, joints and their capsules are
+//! the hand's joints (a capsule is named by the joint that moves it, as
+//! `simulate` names contacts), tendons and actuators keep their names.
+
+use crate::options::{MAX_TENDON_FORCE_N, SimOptions};
+use handopt_core::{Actuation, Design, Error, HandModel};
+use handopt_model::TomlHand;
+use handopt_model::object::Object;
+use handopt_model::tree::Motion;
+use nalgebra::{Matrix3, Matrix4, Rotation3, UnitQuaternion, Vector3};
+use quick_xml::Writer;
+
+/// An element being built.
+struct El {
+    name: &'static str,
+    attrs: Vec<(&'static str, String)>,
+    children: Vec<El>,
+}
+
+impl El {
+    fn new(name: &'static str) -> Self {
+        El {
+            name,
+            attrs: Vec::new(),
+            children: Vec::new(),
+        }
+    }
+
+    fn a(mut self, key: &'static str, value: impl Into<String>) -> Self {
+        self.attrs.push((key, value.into()));
+        self
+    }
+
+    fn child(mut self, c: El) -> Self {
+        self.children.push(c);
+        self
+    }
+
+    fn write(&self, w: &mut Writer<Vec<u8>>) -> std::io::Result<()> {
+        let e = w
+            .create_element(self.name)
+            .with_attributes(self.attrs.iter().map(|(k, v)| (*k, v.as_str())));
+        if self.children.is_empty() {
+            e.write_empty()?;
+        } else {
+            e.write_inner_content(|w| self.children.iter().try_for_each(|c| c.write(w)))?;
+        }
+        Ok(())
+    }
+}
+
+/// Numbers as the shortest decimal that reads back to the same f64.
+fn nums(x: &[f64]) -> String {
+    x.iter()
+        .map(|v| format!("{}", v + 0.0))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn pos_of(m: &Matrix4<f64>) -> String {
+    nums(&[m[(0, 3)], m[(1, 3)], m[(2, 3)]])
+}
+
+/// A rotation as MJCF's `quat` (w x y z).
+fn quat_of(r: &Matrix3<f64>) -> String {
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
+    nums(&[q.w, q.i, q.j, q.k])
+}
+
+/// What the export needs of a design.
+struct Drive {
+    /// Tendon-form actuation: pulley radii (joint × actuator), stiffnesses.
+    r: nalgebra::DMatrix<f64>,
+    kt: Vec<f64>,
+    ks: Vec<f64>,
+    preload: Vec<f64>,
+    /// The direct drive (actuator index) of each joint, if any.
+    servo: Vec<Option<usize>>,
+}
+
+/// The MJCF of a hand and design, with a grasp's object and start posture
+/// when `grasp` is given.
+pub fn export(
+    hand: &TomlHand,
+    design: &Design,
+    grasp: Option<&str>,
+    opts: &SimOptions,
+) -> Result<String, Error> {
+    opts.check()?;
+    let drive = drive(hand, design)?;
+    let nq = hand.body.joints.len();
+    // The start posture, each servo's target (the grasp's angle), the object, μ.
+    let (start, target, object, mu) = match grasp {
+        Some(g) => {
+            let p = match crate::prepare(hand, g, design, opts)? {
+                Ok(p) => p,
+                Err(stop) => {
+                    return Err(Error::input(
+                        &hand.file,
+                        format!("grasps.{g}"),
+                        format!(
+                            "a grasp the closing can start: {}",
+                            stop.reason.unwrap_or_default()
+                        ),
+                    ));
+                }
+            };
+            (p.start, p.drive.target, Some(p.object), p.gs.params.mu)
+        }
+        None => {
+            let q: Vec<f64> = hand
+                .body
+                .joints
+                .iter()
+                .map(|j| j.limits.map_or(0.0, |(lo, hi)| 0.0_f64.clamp(lo, hi)))
+                .collect();
+            let mu = hand.grasp_system(&first_grasp(hand)?, design)?.params.mu;
+            (q.clone(), q, None, mu)
+        }
+    };
+    debug_assert_eq!(start.len(), nq);
+    let mut order = Vec::new();
+    let mut world = El::new("worldbody");
+    let center = object.as_ref().map(|o| o.center());
+    let mut asset = El::new("asset");
+    if let Some(slab) = crate::world::palm_slab(&hand.spec.palm_outline_m, center.as_ref()) {
+        let v: Vec<f64> = slab.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        asset = asset.child(El::new("mesh").a("name", "palm").a("vertex", nums(&v)));
+        world = world.child(hand_geom(
+            El::new("geom")
+                .a("name", "palm")
+                .a("type", "mesh")
+                .a("mesh", "palm"),
+        ));
+    }
+    let root = hand.body.tree.root;
+    for c in children(hand, root) {
+        world = world.child(body(hand, &drive, opts, c, &mut order));
+    }
+    if let Some(o) = &object {
+        world = world.child(object_body(o, &hand.file)?);
+    }
+    let mut model = El::new("mujoco")
+        .a("model", hand.spec.name.clone())
+        .child(
+            El::new("compiler")
+                .a("angle", "radian")
+                .a("autolimits", "true"),
+        )
+        .child(
+            El::new("option")
+                .a("timestep", format!("{}", opts.dt_s))
+                .a("gravity", "0 0 0")
+                .a("cone", "elliptic"),
+        )
+        .child(stiff_defaults(mu, opts.dt_s));
+    if !asset.children.is_empty() {
+        model = model.child(asset);
+    }
+    model = model.child(world);
+    let (tendons, actuators, ctrl) = actuation(hand, &drive, &target, opts);
+    if !tendons.children.is_empty() {
+        model = model.child(tendons);
+    }
+    if !actuators.children.is_empty() {
+        model = model.child(actuators);
+    }
+    let equality = equalities(hand, object.is_some());
+    if !equality.children.is_empty() {
+        model = model.child(equality);
+    }
+    if let Some(o) = &object {
+        let mut qpos: Vec<f64> = order.iter().map(|&k| start[k]).collect();
+        let c = o.center();
+        let q =
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(object_axes(o)));
+        qpos.extend([c.x, c.y, c.z, q.w, q.i, q.j, q.k]);
+        let mut key = El::new("key").a("name", "open").a("qpos", nums(&qpos));
+        if !ctrl.is_empty() {
+            key = key.a("ctrl", nums(&ctrl));
+        }
+        model = model.child(El::new("keyframe").child(key));
+    }
+    let mut w = Writer::new_with_indent(Vec::new(), b' ', 2);
+    model
+        .write(&mut w)
+        .map_err(|e| Error::input("--mjcf", "", e.to_string()))?;
+    let mut text = String::from_utf8(w.into_inner()).expect("UTF-8 names");
+    text.push('\n');
+    Ok(text)
+}
+
+/// Contacts and the hold as stiff as MuJoCo allows at the time step
+/// (`solref` time constant 2 dt, the `refsafe` floor; `solimp` 0.99–0.999):
+/// with MuJoCo's defaults (20 ms, 0.9–0.95) the power grasp's contacts sank
+/// 0.7 mm and the weld let the held cylinder move 6.3 mm in phase 1, where
+/// the rapier closing's object is fixed and its contacts sink < 0.1 mm.
+fn stiff_defaults(mu: f64, dt: f64) -> El {
+    let solref = nums(&[2.0 * dt, 1.0]);
+    let solimp = "0.99 0.999 0.001";
+    El::new("default")
+        .child(
+            El::new("geom")
+                .a("condim", "3")
+                .a("friction", nums(&[mu, 0.0, 0.0]))
+                .a("solref", solref.clone())
+                .a("solimp", solimp),
+        )
+        .child(El::new("equality").a("solref", solref).a("solimp", solimp))
+}
+
+fn first_grasp(hand: &TomlHand) -> Result<String, Error> {
+    hand.grasps()
+        .into_iter()
+        .next()
+        .ok_or_else(|| Error::input(&hand.file, "grasps", "at least one grasp (for μ)"))
+}
+
+/// The design's drive; a synergy-form hand (or one coupled by URDF mimic
+/// joints) has no tendons to write: its kinematics, shapes and mimic
+/// equalities only.
+fn drive(hand: &TomlHand, design: &Design) -> Result<Drive, Error> {
+    let nq = hand.body.joints.len();
+    let preload = hand.preloads(design);
+    let Actuation::Tendon { r, kt, ks } = hand.actuation(design)? else {
+        return Ok(Drive {
+            r: nalgebra::DMatrix::zeros(nq, 0),
+            kt: Vec::new(),
+            ks: vec![0.0; nq],
+            preload,
+            servo: vec![None; nq],
+        });
+    };
+    let nt = hand.spec.tendons.len();
+    let servo = (0..r.nrows())
+        .map(|k| (nt..r.ncols()).find(|&a| r[(k, a)] != 0.0))
+        .collect();
+    Ok(Drive {
+        r,
+        kt,
+        ks,
+        preload,
+        servo,
+    })
+}
+
+/// The tree joints whose parent is `link`, in tree order.
+fn children(hand: &TomlHand, link: usize) -> Vec<usize> {
+    let t = &hand.body.tree;
+    (0..t.joints.len())
+        .filter(|&j| t.joints[j].parent == link)
+        .collect()
+}
+
+/// The hand's contact flags: touches the object only.
+fn hand_geom(g: El) -> El {
+    g.a("contype", "1")
+        .a("conaffinity", "0")
+        .a("density", "1000")
+}
+
+/// The body of tree joint `tj`'s child link, with its joint and capsule,
+/// and its subtree; `order` collects the hand joints in MuJoCo's qpos order.
+fn body(hand: &TomlHand, d: &Drive, opts: &SimOptions, tj: usize, order: &mut Vec<usize>) -> El {
+    let t = &hand.body.tree;
+    let j = &t.joints[tj];
+    let link = j.child;
+    let rot = j.origin.fixed_view::<3, 3>(0, 0).into_owned();
+    let mut b = El::new("body")
+        .a("name", t.links[link].clone())
+        .a("pos", pos_of(&j.origin))
+        .a("quat", quat_of(&rot));
+    let moving = hand.body.of_tree[tj].filter(|_| j.motion != Motion::Fixed);
+    if let Some(k) = moving {
+        order.push(k);
+        let hj = &hand.body.joints[k];
+        let kind = if j.motion == Motion::Rotation {
+            "hinge"
+        } else {
+            "slide"
+        };
+        let mut je = El::new("joint")
+            .a("name", hj.name.clone())
+            .a("type", kind)
+            .a("axis", nums(j.axis.as_slice()))
+            .a("damping", format!("{}", opts.damping_nms_per_rad));
+        if let Some((lo, hi)) = hj.limits {
+            je = je.a("range", nums(&[lo, hi]));
+        }
+        if d.servo[k].is_none() && d.ks[k] != 0.0 {
+            je = je
+                .a("stiffness", format!("{}", d.ks[k]))
+                .a("springref", format!("{}", -d.preload[k]));
+        }
+        b = b.child(je);
+        // The capsule along the link, to the next joint's origin (a link
+        // of no length: a ball), and for a link under 1 cm the 10 mm ball
+        // of mass `simulate` adds (not colliding).
+        let end = t
+            .joints
+            .iter()
+            .find(|c| c.parent == link)
+            .map_or(Vector3::zeros(), |c| {
+                c.origin.fixed_view::<3, 1>(0, 3).into_owned()
+            });
+        let r = hj.link_radius.max(1e-3);
+        let g = El::new("geom").a("name", hj.name.clone());
+        b = b.child(hand_geom(if end.norm() > 1e-9 {
+            g.a("type", "capsule")
+                .a("fromto", nums(&[0.0, 0.0, 0.0, end.x, end.y, end.z]))
+                .a("size", format!("{r}"))
+        } else {
+            g.a("type", "sphere").a("size", format!("{r}"))
+        }));
+        if end.norm() < 0.01 {
+            b = b.child(
+                El::new("geom")
+                    .a("name", format!("{}_mass", hj.name))
+                    .a("type", "sphere")
+                    .a("size", "0.01")
+                    .a("density", "1000")
+                    .a("contype", "0")
+                    .a("conaffinity", "0")
+                    .a("group", "3"),
+            );
+        }
+    }
+    for c in children(hand, link) {
+        b = b.child(body(hand, d, opts, c, order));
+    }
+    b
+}
+
+/// The object's frame: MuJoCo's cylinder axis is its z, a box's axes its own.
+fn object_axes(o: &Object) -> Matrix3<f64> {
+    match o {
+        Object::Cylinder { axis, .. } => {
+            let a = axis.normalize();
+            UnitQuaternion::rotation_between(&Vector3::z(), &a)
+                .unwrap_or_else(|| {
+                    UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+                })
+                .to_rotation_matrix()
+                .into_inner()
+        }
+        Object::Box { axes, .. } => *axes,
+        _ => Matrix3::identity(),
+    }
+}
+
+fn object_body(o: &Object, file: &str) -> Result<El, Error> {
+    let g = El::new("geom").a("name", "object");
+    let g = match o {
+        Object::Sphere { radius, .. } => g.a("type", "sphere").a("size", format!("{radius}")),
+        Object::Cylinder { radius, length, .. } => g
+            .a("type", "cylinder")
+            .a("size", nums(&[*radius, length / 2.0])),
+        Object::Box { half, .. } => g.a("type", "box").a("size", nums(half.as_slice())),
+        Object::Auto { .. } => {
+            return Err(Error::input(
+                file,
+                "grasps.object",
+                "an object MuJoCo can build (sphere, cylinder or box); the auto object has no shape",
+            ));
+        }
+    };
+    let c = o.center();
+    Ok(El::new("body")
+        .a("name", "object")
+        .a("pos", nums(&[c.x, c.y, c.z]))
+        .a("quat", quat_of(&object_axes(o)))
+        .child(El::new("freejoint").a("name", "object"))
+        .child(
+            g.a("density", "500")
+                .a("contype", "0")
+                .a("conaffinity", "1"),
+        ))
+}
+
+/// Tendons with the pulley radii as coefficients and a motor each; direct
+/// drives as position servos. Also the keyframe's controls: each tendon
+/// at the closing's force, each servo at its target.
+fn actuation(hand: &TomlHand, d: &Drive, target: &[f64], opts: &SimOptions) -> (El, El, Vec<f64>) {
+    let names = hand.body.names();
+    let mut tendons = El::new("tendon");
+    let mut actuators = El::new("actuator");
+    let mut ctrl = Vec::new();
+    for (ti, t) in hand.spec.tendons.iter().enumerate() {
+        let mut f = El::new("fixed").a("name", t.name.clone());
+        for (k, n) in names.iter().enumerate() {
+            if d.r[(k, ti)] != 0.0 {
+                f = f.child(
+                    El::new("joint")
+                        .a("joint", n.clone())
+                        .a("coef", format!("{}", d.r[(k, ti)])),
+                );
+            }
+        }
+        tendons = tendons.child(f);
+        actuators = actuators.child(
+            El::new("motor")
+                .a("name", t.name.clone())
+                .a("tendon", t.name.clone())
+                .a("ctrlrange", nums(&[0.0, MAX_TENDON_FORCE_N])),
+        );
+        ctrl.push(opts.tendon_force_n);
+    }
+    let nt = hand.spec.tendons.len();
+    for (ai, a) in hand.spec.actuators.iter().enumerate() {
+        let k = names.iter().position(|n| *n == a.joint).expect("validated");
+        actuators = actuators.child(
+            El::new("position")
+                .a("name", a.name.clone())
+                .a("joint", a.joint.clone())
+                .a("kp", format!("{}", d.kt[nt + ai])),
+        );
+        ctrl.push(target[k]);
+    }
+    (tendons, actuators, ctrl)
+}
+
+/// Mimic joints as joint equalities (q_mimic = offset + multiplier q_driver)
+/// and, with an object, the weld that holds it at its planned pose.
+fn equalities(hand: &TomlHand, object: bool) -> El {
+    let mut e = El::new("equality");
+    for j in &hand.body.joints {
+        if let Some((driver, mult, offset)) = j.mimic {
+            e = e.child(
+                El::new("joint")
+                    .a("joint1", j.name.clone())
+                    .a("joint2", hand.body.joints[driver].name.clone())
+                    .a("polycoef", nums(&[offset, mult, 0.0, 0.0, 0.0])),
+            );
+        }
+    }
+    if object {
+        e = e.child(El::new("weld").a("name", "hold").a("body1", "object"));
+    }
+    e
+}

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# The MuJoCo tests (issue 25): the exported models against MuJoCo itself.
+# Makes the Python with MuJoCo (scripts/mujoco/setup.sh), builds handopt if
+# it is not built, and runs tests/mujoco/test_mujoco.py.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+py=$(bash scripts/mujoco/setup.sh)
+export HANDOPT="${HANDOPT:-$PWD/target/debug/handopt}"
+[ -x "$HANDOPT" ] || cargo build -q -p handopt-cli
+export HANDOPT_MUJOCO_PYTHON="$py"
+"$py" tests/mujoco/test_mujoco.py -v

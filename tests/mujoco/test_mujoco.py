@@ -1,0 +1,189 @@
+"""MuJoCo as the oracle of handopt's MJCF export (issue 25).
+
+Run by tests/mujoco/run.sh (which makes the Python with `mujoco` and points
+HANDOPT at the binary); each test names what it checks against what.
+"""
+
+import json
+import os
+import subprocess
+import tempfile
+import tomllib
+import unittest
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+HANDOPT = os.environ.get("HANDOPT", str(ROOT / "target" / "debug" / "handopt"))
+HANDS = ["anthropomorphic16", "paradigmatic20", "inspire_rh56"]
+TMP = Path(tempfile.mkdtemp(prefix="handopt-mujoco-tests-"))
+
+
+def handopt(*args):
+    p = subprocess.run([HANDOPT, *map(str, args)], capture_output=True, text=True)
+    return p.returncode, p.stdout, p.stderr
+
+
+def export(hand_file, *extra, name=None):
+    out = TMP / f"{name or Path(hand_file).stem}.xml"
+    code, _, err = handopt("hand", "export", hand_file, "--mjcf", out, *extra)
+    assert code == 0, err
+    return mujoco.MjModel.from_xml_path(str(out)), out
+
+
+def hinge_joints(m):
+    return [j for j in range(m.njnt) if int(m.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_FREE)]
+
+
+def mimics(m):
+    """joint1 -> (joint2, offset, multiplier) of the joint equalities."""
+    out = {}
+    for e in range(m.neq):
+        if int(m.eq_type[e]) == int(mujoco.mjtEq.mjEQ_JOINT):
+            out[m.eq_obj1id[e]] = (m.eq_obj2id[e], m.eq_data[e][0], m.eq_data[e][1])
+    return out
+
+
+class Export(unittest.TestCase):
+    def test_bundled_hands_compile_with_every_grasp(self):
+        for h in HANDS:
+            f = ROOT / "hands" / f"{h}.toml"
+            m, _ = export(f)
+            self.assertGreater(m.nbody, 3, h)
+            self.assertEqual(len(hinge_joints(m)), m.njnt, h)
+        f = ROOT / "hands" / "anthropomorphic16.toml"
+        doc = tomllib.loads(f.read_text())
+        for g in [g["name"] for g in doc["grasps"]]:
+            m, _ = export(f, "--grasp", g, name=f"a16_{g}")
+            key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "open")
+            self.assertGreaterEqual(key, 0, g)
+            self.assertEqual(m.nq, 16 + 7, g)
+            self.assertEqual(m.nu, 6, g)  # five flexor motors, the thumb's servo
+            d = mujoco.MjData(m)
+            mujoco.mj_resetDataKeyframe(m, d, key)
+            mujoco.mj_forward(m, d)
+            self.assertTrue(np.all(np.isfinite(d.qacc)), g)
+
+    def test_body_frames_equal_handopts_at_several_postures(self):
+        rng = np.random.default_rng(7)
+        for h in HANDS:
+            f = ROOT / "hands" / f"{h}.toml"
+            m, _ = export(f)
+            d = mujoco.MjData(m)
+            coupled = mimics(m)
+            worst = 0.0
+            for trial in range(4):
+                posture = []
+                for j in hinge_joints(m):
+                    if j in coupled:
+                        continue
+                    lo, hi = m.jnt_range[j] if m.jnt_limited[j] else (-1.0, 1.0)
+                    q = float(rng.uniform(lo, hi))
+                    d.qpos[m.jnt_qposadr[j]] = q
+                    posture.append(f"{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)}={q!r}")
+                for j, (driver, offset, mult) in coupled.items():
+                    d.qpos[m.jnt_qposadr[j]] = offset + mult * d.qpos[m.jnt_qposadr[driver]]
+                mujoco.mj_kinematics(m, d)
+                args = ["hand", "frames", f, "--json"]
+                for p in posture:
+                    args += ["--posture", p]
+                code, out, err = handopt(*args)
+                self.assertEqual(code, 0, err)
+                links = json.loads(out)["links"]
+                compared = 0
+                for link in links:
+                    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, link["name"])
+                    if b < 0:
+                        continue  # the root: MuJoCo's world body
+                    frame = np.array(link["frame"])
+                    worst = max(
+                        worst,
+                        np.abs(d.xpos[b] - frame[:3, 3]).max(),
+                        np.abs(d.xmat[b].reshape(3, 3) - frame[:3, :3]).max(),
+                    )
+                    compared += 1
+                self.assertEqual(compared, m.nbody - 1, h)
+            self.assertLessEqual(worst, 1e-9, h)
+
+    def test_tendon_moment_arms_are_the_designs_pulley_radii(self):
+        f = ROOT / "hands" / "anthropomorphic16.toml"
+        design_file = ROOT / "hands" / "designs" / "article_table4.toml"
+        doc = tomllib.loads(f.read_text())
+        design = tomllib.loads(design_file.read_text())
+        params = doc["parameters"]
+        m, _ = export(f, "--design", design_file, name="a16_table4")
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        l0 = d.ten_length.copy()
+        h = 1e-6
+        checked = 0
+        for t in doc["tendons"]:
+            ti = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, t["name"])
+            for joint, r in t["radii_m"].items():
+                if isinstance(r, str):
+                    r = design.get(r, params[r])
+                    r = r["default"] if isinstance(r, dict) else r
+                j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)
+                d.qpos[:] = 0.0
+                d.qpos[m.jnt_qposadr[j]] = h
+                mujoco.mj_forward(m, d)
+                arm = (d.ten_length[ti] - l0[ti]) / h
+                self.assertAlmostEqual(arm, float(r), delta=1e-9 * max(1.0, abs(r)))
+                checked += 1
+        self.assertEqual(checked, 15)
+
+    def test_springs_are_the_articles_eq19(self):
+        # MuJoCo's passive torque −k (q − springref) with springref = −θ0.
+        f = ROOT / "tests" / "fixtures" / "two_finger_box.toml"
+        m, _ = export(f, name="box_springs")
+        d = mujoco.MjData(m)
+        for name in ["ja", "jb"]:
+            j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+            d.qpos[:] = 0.0
+            d.qvel[:] = 0.0
+            d.qpos[m.jnt_qposadr[j]] = 0.3
+            mujoco.mj_forward(m, d)
+            self.assertAlmostEqual(d.qfrc_spring[m.jnt_dofadr[j]], -0.01 * 0.3, delta=1e-15)
+
+    def test_bad_requests_are_refused_by_name(self):
+        f = ROOT / "hands" / "anthropomorphic16.toml"
+        code, _, err = handopt("hand", "export", f, "--mjcf", TMP / "x.txt")
+        self.assertEqual(code, 2)
+        self.assertIn("--mjcf", err)
+        code, _, err = handopt("hand", "export", f, "--mjcf", TMP / "x.xml", "--grasp", "nope")
+        self.assertEqual(code, 2)
+        self.assertIn("nope", err)
+        code, _, err = handopt(
+            "hand", "export", ROOT / "hands" / "paradigmatic20.toml", "--mjcf", TMP / "p.xml",
+            "--grasp", "tips3",
+        )
+        self.assertEqual(code, 2)
+        self.assertIn("tendon", err)
+
+
+class Closing(unittest.TestCase):
+    def test_two_finger_box_closes_to_the_statics_in_both_engines(self):
+        # Each finger's joint balance on the box face (tests/tests/commands/simulate.rs,
+        # box_statics): q = asin((gap − r)/a), F = (r_p f_t − k q) / (a cos q).
+        a, r, gap, rp, k, ft = 0.05, 0.005, 0.008, 0.01, 0.01, 10.0
+        q = np.arcsin((gap - r) / a)
+        statics = (rp * ft - k * q) / (a * np.cos(q))
+        code, out, err = handopt(
+            "crosscheck", ROOT / "tests" / "fixtures" / "two_finger_box.toml", "--json"
+        )
+        self.assertEqual(code, 0, err)
+        row = json.loads(out)[0]
+        closing = row["mujoco"]["phases"]["closing"]
+        self.assertEqual(closing["status"], "settled")
+        forces = {c["link"]: c["normal_force"] for c in closing["contacts"]}
+        self.assertEqual(sorted(forces), ["ja", "jb"])
+        rapier = {c["link"]: c["normal_force"] for c in row["rapier"]["closing"]["contacts"]}
+        for link, f in forces.items():
+            self.assertLess(abs(f / statics - 1), 0.03, f"{link}: MuJoCo {f} N, statics {statics} N")
+            self.assertLess(abs(f / rapier[link] - 1), 0.03, f"{link}: MuJoCo {f} N, rapier {rapier[link]} N")
+
+
+if __name__ == "__main__":
+    unittest.main()
