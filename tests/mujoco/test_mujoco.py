@@ -163,6 +163,47 @@ class Export(unittest.TestCase):
         self.assertIn("tendon", err)
 
 
+class Import(unittest.TestCase):
+    MODEL = ROOT / "tests" / "fixtures" / "mjcf" / "two_finger.xml"
+
+    def test_a_hand_written_model_imports_to_the_frames_mujoco_computes(self):
+        # Default classes, childclass, an include, quat/euler/axisangle/xyaxes
+        # in degrees, a joint off its body's origin, two joints in one body,
+        # a slide, a joint coupling: handopt's frames against mj_kinematics.
+        m = mujoco.MjModel.from_xml_path(str(self.MODEL))
+        d = mujoco.MjData(m)
+        coupled = mimics(m)
+        rng = np.random.default_rng(3)
+        worst, compared = 0.0, 0
+        for trial in range(5):
+            posture = []
+            for j in range(m.njnt):
+                if j in coupled:
+                    continue
+                lo, hi = m.jnt_range[j] if m.jnt_limited[j] else (-1.0, 1.0)
+                q = float(rng.uniform(lo, hi))
+                d.qpos[m.jnt_qposadr[j]] = q
+                posture += ["--posture", f"{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)}={q!r}"]
+            for j, (driver, offset, mult) in coupled.items():
+                d.qpos[m.jnt_qposadr[j]] = offset + mult * d.qpos[m.jnt_qposadr[driver]]
+            mujoco.mj_kinematics(m, d)
+            code, out, err = handopt("hand", "frames", self.MODEL, "--json", *posture)
+            self.assertEqual(code, 0, err)
+            for link in json.loads(out)["links"]:
+                b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, link["name"])
+                if b <= 0:
+                    continue  # the world, and handopt's links at a joint's anchor
+                frame = np.array(link["frame"])
+                worst = max(
+                    worst,
+                    np.abs(d.xpos[b] - frame[:3, 3]).max(),
+                    np.abs(d.xmat[b].reshape(3, 3) - frame[:3, :3]).max(),
+                )
+                compared += 1
+        self.assertEqual(compared, 5 * (m.nbody - 1))
+        self.assertLessEqual(worst, 1e-9)
+
+
 class Closing(unittest.TestCase):
     def test_two_finger_box_closes_to_the_statics_in_both_engines(self):
         # Each finger's joint balance on the box face (tests/tests/commands/simulate.rs,

@@ -184,6 +184,7 @@ pub fn hand_spec(case: &Value) -> HandSpec {
         defaults: GraspParamsSpec::default(),
         fingers,
         urdf: None,
+        mjcf: None,
         joints: Default::default(),
         drive_stiffness_nm_per_rad: None,
         synergies: Some(SynergySpec {

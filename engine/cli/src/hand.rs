@@ -11,7 +11,7 @@ pub fn validate(file: &Path, out: &mut dyn Write) -> Result<(), Error> {
     let s = &hand.spec;
     let form = match (
         &s.synergies,
-        s.urdf.is_some() && s.tendons.is_empty() && s.actuators.is_empty(),
+        s.tree_file().is_some() && s.tendons.is_empty() && s.actuators.is_empty(),
     ) {
         (Some(_), _) => "synergy form",
         (None, true) => "mimic coupling as synergies",
@@ -24,8 +24,12 @@ pub fn validate(file: &Path, out: &mut dyn Write) -> Result<(), Error> {
         .map(|j| j.finger)
         .max()
         .map_or(0, |f| f + 1);
-    let source = match &s.urdf {
-        Some(u) => format!(" (URDF {u}: {} links)", hand.body.tree.links.len()),
+    let source = match s.tree_file() {
+        Some((u, f)) => format!(
+            " ({} {u}: {} links)",
+            f.key().to_uppercase(),
+            hand.body.tree.links.len()
+        ),
         None => String::new(),
     };
     let _ = writeln!(
@@ -82,14 +86,33 @@ pub fn show(file: &Path, grasp: &str, picture: &Path, out: &mut dyn Write) -> Re
 /// else absolute.
 pub fn from_urdf(file: &Path, to: Option<&Path>, out: &mut dyn Write) -> Result<(), Error> {
     let tree = handopt_model::urdf::load(file)?;
+    starter(file, to, out, "urdf", &|name| {
+        handopt_model::urdf::starter(&tree, name)
+    })
+}
+
+/// `handopt hand from-mjcf FILE.xml [--out hand.toml]`: the same for an
+/// MJCF model (its springs and fixed tendons too).
+pub fn from_mjcf(file: &Path, to: Option<&Path>, out: &mut dyn Write) -> Result<(), Error> {
+    let m = handopt_model::mjcf::load(file)?;
+    starter(file, to, out, "mjcf", &|name| {
+        handopt_model::mjcf::starter(&m, name)
+    })
+}
+
+/// Print or write a starting hand file made by `make` from the model's
+/// path (absolute when printed, relative to the file written).
+fn starter(
+    file: &Path,
+    to: Option<&Path>,
+    out: &mut dyn Write,
+    key: &str,
+    make: &dyn Fn(&str) -> String,
+) -> Result<(), Error> {
     let abs = std::fs::canonicalize(file)
         .map_err(|e| Error::input(file.display().to_string(), "", e.to_string()))?;
     let Some(to) = to else {
-        let _ = write!(
-            out,
-            "{}",
-            handopt_model::urdf::starter(&tree, &abs.display().to_string())
-        );
+        let _ = write!(out, "{}", make(&abs.display().to_string()));
         return Ok(());
     };
     if to.exists() {
@@ -111,11 +134,11 @@ pub fn from_urdf(file: &Path, to: Option<&Path>, out: &mut dyn Write) -> Result<
         )
     })?;
     let rel = relative(&dir, &abs);
-    let text = handopt_model::urdf::starter(&tree, &rel.display().to_string());
+    let text = make(&rel.display().to_string());
     crate::write_atomic(to, text.as_bytes())?;
     let _ = writeln!(
         out,
-        "wrote {} (urdf = {:?})",
+        "wrote {} ({key} = {:?})",
         to.display(),
         rel.display().to_string()
     );
@@ -136,7 +159,7 @@ fn relative(from: &Path, to: &Path) -> std::path::PathBuf {
     p
 }
 
-/// `handopt hand frames FILE.urdf [--posture JOINT=RAD]... [--json]`: every
+/// `handopt hand frames FILE.urdf|FILE.xml|FILE.toml [--posture JOINT=RAD]... [--json]`: every
 /// link's world frame (4 × 4, rows) at a posture; unnamed joints 0, mimic
 /// joints follow their drivers.
 pub fn frames(
@@ -149,8 +172,13 @@ pub fn frames(
     let is_toml = file
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    let is_mjcf = file
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"));
     let tree = if is_toml {
         handopt_model::TomlHand::load(file)?.body.tree
+    } else if is_mjcf {
+        handopt_model::mjcf::load(file)?.tree
     } else {
         handopt_model::urdf::load(file)?
     };

@@ -139,9 +139,9 @@ enum HandCommand {
         /// The hand file.
         file: PathBuf,
     },
-    /// Every link's world frame of a URDF hand at a posture (4 × 4 rows).
+    /// Every link's world frame of a URDF, MJCF (.xml) or hand file at a posture (4 × 4 rows).
     Frames {
-        /// The URDF file.
+        /// The URDF, MJCF (.xml) or hand (.toml) file.
         file: PathBuf,
         /// A joint value, JOINT=RAD (repeatable; unnamed joints 0, mimic joints follow).
         #[arg(long = "posture", value_name = "JOINT=RAD")]
@@ -149,6 +149,15 @@ enum HandCommand {
         /// Print JSON: {"robot", "links": [{"name", "frame"}]}.
         #[arg(long)]
         json: bool,
+    },
+    /// Write a starting hand file for an MJCF (MuJoCo) hand: its joints,
+    /// springs, link radii and fixed tendons.
+    FromMjcf {
+        /// The MJCF file (.xml).
+        file: PathBuf,
+        /// Write here (default: print); the mjcf path is made relative to it.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Write a starting hand file for a URDF hand (validates and evaluates).
     FromUrdf {
@@ -259,6 +268,9 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Hand {
             command: HandCommand::FromUrdf { file, out: to },
         } => hand::from_urdf(&file, to.as_deref(), out),
+        Command::Hand {
+            command: HandCommand::FromMjcf { file, out: to },
+        } => hand::from_mjcf(&file, to.as_deref(), out),
         Command::Simulate(a) => simulate::run(&a, out),
         Command::Crosscheck(a) => crosscheck::run(&a, out),
         Command::Metrics => list_metrics(&registry, out),

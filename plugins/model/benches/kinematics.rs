@@ -9,6 +9,9 @@
 //!   checked from the parsed document (`urdf::from_robot`);
 //!   `urdf20/grasp_systems`: every grasp system of that URDF hand (4 grasps);
 //!   `urdf20/load_file`: the whole load, reading and parsing the XML included.
+//! - `mjcf20/load_file`: paradigmatic20 as MJCF (`tests/fixtures/mjcf/`,
+//!   written by `handopt hand export --mjcf`), read, parsed and built into
+//!   its tree (`mjcf::load`; issue 25's target ≤ 5 ms).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use handopt_core::{Design, GraspSystem, HandModel};
@@ -146,6 +149,12 @@ fn bench(c: &mut Criterion) {
     });
     g.finish();
     let _ = std::fs::remove_dir_all(&dir);
+    let mjcf = root.join("tests/fixtures/mjcf/paradigmatic20.xml");
+    let mut g = c.benchmark_group("mjcf20");
+    g.bench_function("load_file", |b| {
+        b.iter(|| black_box(handopt_model::mjcf::load(&mjcf).expect("mjcf")))
+    });
+    g.finish();
 }
 
 criterion_group!(benches, bench);

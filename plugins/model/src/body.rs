@@ -95,10 +95,17 @@ impl Body {
         Ok(Self::assemble(tree, joints, false))
     }
 
-    /// The URDF a hand file names, relative to the file's directory.
-    pub fn load_urdf(urdf: &str, file: &Path) -> Result<Tree, Error> {
-        let path = file.parent().unwrap_or(Path::new(".")).join(urdf);
-        crate::urdf::load(&path)
+    /// The URDF or MJCF a hand file names, relative to the file's directory.
+    pub fn load_tree(
+        name: &str,
+        format: crate::spec::TreeFormat,
+        file: &Path,
+    ) -> Result<Tree, Error> {
+        let path = file.parent().unwrap_or(Path::new(".")).join(name);
+        match format {
+            crate::spec::TreeFormat::Urdf => crate::urdf::load(&path),
+            crate::spec::TreeFormat::Mjcf => Ok(crate::mjcf::load(&path)?.tree),
+        }
     }
 
     /// The names a URDF hand file may use.

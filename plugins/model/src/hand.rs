@@ -87,13 +87,14 @@ impl TomlHand {
     }
 
     fn build(spec: HandSpec, file: &str, path: &Path) -> Result<Self, Error> {
-        let tree = match &spec.urdf {
-            Some(u) => Some(Body::load_urdf(u, path).map_err(|e| {
+        let tree = match spec.tree_file() {
+            Some((u, format)) => Some(Body::load_tree(u, format, path).map_err(|e| {
                 match e {
                     Error::Input(p) => Error::Input(
                         p.into_iter()
                             .map(|mut p| {
-                                p.message = format!("{} (the urdf of {file})", p.message);
+                                p.message =
+                                    format!("{} (the {} of {file})", p.message, format.key());
                                 p
                             })
                             .collect(),

@@ -13,6 +13,7 @@
 //! | `hand.rs` | `TomlHand`: hand file → `GraspSystem` per grasp and design |
 //! | `linear.rs` | `LinearGrasp`: `handopt-linear-grasp/1` → `SingleGrasp` (one `GraspSystem`, no design) |
 //! | `contacts.rs` | `ContactSet`: `handopt-contacts/1` → `SingleGrasp` with no joints |
+//! | `mjcf.rs` | MJCF hands: a MuJoCo model's tree (defaults, classes, includes), springs, fixed tendons |
 
 #![forbid(unsafe_code)]
 
@@ -21,6 +22,7 @@ pub mod contacts;
 pub mod hand;
 pub mod kinematics;
 pub mod linear;
+pub mod mjcf;
 pub mod object;
 pub mod spec;
 pub mod tree;

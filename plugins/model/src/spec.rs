@@ -55,7 +55,10 @@ pub struct HandSpec {
     /// A URDF file (relative to this file) as the source of the kinematics
     /// (exclusive with `fingers`).
     pub urdf: Option<String>,
-    /// Per-joint properties of a URDF hand, by URDF joint name.
+    /// An MJCF file (relative to this file) as the source of the
+    /// kinematics, read as a URDF is (exclusive with `fingers` and `urdf`).
+    pub mjcf: Option<String>,
+    /// Per-joint properties of a URDF (or MJCF) hand, by joint name.
     #[serde(default)]
     pub joints: BTreeMap<String, UrdfJointSpec>,
     /// Stiffness of each driver of a URDF hand's default mimic coupling
@@ -476,13 +479,25 @@ impl HandSpec {
         }
     }
 
+    /// The URDF or MJCF file the kinematics come from, and which.
+    pub fn tree_file(&self) -> Option<(&str, TreeFormat)> {
+        match (&self.urdf, &self.mjcf) {
+            (Some(u), _) => Some((u, TreeFormat::Urdf)),
+            (None, Some(m)) => Some((m, TreeFormat::Mjcf)),
+            (None, None) => None,
+        }
+    }
+
     /// DH fingers or a URDF, and `[joints]` only with a URDF.
     fn validate_layout(&self, file: &str, p: &mut Vec<Problem>) {
-        match (self.urdf.is_some(), self.fingers.is_empty()) {
+        if self.urdf.is_some() && self.mjcf.is_some() {
+            p.push(problem(file, "mjcf", "either urdf or mjcf, not both"));
+        }
+        match (self.tree_file().is_some(), self.fingers.is_empty()) {
             (false, true) => p.push(problem(
                 file,
                 "fingers",
-                "at least one finger (or urdf = \"hand.urdf\")",
+                "at least one finger (or urdf = \"hand.urdf\", or mjcf = \"hand.xml\")",
             )),
             (true, false) => p.push(problem(
                 file,
@@ -491,7 +506,7 @@ impl HandSpec {
             )),
             _ => {}
         }
-        if self.urdf.is_none() && !self.joints.is_empty() {
+        if self.tree_file().is_none() && !self.joints.is_empty() {
             p.push(problem(
                 file,
                 "joints",
@@ -651,7 +666,7 @@ impl HandSpec {
                 "either [synergies] or tendons/actuators, not both",
             )),
             // A URDF hand's default actuation is its mimic coupling.
-            (None, false) if self.urdf.is_some() => {}
+            (None, false) if self.tree_file().is_some() => {}
             (None, false) => p.push(problem(
                 file,
                 "synergies",
@@ -1190,5 +1205,24 @@ pub fn preload_pair(b: &Option<Vec<f64>>) -> Option<[f64; 2]> {
     match b.as_deref() {
         Some([lo, hi]) => Some([*lo, *hi]),
         _ => None,
+    }
+}
+
+/// Where a hand's kinematic tree is described.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TreeFormat {
+    /// A URDF file.
+    Urdf,
+    /// An MJCF (MuJoCo) file.
+    Mjcf,
+}
+
+impl TreeFormat {
+    /// The hand file's key naming it.
+    pub fn key(self) -> &'static str {
+        match self {
+            TreeFormat::Urdf => "urdf",
+            TreeFormat::Mjcf => "mjcf",
+        }
     }
 }

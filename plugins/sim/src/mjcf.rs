@@ -12,7 +12,8 @@
 //!   shapes the closing uses; links touch only the object (contype 1,
 //!   conaffinity 0 on the hand; 0 and 1 on the object), point contacts
 //!   with Coulomb friction μ (`condim` 3), as stiff as MuJoCo allows at the
-//!   time step (see [`stiff_defaults`]);
+//!   time step (see [`stiff_defaults`]), and MuJoCo's no-slip pass (10
+//!   iterations) so that static friction holds;
 //! - one fixed tendon per handopt tendon, its coefficients the design's
 //!   pulley radii (so its moment arms are R), and a `motor` on it whose
 //!   control is the tendon force in N; a direct drive is a `position`
@@ -148,23 +149,26 @@ pub fn export(
     };
     debug_assert_eq!(start.len(), nq);
     let mut order = Vec::new();
-    let mut world = El::new("worldbody");
     let center = object.as_ref().map(|o| o.center());
     let mut asset = El::new("asset");
+    // The root link as a body without a joint (welded to the world), so
+    // that it keeps its name (an import reads it back as that link).
+    let root = hand.body.tree.root;
+    let mut palm = El::new("body").a("name", hand.body.tree.links[root].clone());
     if let Some(slab) = crate::world::palm_slab(&hand.spec.palm_outline_m, center.as_ref()) {
         let v: Vec<f64> = slab.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
         asset = asset.child(El::new("mesh").a("name", "palm").a("vertex", nums(&v)));
-        world = world.child(hand_geom(
+        palm = palm.child(hand_geom(
             El::new("geom")
                 .a("name", "palm")
                 .a("type", "mesh")
                 .a("mesh", "palm"),
         ));
     }
-    let root = hand.body.tree.root;
     for c in children(hand, root) {
-        world = world.child(body(hand, &drive, opts, c, &mut order));
+        palm = palm.child(body(hand, &drive, opts, c, &mut order));
     }
+    let mut world = El::new("worldbody").child(palm);
     if let Some(o) = &object {
         world = world.child(object_body(o, &hand.file)?);
     }
@@ -179,7 +183,12 @@ pub fn export(
             El::new("option")
                 .a("timestep", format!("{}", opts.dt_s))
                 .a("gravity", "0 0 0")
-                .a("cone", "elliptic"),
+                .a("cone", "elliptic")
+                // MuJoCo's friction is a soft constraint: a released
+                // grasp creeps (the Table IV power grasp 6 mm in 10 s,
+                // never at rest) unless the no-slip pass removes it
+                // (0.6 mm, at rest in 1 s).
+                .a("noslip_iterations", "10"),
         )
         .child(stiff_defaults(mu, opts.dt_s));
     if !asset.children.is_empty() {

@@ -37,7 +37,7 @@ pub const RESIST_TOLERANCE: f64 = 0.01;
 
 /// The rest test's window under a held load (s): half the closing's, at
 /// the same rates of motion. Measured on the bundled hand against 0.2 s:
-/// the minima and means move by ≤ 1.8 %, a trial takes ~30 % less time
+/// the minima and means move by ≤ 0.7 %, a grasp takes 10–18 % less CPU
 /// (README, "Disturbance resistance").
 pub const RESIST_REST_WINDOW_S: f64 = 0.1;
 

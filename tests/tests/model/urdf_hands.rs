@@ -515,3 +515,121 @@ fn from_urdf_writes_a_hand_file_that_validates_and_evaluates() {
     let abs = std::fs::canonicalize(&urdf).unwrap();
     assert!(text.contains(&format!("urdf = {:?}", abs.display().to_string())));
 }
+
+/// Export → import: the bundled hand written as MJCF (`hand export
+/// --mjcf`) and read back through `mjcf = "hand.xml"` in a hand file with
+/// the same grasps (contacts at the same link points) gives the same G and
+/// J; MuJoCo itself checks the exported frames (tests/mujoco/).
+#[test]
+fn a_hand_exported_to_mjcf_and_imported_gives_the_same_g_and_j() {
+    let dir = temp_dir("mjcf-round-trip");
+    let file = repo().join("hands/anthropomorphic16.toml");
+    let xml = dir.join("hand.xml");
+    let (code, _, err) = cli(&[
+        "hand",
+        "export",
+        file.to_str().unwrap(),
+        "--mjcf",
+        xml.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let dh = TomlHand::load(&file).unwrap();
+    let (_, mut spec) = handopt_model::urdf::export(&dh, "hand.xml");
+    spec.urdf = None;
+    spec.mjcf = Some("hand.xml".into());
+    let toml_file = dir.join("hand.toml");
+    std::fs::write(&toml_file, toml::to_string(&spec).unwrap()).unwrap();
+    let back = TomlHand::load(&toml_file).unwrap();
+    assert!(back.body.urdf);
+    for g in dh.grasps() {
+        let (a, b) = (
+            dh.grasp_system(&g, &Design::new()).unwrap(),
+            back.grasp_system(&g, &Design::new()).unwrap(),
+        );
+        let dg = (&a.g - &b.g).abs().max();
+        let dj = (&a.j - &b.j).abs().max();
+        assert!(dg < 1e-9 && dj < 1e-9, "{g}: |ΔG| = {dg:e}, |ΔJ| = {dj:e}");
+    }
+    // And it evaluates as the original does.
+    let metrics = ["q_eps", "pcr"];
+    let (a, b) = (
+        eval_json(file.to_str().unwrap(), &metrics),
+        eval_json(toml_file.to_str().unwrap(), &metrics),
+    );
+    assert_eq!(a.len(), 10);
+    for (k, (va, sa)) in &a {
+        let (vb, sb) = &b[k];
+        assert!(
+            (va - vb).abs() <= 1e-9 * va.abs().max(1.0) && sa == sb,
+            "{k:?}: {va} {sa} against {vb} {sb}"
+        );
+    }
+}
+
+/// Bad MJCF is refused naming the file and the element (with its line).
+#[test]
+fn bad_mjcf_is_refused_naming_the_element() {
+    let dir = temp_dir("mjcf-bad");
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let body = |inner: &str| {
+        format!(
+            "<mujoco model=\"m\">\n<worldbody>\n<body name=\"b\">\n{inner}\n<geom size=\"0.01\"/>\n</body>\n</worldbody>\n</mujoco>\n"
+        )
+    };
+    let cases = [
+        (
+            write("ball.xml", &body("<joint name=\"j\" type=\"ball\"/>")),
+            "line 4, <joint name=\"j\">",
+            "hinge or slide",
+        ),
+        (
+            write("free.xml", &body("<freejoint name=\"f\"/>")),
+            "line 4, <freejoint name=\"f\">",
+            "hinge or slide",
+        ),
+        (
+            write("class.xml", &body("<joint name=\"j\" class=\"nope\"/>")),
+            "line 4, <joint name=\"j\">",
+            "default class",
+        ),
+        (
+            write("quat.xml", &body("<joint name=\"j\" axis=\"0 0\"/>")),
+            "line 4",
+            "axis: 3 finite numbers",
+        ),
+        (
+            write("bad.xml", "<mujoco><worldbody><body></worldbody></mujoco>"),
+            "line 1",
+            "well-formed XML",
+        ),
+        (
+            write("root.xml", "<robot name=\"r\"/>"),
+            "line 1",
+            "an MJCF model",
+        ),
+        (
+            write(
+                "cycle.xml",
+                "<mujoco>\n<include file=\"cycle.xml\"/>\n</mujoco>",
+            ),
+            "line 2, <include",
+            "cycle",
+        ),
+    ];
+    for (f, key, message) in &cases {
+        let (code, _, err) = cli(&["hand", "frames", f]);
+        assert_eq!(code, 2, "{f}: {err}");
+        assert!(
+            err.contains(f.as_str()) && err.contains(key) && err.contains(message),
+            "{f}: {err}"
+        );
+    }
+    let missing = dir.join("none.xml").display().to_string();
+    let (code, _, err) = cli(&["hand", "frames", &missing]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("none.xml"), "{err}");
+}
