@@ -241,6 +241,25 @@ fn article_step1_runs_with_a_small_budget() {
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("best cv_pgr"), "{stdout}");
+    // The trace, record by record (without the timings), equals the one the
+    // tree before the study library (issue 21; commit 9099195) wrote for
+    // the same command: tests/fixtures/golden/. The 40-design trace was
+    // compared alike when the fixture was made.
+    let golden = std::fs::read_to_string(
+        repo().join("tests/fixtures/golden/article_step1_seed1_budget6.jsonl"),
+    )
+    .unwrap();
+    let trace = std::fs::read_to_string(dir.join("trace.jsonl")).unwrap();
+    let records = |text: &str| -> Vec<serde_json::Value> {
+        text.lines()
+            .map(|l| {
+                let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+                v.as_object_mut().unwrap().remove("seconds");
+                v
+            })
+            .collect()
+    };
+    assert_eq!(records(&trace), records(&golden));
     let r = report(&dir);
     assert_eq!(r["evaluations"], 6);
     let best = &r["best"];
