@@ -628,6 +628,21 @@ fn bad_mjcf_is_refused_naming_the_element() {
             "{f}: {err}"
         );
     }
+    // A link whose only collision geom is a mesh, used by a grasp's contact.
+    write(
+        "mesh.xml",
+        "<mujoco model=\"m\">\n<asset><mesh name=\"blob\" vertex=\"0 0 0 0.01 0 0 0 0.01 0 0 0 0.01\"/></asset>\n<worldbody>\n<body name=\"a\"><joint name=\"ja\" range=\"-1 1\"/><geom type=\"mesh\" mesh=\"blob\"/></body>\n<body name=\"b\" pos=\"0.04 0 0\"><joint name=\"jb\" range=\"-1 1\"/><geom type=\"capsule\" fromto=\"0 0 0 0.05 0 0\" size=\"0.005\"/></body>\n</worldbody>\n</mujoco>\n",
+    );
+    let hand = write(
+        "mesh.toml",
+        "schema = \"handopt-hand/1\"\nname = \"m\"\nmjcf = \"mesh.xml\"\ndrive_stiffness_nm_per_rad = 1.0\n[joints.ja]\nstiffness_nm_per_rad = 1.0\n[joints.jb]\nstiffness_nm_per_rad = 1.0\n[[grasps]]\nname = \"g\"\nposture_rad = { ja = 0.0, jb = 0.0 }\nobject = { kind = \"sphere\", center_m = [0.02, 0.03, 0.0], radius_m = 0.01 }\ncontacts = [{ link = \"a\" }, { link = \"b\" }]\n",
+    );
+    let (code, _, err) = cli(&["eval", &hand, "--metric", "q_eps"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("grasps[0].contacts[0]") && err.contains("a mesh (blob)"),
+        "{err}"
+    );
     let missing = dir.join("none.xml").display().to_string();
     let (code, _, err) = cli(&["hand", "frames", &missing]);
     assert_eq!(code, 2, "{err}");
