@@ -6,7 +6,7 @@
 //! reads them; a cycle is refused), `<compiler angle eulerseq>`,
 //! `<default>` classes with their nesting, `class` and `childclass`;
 //! bodies with `pos` and `quat`/`euler`/`axisangle`/`xyaxes`/`zaxis`;
-//! `hinge` and `slide` joints (`pos`, `axis`, `range`, `stiffness`,
+//! `hinge` and `slide` joints (`pos`, `axis`, `range`, `ref`, `stiffness`,
 //! `springref`, `damping`; several joints in one body are a chain, each
 //! about its own anchor, as MuJoCo composes them); primitive collision
 //! geoms (sphere, capsule, cylinder, box; `fromto`); mesh geoms that
@@ -635,13 +635,29 @@ fn joint(
         ("true", None) => return Err(m.bad(e, "a range (limited=\"true\")")),
         (other, _) => return Err(m.bad(e, format!("limited: true, false or auto, got {other:?}"))),
     };
+    // MuJoCo's `ref`: the value at which the body sits as written, so the
+    // motion from there is q − ref (about the same axis: a fixed turn or
+    // shift before it).
+    let reference = m.nums(e, class, "ref", 1)?.map_or(0.0, |v| v[0]);
+    let mut origin = compose(&offset, &translation(anchor));
+    if reference != 0.0 {
+        let back = if motion == Motion::Rotation {
+            let mut r = Matrix4::identity();
+            let rot = Rotation3::from_axis_angle(&axis, -m.angle(reference));
+            r.fixed_view_mut::<3, 3>(0, 0).copy_from(rot.matrix());
+            r
+        } else {
+            translation(-axis.into_inner() * reference)
+        };
+        origin = compose(&origin, &back);
+    }
     Ok((
         TreeJoint {
             name,
             motion,
             parent,
             child: parent,
-            origin: compose(&offset, &translation(anchor)),
+            origin,
             axis,
             limits,
             mimic: None,
