@@ -38,11 +38,16 @@ def hinge_joints(m):
 
 
 def mimics(m):
-    """joint1 -> (joint2, offset, multiplier) of the joint equalities."""
+    """joint1 -> (joint2, offset, multiplier) of the joint equalities, in
+    absolute joint values: MuJoCo measures both from qpos0 (their refs),
+    q1 − q1_0 = c0 + c1 (q2 − q2_0)."""
     out = {}
     for e in range(m.neq):
         if int(m.eq_type[e]) == int(mujoco.mjtEq.mjEQ_JOINT):
-            out[m.eq_obj1id[e]] = (m.eq_obj2id[e], m.eq_data[e][0], m.eq_data[e][1])
+            j1, j2 = m.eq_obj1id[e], m.eq_obj2id[e]
+            c0, c1 = m.eq_data[e][0], m.eq_data[e][1]
+            r1, r2 = m.qpos0[m.jnt_qposadr[j1]], m.qpos0[m.jnt_qposadr[j2]]
+            out[j1] = (j2, r1 + c0 - c1 * r2, c1)
     return out
 
 
@@ -186,7 +191,11 @@ class Import(unittest.TestCase):
                 posture += ["--posture", f"{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)}={q!r}"]
             for j, (driver, offset, mult) in coupled.items():
                 d.qpos[m.jnt_qposadr[j]] = offset + mult * d.qpos[m.jnt_qposadr[driver]]
-            mujoco.mj_kinematics(m, d)
+            mujoco.mj_forward(m, d)
+            # The coupling as MuJoCo's own constraint sees it: satisfied.
+            for i in range(d.nefc):
+                if int(d.efc_type[i]) == int(mujoco.mjtConstraint.mjCNSTR_EQUALITY):
+                    self.assertLess(abs(d.efc_pos[i]), 1e-12)
             code, out, err = handopt("hand", "frames", self.MODEL, "--json", *posture)
             self.assertEqual(code, 0, err)
             for link in json.loads(out)["links"]:

@@ -346,8 +346,11 @@ struct Built {
     joints: Vec<TreeJoint>,
     collisions: Vec<Vec<Collision>>,
     passive: BTreeMap<String, Passive>,
-    /// Joint name → its element (for the equalities' messages).
+    /// Joint name → its tree joint.
     joint_names: BTreeMap<String, usize>,
+    /// Each tree joint's `ref` (rad or m): where MuJoCo's joint
+    /// equalities measure from.
+    refs: BTreeMap<usize, f64>,
 }
 
 impl Built {
@@ -538,7 +541,7 @@ fn body<'d, 'i>(
     let mut from = parent;
     let mut offset = origin;
     for (i, j) in joints.iter().enumerate() {
-        let (tj, anchor) = joint(m, *j, &inner, &name, from, offset)?;
+        let (tj, anchor, reference) = joint(m, *j, &inner, &name, from, offset)?;
         let last = i + 1 == joints.len();
         let child = if last && anchor.norm() == 0.0 {
             b.link(name.clone())
@@ -555,6 +558,7 @@ fn body<'d, 'i>(
             ));
         }
         b.passive.insert(tj.name.clone(), passive(m, *j, &inner)?);
+        b.refs.insert(b.joints.len(), reference);
         b.joints.push(TreeJoint { child, ..tj });
         from = child;
         offset = translation(-anchor);
@@ -578,8 +582,8 @@ fn body<'d, 'i>(
     body_contents(m, b, e, link, &inner)
 }
 
-/// One joint: the tree joint from `parent` (its child set by the caller)
-/// and its anchor in the body's frame.
+/// One joint: the tree joint from `parent` (its child set by the caller),
+/// its anchor in the body's frame and its `ref` (rad or m).
 fn joint(
     m: &Model,
     e: El,
@@ -587,7 +591,7 @@ fn joint(
     body: &str,
     parent: usize,
     offset: Matrix4<f64>,
-) -> Result<(TreeJoint, Vector3<f64>), Error> {
+) -> Result<(TreeJoint, Vector3<f64>, f64), Error> {
     let kind = if e.node.has_tag_name("freejoint") {
         "free".to_string()
     } else {
@@ -639,11 +643,16 @@ fn joint(
     // motion from there is q − ref (about the same axis: a fixed turn or
     // shift before it).
     let reference = m.nums(e, class, "ref", 1)?.map_or(0.0, |v| v[0]);
+    let reference = if motion == Motion::Rotation {
+        m.angle(reference)
+    } else {
+        reference
+    };
     let mut origin = compose(&offset, &translation(anchor));
     if reference != 0.0 {
         let back = if motion == Motion::Rotation {
             let mut r = Matrix4::identity();
-            let rot = Rotation3::from_axis_angle(&axis, -m.angle(reference));
+            let rot = Rotation3::from_axis_angle(&axis, -reference);
             r.fixed_view_mut::<3, 3>(0, 0).copy_from(rot.matrix());
             r
         } else {
@@ -663,6 +672,7 @@ fn joint(
             mimic: None,
         },
         anchor,
+        reference,
     ))
 }
 
@@ -821,7 +831,10 @@ fn equality_section<'d, 'i>(m: &Model<'d, 'i>, e: El<'d, 'i>, b: &mut Built) -> 
                 "polycoef: a linear coupling (its last three coefficients 0)",
             ));
         }
-        b.joints[j1].mimic = Some((j2, c[1], c[0]));
+        // MuJoCo measures both joints from their refs: q1 − ref1 =
+        // c0 + c1 (q2 − ref2).
+        let (r1, r2) = (b.refs[&j1], b.refs[&j2]);
+        b.joints[j1].mimic = Some((j2, c[1], r1 + c[0] - c[1] * r2));
     }
     Ok(())
 }
