@@ -261,9 +261,28 @@ impl<'d, 'i> Model<'d, 'i> {
         if self.degrees { a.to_radians() } else { a }
     }
 
+    /// Lengths (m) of a hand: each within ±100 m, as a URDF's origins
+    /// (`urdf::MAX_ORIGIN_M`: 1e154 m made the manipulability volume run
+    /// for ever).
+    fn lengths(&self, e: El, class: &str, key: &str, n: usize) -> Result<Option<Vec<f64>>, Error> {
+        let v = self.nums(e, class, key, n)?;
+        if let Some(x) = &v {
+            if x.iter().any(|x| x.abs() > crate::urdf::MAX_ORIGIN_M) {
+                return Err(self.bad(
+                    e,
+                    format!(
+                        "{key}: lengths within ±{} m, got {x:?}",
+                        crate::urdf::MAX_ORIGIN_M
+                    ),
+                ));
+            }
+        }
+        Ok(v)
+    }
+
     /// An element's frame in its parent's: `pos` and one orientation.
     fn frame(&self, e: El, class: &str) -> Result<Matrix4<f64>, Error> {
-        let p = self.nums(e, class, "pos", 3)?.unwrap_or(vec![0.0; 3]);
+        let p = self.lengths(e, class, "pos", 3)?.unwrap_or(vec![0.0; 3]);
         let r = self.orientation(e, class)?;
         let mut m = Matrix4::identity();
         m.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
@@ -614,7 +633,7 @@ fn joint(
         .attribute("name")
         .map(str::to_string)
         .unwrap_or_else(|| format!("{body}_joint"));
-    let p = m.nums(e, class, "pos", 3)?.unwrap_or(vec![0.0; 3]);
+    let p = m.lengths(e, class, "pos", 3)?.unwrap_or(vec![0.0; 3]);
     let anchor = Vector3::new(p[0], p[1], p[2]);
     let a = m.nums(e, class, "axis", 3)?.unwrap_or(vec![0.0, 0.0, 1.0]);
     let axis = unit(&a).ok_or_else(|| m.bad(e, "axis: a non-zero axis"))?;
@@ -706,8 +725,8 @@ fn geom(m: &Model, e: El, class: &str) -> Result<Option<Collision>, Error> {
         ));
         return Ok(None);
     }
-    let size = m.nums(e, class, "size", 1)?.unwrap_or(vec![0.0; 3]);
-    let fromto = m.nums(e, class, "fromto", 6)?;
+    let size = m.lengths(e, class, "size", 1)?.unwrap_or(vec![0.0; 3]);
+    let fromto = m.lengths(e, class, "fromto", 6)?;
     let mut origin = m.frame(e, class)?;
     let mut half = size.get(1).copied().unwrap_or(0.0);
     if let Some(f) = &fromto {

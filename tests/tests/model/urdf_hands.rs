@@ -607,6 +607,11 @@ fn bad_mjcf_is_refused_naming_the_element() {
             "well-formed XML",
         ),
         (
+            write("far.xml", &body("<joint name=\"j\" pos=\"1e300 0 0\"/>")),
+            "line 4, <joint name=\"j\">",
+            "pos: lengths within ±100 m",
+        ),
+        (
             write("root.xml", "<robot name=\"r\"/>"),
             "line 1",
             "an MJCF model",
