@@ -131,6 +131,15 @@ fn canonical(p: &Path) -> PathBuf {
 }
 
 fn parse<'a>(path: &Path, text: &'a str) -> Result<Document<'a>, Error> {
+    // The walk over the bodies recurses: a nesting as deep as 100,000
+    // bodies overflowed the stack. A URDF's limit holds.
+    crate::urdf::xml_depth_within(text, crate::urdf::MAX_XML_DEPTH).map_err(|m| {
+        Error::input(
+            path.display().to_string(),
+            "",
+            format!("an MJCF model: {m}"),
+        )
+    })?;
     Document::parse(text).map_err(|e| {
         Error::input(
             path.display().to_string(),

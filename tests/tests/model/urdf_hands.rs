@@ -648,6 +648,21 @@ fn bad_mjcf_is_refused_naming_the_element() {
         err.contains("grasps[0].contacts[0]") && err.contains("a mesh (blob)"),
         "{err}"
     );
+    // Nesting deep enough to overflow a recursive walk.
+    let deep = write(
+        "deep.xml",
+        &format!(
+            "<mujoco><worldbody>{}{}</worldbody></mujoco>",
+            "<body>".repeat(100_000),
+            "</body>".repeat(100_000)
+        ),
+    );
+    let (code, _, err) = cli(&["hand", "frames", &deep]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("deep.xml") && err.contains("an MJCF model"),
+        "{err}"
+    );
     let missing = dir.join("none.xml").display().to_string();
     let (code, _, err) = cli(&["hand", "frames", &missing]);
     assert_eq!(code, 2, "{err}");
