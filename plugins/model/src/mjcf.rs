@@ -134,6 +134,10 @@ fn parse<'a>(path: &Path, text: &'a str) -> Result<Document<'a>, Error> {
     // The walk over the bodies recurses: a nesting as deep as 100,000
     // bodies overflowed the stack. A URDF's limit holds.
     crate::urdf::xml_depth_within(text, crate::urdf::MAX_XML_DEPTH).map_err(|m| {
+        let m = m.replace(
+            "(a URDF nests 3 or 4)",
+            "(a hand's bodies nest a few levels per finger)",
+        );
         Error::input(
             path.display().to_string(),
             "",
