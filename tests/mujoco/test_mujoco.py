@@ -51,6 +51,43 @@ def mimics(m):
     return out
 
 
+def random_posture(m, d, rng):
+    """Random values within the limits for the joints no equality couples,
+    the coupled ones as MuJoCo's equalities make them; the --posture
+    arguments of the free ones."""
+    coupled = mimics(m)
+    args = []
+    for j in hinge_joints(m):
+        if j in coupled:
+            continue
+        lo, hi = m.jnt_range[j] if m.jnt_limited[j] else (-1.0, 1.0)
+        q = float(rng.uniform(lo, hi))
+        d.qpos[m.jnt_qposadr[j]] = q
+        args += ["--posture", f"{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)}={q!r}"]
+    for j, (driver, offset, mult) in coupled.items():
+        d.qpos[m.jnt_qposadr[j]] = offset + mult * d.qpos[m.jnt_qposadr[driver]]
+    return args
+
+
+def frame_errors(m, d, frames_json):
+    """(largest difference, bodies compared) of `handopt hand frames --json`
+    against MuJoCo's body frames, for every link that is a MuJoCo body (not
+    the world, nor handopt's links at a joint's anchor)."""
+    worst, compared = 0.0, 0
+    for link in json.loads(frames_json)["links"]:
+        b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, link["name"])
+        if b <= 0:
+            continue
+        frame = np.array(link["frame"])
+        worst = max(
+            worst,
+            np.abs(d.xpos[b] - frame[:3, 3]).max(),
+            np.abs(d.xmat[b].reshape(3, 3) - frame[:3, :3]).max(),
+        )
+        compared += 1
+    return worst, compared
+
+
 class Export(unittest.TestCase):
     def test_bundled_hands_compile_with_every_grasp(self):
         for h in HANDS:
@@ -77,38 +114,14 @@ class Export(unittest.TestCase):
             f = ROOT / "hands" / f"{h}.toml"
             m, _ = export(f)
             d = mujoco.MjData(m)
-            coupled = mimics(m)
             worst = 0.0
             for trial in range(4):
-                posture = []
-                for j in hinge_joints(m):
-                    if j in coupled:
-                        continue
-                    lo, hi = m.jnt_range[j] if m.jnt_limited[j] else (-1.0, 1.0)
-                    q = float(rng.uniform(lo, hi))
-                    d.qpos[m.jnt_qposadr[j]] = q
-                    posture.append(f"{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)}={q!r}")
-                for j, (driver, offset, mult) in coupled.items():
-                    d.qpos[m.jnt_qposadr[j]] = offset + mult * d.qpos[m.jnt_qposadr[driver]]
+                posture = random_posture(m, d, rng)
                 mujoco.mj_kinematics(m, d)
-                args = ["hand", "frames", f, "--json"]
-                for p in posture:
-                    args += ["--posture", p]
-                code, out, err = handopt(*args)
+                code, out, err = handopt("hand", "frames", f, "--json", *posture)
                 self.assertEqual(code, 0, err)
-                links = json.loads(out)["links"]
-                compared = 0
-                for link in links:
-                    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, link["name"])
-                    if b < 0:
-                        continue  # the root: MuJoCo's world body
-                    frame = np.array(link["frame"])
-                    worst = max(
-                        worst,
-                        np.abs(d.xpos[b] - frame[:3, 3]).max(),
-                        np.abs(d.xmat[b].reshape(3, 3) - frame[:3, :3]).max(),
-                    )
-                    compared += 1
+                w, compared = frame_errors(m, d, out)
+                worst = max(worst, w)
                 self.assertEqual(compared, m.nbody - 1, h)
             self.assertLessEqual(worst, 1e-9, h)
 
@@ -177,20 +190,10 @@ class Import(unittest.TestCase):
         # a slide, a joint coupling: handopt's frames against mj_kinematics.
         m = mujoco.MjModel.from_xml_path(str(self.MODEL))
         d = mujoco.MjData(m)
-        coupled = mimics(m)
         rng = np.random.default_rng(3)
         worst, compared = 0.0, 0
         for trial in range(5):
-            posture = []
-            for j in range(m.njnt):
-                if j in coupled:
-                    continue
-                lo, hi = m.jnt_range[j] if m.jnt_limited[j] else (-1.0, 1.0)
-                q = float(rng.uniform(lo, hi))
-                d.qpos[m.jnt_qposadr[j]] = q
-                posture += ["--posture", f"{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)}={q!r}"]
-            for j, (driver, offset, mult) in coupled.items():
-                d.qpos[m.jnt_qposadr[j]] = offset + mult * d.qpos[m.jnt_qposadr[driver]]
+            posture = random_posture(m, d, rng)
             mujoco.mj_forward(m, d)
             # The coupling as MuJoCo's own constraint sees it: satisfied.
             for i in range(d.nefc):
@@ -198,17 +201,8 @@ class Import(unittest.TestCase):
                     self.assertLess(abs(d.efc_pos[i]), 1e-12)
             code, out, err = handopt("hand", "frames", self.MODEL, "--json", *posture)
             self.assertEqual(code, 0, err)
-            for link in json.loads(out)["links"]:
-                b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, link["name"])
-                if b <= 0:
-                    continue  # the world, and handopt's links at a joint's anchor
-                frame = np.array(link["frame"])
-                worst = max(
-                    worst,
-                    np.abs(d.xpos[b] - frame[:3, 3]).max(),
-                    np.abs(d.xmat[b].reshape(3, 3) - frame[:3, :3]).max(),
-                )
-                compared += 1
+            w, n = frame_errors(m, d, out)
+            worst, compared = max(worst, w), compared + n
         self.assertEqual(compared, 5 * (m.nbody - 1))
         self.assertLessEqual(worst, 1e-9)
 

@@ -45,6 +45,8 @@ struct Row {
     rapier: SimResult,
     mujoco: ForeignClosing,
     mujoco_scored: Option<Scored>,
+    /// Σ of rapier's normal forces in its last phase (N).
+    rapier_normal_force_n: f64,
     /// Σ normal force, MuJoCo relative to rapier, of the last phases.
     normal_force_difference: Option<f64>,
     /// The largest joint difference at the end of the last phases (rad).
@@ -114,7 +116,8 @@ fn one(
         .map(|p| score(hand, grasp, design, p))
         .transpose()?;
     let last = rapier.last();
-    let rapier_sum: f64 = last.contacts.iter().map(|c| c.normal_force).sum();
+    // + 0.0: an empty sum is −0.
+    let rapier_sum = last.contacts.iter().map(|c| c.normal_force).sum::<f64>() + 0.0;
     let normal_force_difference = mujoco_scored
         .as_ref()
         .filter(|_| rapier_sum > 0.0)
@@ -132,6 +135,7 @@ fn one(
         rapier,
         mujoco,
         mujoco_scored,
+        rapier_normal_force_n: rapier_sum,
         normal_force_difference,
         posture_difference_rad,
     })
@@ -189,8 +193,7 @@ fn table(out: &mut dyn Write, hand: &TomlHand, opts: &SimOptions, rows: &[Row]) 
         let last = r.rapier.last();
         let verdict =
             |status: &str, held: bool| format!("{status}{}", if held { ", held" } else { "" });
-        let rapier_sum: f64 = last.contacts.iter().map(|c| c.normal_force).sum();
-        let mj_status = r.mujoco.last().map_or("—", |p| p.status.as_str());
+        let mj_status = r.mujoco.last().map_or("—", |p| p.status.name());
         let (mj_held, mj_sum, mj_q) = r
             .mujoco_scored
             .as_ref()
@@ -204,7 +207,7 @@ fn table(out: &mut dyn Write, hand: &TomlHand, opts: &SimOptions, rows: &[Row]) 
             r.grasp,
             verdict(last.status.name(), r.rapier.held),
             verdict(mj_status, mj_held),
-            rapier_sum,
+            r.rapier_normal_force_n,
             mj_sum,
             pct(r.normal_force_difference),
             r.posture_difference_rad

@@ -5,11 +5,14 @@ use crate::world::{World, n3};
 use handopt_core::{Contact, ContactKind};
 use nalgebra::Vector3;
 use rapier3d_f64::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// One link–object contact at rest, merged over the engine's points.
-#[derive(Clone, Debug, Serialize)]
+/// One link–object contact at rest, merged over the engine's points (in
+/// JSON, also another engine's: `handopt crosscheck` reads MuJoCo's in this
+/// shape).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SimContact {
     /// The joint moving the link ("palm" for the palm).
     pub link: String,
@@ -25,7 +28,7 @@ pub struct SimContact {
     /// the contact slips, or is about to; its share of the grip is set by
     /// the path the closing took, not by the statics alone.
     pub at_friction_limit: bool,
-    /// The force the link applies to the object (N, world).
+    /// The force the link applies to the object (N, world; not in JSON).
     #[serde(skip)]
     pub force: Vector3<f64>,
 }

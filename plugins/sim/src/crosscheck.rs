@@ -9,36 +9,18 @@
 use crate::contacts::SimContact;
 use crate::options::{HELD_DISTANCE_M, HELD_TURN_RAD};
 use crate::statics;
+use crate::step::SimStatus;
 use handopt_core::{Design, Error, HandModel};
 use handopt_model::TomlHand;
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-
-/// One contact as another engine reports it, merged per link.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct ForeignContact {
-    /// The joint moving the link ("palm" for the palm).
-    pub link: String,
-    /// Force-weighted contact point (m, world).
-    pub p: [f64; 3],
-    /// Inward normal (into the object).
-    pub n: [f64; 3],
-    /// Normal force (N).
-    pub normal_force: f64,
-    /// Friction force magnitude (N).
-    pub tangential_force: f64,
-    /// Tangential ≥ 0.98 μ × normal.
-    pub at_friction_limit: bool,
-}
 
 /// One phase as another engine reports it.
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ForeignPhase {
-    /// `settled`, `not_settled`, `diverged` or `lost`.
-    pub status: String,
+    /// How it ended (`settled`, `not_settled`, `diverged` or `lost`).
+    pub status: SimStatus,
     /// Simulated time (s).
     pub time_s: f64,
     /// Joint values at the end, by joint name (rad; m for a slide).
@@ -49,8 +31,8 @@ pub struct ForeignPhase {
     pub object_turn_rad: f64,
     /// The deepest contact (m, ≥ 0).
     pub max_penetration_m: f64,
-    /// The contacts, merged per link.
-    pub contacts: Vec<ForeignContact>,
+    /// The contacts, merged per link (their `force` is not in the JSON).
+    pub contacts: Vec<SimContact>,
 }
 
 /// A closing in another engine (`close.py`'s output).
@@ -97,21 +79,10 @@ pub fn score(
     phase: &ForeignPhase,
 ) -> Result<Scored, Error> {
     let gs = hand.grasp_system(grasp, design)?;
-    let contacts: Vec<SimContact> = phase
-        .contacts
-        .iter()
-        .map(|c| SimContact {
-            link: c.link.clone(),
-            p: c.p,
-            n: c.n,
-            normal_force: c.normal_force,
-            tangential_force: c.tangential_force,
-            at_friction_limit: c.at_friction_limit,
-            force: Vector3::from(c.n) * c.normal_force,
-        })
-        .collect();
-    let (q_eps, q_eps_unweighted) = statics::wrench_quality(&gs, &contacts)?;
-    let held = phase.status == "settled"
+    // The JSON carries no force vector; the wrench space needs none.
+    let contacts = &phase.contacts;
+    let (q_eps, q_eps_unweighted) = statics::wrench_quality(&gs, contacts)?;
+    let held = phase.status == SimStatus::Settled
         && phase.object_displacement_m <= HELD_DISTANCE_M
         && phase.object_turn_rad <= HELD_TURN_RAD
         && q_eps_unweighted > 0.0;
@@ -119,6 +90,7 @@ pub fn score(
         q_eps,
         q_eps_unweighted,
         held,
-        summed_normal_force_n: contacts.iter().map(|c| c.normal_force).sum(),
+        // + 0.0: an empty sum is −0.
+        summed_normal_force_n: contacts.iter().map(|c| c.normal_force).sum::<f64>() + 0.0,
     })
 }

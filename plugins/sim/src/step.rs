@@ -4,10 +4,10 @@
 use crate::options::SimOptions;
 use crate::world::World;
 use rapier3d_f64::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// How a phase ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SimStatus {
     /// At rest within the time limit.
