@@ -222,6 +222,7 @@ pub fn export(
     model
         .write(&mut w)
         .map_err(|e| Error::input("--mjcf", "", e.to_string()))?;
+    // Every byte written came from a `&str`: valid UTF-8 by construction.
     let mut text = String::from_utf8(w.into_inner()).expect("UTF-8 names");
     text.push('\n');
     Ok(text)
@@ -444,6 +445,7 @@ fn actuation(hand: &TomlHand, d: &Drive, target: &[f64], opts: &SimOptions) -> (
     }
     let nt = hand.spec.tendons.len();
     for (ai, a) in hand.spec.actuators.iter().enumerate() {
+        // The hand file's validation named an unknown actuator joint already.
         let k = names.iter().position(|n| *n == a.joint).expect("validated");
         actuators = actuators.child(
             El::new("position")
