@@ -25,6 +25,7 @@ pub mod diagnostics;
 pub mod gws;
 pub mod hull;
 pub mod keys;
+pub mod lp;
 pub mod margin;
 pub mod nnls;
 pub mod preload;

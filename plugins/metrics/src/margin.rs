@@ -141,6 +141,57 @@ pub fn margin_of(
     Ok((x[h], lambda0 + e * y))
 }
 
+/// An upper bound on [`margin_of`]'s d* from a linear program: each
+/// constraint replaced by linear ones its set lies inside — the friction
+/// cone by eight tangent planes (‖λ_t‖ ≥ e·λ_t for unit e in the tangent
+/// plane), the force sphere by the plane λ_n ≤ f_max − t — so the LP's
+/// feasible set holds the SOCP's and its optimum is at least d*. On the
+/// bundled oblique grasp it lies 1–20 % above d* and costs a few
+/// microseconds (the SOCP ~300 µs). `stop_below`: see [`crate::lp::upper_bound`].
+pub fn margin_relaxed(
+    kept: &[Kept],
+    lambda0: &DVector<f64>,
+    e: &DMatrix<f64>,
+    (mu, fmin, fmax): (f64, f64, f64),
+    stop_below: f64,
+) -> f64 {
+    let h = e.ncols();
+    let n = h + 1;
+    let s1 = (1.0 + mu * mu).sqrt();
+    let mut a: Vec<f64> = Vec::new();
+    let mut b: Vec<f64> = Vec::new();
+    // d·(λ0 + E y) ≥ ct·t + rhs over rows at.., as −(d·E) y + ct t ≤ d·λ0 − rhs.
+    let mut row = |at: usize, d: &[f64], ct: f64, rhs: f64| {
+        a.extend((0..h).map(|k| -(0..d.len()).map(|r| d[r] * e[(at + r, k)]).sum::<f64>()));
+        a.push(ct);
+        b.push((0..d.len()).map(|r| d[r] * lambda0[at + r]).sum::<f64>() - rhs);
+    };
+    let r2 = std::f64::consts::FRAC_1_SQRT_2;
+    for k in kept {
+        match k {
+            Kept::Full { at, normal } => {
+                row(*at, normal.as_slice(), 1.0, fmin);
+                row(*at, (-normal).as_slice(), 1.0, -fmax);
+                let (t1, t2) = tangent_basis(normal);
+                for (c1, c2) in [(1.0, 0.0), (0.0, 1.0), (r2, r2), (r2, -r2)] {
+                    for s in [1.0, -1.0] {
+                        let d = mu * normal - s * (c1 * t1 + c2 * t2);
+                        row(*at, d.as_slice(), s1, 0.0);
+                    }
+                }
+            }
+            Kept::Scalar { at } => {
+                row(*at, &[1.0], 1.0, fmin); // λ_s − f_min ≥ t
+                row(*at, &[-1.0], 1.0, -fmax); // f_max − λ_s ≥ t
+                row(*at, &[1.0], 1.0, -fmax); // f_max + λ_s ≥ t
+            }
+        }
+    }
+    let mut c = vec![0.0; n];
+    c[h] = 1.0;
+    crate::lp::upper_bound(&a, &b, &c, stop_below)
+}
+
 /// The `pcr_margin` metric.
 #[derive(Clone, Copy, Debug)]
 pub struct PcrMargin;
@@ -372,70 +423,22 @@ impl QualityMetric for PgrMargin {
                 b
             }
         };
-        // Visit in decreasing bound, in parallel chunks; stop when the next
-        // bound cannot beat the best value (exact).
-        let mut best: Option<(f64, f64, f64, usize, DVector<f64>)> = None;
-        let mut solved = 0;
-        let mut visited = 0;
-        let chunk = 4 * rayon::current_num_threads().max(1);
-        let mut at = 0;
+        let found = best_first(&prep, &bounds.cands, nc, rho, p)?;
+        let best = found.best;
+        let (visited, solved, pruned_lp) = (found.visited, found.solved, found.pruned_lp);
         let cands = &bounds.cands;
-        while at < cands.len() {
-            if best.as_ref().is_some_and(|b| cands[at].0 <= b.0) {
-                break;
-            }
-            let end = (at + chunk).min(cands.len());
-            type Out = Option<Result<(f64, f64, DVector<f64>, bool), String>>;
-            let out: Vec<Out> = cands[at..end]
-                .par_iter()
-                .map(|&(u, i, dbar)| {
-                    if best.as_ref().is_some_and(|b| u <= b.0) {
-                        return None;
-                    }
-                    let r = prep.reduce(&combination_of(i, nc)).ok()?;
-                    let mut gkr = r.gkr.clone();
-                    for col in 3..6 {
-                        gkr.column_mut(col).scale_mut(rho);
-                    }
-                    let smax = singular_values(&gkr).first().copied()?;
-                    // d*(C) ≤ d̄(C): with this design's σ_max the
-                    // combination cannot beat the best so far (exact).
-                    if best.as_ref().is_some_and(|b| dbar / smax <= b.0) {
-                        return None;
-                    }
-                    if r.e.ncols() + 6 == r.g.ncols() {
-                        // E_C = N(G_C): the margin is the precomputed one.
-                        return Some(Ok((dbar, smax, DVector::zeros(0), false)));
-                    }
-                    Some(
-                        margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax)
-                            .map(|(d, l)| (d, smax, l, true)),
-                    )
-                })
-                .collect();
-            for (&(_, i, _), o) in cands[at..end].iter().zip(out) {
-                let Some(o) = o else { continue };
-                let (d, smax, lambda, socp) = o.map_err(Error::Failed)?;
-                visited += 1;
-                solved += socp as usize;
-                let v = d / smax;
-                if d > 0.0 && smax > 0.0 && best.as_ref().is_none_or(|b| v > b.0) {
-                    best = Some((v, d, smax, i, lambda));
-                }
-            }
-            at = end;
-        }
-        let mut mv = MetricValue::ok(best.as_ref().map_or(0.0, |b| b.0))
+        let mut mv = MetricValue::ok(best.as_ref().map_or(0.0, |b| b.v))
             .detail("admissible", bounds.admissible)
             .detail("candidates", cands.len())
             .detail("visited", visited)
             .detail("socp_solved", solved)
+            .detail("lp_pruned", pruned_lp)
             .detail("bound_socps", bounds.socps)
             .detail("combinations", bounds.combinations)
             .detail("search", search.name())
             .detail("torque_scale", rho);
         match best {
-            Some((_, d, s, i, _)) => {
+            Some(Winner { d, smax: s, i, .. }) => {
                 mv = mv
                     .detail("combination", serde_json::json!(combination_of(i, nc)))
                     .detail("margin_n", d)
@@ -445,4 +448,188 @@ impl QualityMetric for PgrMargin {
         }
         Ok(mv)
     }
+}
+
+/// The best combination of one design: its value d/σ_max, margin, σ_max and
+/// index.
+struct Winner {
+    v: f64,
+    d: f64,
+    smax: f64,
+    i: usize,
+}
+
+/// What [`best_first`] found and what it cost.
+struct Found {
+    best: Option<Winner>,
+    /// combinations whose reduced model was built (σ_max known)
+    visited: usize,
+    /// SOCPs solved for d*(C)
+    solved: usize,
+    /// candidates the LP relaxation ruled out without an SOCP
+    pruned_lp: usize,
+}
+
+/// A visited combination whose value needs its SOCP: d̄(C)/σ_max, the
+/// design's bound on its value, first.
+struct Pending {
+    bound: f64,
+    i: usize,
+    smax: f64,
+    reduced: crate::robustness::Reduced,
+}
+
+/// The design's best combination, exactly, by best-first search on upper
+/// bounds. Every candidate starts with the geometry's bound U(C) (`cands`,
+/// sorted by U descending). Building its reduced model (cheap: no SOCP)
+/// gives σ_max(Ĝ_K^R) and so the tighter bound d̄(C)/σ_max, and where
+/// E_C = N(G_C) the value itself (d* = d̄). Only a combination whose
+/// tighter bound still leads is given its SOCP. The search ends when no
+/// bound beats the best value found, so the result is the maximum over all
+/// candidates whatever the order; the order only decides how few SOCPs
+/// that takes (on the bundled oblique grasp, 100 → … per design).
+fn best_first(
+    prep: &crate::robustness::Prepared,
+    cands: &[(f64, usize, f64)],
+    nc: usize,
+    rho: f64,
+    p: &MetricParams,
+) -> Result<Found, Error> {
+    use rayon::prelude::*;
+    let threads = rayon::current_num_threads().max(1);
+    let mut found = Found {
+        best: None,
+        visited: 0,
+        solved: 0,
+        pruned_lp: 0,
+    };
+    let beats = |b: &Option<Winner>, x: f64| b.as_ref().is_none_or(|w| x > w.v);
+    let mut pending: Vec<Pending> = Vec::new(); // sorted by bound ascending
+    let mut at = 0;
+    // Reduced models built since the last SOCP: an SOCP costs about as much
+    // as REDUCES_PER_SOCP of them, so the search alternates rather than
+    // building every model above the best pending bound first.
+    let mut since_socp = 0;
+    loop {
+        let next_u = cands
+            .get(at)
+            .map(|c| c.0)
+            .filter(|&u| beats(&found.best, u));
+        let next_p = pending
+            .last()
+            .map(|q| q.bound)
+            .filter(|&b| beats(&found.best, b));
+        let balanced = since_socp < REDUCES_PER_SOCP;
+        match (next_u, next_p) {
+            (None, None) => break,
+            (Some(u), np) if np.is_none_or(|b| u >= b || balanced) => {
+                since_socp += (cands.len() - at).min(4 * threads);
+                let end = (at + 4 * threads).min(cands.len());
+                let floor = found.best.as_ref().map(|w| w.v);
+                let built: Vec<_> = cands[at..end]
+                    .par_iter()
+                    .map(|&(_, i, dbar)| visit(prep, (i, dbar), nc, rho, p, floor))
+                    .collect();
+                at = end;
+                for v in built.into_iter().flatten() {
+                    found.visited += 1;
+                    match v {
+                        Visit::Exact(w) if beats(&found.best, w.v) => found.best = Some(w),
+                        Visit::Pending(q) if beats(&found.best, q.bound) => {
+                            let k = pending.partition_point(|x| x.bound < q.bound);
+                            pending.insert(k, q);
+                        }
+                        Visit::Pruned => found.pruned_lp += 1,
+                        _ => {}
+                    }
+                }
+            }
+            _ => {
+                since_socp = 0;
+                let mut take = Vec::new();
+                while take.len() < threads
+                    && pending.last().is_some_and(|q| beats(&found.best, q.bound))
+                {
+                    take.extend(pending.pop());
+                }
+                let solved: Vec<Result<(f64, f64, usize), String>> = take
+                    .par_iter()
+                    .map(|q| {
+                        let r = &q.reduced;
+                        margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax)
+                            .map(|(d, _)| (d, q.smax, q.i))
+                    })
+                    .collect();
+                for o in solved {
+                    let (d, smax, i) = o.map_err(Error::Failed)?;
+                    found.solved += 1;
+                    let v = d / smax;
+                    if d > 0.0 && beats(&found.best, v) {
+                        found.best = Some(Winner { v, d, smax, i });
+                    }
+                }
+            }
+        }
+    }
+    Ok(found)
+}
+
+/// Reduced models worth about one SOCP (measured: ~20 µs against ~300 µs).
+const REDUCES_PER_SOCP: usize = 16;
+
+/// What building one candidate's reduced model tells.
+enum Visit {
+    /// E_C = N(G_C): its value is d̄(C)/σ_max.
+    Exact(Winner),
+    /// Its value needs the SOCP; `bound` is the least of d̄/σ_max and the
+    /// LP relaxation's bound.
+    Pending(Pending),
+    /// The LP relaxation shows it cannot beat `floor` (or cannot be > 0).
+    Pruned,
+}
+
+/// Build candidate `i`'s reduced model (None where it is not admissible
+/// for this design) and bound its value; `floor` the best value so far.
+fn visit(
+    prep: &crate::robustness::Prepared,
+    (i, dbar): (usize, f64),
+    nc: usize,
+    rho: f64,
+    p: &MetricParams,
+    floor: Option<f64>,
+) -> Option<Visit> {
+    use crate::lp::SLACK;
+    let r = prep
+        .reduce(&crate::robustness::combination_of(i, nc))
+        .ok()?;
+    let mut gkr = r.gkr.clone();
+    for col in 3..6 {
+        gkr.column_mut(col).scale_mut(rho);
+    }
+    let smax = singular_values(&gkr)
+        .first()
+        .copied()
+        .filter(|&s| s > 0.0)?;
+    if r.e.ncols() + 6 == r.g.ncols() {
+        let w = Winner {
+            v: dbar / smax,
+            d: dbar,
+            smax,
+            i,
+        };
+        return Some(Visit::Exact(w));
+    }
+    // Prune below the floor with a relative slack, and where d* ≤ 0.
+    let need = floor.map_or(-SLACK, |f| f * (1.0 - SLACK) * smax);
+    let lp = margin_relaxed(&r.kept, &r.lambda0, &r.e, (p.mu, p.fmin, p.fmax), need);
+    if lp < need {
+        return Some(Visit::Pruned);
+    }
+    let bound = (dbar / smax).min(lp * (1.0 + SLACK) / smax + SLACK);
+    Some(Visit::Pending(Pending {
+        bound,
+        i,
+        smax,
+        reduced: r,
+    }))
 }

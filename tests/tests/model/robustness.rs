@@ -522,13 +522,40 @@ fn pgr_margin_bounds() {
     }
 }
 
+/// PGR in the margin form by brute force: every admissible combination's
+/// SOCP, d*(C)/σ_max(Ĝ_K^R(C)), no bounds, no skips (0 when none is > 0).
+fn brute_margin(
+    prep: &handopt_metrics::robustness::Prepared,
+    g: &GraspSystem,
+    p: &MetricParams,
+) -> f64 {
+    use handopt_metrics::margin::margin_of;
+    let nc = g.n_contacts();
+    let mut brute: f64 = 0.0;
+    for i in 0..3usize.pow(nc as u32) {
+        let Ok(r) = prep.reduce(&combination_of(i, nc)) else {
+            continue;
+        };
+        let mut gkr = r.gkr.clone();
+        for col in 3..6 {
+            gkr.column_mut(col).scale_mut(g.torque_scale);
+        }
+        let smax = gkr.singular_values().max();
+        let (d, _) = margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax).unwrap();
+        if d > 0.0 && smax > 0.0 {
+            brute = brute.max(d / smax);
+        }
+    }
+    brute
+}
+
 /// The bound-and-skip search of `pgr_margin` is exact: on the 7-contact
 /// cylindrical grasp (3^7 combinations) and three designs it equals the
 /// brute force — every admissible combination's SOCP, d*(C)/σ_max(Ĝ_K^R(C)),
 /// no bounds, no skips.
 #[test]
 fn pgr_margin_equals_the_brute_force_over_every_combination() {
-    use handopt_metrics::margin::{PgrMargin, margin_of};
+    use handopt_metrics::margin::PgrMargin;
     let pgr_margin = PgrMargin::default();
     use handopt_metrics::robustness::{Definition, Prepared};
     let hand = anthropomorphic();
@@ -536,23 +563,7 @@ fn pgr_margin_equals_the_brute_force_over_every_combination() {
         let g = hand.grasp_system("cylindrical", d).unwrap();
         let p = &g.params;
         let prep = Prepared::new(&g, p, Definition::of(Mode::Consistent, &g, None)).unwrap();
-        let nc = g.n_contacts();
-        let rho = g.torque_scale;
-        let mut brute: f64 = 0.0;
-        for i in 0..3usize.pow(nc as u32) {
-            let Ok(r) = prep.reduce(&combination_of(i, nc)) else {
-                continue;
-            };
-            let mut gkr = r.gkr.clone();
-            for col in 3..6 {
-                gkr.column_mut(col).scale_mut(rho);
-            }
-            let smax = gkr.singular_values().max();
-            let (dstar, _) = margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax).unwrap();
-            if dstar > 0.0 && smax > 0.0 {
-                brute = brute.max(dstar / smax);
-            }
-        }
+        let brute = brute_margin(&prep, &g, p);
         let fast = pgr_margin.evaluate(&g, p).unwrap();
         assert!(brute > 0.0);
         assert!(
@@ -563,35 +574,27 @@ fn pgr_margin_equals_the_brute_force_over_every_combination() {
     }
 }
 
-/// Issue 24, exactness: the bounded search (groups of equal contact-state
-/// counts in bound order, groups below the best skipped) gives what plain
-/// enumeration gives — the same value to the bit, the same winning
-/// combination, the same admissible count — on 200 random grasps of 3–9
-/// contacts of the paradigmatic hand (random links, positions, μ, f_min,
-/// f_max), each in both modes.
-#[test]
-fn the_bounded_pgr_search_equals_plain_enumeration() {
-    use handopt_metrics::robustness::{Definition, Prepared, pgr, pgr_enumerated};
+/// `count` random grasps of the paradigmatic hand (random links, positions
+/// along them), with their contact counts; `nc_of(case)` picks the count of
+/// each draw. A draw whose contacts admit no auto object is drawn again.
+fn random_grasps(
+    count: usize,
+    seed: u64,
+    nc_of: impl Fn(usize) -> usize,
+) -> Vec<(usize, usize, GraspSystem)> {
     use handopt_model::spec::{ContactSpec, HandSpec};
     let spec = HandSpec::load(&repo().join("hands/paradigmatic20.toml")).unwrap();
     let links: Vec<String> = ["thumb", "index", "middle", "ring", "little"]
         .iter()
         .flat_map(|f| (1..=4).map(move |k| format!("{f}_{k}")))
         .collect();
-    let mut rng = Lcg(24);
-    let (mut skipped, mut total) = (0usize, 0usize);
-    let mut grasps = 0;
-    for case in 0..400 {
-        if grasps == 200 {
+    let mut rng = Lcg(seed);
+    let mut out = Vec::new();
+    for case in 0..2 * count {
+        if out.len() == count {
             break;
         }
-        // Mostly 3–7 contacts; every 20th grasp 8, every 40th 9 (3^9 =
-        // 19,683 combinations each, enumerated twice).
-        let nc = match case % 40 {
-            0 => 9,
-            20 => 8,
-            k => 3 + k % 5,
-        };
+        let nc = nc_of(case);
         let mut pool = links.clone();
         let mut s = spec.clone();
         let mut g = s.grasps.iter().find(|g| g.name == "tips5").unwrap().clone();
@@ -607,24 +610,58 @@ fn the_bounded_pgr_search_equals_plain_enumeration() {
             })
             .collect();
         s.grasps = vec![g];
-        // A draw whose contacts admit no auto object is drawn again.
         let Ok(hand) = TomlHand::from_spec(s, "random") else {
             continue;
         };
         let Ok(grasp) = hand.grasp_system("random", &Design::new()) else {
             continue;
         };
+        out.push((case, nc, grasp));
+    }
+    assert_eq!(out.len(), count);
+    out
+}
+
+/// Random μ, f_min, f_max (f_max 5–40 N) set through the parameter parser.
+fn random_limits(
+    p: &mut MetricParams,
+    rng: &mut Lcg,
+    keys: &[&'static dyn handopt_core::ParamKey],
+) {
+    let fmax = rng.range(5.0, 40.0);
+    for (k, v) in [
+        ("mu", rng.range(0.2, 1.2)),
+        ("fmin", rng.range(0.0, 1.5)),
+        ("fmax", fmax),
+    ] {
+        p.set(k, &v.to_string(), keys).unwrap();
+    }
+}
+
+/// Issue 24, exactness: the bounded search (groups of equal contact-state
+/// counts in bound order, groups below the best skipped) gives what plain
+/// enumeration gives — the same value to the bit, the same winning
+/// combination, the same admissible count — on 200 random grasps of 3–9
+/// contacts of the paradigmatic hand (random links, positions, μ, f_min,
+/// f_max), each in both modes.
+#[test]
+fn the_bounded_pgr_search_equals_plain_enumeration() {
+    use handopt_metrics::robustness::{Definition, Prepared, pgr, pgr_enumerated};
+    // Mostly 3–7 contacts; every 20th grasp 8, every 40th 9 (3^9 = 19,683
+    // combinations each, enumerated twice).
+    let nc_of = |case: usize| match case % 40 {
+        0 => 9,
+        20 => 8,
+        k => 3 + k % 5,
+    };
+    let mut rng = Lcg(24);
+    let (mut skipped, mut total) = (0usize, 0usize);
+    let mut grasps = 0;
+    for (case, nc, grasp) in random_grasps(200, 24, nc_of) {
         grasps += 1;
         for mode in [Mode::Consistent, Mode::Syngrasp] {
             let mut p = params(&grasp, mode, "exact");
-            let fmax = rng.range(5.0, 40.0);
-            for (k, v) in [
-                ("mu", rng.range(0.2, 1.2)),
-                ("fmin", rng.range(0.0, 1.5)),
-                ("fmax", fmax),
-            ] {
-                p.set(k, &v.to_string(), &PGR_KEYS).unwrap();
-            }
+            random_limits(&mut p, &mut rng, &PGR_KEYS);
             let def = Definition::of(mode, &grasp, None);
             let Ok(prep) = Prepared::new(&grasp, &p, def) else {
                 continue;
@@ -650,4 +687,47 @@ fn the_bounded_pgr_search_equals_plain_enumeration() {
     // The bound does prune (on these grasps about half the admissible
     // combinations are never minimised).
     assert!(skipped * 5 > total, "{skipped} of {total} skipped");
+}
+
+/// Issue 24, exactness of `pgr_margin`'s search (geometry bounds, best
+/// first, the LP relaxation of d* pruning SOCPs): on 200 random grasps of
+/// 3–6 contacts, each in both modes with random μ, f_min and f_max, its
+/// value equals the brute force — every admissible combination's SOCP,
+/// d*(C)/σ_max(Ĝ_K^R(C)), no bounds — to 1e-9 (the brute force solves E_C
+/// where the search reuses d̄ for E_C = N(G_C): the same number by another
+/// basis), and an infeasible grasp is infeasible in both.
+#[test]
+fn the_pgr_margin_search_equals_the_brute_force_on_random_grasps() {
+    use handopt_metrics::keys::PGR_MARGIN_KEYS;
+    use handopt_metrics::margin::PgrMargin;
+    use handopt_metrics::robustness::{Definition, Prepared};
+    let mut rng = Lcg(2024);
+    let (mut infeasible, mut pruned) = (0, 0usize);
+    for (case, nc, g) in random_grasps(200, 25, |case| 3 + case % 4) {
+        for mode in [Mode::Consistent, Mode::Syngrasp] {
+            let mut p = params(&g, mode, "exact");
+            random_limits(&mut p, &mut rng, &PGR_MARGIN_KEYS);
+            let Ok(prep) = Prepared::new(&g, &p, Definition::of(mode, &g, None)) else {
+                continue;
+            };
+            let brute = brute_margin(&prep, &g, &p);
+            let fast = PgrMargin::default().evaluate(&g, &p).unwrap();
+            let what = format!("case {case} ({nc} contacts, {})", mode.name());
+            assert!(
+                (fast.value - brute).abs() <= 1e-9 * brute.max(1e-9),
+                "{what}: pgr_margin {} against the brute force {brute}",
+                fast.value
+            );
+            let infeasible_here = fast.status == handopt_core::MetricStatus::Infeasible;
+            assert_eq!(brute == 0.0, infeasible_here, "{what}");
+            infeasible += (brute == 0.0) as usize;
+            pruned += fast.details["lp_pruned"].as_u64().unwrap() as usize;
+        }
+    }
+    // Both outcomes and the LP pruning occur in the sample.
+    assert!(
+        infeasible > 0 && infeasible < 300,
+        "{infeasible} infeasible"
+    );
+    assert!(pruned > 100, "{pruned} SOCPs pruned by the LP");
 }
