@@ -21,6 +21,7 @@ use crate::barrier::Kept;
 use crate::keys::{
     KS, MAX_COMBINATIONS, MODE, Mode, PCR_MARGIN_KEYS, PGR_MARGIN_KEYS, PGR_SEARCH, Search,
 };
+use crate::robustness::Prepared;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{NonnegativeConeT, SecondOrderConeT, SupportedConeT};
 use handopt_core::linalg::{pinv, singular_values};
@@ -29,7 +30,7 @@ use handopt_core::{
     Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey, QualityMetric,
 };
 use nalgebra::{DMatrix, DVector, Vector3};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// The largest internal-force margin d* and the forces that reach it.
 pub fn margin(
@@ -256,32 +257,193 @@ impl QualityMetric for PcrMargin {
 /// (E_C ⊆ N(G_C), and λ0 + N(G_C) is the set of all equilibrium forces
 /// whatever K is), and σ_max(Ĝ_K^R) ≥ 1/σ_min(Ĝ_C) (any right inverse of
 /// Ĝ_C is at least as large as the pseudo-inverse). So
-/// d*(C)/σ_max ≤ U(C) = d̄(C) σ_min(Ĝ_C). U and d̄ are computed once per grasp
-/// geometry and kept (a cache of the metric object, keyed by G, the contact normals
-/// and the parameters); each evaluation then visits combinations in
-/// decreasing U, reuses d̄ wherever E_C = N(G_C), solves an SOCP only for the
-/// others — unless d̄(C)/σ_max(Ĝ_K^R(C)), which needs no SOCP, already
-/// cannot beat the best value found — and stops when U falls below it.
+/// d*(C)/σ_max ≤ d̄(C) σ_min(Ĝ_C), and d̄ in turn is at most the LP
+/// relaxation ℓ(C) (the cones replaced by tangent planes,
+/// [`margin_relaxed`]) and the largest margin one contact can have. These
+/// geometry bounds are kept per grasp geometry (a cache of the metric
+/// object, keyed by G, the contact normals and the parameters: ℓ solved
+/// once for grasps of up to [`REFINE_FIRST`] candidates, d̄ once per
+/// candidate a design reaches). Each evaluation then searches best first
+/// ([`best_first`]): a candidate's reduced model (no SOCP) gives
+/// σ_max(Ĝ_K^R) and this design's LP relaxation of d*(C), and only a
+/// candidate whose bound still leads is given its SOCP. On the bundled
+/// hand's 9-contact grasps that is 1–2 SOCPs per design (99–110 before
+/// the LP), and the search stops when no bound beats the best value.
 ///
 /// The bounds are kept by the metric object itself (the registry's one
 /// instance serves a whole run), not by the process: two instances share
 /// nothing, and no value or detail depends on what was evaluated before.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct PgrMargin {
     bounds: BoundsCache,
+    refine_first: usize,
 }
 
-/// CPU time of one combination's bound (an SOCP), measured on the bundled
-/// hand's 9-contact power grasp (2.95 s for 3^9 on 2 cores, rounded up); used
-/// only for the estimate of a refusal.
-const MARGIN_CPU_SECONDS: f64 = 3.5e-4;
+impl Default for PgrMargin {
+    fn default() -> Self {
+        Self::with_refine_limit(REFINE_FIRST)
+    }
+}
 
-/// Per-geometry bounds: (U, combination index, d̄), sorted by U descending.
+impl PgrMargin {
+    /// The metric with another limit on the candidates whose geometry
+    /// bounds are refined (the default [`REFINE_FIRST`]); the value is the
+    /// same whatever the limit, only the work differs (tests use 0).
+    pub fn with_refine_limit(refine_first: usize) -> Self {
+        PgrMargin {
+            bounds: BoundsCache::default(),
+            refine_first,
+        }
+    }
+}
+
+/// CPU time per combination of a whole evaluation, measured on the
+/// 12-contact bench grasp (12.6 s of CPU for 3^12: the geometry pass and
+/// the reduced models of 342,270 candidates), rounded up; used only for the
+/// estimate of a refusal.
+const MARGIN_CPU_SECONDS: f64 = 3e-5;
+
+/// One combination's geometry bounds on its value for every design:
+/// U = min(cap, ℓ) σ_min(Ĝ_C), cap the largest margin one contact can have
+/// and ℓ ≥ d̄(C) the LP relaxation (solved in the geometry pass up to
+/// [`REFINE_FIRST`] candidates); and d̄(C) itself, an SOCP solved the first
+/// time a design needs it and kept (where E_C = N(G_C) it is the value's
+/// margin).
+struct Cand {
+    u: f64,
+    i: usize,
+    smin: f64,
+    /// ℓ(C), or ∞ where the geometry pass did not solve it
+    lp: f64,
+    dbar: OnceLock<Result<f64, String>>,
+}
+
+/// Per-geometry bounds, sorted by U descending (ties by index).
 struct Bounds {
     combinations: usize,
-    cands: Vec<(f64, usize, f64)>,
+    cands: Vec<Cand>,
     admissible: usize,
-    socps: usize,
+    /// whether ℓ was solved (and d̄ may be): at most [`REFINE_FIRST`] candidates
+    refined: bool,
+}
+
+/// Relative slack on σ_min(Ĝ_C) from the eigenvalues of Ĝ_C Ĝ_Cᵀ (their
+/// rounding is ~1e-16 κ² relative, κ ≤ 1e4 on this path).
+const SMIN_SLACK: f64 = 1e-6;
+
+impl Bounds {
+    /// Every admissible combination (rank G_C = 6, decided as `reduce`
+    /// does) with cap · σ_min (no SVD but where the rank is close); then,
+    /// for at most [`REFINE_FIRST`] of them, ℓ. Those with ℓ < 0 cannot
+    /// have d* > 0 for any design and are dropped.
+    fn new(
+        prep: &Prepared,
+        search: &Search,
+        p: &MetricParams,
+        rho: f64,
+        refine_first: usize,
+    ) -> Bounds {
+        use rayon::prelude::*;
+        let nc = prep.n_contacts();
+        let (cap_full, cap_normal) = contact_caps(p.mu, p.fmin, p.fmax);
+        let s = nalgebra::Matrix6::from_diagonal(&nalgebra::Vector6::new(
+            1.0,
+            1.0,
+            1.0,
+            1.0 / rho,
+            1.0 / rho,
+            1.0 / rho,
+        ));
+        let rows: Vec<Option<Cand>> = search
+            .visit(nc, None)
+            .map(|(i, c)| {
+                if crate::robustness::kept_components(&c) < 6 {
+                    return None;
+                }
+                let gram = prep.gram(&c);
+                if !prep.rank_admits_with(&c, &gram) {
+                    return None;
+                }
+                let ev = (s * gram * s).symmetric_eigenvalues();
+                let smin = ev.min().max(0.0).sqrt() * (1.0 + SMIN_SLACK);
+                let full = c.contains(&crate::robustness::ContactState::Full);
+                let u = if full { cap_full } else { cap_normal } * smin;
+                let (lp, dbar) = (f64::INFINITY, OnceLock::new());
+                Some(Cand {
+                    u,
+                    i,
+                    smin,
+                    lp,
+                    dbar,
+                })
+            })
+            .collect();
+        let combinations = rows.len();
+        let admissible = rows.iter().filter(|r| r.is_some()).count();
+        let mut cands: Vec<Cand> = rows.into_iter().flatten().collect();
+        let refined = cands.len() <= refine_first;
+        if refined {
+            use crate::lp::SLACK;
+            cands.par_iter_mut().for_each(|c| {
+                c.lp = lp_of(prep, c.i, p);
+                c.u = c.u.min((c.lp * (1.0 + SLACK) + SLACK) * c.smin);
+            });
+            cands.retain(|c| c.lp >= -SLACK);
+        }
+        cands.sort_by(|a, b| b.u.total_cmp(&a.u).then(a.i.cmp(&b.i)));
+        Bounds {
+            combinations,
+            cands,
+            admissible,
+            refined,
+        }
+    }
+}
+
+/// The largest margin one contact can have, (full, normal-only): a full
+/// contact's distances are all largest with λ along the normal, where
+/// f_min + t ≤ λ_n ≤ f_max − t and μ λ_n ≥ √(1+μ²) t; a normal-only one has
+/// only the first. d̄(C) is at most the least over its kept contacts.
+fn contact_caps(mu: f64, fmin: f64, fmax: f64) -> (f64, f64) {
+    let s1 = (1.0 + mu * mu).sqrt();
+    let normal = 0.5 * (fmax - fmin);
+    let full = normal.min(mu * fmax / (s1 + mu));
+    (full * (1.0 + 1e-9), normal * (1.0 + 1e-9))
+}
+
+/// λ0 = −G_C⁺ w and a basis of N(G_C): every equilibrium force of G_C.
+fn equilibrium(g: &DMatrix<f64>, w: &[f64; 6]) -> (DVector<f64>, DMatrix<f64>) {
+    let w = DVector::from_column_slice(w);
+    (-(pinv(g) * w), handopt_core::linalg::null_basis(g))
+}
+
+/// ℓ(C) ≥ d̄(C), the LP relaxation of the geometry's margin.
+fn lp_of(prep: &Prepared, i: usize, p: &MetricParams) -> f64 {
+    let states = crate::robustness::combination_of(i, prep.n_contacts());
+    let Some((kept, g)) = prep.geometry(&states) else {
+        return f64::INFINITY;
+    };
+    let (lambda0, nb) = equilibrium(&g, &p.w);
+    margin_relaxed(
+        &kept,
+        &lambda0,
+        &nb,
+        (p.mu, p.fmin, p.fmax),
+        f64::NEG_INFINITY,
+    )
+}
+
+/// d̄(C) by its SOCP (the geometry's margin with every internal force
+/// allowed), the same numbers whichever design asks first.
+fn dbar_of(prep: &Prepared, c: &Cand, p: &MetricParams) -> Result<f64, String> {
+    c.dbar
+        .get_or_init(|| {
+            let states = crate::robustness::combination_of(c.i, prep.n_contacts());
+            let (kept, g) = prep.geometry(&states).ok_or("rank changed")?;
+            let (lambda0, nb) = equilibrium(&g, &p.w);
+            margin_of(&kept, &lambda0, &nb, p.mu, p.fmin, p.fmax).map(|(d, _)| d)
+        })
+        .clone()
 }
 
 /// Bounds by geometry key, the last [`BOUNDS_KEEP`] geometries. Concurrent
@@ -330,14 +492,6 @@ fn geometry_key(grasp: &GraspSystem, p: &MetricParams, mode: Mode, search: &Sear
     h
 }
 
-fn scaled_rows(g: &DMatrix<f64>, rho: f64) -> DMatrix<f64> {
-    let mut s = g.clone();
-    for r in 3..6 {
-        s.row_mut(r).scale_mut(1.0 / rho);
-    }
-    s
-}
-
 impl QualityMetric for PgrMargin {
     fn id(&self) -> &str {
         "pgr_margin"
@@ -350,8 +504,6 @@ impl QualityMetric for PgrMargin {
     }
     fn evaluate(&self, grasp: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
         use crate::robustness::{Definition, Prepared, combination_of, too_large};
-        use handopt_core::linalg::null_basis;
-        use rayon::prelude::*;
         let nc = grasp.n_contacts();
         let search = PGR_SEARCH.get(p)?;
         let mode = MODE.get(p)?;
@@ -384,35 +536,7 @@ impl QualityMetric for PgrMargin {
         let bounds = match cached {
             Some(b) => b,
             None => {
-                type Row = Option<Result<(f64, usize, f64), String>>;
-                let rows: Vec<Row> = search
-                    .visit(nc, None)
-                    .map(|(i, c)| {
-                        let r = prep.reduce(&c).ok()?;
-                        let smin = singular_values(&scaled_rows(&r.g, rho)).last().copied()?;
-                        let nb = null_basis(&r.g);
-                        Some(
-                            margin_of(&r.kept, &r.lambda0, &nb, p.mu, p.fmin, p.fmax)
-                                .map(|(d, _)| (d * smin, i, d)),
-                        )
-                    })
-                    .collect();
-                let visited_all = rows.len();
-                let admissible = rows.iter().filter(|r| r.is_some()).count();
-                let mut cands = Vec::new();
-                for r in rows.into_iter().flatten() {
-                    let (u, i, d) = r.map_err(Error::Failed)?;
-                    if d > 0.0 {
-                        cands.push((u, i, d));
-                    }
-                }
-                cands.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-                let b = Arc::new(Bounds {
-                    combinations: visited_all,
-                    cands,
-                    admissible,
-                    socps: admissible,
-                });
+                let b = Arc::new(Bounds::new(&prep, &search, p, rho, self.refine_first));
                 let mut c = self.bounds.0.lock().unwrap_or_else(|e| e.into_inner());
                 if !c.iter().any(|(k, _)| *k == key) {
                     if c.len() >= BOUNDS_KEEP {
@@ -423,7 +547,7 @@ impl QualityMetric for PgrMargin {
                 b
             }
         };
-        let found = best_first(&prep, &bounds.cands, nc, rho, p)?;
+        let found = best_first(&prep, &bounds, rho, p)?;
         let best = found.best;
         let (visited, solved, pruned_lp) = (found.visited, found.solved, found.pruned_lp);
         let cands = &bounds.cands;
@@ -433,7 +557,7 @@ impl QualityMetric for PgrMargin {
             .detail("visited", visited)
             .detail("socp_solved", solved)
             .detail("lp_pruned", pruned_lp)
-            .detail("bound_socps", bounds.socps)
+            .detail("refined", bounds.refined)
             .detail("combinations", bounds.combinations)
             .detail("search", search.name())
             .detail("torque_scale", rho);
@@ -479,103 +603,186 @@ struct Pending {
     reduced: crate::robustness::Reduced,
 }
 
+/// The most candidates whose bounds are refined through the geometry's LP
+/// (in the geometry pass) and d̄ (when a design first reaches them) before
+/// their reduced model is built: dearer than building the model the first
+/// time, free for every later design of a study. A grasp with more (3^10
+/// combinations and up) goes to the reduced models with the cap alone: a
+/// one-off evaluation would otherwise pay an LP and an SOCP per combination.
+const REFINE_FIRST: usize = 32_768;
+
 /// The design's best combination, exactly, by best-first search on upper
-/// bounds. Every candidate starts with the geometry's bound U(C) (`cands`,
-/// sorted by U descending). Building its reduced model (cheap: no SOCP)
-/// gives σ_max(Ĝ_K^R) and so the tighter bound d̄(C)/σ_max, and where
-/// E_C = N(G_C) the value itself (d* = d̄). Only a combination whose
-/// tighter bound still leads is given its SOCP. The search ends when no
-/// bound beats the best value found, so the result is the maximum over all
-/// candidates whatever the order; the order only decides how few SOCPs
-/// that takes (on the bundled oblique grasp, 100 → … per design).
+/// bounds. A candidate's bound tightens in stages, each dearer than the
+/// last: U_cap (the geometry pass); U_lp = ℓ(C) σ_min(Ĝ_C) (an LP, kept
+/// per geometry); U = d̄(C) σ_min(Ĝ_C) (an SOCP, kept per geometry); then
+/// this design's min(ℓ, ℓ_E)/σ_max(Ĝ_K^R) from the reduced model (ℓ_E the
+/// LP relaxation of d*(C) itself; no SOCP), or the value itself where
+/// E_C = N(G_C) (d* = d̄). The candidate with the highest bound is taken
+/// next; one at the last stage is given its SOCP for d*(C). The search ends
+/// when no bound beats the best value found, so the result is the maximum
+/// over all candidates. Which candidates are touched depends only on their
+/// bounds, never on what an earlier design left in the cache, so the
+/// counts in the details are reproducible.
 fn best_first(
-    prep: &crate::robustness::Prepared,
-    cands: &[(f64, usize, f64)],
-    nc: usize,
+    prep: &Prepared,
+    bounds: &Bounds,
     rho: f64,
     p: &MetricParams,
 ) -> Result<Found, Error> {
-    use rayon::prelude::*;
-    let threads = rayon::current_num_threads().max(1);
-    let mut found = Found {
-        best: None,
-        visited: 0,
-        solved: 0,
-        pruned_lp: 0,
+    let (cands, refined) = (&bounds.cands, bounds.refined);
+    let mut s = Staged {
+        found: Found {
+            best: None,
+            visited: 0,
+            solved: 0,
+            pruned_lp: 0,
+        },
+        at: 0,
+        queue: Vec::new(),
+        pending: Vec::new(),
+        chunk: rayon::current_num_threads().max(1),
     };
-    let beats = |b: &Option<Winner>, x: f64| b.as_ref().is_none_or(|w| x > w.v);
-    let mut pending: Vec<Pending> = Vec::new(); // sorted by bound ascending
-    let mut at = 0;
-    // Reduced models built since the last SOCP: an SOCP costs about as much
-    // as REDUCES_PER_SOCP of them, so the search alternates rather than
-    // building every model above the best pending bound first.
-    let mut since_socp = 0;
     loop {
-        let next_u = cands
-            .get(at)
-            .map(|c| c.0)
-            .filter(|&u| beats(&found.best, u));
-        let next_p = pending
-            .last()
-            .map(|q| q.bound)
-            .filter(|&b| beats(&found.best, b));
-        let balanced = since_socp < REDUCES_PER_SOCP;
-        match (next_u, next_p) {
-            (None, None) => break,
-            (Some(u), np) if np.is_none_or(|b| u >= b || balanced) => {
-                since_socp += (cands.len() - at).min(4 * threads);
-                let end = (at + 4 * threads).min(cands.len());
-                let floor = found.best.as_ref().map(|w| w.v);
-                let built: Vec<_> = cands[at..end]
-                    .par_iter()
-                    .map(|&(_, i, dbar)| visit(prep, (i, dbar), nc, rho, p, floor))
-                    .collect();
-                at = end;
-                for v in built.into_iter().flatten() {
-                    found.visited += 1;
-                    match v {
-                        Visit::Exact(w) if beats(&found.best, w.v) => found.best = Some(w),
-                        Visit::Pending(q) if beats(&found.best, q.bound) => {
-                            let k = pending.partition_point(|x| x.bound < q.bound);
-                            pending.insert(k, q);
-                        }
-                        Visit::Pruned => found.pruned_lp += 1,
-                        _ => {}
-                    }
-                }
-            }
-            _ => {
-                since_socp = 0;
-                let mut take = Vec::new();
-                while take.len() < threads
-                    && pending.last().is_some_and(|q| beats(&found.best, q.bound))
-                {
-                    take.extend(pending.pop());
-                }
-                let solved: Vec<Result<(f64, f64, usize), String>> = take
-                    .par_iter()
-                    .map(|q| {
-                        let r = &q.reduced;
-                        margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax)
-                            .map(|(d, _)| (d, q.smax, q.i))
-                    })
-                    .collect();
-                for o in solved {
-                    let (d, smax, i) = o.map_err(Error::Failed)?;
-                    found.solved += 1;
-                    let v = d / smax;
-                    if d > 0.0 && beats(&found.best, v) {
-                        found.best = Some(Winner { v, d, smax, i });
-                    }
-                }
-            }
+        let best = s.found.best.as_ref().map(|w| w.v);
+        let beats = |x: &f64| best.is_none_or(|b| *x > b);
+        let c = cands.get(s.at).map(|c| c.u).filter(beats);
+        let r = s.queue.last().map(|x| x.0).filter(beats);
+        let q = s.pending.last().map(|x| x.bound).filter(beats);
+        let top = [c, r, q]
+            .into_iter()
+            .flatten()
+            .fold(f64::NEG_INFINITY, f64::max);
+        if top == f64::NEG_INFINITY {
+            break;
+        }
+        if c == Some(top) {
+            s.take_next(prep, cands, refined, p)?;
+        } else if r == Some(top) {
+            s.advance(prep, cands, rho, p)?;
+        } else {
+            s.solve(p)?;
         }
     }
-    Ok(found)
+    Ok(s.found)
 }
 
-/// Reduced models worth about one SOCP (measured: ~20 µs against ~300 µs).
-const REDUCES_PER_SOCP: usize = 16;
+/// The state of [`best_first`]: candidates not yet taken (`cands[at..]`),
+/// the taken ones by bound (ascending, best last), and those waiting for
+/// their SOCP by bound.
+struct Staged {
+    found: Found,
+    at: usize,
+    queue: Vec<(f64, usize)>,
+    pending: Vec<Pending>,
+    chunk: usize,
+}
+
+fn insert_sorted<T>(v: &mut Vec<T>, x: T, key: impl Fn(&T) -> f64) {
+    let k = v.partition_point(|y| key(y) < key(&x));
+    v.insert(k, x);
+}
+
+impl Staged {
+    /// The next candidates in U order to the queue: with their bound from
+    /// d̄ where the geometry was refined (d̄ kept per geometry), else as
+    /// they are.
+    fn take_next(
+        &mut self,
+        prep: &Prepared,
+        cands: &[Cand],
+        refined: bool,
+        p: &MetricParams,
+    ) -> Result<(), Error> {
+        use rayon::prelude::*;
+        let end = (self.at + 8 * self.chunk).min(cands.len());
+        let d: Vec<Result<f64, String>> = cands[self.at..end]
+            .par_iter()
+            .map(|c| {
+                if refined {
+                    dbar_of(prep, c, p)
+                } else {
+                    Ok(f64::INFINITY)
+                }
+            })
+            .collect();
+        for (k, d) in (self.at..end).zip(d) {
+            let d = d.map_err(Error::Failed)?;
+            if d > 0.0 {
+                let u = (d * cands[k].smin).min(cands[k].u);
+                insert_sorted(&mut self.queue, (u, k), |x| x.0);
+            }
+        }
+        self.at = end;
+        Ok(())
+    }
+
+    /// The best queued candidates' reduced models.
+    fn advance(
+        &mut self,
+        prep: &Prepared,
+        cands: &[Cand],
+        rho: f64,
+        p: &MetricParams,
+    ) -> Result<(), Error> {
+        use rayon::prelude::*;
+        let floor = self.found.best.as_ref().map(|w| w.v);
+        let take: Vec<usize> = (0..4 * self.chunk)
+            .map_while(|_| self.queue.pop().filter(|x| floor.is_none_or(|f| x.0 > f)))
+            .map(|x| x.1)
+            .collect();
+        let out: Vec<_> = take
+            .par_iter()
+            .map(|&k| visit(prep, &cands[k], rho, p, floor))
+            .collect();
+        for o in out {
+            if let Some(v) = o.map_err(Error::Failed)? {
+                self.record(v);
+            }
+        }
+        Ok(())
+    }
+
+    fn record(&mut self, v: Visit) {
+        self.found.visited += 1;
+        let beats = |x: f64| self.found.best.as_ref().is_none_or(|w| x > w.v);
+        match v {
+            Visit::Exact(w) if beats(w.v) => self.found.best = Some(w),
+            Visit::Pending(q) if beats(q.bound) => insert_sorted(&mut self.pending, q, |x| x.bound),
+            Visit::Pruned => self.found.pruned_lp += 1,
+            _ => {}
+        }
+    }
+
+    /// The SOCPs of the best pending candidates.
+    fn solve(&mut self, p: &MetricParams) -> Result<(), Error> {
+        use rayon::prelude::*;
+        let floor = self.found.best.as_ref().map(|w| w.v);
+        let take: Vec<Pending> = (0..self.chunk)
+            .map_while(|_| {
+                self.pending
+                    .pop()
+                    .filter(|q| floor.is_none_or(|f| q.bound > f))
+            })
+            .collect();
+        let solved: Vec<Result<(f64, f64, usize), String>> = take
+            .par_iter()
+            .map(|q| {
+                let r = &q.reduced;
+                margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax)
+                    .map(|(d, _)| (d, q.smax, q.i))
+            })
+            .collect();
+        for o in solved {
+            let (d, smax, i) = o.map_err(Error::Failed)?;
+            self.found.solved += 1;
+            let v = d / smax;
+            if d > 0.0 && self.found.best.as_ref().is_none_or(|w| v > w.v) {
+                self.found.best = Some(Winner { v, d, smax, i });
+            }
+        }
+        Ok(())
+    }
+}
 
 /// What building one candidate's reduced model tells.
 enum Visit {
@@ -591,45 +798,57 @@ enum Visit {
 /// Build candidate `i`'s reduced model (None where it is not admissible
 /// for this design) and bound its value; `floor` the best value so far.
 fn visit(
-    prep: &crate::robustness::Prepared,
-    (i, dbar): (usize, f64),
-    nc: usize,
+    prep: &Prepared,
+    c: &Cand,
     rho: f64,
     p: &MetricParams,
     floor: Option<f64>,
-) -> Option<Visit> {
+) -> Result<Option<Visit>, String> {
     use crate::lp::SLACK;
-    let r = prep
-        .reduce(&crate::robustness::combination_of(i, nc))
-        .ok()?;
+    let Ok(r) = prep.reduce(&crate::robustness::combination_of(c.i, prep.n_contacts())) else {
+        return Ok(None);
+    };
     let mut gkr = r.gkr.clone();
     for col in 3..6 {
         gkr.column_mut(col).scale_mut(rho);
     }
-    let smax = singular_values(&gkr)
-        .first()
-        .copied()
-        .filter(|&s| s > 0.0)?;
+    let Some(smax) = singular_values(&gkr).first().copied().filter(|&s| s > 0.0) else {
+        return Ok(None);
+    };
     if r.e.ncols() + 6 == r.g.ncols() {
+        // E_C = N(G_C): d* = d̄.
+        let d = dbar_of(prep, c, p)?;
+        if d <= 0.0 {
+            return Ok(Some(Visit::Pruned));
+        }
         let w = Winner {
-            v: dbar / smax,
-            d: dbar,
+            v: d / smax,
+            d,
             smax,
-            i,
+            i: c.i,
         };
-        return Some(Visit::Exact(w));
+        return Ok(Some(Visit::Exact(w)));
     }
     // Prune below the floor with a relative slack, and where d* ≤ 0.
     let need = floor.map_or(-SLACK, |f| f * (1.0 - SLACK) * smax);
     let lp = margin_relaxed(&r.kept, &r.lambda0, &r.e, (p.mu, p.fmin, p.fmax), need);
     if lp < need {
-        return Some(Visit::Pruned);
+        return Ok(Some(Visit::Pruned));
     }
-    let bound = (dbar / smax).min(lp * (1.0 + SLACK) / smax + SLACK);
-    Some(Visit::Pending(Pending {
+    // ℓ and d̄ are known here exactly for the candidates refined before
+    // (those of a refined geometry), whatever the cache held: they pass through
+    // both stages first.
+    let known = c.lp;
+    let dbar = match c.dbar.get() {
+        Some(Ok(d)) => *d,
+        _ => f64::INFINITY,
+    };
+    let bound = ((lp.min(known) * (1.0 + SLACK) + SLACK).min(dbar)) / smax;
+    let pending = Pending {
         bound,
-        i,
+        i: c.i,
         smax,
         reduced: r,
-    }))
+    };
+    Ok(Some(Visit::Pending(pending)))
 }

@@ -231,14 +231,11 @@ impl<'a> Prepared<'a> {
     /// (rank G_C = 6) — what the `admissible` count needs of a combination
     /// the bound skips.
     pub fn rank_admits(&self, states: &[ContactState]) -> bool {
-        if kept_components(states) < 6 {
-            return false;
-        }
-        // The eigenvalues of G_C G_Cᵀ (6 × 6, summed from the contacts) are
-        // the squared singular values of G_C: a smallest one above 1e-8 of
-        // the largest (σ ratio > 1e-4, far above RANK_RTOL) is rank 6 beyond
-        // doubt; anything closer is decided by `rank` itself, as `reduce`
-        // decides it.
+        kept_components(states) >= 6 && self.rank_admits_with(states, &self.gram(states))
+    }
+
+    /// G_C G_Cᵀ, summed from the contacts' 6 × 6 blocks.
+    pub fn gram(&self, states: &[ContactState]) -> Matrix6<f64> {
         let mut gram = Matrix6::zeros();
         for (&st, (full, normal)) in states.iter().zip(&self.grams) {
             match st {
@@ -247,6 +244,15 @@ impl<'a> Prepared<'a> {
                 ContactState::Detached => {}
             }
         }
+        gram
+    }
+
+    /// [`Self::rank_admits`] with the combination's G_C G_Cᵀ at hand.
+    pub fn rank_admits_with(&self, states: &[ContactState], gram: &Matrix6<f64>) -> bool {
+        // The eigenvalues of G_C G_Cᵀ are the squared singular values of
+        // G_C: a smallest one above 1e-8 of the largest (σ ratio > 1e-4, far
+        // above RANK_RTOL) is rank 6 beyond doubt; anything closer is
+        // decided by `rank` itself, as `reduce` decides it.
         let ev = gram.symmetric_eigenvalues();
         let (lo, hi) = (ev.min(), ev.max());
         if hi > 0.0 && lo > 1e-8 * hi {
@@ -254,6 +260,22 @@ impl<'a> Prepared<'a> {
         }
         let (comp, _) = self.components(states);
         rank(&gather(&self.grasp.g, &comp)) == 6
+    }
+
+    /// The number of contacts of the grasp.
+    pub fn n_contacts(&self) -> usize {
+        self.grasp.n_contacts()
+    }
+
+    /// The design-independent part of one combination: its kept contacts
+    /// and G_C, where rank G_C = 6 (as [`Self::reduce`] decides it).
+    pub fn geometry(&self, states: &[ContactState]) -> Option<(Vec<Kept>, DMatrix<f64>)> {
+        if kept_components(states) < 6 {
+            return None;
+        }
+        let (comp, kept) = self.components(states);
+        let gr = gather(&self.grasp.g, &comp);
+        (rank(&gr) == 6).then_some((kept, gr))
     }
 
     /// The reduced model of one combination, or the rank that rejects it.

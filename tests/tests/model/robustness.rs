@@ -690,7 +690,8 @@ fn the_bounded_pgr_search_equals_plain_enumeration() {
 }
 
 /// Issue 24, exactness of `pgr_margin`'s search (geometry bounds, best
-/// first, the LP relaxation of d* pruning SOCPs): on 200 random grasps of
+/// first, the LP relaxation of d* pruning SOCPs), with and without the
+/// refined geometry bounds: on 200 random grasps of
 /// 3–6 contacts, each in both modes with random μ, f_min and f_max, its
 /// value equals the brute force — every admissible combination's SOCP,
 /// d*(C)/σ_max(Ĝ_K^R(C)), no bounds — to 1e-9 (the brute force solves E_C
@@ -713,6 +714,10 @@ fn the_pgr_margin_search_equals_the_brute_force_on_random_grasps() {
             let brute = brute_margin(&prep, &g, &p);
             let fast = PgrMargin::default().evaluate(&g, &p).unwrap();
             let what = format!("case {case} ({nc} contacts, {})", mode.name());
+            // The geometry not refined (as for grasps of 10+ contacts): the
+            // same value to the bit, by other work.
+            let plain = PgrMargin::with_refine_limit(0).evaluate(&g, &p).unwrap();
+            assert_eq!(plain.value.to_bits(), fast.value.to_bits(), "{what}");
             assert!(
                 (fast.value - brute).abs() <= 1e-9 * brute.max(1e-9),
                 "{what}: pgr_margin {} against the brute force {brute}",
