@@ -2,7 +2,8 @@
 //!
 //! The primal is max cᵀx subject to A x ≤ b (x free, A m × n with n small);
 //! [`upper_bound`] solves its dual, min bᵀz subject to Aᵀz = c, z ≥ 0, by a
-//! dense two-phase simplex with Bland's rule (no cycling). Every dual
+//! dense two-phase simplex (Dantzig's rule, then Bland's, which cannot
+//! cycle). Every dual
 //! feasible z bounds the primal from above (weak duality: cᵀx = zᵀA x ≤
 //! bᵀz), so the phase-2 iterates are bounds all the way down and the solve
 //! may stop as soon as one falls below what the caller needs.
@@ -30,10 +31,37 @@ pub fn upper_bound(a: &[f64], b: &[f64], c: &[f64], stop_below: f64) -> f64 {
     if !t.run(m, stop_below) {
         return f64::INFINITY;
     }
-    t.dual_objective(b)
+    certified(a, b, c, &t.basis).unwrap_or(f64::INFINITY)
+}
+
+/// bᵀz for the basis the simplex ended on, with z solved afresh from
+/// A_Bᵀ z_B = c (an LU of the n × n basis, so no rounding carried over from
+/// the pivots) and checked: z_B ≥ 0 and Aᵀz = c to 1e-12. None where the
+/// basis holds an artificial (a redundant row) or fails the check.
+fn certified(a: &[f64], b: &[f64], c: &[f64], basis: &[usize]) -> Option<f64> {
+    use nalgebra::{DMatrix, DVector};
+    let (m, n) = (b.len(), c.len());
+    if basis.iter().any(|&k| k >= m) {
+        return None;
+    }
+    let at_b = DMatrix::from_fn(n, n, |j, r| a[basis[r] * n + j]);
+    let z = at_b.clone().lu().solve(&DVector::from_column_slice(c))?;
+    let big = z.amax().max(1.0);
+    if z.iter().any(|&x| x < -1e-12 * big || !x.is_finite()) {
+        return None;
+    }
+    let z = z.map(|x| x.max(0.0));
+    let residual = (&at_b * &z - DVector::from_column_slice(c)).amax();
+    if residual > 1e-12 * big {
+        return None;
+    }
+    Some((0..n).map(|r| b[basis[r]] * z[r]).sum())
 }
 
 const EPS: f64 = 1e-12;
+/// The smallest pivot element the ratio test takes (relative to the
+/// problem's scale): tiny pivots blow the tableau's rounding up.
+const PIVOT_TOL: f64 = 1e-9;
 
 /// Rows: the n equalities Aᵀz = c (signs flipped so that c ≥ 0), then the
 /// reduced-cost row. Columns: z (m), the artificials (n), the right side.
@@ -85,23 +113,35 @@ impl Tableau {
         -self.at(self.rows, self.cols - 1)
     }
 
-    /// Simplex iterations over columns 0..enter_below (Bland's rule) until
+    /// Simplex iterations over columns 0..enter_below until
     /// optimal (true) or the cap (false); in phase 2, also stops once the
     /// objective is below `stop_below`.
     fn run(&mut self, enter_below: usize, stop_below: f64) -> bool {
         let cap = 50 * (self.cols + self.rows);
+        let bland_after = 4 * (self.cols + self.rows);
         loop {
             if self.rhs_objective() < stop_below {
                 return true;
             }
             let tol = EPS * self.scale;
-            let Some(e) = (0..enter_below).find(|&k| self.at(self.rows, k) < -tol) else {
+            // Dantzig's rule (the most negative reduced cost), and Bland's
+            // (the first negative) once the pivots pass `bland_after`, which
+            // cannot cycle.
+            let costs = (0..enter_below).map(|k| (k, self.at(self.rows, k)));
+            let entering = if self.pivots < bland_after {
+                costs
+                    .filter(|c| c.1 < -tol)
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+            } else {
+                costs.clone().find(|c| c.1 < -tol)
+            };
+            let Some((e, _)) = entering else {
                 return true;
             };
             let mut leave: Option<(usize, f64)> = None;
             for r in 0..self.rows {
                 let p = self.at(r, e);
-                if p > tol {
+                if p > PIVOT_TOL * self.scale {
                     let ratio = self.at(r, self.cols - 1) / p;
                     let better = leave.is_none_or(|(l, best)| {
                         ratio < best || (ratio == best && self.basis[r] < self.basis[l])
@@ -173,14 +213,6 @@ impl Tableau {
             self.t[rows * cols + k] = v;
         }
         self.scale = self.scale.max(b.iter().fold(0.0, |s, x| s.max(x.abs())));
-    }
-
-    /// bᵀz at the current basis (z_B the right side, clamped at 0).
-    fn dual_objective(&self, b: &[f64]) -> f64 {
-        (0..self.rows)
-            .filter(|&r| self.basis[r] < b.len())
-            .map(|r| b[self.basis[r]] * self.at(r, self.cols - 1).max(0.0))
-            .sum()
     }
 }
 

@@ -417,13 +417,18 @@ fn equilibrium(g: &DMatrix<f64>, w: &[f64; 6]) -> (DVector<f64>, DMatrix<f64>) {
     (-(pinv(g) * w), handopt_core::linalg::null_basis(g))
 }
 
-/// ℓ(C) ≥ d̄(C), the LP relaxation of the geometry's margin.
+/// ℓ(C) ≥ d̄(C), the LP relaxation of the geometry's margin. Only a
+/// bound, so N(G_C) by a Householder QR rather than the SVD basis d̄ uses
+/// (the LP's value does not depend on the basis).
 fn lp_of(prep: &Prepared, i: usize, p: &MetricParams) -> f64 {
     let states = crate::robustness::combination_of(i, prep.n_contacts());
-    let Some((kept, g)) = prep.geometry(&states) else {
-        return f64::INFINITY;
+    let (kept, g) = prep.geometry(&states);
+    let lambda0 = if p.w.iter().all(|&x| x == 0.0) {
+        DVector::zeros(g.ncols())
+    } else {
+        -(pinv(&g) * DVector::from_column_slice(&p.w))
     };
-    let (lambda0, nb) = equilibrium(&g, &p.w);
+    let nb = handopt_core::linalg::null_basis_full_rank(&g);
     margin_relaxed(
         &kept,
         &lambda0,
@@ -439,7 +444,7 @@ fn dbar_of(prep: &Prepared, c: &Cand, p: &MetricParams) -> Result<f64, String> {
     c.dbar
         .get_or_init(|| {
             let states = crate::robustness::combination_of(c.i, prep.n_contacts());
-            let (kept, g) = prep.geometry(&states).ok_or("rank changed")?;
+            let (kept, g) = prep.geometry(&states);
             let (lambda0, nb) = equilibrium(&g, &p.w);
             margin_of(&kept, &lambda0, &nb, p.mu, p.fmin, p.fmax).map(|(d, _)| d)
         })
@@ -658,7 +663,7 @@ fn best_first(
         if c == Some(top) {
             s.take_next(prep, cands, refined, p)?;
         } else if r == Some(top) {
-            s.advance(prep, cands, rho, p)?;
+            s.advance(prep, (cands, refined), rho, p)?;
         } else {
             s.solve(p)?;
         }
@@ -720,7 +725,7 @@ impl Staged {
     fn advance(
         &mut self,
         prep: &Prepared,
-        cands: &[Cand],
+        (cands, refined): (&[Cand], bool),
         rho: f64,
         p: &MetricParams,
     ) -> Result<(), Error> {
@@ -732,7 +737,7 @@ impl Staged {
             .collect();
         let out: Vec<_> = take
             .par_iter()
-            .map(|&k| visit(prep, &cands[k], rho, p, floor))
+            .map(|&k| visit(prep, (&cands[k], refined), rho, p, floor))
             .collect();
         for o in out {
             if let Some(v) = o.map_err(Error::Failed)? {
@@ -799,7 +804,7 @@ enum Visit {
 /// for this design) and bound its value; `floor` the best value so far.
 fn visit(
     prep: &Prepared,
-    c: &Cand,
+    (c, refined): (&Cand, bool),
     rho: f64,
     p: &MetricParams,
     floor: Option<f64>,
@@ -815,6 +820,16 @@ fn visit(
     let Some(smax) = singular_values(&gkr).first().copied().filter(|&s| s > 0.0) else {
         return Ok(None);
     };
+    // ℓ and d̄ from the geometry, where it was refined: every candidate of
+    // a refined geometry has passed through both before it gets here, so
+    // the bound does not depend on what the cache held.
+    let (known, dbar) = match (refined, c.dbar.get()) {
+        (true, Some(Ok(d))) => (c.lp * (1.0 + SLACK) + SLACK, *d),
+        _ => (f64::INFINITY, f64::INFINITY),
+    };
+    if floor.is_some_and(|f| known.min(dbar) / smax <= f) {
+        return Ok(Some(Visit::Pruned));
+    }
     if r.e.ncols() + 6 == r.g.ncols() {
         // E_C = N(G_C): d* = d̄.
         let d = dbar_of(prep, c, p)?;
@@ -835,15 +850,7 @@ fn visit(
     if lp < need {
         return Ok(Some(Visit::Pruned));
     }
-    // ℓ and d̄ are known here exactly for the candidates refined before
-    // (those of a refined geometry), whatever the cache held: they pass through
-    // both stages first.
-    let known = c.lp;
-    let dbar = match c.dbar.get() {
-        Some(Ok(d)) => *d,
-        _ => f64::INFINITY,
-    };
-    let bound = ((lp.min(known) * (1.0 + SLACK) + SLACK).min(dbar)) / smax;
+    let bound = ((lp * (1.0 + SLACK) + SLACK).min(known).min(dbar)) / smax;
     let pending = Pending {
         bound,
         i: c.i,

@@ -268,14 +268,10 @@ impl<'a> Prepared<'a> {
     }
 
     /// The design-independent part of one combination: its kept contacts
-    /// and G_C, where rank G_C = 6 (as [`Self::reduce`] decides it).
-    pub fn geometry(&self, states: &[ContactState]) -> Option<(Vec<Kept>, DMatrix<f64>)> {
-        if kept_components(states) < 6 {
-            return None;
-        }
+    /// and G_C (no rank test: for combinations already admitted).
+    pub fn geometry(&self, states: &[ContactState]) -> (Vec<Kept>, DMatrix<f64>) {
         let (comp, kept) = self.components(states);
-        let gr = gather(&self.grasp.g, &comp);
-        (rank(&gr) == 6).then_some((kept, gr))
+        (kept, gather(&self.grasp.g, &comp))
     }
 
     /// The reduced model of one combination, or the rank that rejects it.
