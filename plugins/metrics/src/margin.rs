@@ -810,7 +810,8 @@ fn visit(
     floor: Option<f64>,
 ) -> Result<Option<Visit>, String> {
     use crate::lp::SLACK;
-    let Ok(r) = prep.reduce(&crate::robustness::combination_of(c.i, prep.n_contacts())) else {
+    let states = crate::robustness::combination_of(c.i, prep.n_contacts());
+    let Ok(r) = prep.reduce_admitted(&states) else {
         return Ok(None);
     };
     let mut gkr = r.gkr.clone();

@@ -287,6 +287,25 @@ impl<'a> Prepared<'a> {
         if r < 6 {
             return Err(r);
         }
+        self.reduce_ranked(comp, kept, gr)
+    }
+
+    /// [`Self::reduce`] for a combination already known to have rank G_C = 6
+    /// (admitted by [`Self::rank_admits`]): the same model, without the
+    /// rank's SVD.
+    pub fn reduce_admitted(&self, states: &[ContactState]) -> Result<Reduced, usize> {
+        let (comp, kept) = self.components(states);
+        let gr = gather(&self.grasp.g, &comp);
+        self.reduce_ranked(comp, kept, gr)
+    }
+
+    fn reduce_ranked(
+        &self,
+        comp: Vec<Component>,
+        kept: Vec<Kept>,
+        gr: DMatrix<f64>,
+    ) -> Result<Reduced, usize> {
+        let (m, r) = (comp.len(), 6);
         let (base, iso) = match self.def.stiffness {
             ReducedStiffness::Model => (&self.c_model, None),
             ReducedStiffness::Isotropic(ks) => (&self.m_hand, Some(1.0 / ks)),
