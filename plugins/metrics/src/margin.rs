@@ -605,7 +605,7 @@ struct Pending {
     bound: f64,
     i: usize,
     smax: f64,
-    reduced: crate::robustness::Reduced,
+    reduced: crate::robustness::Partial,
 }
 
 /// The most candidates whose bounds are refined through the geometry's LP
@@ -699,7 +699,9 @@ impl Staged {
         p: &MetricParams,
     ) -> Result<(), Error> {
         use rayon::prelude::*;
-        let end = (self.at + 8 * self.chunk).min(cands.len());
+        // A refined geometry's d̄ is an SOCP the first time: a few at once.
+        let n = if refined { 2 } else { 8 } * self.chunk;
+        let end = (self.at + n).min(cands.len());
         let d: Vec<Result<f64, String>> = cands[self.at..end]
             .par_iter()
             .map(|c| {
@@ -752,7 +754,9 @@ impl Staged {
         let beats = |x: f64| self.found.best.as_ref().is_none_or(|w| x > w.v);
         match v {
             Visit::Exact(w) if beats(w.v) => self.found.best = Some(w),
-            Visit::Pending(q) if beats(q.bound) => insert_sorted(&mut self.pending, q, |x| x.bound),
+            Visit::Pending(q) if beats(q.bound) => {
+                insert_sorted(&mut self.pending, *q, |x| x.bound)
+            }
             Visit::Pruned => self.found.pruned_lp += 1,
             _ => {}
         }
@@ -770,9 +774,9 @@ impl Staged {
             })
             .collect();
         let solved: Vec<Result<(f64, f64, usize), String>> = take
-            .par_iter()
+            .into_par_iter()
             .map(|q| {
-                let r = &q.reduced;
+                let r = q.reduced.finish();
                 margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax)
                     .map(|(d, _)| (d, q.smax, q.i))
             })
@@ -795,7 +799,7 @@ enum Visit {
     Exact(Winner),
     /// Its value needs the SOCP; `bound` is the least of d̄/σ_max and the
     /// LP relaxation's bound.
-    Pending(Pending),
+    Pending(Box<Pending>),
     /// The LP relaxation shows it cannot beat `floor` (or cannot be > 0).
     Pruned,
 }
@@ -811,7 +815,7 @@ fn visit(
 ) -> Result<Option<Visit>, String> {
     use crate::lp::SLACK;
     let states = crate::robustness::combination_of(c.i, prep.n_contacts());
-    let Ok(r) = prep.reduce_admitted(&states) else {
+    let Ok(r) = prep.partial_admitted(&states) else {
         return Ok(None);
     };
     let mut gkr = r.gkr.clone();
@@ -831,7 +835,9 @@ fn visit(
     if floor.is_some_and(|f| known.min(dbar) / smax <= f) {
         return Ok(Some(Visit::Pruned));
     }
-    if r.e.ncols() + 6 == r.g.ncols() {
+    // E_C, an SVD, only where it could be all of N(G_C); the LP below
+    // needs only a space that holds it.
+    if r.spans_all() {
         // E_C = N(G_C): d* = d̄.
         let d = dbar_of(prep, c, p)?;
         if d <= 0.0 {
@@ -847,7 +853,7 @@ fn visit(
     }
     // Prune below the floor with a relative slack, and where d* ≤ 0.
     let need = floor.map_or(-SLACK, |f| f * (1.0 - SLACK) * smax);
-    let lp = margin_relaxed(&r.kept, &r.lambda0, &r.e, (p.mu, p.fmin, p.fmax), need);
+    let lp = margin_relaxed(&r.kept, &r.lambda0, &r.span(), (p.mu, p.fmin, p.fmax), need);
     if lp < need {
         return Ok(Some(Visit::Pruned));
     }
@@ -858,5 +864,5 @@ fn visit(
         smax,
         reduced: r,
     };
-    Ok(Some(Visit::Pending(pending)))
+    Ok(Some(Visit::Pending(Box::new(pending))))
 }

@@ -305,6 +305,24 @@ impl<'a> Prepared<'a> {
         kept: Vec<Kept>,
         gr: DMatrix<f64>,
     ) -> Result<Reduced, usize> {
+        self.partial_ranked(comp, kept, gr).map(Partial::finish)
+    }
+
+    /// [`Self::reduce_admitted`] up to, not including, the basis E_C (an
+    /// SVD): what a bound needs first. [`Partial::finish`] gives the same
+    /// [`Reduced`] as `reduce`, to the bit.
+    pub fn partial_admitted(&self, states: &[ContactState]) -> Result<Partial, usize> {
+        let (comp, kept) = self.components(states);
+        let gr = gather(&self.grasp.g, &comp);
+        self.partial_ranked(comp, kept, gr)
+    }
+
+    fn partial_ranked(
+        &self,
+        comp: Vec<Component>,
+        kept: Vec<Kept>,
+        gr: DMatrix<f64>,
+    ) -> Result<Partial, usize> {
         let (m, r) = (comp.len(), 6);
         let (base, iso) = match self.def.stiffness {
             ReducedStiffness::Model => (&self.c_model, None),
@@ -343,17 +361,17 @@ impl<'a> Prepared<'a> {
         };
         let gkr = gkg.solve(&kg.transpose()).transpose(); // K Gᵀ (G K Gᵀ)⁻¹
         let p = &kj - &gkr * (&gr * &kj);
-        let e = internal_force_basis(&p, &kj, m - r);
         let lambda0 = match self.def.particular {
             Particular::Gkr => -(&gkr * &self.w),
             Particular::Pinv => -(pinv(&gr) * &self.w),
         };
-        Ok(Reduced {
+        Ok(Partial {
             kept,
             lambda0,
-            e,
             gkr,
             g: gr,
+            p,
+            kj,
         })
     }
 
@@ -388,6 +406,50 @@ pub struct Reduced {
     pub gkr: DMatrix<f64>,
     /// G_C (6 × m)
     pub g: DMatrix<f64>,
+}
+
+/// A reduced model without its basis E_C yet ([`Prepared::partial_admitted`]).
+pub struct Partial {
+    /// the kept contacts and where their forces sit in λ_C
+    pub kept: Vec<Kept>,
+    /// particular solution λ0 (m)
+    pub lambda0: DVector<f64>,
+    /// G_K^R of the reduced model (m × 6)
+    pub gkr: DMatrix<f64>,
+    /// G_C (6 × m)
+    pub g: DMatrix<f64>,
+    /// the internal forces the inputs make, (I − G_K^R G_C) K_C J_C T_a
+    p: DMatrix<f64>,
+    kj: DMatrix<f64>,
+}
+
+impl Partial {
+    /// The whole reduced model: E_C from P by its SVD, as `reduce` does.
+    pub fn finish(self) -> Reduced {
+        let e = internal_force_basis(&self.p, &self.kj, self.g.ncols() - 6);
+        Reduced {
+            kept: self.kept,
+            lambda0: self.lambda0,
+            e,
+            gkr: self.gkr,
+            g: self.g,
+        }
+    }
+
+    /// Whether E_C = N(G_C), decided as [`Self::finish`] decides dim E_C
+    /// (its SVD), without building the rest; false at once where the
+    /// columns of P cannot span N(G_C).
+    pub fn spans_all(&self) -> bool {
+        let free = self.g.ncols() - 6;
+        free <= self.p.ncols() && internal_force_basis(&self.p, &self.kj, free).ncols() == free
+    }
+
+    /// An orthonormal basis of a space holding E_C (range P, by a
+    /// Householder QR: no SVD, no rank decision), for bounds.
+    pub fn span(&self) -> DMatrix<f64> {
+        let k = self.p.ncols().min(self.p.nrows());
+        self.p.clone().qr().q().columns(0, k).into_owned()
+    }
 }
 
 /// The state of one contact in a PGR combination; reports write it as the
