@@ -290,15 +290,6 @@ impl<'a> Prepared<'a> {
         self.reduce_ranked(comp, kept, gr)
     }
 
-    /// [`Self::reduce`] for a combination already known to have rank G_C = 6
-    /// (admitted by [`Self::rank_admits`]): the same model, without the
-    /// rank's SVD.
-    pub fn reduce_admitted(&self, states: &[ContactState]) -> Result<Reduced, usize> {
-        let (comp, kept) = self.components(states);
-        let gr = gather(&self.grasp.g, &comp);
-        self.reduce_ranked(comp, kept, gr)
-    }
-
     fn reduce_ranked(
         &self,
         comp: Vec<Component>,
@@ -308,9 +299,10 @@ impl<'a> Prepared<'a> {
         self.partial_ranked(comp, kept, gr).map(Partial::finish)
     }
 
-    /// [`Self::reduce_admitted`] up to, not including, the basis E_C (an
-    /// SVD): what a bound needs first. [`Partial::finish`] gives the same
-    /// [`Reduced`] as `reduce`, to the bit.
+    /// [`Self::reduce`] for a combination already known to have rank
+    /// G_C = 6 (admitted by [`Self::rank_admits`]: no rank SVD), up to, not
+    /// including, the basis E_C (an SVD): what a bound needs first.
+    /// [`Partial::finish`] gives the same [`Reduced`] as `reduce`, to the bit.
     pub fn partial_admitted(&self, states: &[ContactState]) -> Result<Partial, usize> {
         let (comp, kept) = self.components(states);
         let gr = gather(&self.grasp.g, &comp);
