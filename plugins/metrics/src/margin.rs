@@ -147,8 +147,8 @@ pub fn margin_of(
 /// cone by eight tangent planes (‖λ_t‖ ≥ e·λ_t for unit e in the tangent
 /// plane), the force sphere by the plane λ_n ≤ f_max − t — so the LP's
 /// feasible set holds the SOCP's and its optimum is at least d*. On the
-/// bundled oblique grasp it lies 1–20 % above d* and costs a few
-/// microseconds (the SOCP ~300 µs). `stop_below`: see [`crate::lp::upper_bound`].
+/// bundled oblique grasp it lies 1–20 % above d* and costs ~10 µs (the step-1
+/// profile; the SOCP 230–580 µs). `stop_below`: see [`crate::lp::upper_bound`].
 pub fn margin_relaxed(
     kept: &[Kept],
     lambda0: &DVector<f64>,
@@ -267,7 +267,7 @@ impl QualityMetric for PcrMargin {
 /// ([`best_first`]): a candidate's reduced model (no SOCP) gives
 /// σ_max(Ĝ_K^R) and this design's LP relaxation of d*(C), and only a
 /// candidate whose bound still leads is given its SOCP. On the bundled
-/// hand's 9-contact grasps that is 1–2 SOCPs per design (99–110 before
+/// hand's 9-contact grasps that is 2–6 SOCPs per design (99–110 before
 /// the LP), and the search stops when no bound beats the best value.
 ///
 /// The bounds are kept by the metric object itself (the registry's one
@@ -298,7 +298,7 @@ impl PgrMargin {
 }
 
 /// CPU time per combination of a whole evaluation, measured on the
-/// 12-contact bench grasp (12.6 s of CPU for 3^12: the geometry pass and
+/// 12-contact bench grasp (12.6–14.3 s of CPU for 3^12: the geometry pass and
 /// the reduced models of 342,270 candidates), rounded up; used only for the
 /// estimate of a refusal.
 const MARGIN_CPU_SECONDS: f64 = 3e-5;
