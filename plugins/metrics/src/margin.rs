@@ -328,7 +328,8 @@ struct Bounds {
 }
 
 /// Relative slack on σ_min(Ĝ_C) from the eigenvalues of Ĝ_C Ĝ_Cᵀ (their
-/// rounding is ~1e-16 κ² relative, κ ≤ 1e4 on this path).
+/// rounding is ~1e-16 κ² relative, κ ≤ 1e4 on that path; closer to rank 5
+/// an SVD decides).
 const SMIN_SLACK: f64 = 1e-6;
 
 impl Bounds {
@@ -365,7 +366,17 @@ impl Bounds {
                     return None;
                 }
                 let ev = (s * gram * s).symmetric_eigenvalues();
-                let smin = ev.min().max(0.0).sqrt() * (1.0 + SMIN_SLACK);
+                let smin = if ev.min() > 1e-8 * ev.max() {
+                    ev.min().sqrt() * (1.0 + SMIN_SLACK)
+                } else {
+                    // Near rank 5, the Gram's rounding (~1e-16 κ²) is too
+                    // coarse: the SVD of Ĝ_C itself.
+                    let mut g = prep.geometry(&c).1;
+                    for r in 3..6 {
+                        g.row_mut(r).scale_mut(1.0 / rho);
+                    }
+                    singular_values(&g).last().copied().unwrap_or(0.0) * (1.0 + SMIN_SLACK)
+                };
                 let full = c.contains(&crate::robustness::ContactState::Full);
                 let u = if full { cap_full } else { cap_normal } * smin;
                 let (lp, dbar) = (f64::INFINITY, OnceLock::new());
@@ -618,8 +629,9 @@ const REFINE_FIRST: usize = 32_768;
 
 /// The design's best combination, exactly, by best-first search on upper
 /// bounds. A candidate's bound tightens in stages, each dearer than the
-/// last: U_cap (the geometry pass); U_lp = ℓ(C) σ_min(Ĝ_C) (an LP, kept
-/// per geometry); U = d̄(C) σ_min(Ĝ_C) (an SOCP, kept per geometry); then
+/// last: min(cap, ℓ(C)) σ_min(Ĝ_C) from the geometry pass (ℓ an LP, for
+/// refined geometries); d̄(C) σ_min(Ĝ_C) (an SOCP, kept per geometry, for
+/// refined geometries); then
 /// this design's min(ℓ, ℓ_E)/σ_max(Ĝ_K^R) from the reduced model (ℓ_E the
 /// LP relaxation of d*(C) itself; no SOCP), or the value itself where
 /// E_C = N(G_C) (d* = d̄). The candidate with the highest bound is taken
