@@ -3,10 +3,11 @@
 //! The primal is max cᵀx subject to A x ≤ b (x free, A m × n with n small);
 //! [`upper_bound`] solves its dual, min bᵀz subject to Aᵀz = c, z ≥ 0, by a
 //! dense two-phase simplex (Dantzig's rule, then Bland's, which cannot
-//! cycle). Every dual
-//! feasible z bounds the primal from above (weak duality: cᵀx = zᵀA x ≤
-//! bᵀz), so the phase-2 iterates are bounds all the way down and the solve
-//! may stop as soon as one falls below what the caller needs.
+//! cycle). Every dual feasible z bounds the primal from above (weak
+//! duality: cᵀx = zᵀA x ≤ bᵀz), so the phase-2 iterates are bounds all the
+//! way down and the solve may stop as soon as one falls below what the
+//! caller needs; the basis it stops on is solved afresh and checked before
+//! its bound is returned ([`certified`]).
 //!
 //! The bound is for pruning only: a caller skips work when it is below a
 //! best value by more than [`SLACK`] (relative), so that the rounding of a
