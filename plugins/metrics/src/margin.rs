@@ -147,8 +147,8 @@ pub fn margin_of(
 /// cone by eight tangent planes (‖λ_t‖ ≥ e·λ_t for unit e in the tangent
 /// plane), the force sphere by the plane λ_n ≤ f_max − t — so the LP's
 /// feasible set holds the SOCP's and its optimum is at least d*. On the
-/// bundled oblique grasp it lies 1–20 % above d* and costs ~10 µs (the step-1
-/// profile; the SOCP 230–580 µs). `stop_below`: see [`crate::lp::upper_bound`].
+/// bundled oblique grasp it lies 1–20 % above d* and costs ~5 µs (the step-1
+/// profile: 16 % of 30 s of CPU over ~0.9 M LPs; the SOCP 230–580 µs). `stop_below`: see [`crate::lp::upper_bound`].
 pub fn margin_relaxed(
     kept: &[Kept],
     lambda0: &DVector<f64>,
@@ -616,7 +616,8 @@ struct Pending {
     bound: f64,
     i: usize,
     smax: f64,
-    reduced: crate::robustness::Partial,
+    /// its reduced model, E_C not yet computed
+    partial: crate::robustness::Partial,
 }
 
 /// The most candidates whose bounds are refined through the geometry's LP
@@ -788,7 +789,7 @@ impl Staged {
         let solved: Vec<Result<(f64, f64, usize), String>> = take
             .into_par_iter()
             .map(|q| {
-                let r = q.reduced.finish();
+                let r = q.partial.finish();
                 margin_of(&r.kept, &r.lambda0, &r.e, p.mu, p.fmin, p.fmax)
                     .map(|(d, _)| (d, q.smax, q.i))
             })
@@ -874,7 +875,7 @@ fn visit(
         bound,
         i: c.i,
         smax,
-        reduced: r,
+        partial: r,
     };
     Ok(Some(Visit::Pending(Box::new(pending))))
 }
