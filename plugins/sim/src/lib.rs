@@ -386,6 +386,23 @@ fn build_at(
     )
 }
 
+/// The released world at rest of one grasp of a hand file (as
+/// [`simulate`] leaves it before the resistance), with the grasp's torque
+/// scale and μ: for the resistance's tests.
+#[cfg(test)]
+pub(crate) fn rested(file: &str, grasp: &str, opts: &SimOptions) -> (World, f64, f64) {
+    let hand = TomlHand::load(std::path::Path::new(file)).expect("the fixture loads");
+    let Ok(Ok(p)) = prepare(&hand, grasp, &Design::new(), opts) else {
+        panic!("{file}: {grasp} does not prepare");
+    };
+    let mut w = build_at(&hand, &p, &p.start, true, opts).expect("the world builds");
+    let x = Planned::of(&w).x;
+    assert_eq!(step::run(&mut w, opts, x).0, SimStatus::Settled);
+    world::release(&mut w);
+    assert_eq!(step::run(&mut w, opts, x).0, SimStatus::Settled);
+    (w, p.gs.torque_scale, p.gs.params.mu)
+}
+
 /// A phase's numbers at its end.
 fn phase(
     hand: &TomlHand,

@@ -9,20 +9,30 @@
 //! object's centre and the torque s ρ (m/ρ) (N·m).
 //!
 //! Quasi-static by construction: each trial load is ramped in at the rate
-//! and then *held until the hand and object rest* (the closing's rest
-//! test, over 0.1 s windows), so the answer does not follow the rate. A continuous ramp did:
-//! the hand yields through its joint damping with a time constant of a
-//! few tenths of a second, so the object reached 2 mm later than the load
-//! that moves it there, and halving the rate lowered the minimum by 12–30 %
-//! (measured on the bundled hand; README, "Disturbance resistance"). The
-//! resisted load is found by bisection between a load held and one not
-//! held, to 1 % of the load. Each trial runs on its own copy of the rested
-//! world; directions run in parallel, each trial alone, so the results do
-//! not depend on the threads.
+//! and then *held until the hand and object rest* (the rest test over
+//! 0.05 s windows, at the closing's rates of motion), so the answer does
+//! not follow the rate. A continuous ramp did: the hand yields through its
+//! joint damping with a time constant of a few tenths of a second, so the
+//! object reached 2 mm later than the load that moves it there, and
+//! halving the rate lowered the minimum by 12–30 % (measured on the
+//! bundled hand; README, "Disturbance resistance"). The resisted load is
+//! found by bisection between a load held and one not held, to 1 % of the
+//! load (or 10⁻⁴ of the cap, where that is coarser).
+//!
+//! Every trial of a direction follows one ramp: the load rises by
+//! `rate · dt` a step from the rested world, and a trial at load s is that
+//! ramp up to s, then held. The ramp is run once, to the cap or until it
+//! loses the object, and its state is kept every few steps; a trial starts
+//! from the kept state just below its load. Only the holds are simulated
+//! anew (the ramps were half of all simulated time).
+//!
+//! Directions run in parallel, each direction's trials one after another
+//! on copies of its ramp's states, so the results do not depend on the
+//! threads.
 
 use crate::contacts;
 use crate::options::{HELD_DISTANCE_M, HELD_TURN_RAD, SimOptions};
-use crate::step::{self, SimStatus};
+use crate::step::{self, Rest, SimStatus};
 use crate::world::{World, v};
 use nalgebra::Vector3;
 use rapier3d_f64::prelude::*;
@@ -35,17 +45,28 @@ pub const AXIS_DIRECTIONS: usize = 12;
 /// Relative resolution of the bisection on the load.
 pub const RESIST_TOLERANCE: f64 = 0.01;
 
-/// The rest test's window under a held load (s): half the closing's, at
-/// the same rates of motion. Measured on the bundled hand against 0.2 s:
-/// the minima and means move by ≤ 0.7 %, a grasp takes 10–18 % less CPU
-/// (README, "Disturbance resistance").
-pub const RESIST_REST_WINDOW_S: f64 = 0.1;
+/// The smallest load told apart from nothing, as a fraction of the cap
+/// (2 mN at the default 20 N): a direction not held at it resists
+/// nothing, and loads are resolved to it where 1 % of them is finer.
+pub const RESIST_FLOOR: f64 = 1e-4;
+
+/// The rest test under a held load: 0.05 s windows (a quarter of the
+/// closing's, at the same rates of motion), checked every 10 ms. Measured
+/// on the bundled hand: checking 0.1 s windows every 10 ms rather than at
+/// their ends gave the same numbers to the bit in 13 % less simulated
+/// time; 0.05 s windows against 0.1 s, the same minima, means within
+/// 0.5 %, 8–15 % less (README, "Disturbance resistance").
+pub(crate) const RESIST_REST: Rest = Rest {
+    window_s: 0.05,
+    every_s: 0.01,
+};
 
 /// How one direction's search ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RampEnd {
-    /// Bracketed: `resisted` held, 1 % more did not.
+    /// Bracketed: `resisted` held, 1 % more (or 10⁻⁴ of the cap more,
+    /// where that is coarser) did not.
     Bracketed,
     /// The cap itself was held: `resisted` is a lower bound.
     Capped,
@@ -230,71 +251,133 @@ fn at_limit(r: &contacts::ContactReading) -> Vec<String> {
         .collect()
 }
 
-/// Ramp the load s in at the rate on a copy of the rested world, then hold
-/// it until the hand and object rest (or the object leaves 2 mm / 2°).
-fn trial(base: &World, load: &Load, s: f64, mu: f64, opts: &SimOptions) -> Trial {
-    let mut w = fork(base);
-    // No CCD: a trial stops once the object has moved 2 mm, and nothing
-    // moves fast (it is for the closing's links at the largest tendon
-    // force). Measured: the same results to the bit on the pinch grasp, ~8 % less time.
-    for (_, b) in w.world.bodies.iter_mut() {
-        b.enable_ccd(false);
-    }
-    let (x0, r0) = {
-        let b = &w.world.bodies[w.object];
-        (b.translation(), *b.rotation())
-    };
-    let gone = |w: &World| {
-        let b = &w.world.bodies[w.object];
-        (b.translation() - x0).length() > HELD_DISTANCE_M
-            || b.rotation().angle_between(r0) > HELD_TURN_RAD
-    };
-    let dt = opts.dt_s;
-    let n = (s / opts.resist_rate_n_per_s / dt).ceil().max(1.0) as usize;
-    let mut out = Trial {
-        held: false,
-        gone_at: None,
-        diverged: false,
-        at_limit: Vec::new(),
-        penetration: 0.0,
-        time: 0.0,
-    };
-    for k in 1..=n {
-        let b = &mut w.world.bodies[w.object];
-        let sk = s * k as f64 / n as f64;
-        b.reset_forces(true);
-        b.reset_torques(true);
-        b.add_force(v(&(load.force * sk)), true);
-        b.add_torque(v(&(load.torque * sk)), true);
-        step::advance(&mut w);
-        out.time += dt;
-        let b = &w.world.bodies[w.object];
-        if !(b.translation().is_finite() && b.linvel().is_finite()) {
-            out.diverged = true;
-            return out;
-        }
-        if gone(&w) {
-            out.gone_at = Some(sk);
-            return out;
-        }
-    }
-    // The load stays applied (the engine keeps user forces) while it rests.
-    let (status, t) = step::run_until(&mut w, opts, x0, RESIST_REST_WINDOW_S, gone);
-    out.time += t;
-    out.diverged = status == SimStatus::Diverged;
-    out.held = status == SimStatus::Settled;
-    if status == SimStatus::Lost {
-        out.gone_at = Some(s);
-    }
-    if out.held {
-        let r = contacts::read(&w, dt, mu);
-        out.at_limit = at_limit(&r);
-        out.penetration = r.max_penetration_m;
-    }
-    out
+/// Steps of the ramp between two kept states.
+const SNAPSHOT_STEPS: usize = 10;
+
+/// One direction's ramp, run once: the load rises at the rate from the
+/// rested world (by `rate · dt` a step) to the cap, or until the object
+/// leaves. Every [`SNAPSHOT_STEPS`] steps its state is kept, so that a
+/// trial at a load below where the object left starts from the ramp's
+/// state at that load instead of ramping again from zero: the same
+/// loading path, and only the hold is simulated anew.
+struct Ramp<'a> {
+    load: &'a Load,
+    /// The object's rested pose, that 2 mm and 2° are measured from.
+    rested: (Vector, Rotation),
+    /// The ramp's state after `i · SNAPSHOT_STEPS` steps.
+    states: Vec<World>,
+    /// The load added per step (N).
+    per_step: f64,
 }
 
-/// The largest load held along one direction: the cap, else a bracket —
+impl<'a> Ramp<'a> {
+    /// Run the ramp to the cap (and hold it there): the cap's trial.
+    fn run(base: &World, load: &'a Load, mu: f64, opts: &SimOptions) -> (Ramp<'a>, Trial) {
+        let mut w = fork(base);
+        // No CCD: a trial stops once the object has moved 2 mm, and nothing
+        // moves fast (it is for the closing's links at the largest tendon
+        // force). Measured: the same results to the bit on the pinch grasp, ~8 % less time.
+        for (_, b) in w.world.bodies.iter_mut() {
+            b.enable_ccd(false);
+        }
+        let b = &w.world.bodies[w.object];
+        let mut ramp = Ramp {
+            load,
+            rested: (b.translation(), *b.rotation()),
+            states: vec![fork(&w)],
+            per_step: opts.resist_rate_n_per_s * opts.dt_s,
+        };
+        let mut states = Vec::new();
+        let t = ramp.ramp_and_hold(w, 0, opts.resist_cap_n, mu, opts, |k, w| {
+            if k % SNAPSHOT_STEPS == 0 {
+                states.push(fork(w));
+            }
+        });
+        ramp.states.append(&mut states);
+        (ramp, t)
+    }
+
+    /// The trial at load `s`: from the latest kept state below `s`, ramp
+    /// on to `s` and hold it.
+    fn trial(&self, s: f64, mu: f64, opts: &SimOptions) -> Trial {
+        let steps = (s / self.per_step).floor() as usize;
+        let below = (steps / SNAPSHOT_STEPS).min(self.states.len() - 1);
+        let w = fork(&self.states[below]);
+        self.ramp_and_hold(w, below * SNAPSHOT_STEPS, s, mu, opts, |_, _| {})
+    }
+
+    /// From the ramp's state after `k0` steps, raise the load a ramp step
+    /// at a time to `s` (the last step short), then hold it until the hand
+    /// and object rest, or the object leaves 2 mm / 2°. `keep` sees the
+    /// world after each ramp step.
+    fn ramp_and_hold(
+        &self,
+        mut w: World,
+        k0: usize,
+        s: f64,
+        mu: f64,
+        opts: &SimOptions,
+        mut keep: impl FnMut(usize, &World),
+    ) -> Trial {
+        let (x0, r0) = self.rested;
+        let gone = |w: &World| {
+            let b = &w.world.bodies[w.object];
+            (b.translation() - x0).length() > HELD_DISTANCE_M
+                || b.rotation().angle_between(r0) > HELD_TURN_RAD
+        };
+        let dt = opts.dt_s;
+        let mut out = Trial {
+            held: false,
+            gone_at: None,
+            diverged: false,
+            at_limit: Vec::new(),
+            penetration: 0.0,
+            time: 0.0,
+        };
+        let mut k = k0;
+        loop {
+            k += 1;
+            let sk = (k as f64 * self.per_step).min(s);
+            let b = &mut w.world.bodies[w.object];
+            b.reset_forces(true);
+            b.reset_torques(true);
+            b.add_force(v(&(self.load.force * sk)), true);
+            b.add_torque(v(&(self.load.torque * sk)), true);
+            step::advance(&mut w);
+            out.time += dt;
+            let b = &w.world.bodies[w.object];
+            if !(b.translation().is_finite() && b.linvel().is_finite()) {
+                out.diverged = true;
+                return out;
+            }
+            if gone(&w) {
+                out.gone_at = Some(sk);
+                return out;
+            }
+            keep(k, &w);
+            if sk >= s {
+                break;
+            }
+        }
+        // The load stays applied (the engine keeps user forces) while it rests.
+        let (status, t) = step::run_until(&mut w, opts, x0, RESIST_REST, gone);
+        out.time += t;
+        out.diverged = status == SimStatus::Diverged;
+        out.held = status == SimStatus::Settled;
+        if status == SimStatus::Lost {
+            out.gone_at = Some(s);
+        }
+        if out.held {
+            let r = contacts::read(&w, dt, mu);
+            out.at_limit = at_limit(&r);
+            out.penetration = r.max_penetration_m;
+        }
+        out
+    }
+}
+
+/// The largest load held along one direction: the cap (the ramp's own
+/// trial), else a bracket —
 /// a load not held is at most where its ramp lost the object (the hand
 /// lags the ramp, so the load that moves it there is lower still); halve
 /// down from there until one is held — then bisected to 1 %.
@@ -318,8 +401,14 @@ fn search(
         trials: 0,
         time_s: 0.0,
     };
-    let run = |s: f64, out: &mut ResistDirection| {
-        let t = trial(base, load, s, mu, opts);
+    let (ramp, first) = Ramp::run(base, load, mu, opts);
+    let mut first = Some(first);
+    let mut run = |s: f64, out: &mut ResistDirection| {
+        // The cap's trial is the ramp itself.
+        let t = match first.take() {
+            Some(t) => t,
+            None => ramp.trial(s, mu, opts),
+        };
         out.trials += 1;
         out.time_s += t.time;
         if t.held {
@@ -329,7 +418,7 @@ fn search(
     };
     let mut held: Option<(f64, Trial)> = None;
     let mut s = cap;
-    while s >= cap * 1e-4 {
+    while s >= cap * RESIST_FLOOR {
         let t = run(s, &mut out);
         if t.diverged {
             out.end = RampEnd::Diverged;
@@ -350,7 +439,8 @@ fn search(
         out.end = RampEnd::Capped;
     } else {
         out.end = RampEnd::Bracketed;
-        while out.failed_at - lo > RESIST_TOLERANCE * out.failed_at {
+        let resolution = |hi: f64| (RESIST_TOLERANCE * hi).max(RESIST_FLOOR * cap);
+        while out.failed_at - lo > resolution(out.failed_at) {
             let mid = 0.5 * (lo + out.failed_at);
             let t = run(mid, &mut out);
             if t.diverged {
@@ -390,4 +480,49 @@ pub(crate) fn why_not(release: SimStatus) -> Option<String> {
             release.name()
         )
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A trial started from a state the ramp kept is the trial ramped from
+    /// the rested world: the same loads step by step, the same outcome to
+    /// the bit (three-finger fixture, upward load, at 0.6, 0.9 and 0.999 of
+    /// where the ramp lost the ball: held, held, not held).
+    #[test]
+    fn a_trial_from_a_kept_state_is_the_trial_ramped_from_rest() {
+        let file = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/fixtures/three_finger_resist.toml"
+        );
+        let opts = SimOptions::default();
+        let (w, _, mu) = crate::rested(file, "tripod", &opts);
+        let load = Load {
+            force: Vector3::z(),
+            torque: Vector3::zeros(),
+        };
+        let (ramp, cap) = Ramp::run(&w, &load, mu, &opts);
+        let gone = cap.gone_at.expect("the ramp to 20 N loses the ball");
+        assert!(ramp.states.len() > 10, "{} states kept", ramp.states.len());
+        let from_rest = Ramp {
+            load: &load,
+            rested: ramp.rested,
+            states: vec![fork(&ramp.states[0])],
+            per_step: ramp.per_step,
+        };
+        for (f, held) in [(0.6, true), (0.9, true), (0.999, false)] {
+            let s = f * gone;
+            let (a, b) = (ramp.trial(s, mu, &opts), from_rest.trial(s, mu, &opts));
+            assert_eq!(a.held, held, "at {s} N");
+            assert_eq!((a.held, a.gone_at), (b.held, b.gone_at), "at {s} N");
+            // The kept state's trial did not simulate the ramp below it.
+            let skipped = (s / ramp.per_step) as usize / SNAPSHOT_STEPS * SNAPSHOT_STEPS;
+            assert!(skipped > 0);
+            let dt = opts.dt_s;
+            assert!((b.time - a.time - skipped as f64 * dt).abs() < 1e-9, "at {s} N");
+            assert_eq!(a.at_limit, b.at_limit);
+            assert_eq!(a.penetration.to_bits(), b.penetration.to_bits());
+        }
+    }
 }

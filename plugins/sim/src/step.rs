@@ -40,36 +40,47 @@ impl SimStatus {
     }
 }
 
-/// The rest test's window of a closing (s).
-pub(crate) const REST_WINDOW_S: f64 = 0.2;
-
-/// Step until rest, divergence or the time limit; returns the status and
-/// the simulated time. At rest: over the last 0.2 s no joint moved more
-/// than 2 mrad, and the object neither more than 0.1 mm nor turned more
-/// than 2 mrad (positions, not velocities: the contact solver leaves
-/// velocities of a few cm/s that move nothing; the turn, because a ball
-/// rolling in place keeps its centre). `origin`: where a lost object is
-/// measured from.
-pub(crate) fn run(w: &mut World, opts: &SimOptions, origin: Vector) -> (SimStatus, f64) {
-    run_until(w, opts, origin, REST_WINDOW_S, |_| false)
+/// The rest test: over the last `window_s` no joint moved more than
+/// 10 mrad/s × the window, and the object neither more than 0.5 mm/s nor
+/// turned more than 10 mrad/s (positions, not velocities: the contact
+/// solver leaves velocities of a few cm/s that move nothing; the turn,
+/// because a ball rolling in place keeps its centre). Checked every
+/// `every_s` against the state a window before.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Rest {
+    pub window_s: f64,
+    pub every_s: f64,
 }
 
-/// [`run`] with the rest test over windows of `window_s` (the movements it
-/// allows scaled with it: the same rates, 10 mrad/s of a joint, 0.5 mm/s
-/// and 10 mrad/s of the object), stopping early (status `lost`, at the
-/// time it happened) as soon as `gone` says the object has left where it
-/// was to be measured (the resistance's 2 mm or 2°), checked every step.
+/// A closing's rest test: 0.2 s windows, end to end.
+pub(crate) const CLOSING_REST: Rest = Rest {
+    window_s: 0.2,
+    every_s: 0.2,
+};
+
+/// Step until rest, divergence or the time limit; returns the status and
+/// the simulated time, with the closing's rest test. `origin`: where a
+/// lost object (more than 0.5 m away) is measured from.
+pub(crate) fn run(w: &mut World, opts: &SimOptions, origin: Vector) -> (SimStatus, f64) {
+    run_until(w, opts, origin, CLOSING_REST, |_| false)
+}
+
+/// [`run`] with the rest test `rest`, stopping early (status `lost`, at
+/// the time it happened) as soon as `gone` says the object has left where
+/// it was to be measured (the resistance's 2 mm or 2°), checked every step.
 pub(crate) fn run_until(
     w: &mut World,
     opts: &SimOptions,
     origin: Vector,
-    window_s: f64,
+    rest: Rest,
     mut gone: impl FnMut(&World) -> bool,
 ) -> (SimStatus, f64) {
     let steps = (opts.max_time_s / opts.dt_s).ceil() as usize;
-    let window = (window_s / opts.dt_s).round().max(1.0) as usize;
-    let scale = window as f64 * opts.dt_s / REST_WINDOW_S;
-    let mut reference = Snapshot::of(w, 0);
+    let every = (rest.every_s / opts.dt_s).round().max(1.0) as usize;
+    let window = (rest.window_s / opts.dt_s / every as f64).round().max(1.0) as usize * every;
+    let scale = window as f64 * opts.dt_s / CLOSING_REST.window_s;
+    // The states every `every` steps over the last window, oldest first.
+    let mut kept = std::collections::VecDeque::from([Snapshot::of(w, 0)]);
     for step in 1..=steps {
         advance(w);
         let t = step as f64 * opts.dt_s;
@@ -81,17 +92,20 @@ pub(crate) fn run_until(
         if (x - origin).length() > 0.5 || gone(w) {
             return (SimStatus::Lost, t);
         }
-        if step - reference.step < window {
+        if step % every != 0 {
             continue;
         }
         let now = Snapshot::of(w, step);
         if now.q.iter().any(|a| !a.is_finite()) {
             return (SimStatus::Diverged, t);
         }
-        if now.rests_since(&reference, scale) {
-            return (SimStatus::Settled, t);
+        if kept[0].step + window == step {
+            if now.rests_since(&kept[0], scale) {
+                return (SimStatus::Settled, t);
+            }
+            kept.pop_front();
         }
-        reference = now;
+        kept.push_back(now);
     }
     (SimStatus::NotSettled, steps as f64 * opts.dt_s)
 }
