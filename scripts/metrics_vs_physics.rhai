@@ -56,7 +56,11 @@ fn hand_design(d) {
 
 // One design's rows: per grasp every measure and the simulated resistance.
 fn score(ctx, p) {
-    let sims = simulate(ctx.hand, grasps(), p, #{ resist: true });
+    rows(ctx, p, simulate(ctx.hand, grasps(), p, #{ resist: true }))
+}
+
+// The rows of design p from its simulations (one per grasp, in order).
+fn rows(ctx, p, sims) {
     let rows = #{};
     let k = 0;
     for g in grasps() {
@@ -167,9 +171,12 @@ fn scatter(designs, m) {
 }
 
 fn finish(best, ctx) {
+    // The named designs' simulations in one pool: every (design, grasp) at once.
+    let sims = simulate(ctx.hand, grasps(), ctx.named.map(|n| n[1]), #{ resist: true });
     let designs = [];
-    for n in ctx.named {
-        designs.push(#{ label: n[0], design: n[1], rows: score(ctx, n[1]) });
+    for k in 0..ctx.named.len() {
+        let n = ctx.named[k];
+        designs.push(#{ label: n[0], design: n[1], rows: rows(ctx, n[1], sims[k]) });
     }
     let k = 1;
     for e in ctx.evaluations {

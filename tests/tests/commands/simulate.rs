@@ -798,6 +798,7 @@ fn a_study_scores_measures_against_the_simulated_resistance() {
     let f = &report["finish"];
     assert_eq!(f["evaluations"], 3, "{f}");
     assert_eq!(f["n"], 4, "{f}");
+    assert_eq!(f["pooled_same"], true, "{f}");
     let rho = num(&f["rho"]);
     assert!((-1.0..=1.0).contains(&rho), "{f}");
     let ci = f["ci"].as_array().unwrap();

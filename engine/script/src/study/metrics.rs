@@ -105,7 +105,9 @@ fn add_design_tools(t: &mut Topic, registry: &Registry) {
 
 /// Hand tools (`simulate`, …): hand, grasp, design map, options map → a
 /// map; with an array of grasps, the grasps in parallel → an array of maps
-/// in the same order.
+/// in the same order; with an array of grasps and an array of designs,
+/// every (design, grasp) in one parallel pool → per design the array of
+/// its grasps' maps.
 fn add_hand_tools(t: &mut Topic, registry: &Registry) {
     let hand_tools: Vec<(String, handopt_core::HandTool)> = registry
         .hand_tools()
@@ -126,23 +128,64 @@ fn add_hand_tools(t: &mut Topic, registry: &Registry) {
         t.func(
             &name,
             move |h: &mut HandRef, gs: Array, design: Map, opts: Map| -> Rhai<Array> {
-                use rayon::prelude::*;
-                let d = design_of(&design)?;
-                let json = to_json(&Dynamic::from_map(opts));
-                let names = gs
-                    .iter()
-                    .map(|g| {
-                        g.clone()
-                            .into_string()
-                            .map_err(|_| format!("{n3}: grasp names are strings"))
+                let mut per = pool(&n3, tool, h, &gs, vec![design], opts)?;
+                Ok(per.pop().unwrap_or_default())
+            },
+        );
+        let n4 = name.clone();
+        t.func(
+            &name,
+            move |h: &mut HandRef, gs: Array, designs: Array, opts: Map| -> Rhai<Array> {
+                let maps = designs
+                    .into_iter()
+                    .map(|d| {
+                        d.try_cast::<Map>()
+                            .ok_or_else(|| format!("{n4}: each design is a map"))
                     })
-                    .collect::<Result<Vec<String>, _>>()?;
-                let rs = names
-                    .par_iter()
-                    .map(|g| tool(&h.file, g, &d, &json).map_err(|x| format!("{n3}: {x}")))
-                    .collect::<Result<Vec<_>, _>>()?;
-                Ok(rs.iter().map(from_json).collect())
+                    .collect::<Result<Vec<Map>, _>>()?;
+                let per = pool(&n4, tool, h, &gs, maps, opts)?;
+                Ok(per.into_iter().map(Dynamic::from_array).collect())
             },
         );
     }
+}
+
+/// Every (design, grasp) of a hand tool in one parallel pool; per design,
+/// its grasps' maps in order.
+fn pool(
+    name: &str,
+    tool: handopt_core::HandTool,
+    h: &HandRef,
+    gs: &Array,
+    designs: Vec<Map>,
+    opts: Map,
+) -> Rhai<Vec<Array>> {
+    use rayon::prelude::*;
+    let json = to_json(&Dynamic::from_map(opts));
+    let names = gs
+        .iter()
+        .map(|g| {
+            g.clone()
+                .into_string()
+                .map_err(|_| format!("{name}: grasp names are strings"))
+        })
+        .collect::<Result<Vec<String>, _>>()?;
+    let designs = designs
+        .iter()
+        .map(design_of)
+        .collect::<Result<Vec<_>, _>>()?;
+    let jobs: Vec<(usize, &String)> = (0..designs.len())
+        .flat_map(|d| names.iter().map(move |g| (d, g)))
+        .collect();
+    let rs = jobs
+        .par_iter()
+        .map(|&(d, g)| tool(&h.file, g, &designs[d], &json).map_err(|x| format!("{name}: {x}")))
+        .collect::<Result<Vec<_>, _>>()?;
+    if names.is_empty() {
+        return Ok(vec![Array::new(); designs.len()]);
+    }
+    Ok(rs
+        .chunks(names.len())
+        .map(|c| c.iter().map(from_json).collect())
+        .collect())
 }
