@@ -46,7 +46,9 @@ pub use options::{
     HELD_DISTANCE_M, HELD_TURN_RAD, MAX_RESIST_DIRECTIONS, MAX_REST_PENETRATION_M,
     MAX_TENDON_FORCE_N, Protocol, RESIST_CAP_N, RESIST_RATE_N_PER_S, SimOptions,
 };
-pub use resist::{AXIS_DIRECTIONS, RESIST_TOLERANCE, RampEnd, ResistDirection, Resistance};
+pub use resist::{
+    AXIS_DIRECTIONS, RESIST_FLOOR, RESIST_TOLERANCE, RampEnd, ResistDirection, Resistance,
+};
 pub use result::{Phase, Settings, ShakeStep, SimResult};
 pub use step::SimStatus;
 pub use world::PGS_ITERATIONS;

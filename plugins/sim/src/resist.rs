@@ -70,7 +70,7 @@ pub enum RampEnd {
     Bracketed,
     /// The cap itself was held: `resisted` is a lower bound.
     Capped,
-    /// Not even 10⁻⁴ of the cap was held.
+    /// Not even the floor (10⁻⁴ of the cap) was held.
     Nothing,
     /// The state became non-finite in a trial.
     Diverged,
@@ -118,6 +118,10 @@ pub struct Resistance {
     pub cap_n: f64,
     /// The bisection's relative resolution.
     pub tolerance: f64,
+    /// The smallest load told apart from nothing (N): a direction not held
+    /// at it resists nothing, and loads are resolved to it where the
+    /// relative resolution is finer.
+    pub floor_n: f64,
     /// The torque scale ρ the torque parts are divided by (m).
     pub torque_scale_m: f64,
 }
@@ -222,6 +226,7 @@ pub(crate) fn measure(
         rate_n_per_s: opts.resist_rate_n_per_s,
         cap_n: opts.resist_cap_n,
         tolerance: RESIST_TOLERANCE,
+        floor_n: RESIST_FLOOR * opts.resist_cap_n,
         torque_scale_m: rho,
     })
 }
@@ -297,11 +302,16 @@ impl<'a> Ramp<'a> {
         (ramp, t)
     }
 
-    /// The trial at load `s`: from the latest kept state below `s`, ramp
-    /// on to `s` and hold it.
+    /// The trial at load `s`: from the latest kept state whose loads were
+    /// all below `s` (the test the ramp from rest makes, in the same
+    /// arithmetic), ramp on to `s` and hold it.
     fn trial(&self, s: f64, mu: f64, opts: &SimOptions) -> Trial {
+        let under = |i: usize| ((i * SNAPSHOT_STEPS) as f64 * self.per_step) < s;
         let steps = (s / self.per_step).floor() as usize;
-        let below = (steps / SNAPSHOT_STEPS).min(self.states.len() - 1);
+        let mut below = (steps / SNAPSHOT_STEPS).min(self.states.len() - 1);
+        while below > 0 && !under(below) {
+            below -= 1;
+        }
         let w = fork(&self.states[below]);
         self.ramp_and_hold(w, below * SNAPSHOT_STEPS, s, mu, opts, |_, _| {})
     }
@@ -489,7 +499,8 @@ mod tests {
     /// A trial started from a state the ramp kept is the trial ramped from
     /// the rested world: the same loads step by step, the same outcome to
     /// the bit (three-finger fixture, upward load, at 0.6, 0.9 and 0.999 of
-    /// where the ramp lost the ball: held, held, not held).
+    /// where the ramp lost the ball: held, held, not held; and at a load
+    /// the ramp reaches at a kept state).
     #[test]
     fn a_trial_from_a_kept_state_is_the_trial_ramped_from_rest() {
         let file = concat!(
@@ -511,16 +522,30 @@ mod tests {
             states: vec![fork(&ramp.states[0])],
             per_step: ramp.per_step,
         };
-        for (f, held) in [(0.6, true), (0.9, true), (0.999, false)] {
-            let s = f * gone;
+        // The last: a load the ramp reaches exactly at a kept state.
+        let on_kept = (30 * SNAPSHOT_STEPS) as f64 * ramp.per_step;
+        for (s, held) in [
+            (0.6 * gone, true),
+            (0.9 * gone, true),
+            (0.999 * gone, false),
+            (on_kept, true),
+        ] {
             let (a, b) = (ramp.trial(s, mu, &opts), from_rest.trial(s, mu, &opts));
             assert_eq!(a.held, held, "at {s} N");
             assert_eq!((a.held, a.gone_at), (b.held, b.gone_at), "at {s} N");
-            // The kept state's trial did not simulate the ramp below it.
-            let skipped = (s / ramp.per_step) as usize / SNAPSHOT_STEPS * SNAPSHOT_STEPS;
+            // The kept state's trial did not simulate the ramp below it:
+            // every kept step whose loads were all below s.
+            let skipped = (0..)
+                .map(|i| i * SNAPSHOT_STEPS)
+                .take_while(|&m| (m as f64 * ramp.per_step) < s)
+                .last()
+                .unwrap_or(0);
             assert!(skipped > 0);
             let dt = opts.dt_s;
-            assert!((b.time - a.time - skipped as f64 * dt).abs() < 1e-9, "at {s} N");
+            assert!(
+                (b.time - a.time - skipped as f64 * dt).abs() < 1e-9,
+                "at {s} N"
+            );
             assert_eq!(a.at_limit, b.at_limit);
             assert_eq!(a.penetration.to_bits(), b.penetration.to_bits());
         }

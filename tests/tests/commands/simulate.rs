@@ -742,6 +742,9 @@ fn the_resistance_equals_the_slip_force_of_the_statics() {
         .fold(f64::INFINITY, f64::min);
     assert_eq!(num(&res["min"]), min);
     assert!(min > 1.0, "{res}");
+    // Resolved to 1 %, or to 10⁻⁴ of the 20 N cap where that is coarser.
+    assert_eq!(num(&res["tolerance"]), 0.01);
+    assert!((num(&res["floor_n"]) - 2e-3).abs() < 1e-15, "{res}");
     // Same inputs, same numbers, whatever the threads.
     let (_, again, _) = sim(&[&f, "--resist"]);
     assert_eq!(again["results"][0]["resist"], *res);
