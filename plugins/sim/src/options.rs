@@ -91,6 +91,16 @@ pub const HELD_TURN_RAD: f64 = 2.0 * std::f64::consts::PI / 180.0;
 /// A closing whose contacts penetrate deeper than this at rest is reported
 /// as `penetrating`, never with its numbers as if valid (m).
 pub const MAX_REST_PENETRATION_M: f64 = 1e-3;
+/// A free object is at rest only if the forces on it balance: the net force
+/// (its momentum change over a step, over the step) is below this fraction
+/// of its contact forces' sum of magnitudes, or below [`MAX_UNBALANCED_N`].
+/// Measured on the bundled hand: the Table III design's power cylinder
+/// stayed within 0.1 mm over a 0.2 s window while 3.6 % of its contact
+/// forces were accelerating it out of the hand (0.44 m/s²); released grasps
+/// at rest leave at most 0.04 %.
+pub const MAX_UNBALANCED_FRACTION: f64 = 0.01;
+/// See [`MAX_UNBALANCED_FRACTION`] (N).
+pub const MAX_UNBALANCED_N: f64 = 1e-3;
 
 /// The default rate each resistance trial load is ramped in at (N/s); the
 /// load is then held until rest, and halving the rate changes the bundled

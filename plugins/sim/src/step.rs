@@ -1,7 +1,8 @@
 //! Stepping a world until rest: the tendon torques each step, the rest
 //! test, divergence and a lost object.
 
-use crate::options::SimOptions;
+use crate::contacts;
+use crate::options::{MAX_UNBALANCED_FRACTION, MAX_UNBALANCED_N, SimOptions};
 use crate::world::World;
 use rapier3d_f64::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -44,8 +45,9 @@ impl SimStatus {
 /// 10 mrad/s × the window, and the object neither more than 0.5 mm/s nor
 /// turned more than 10 mrad/s (positions, not velocities: the contact
 /// solver leaves velocities of a few cm/s that move nothing; the turn,
-/// because a ball rolling in place keeps its centre). Checked every
-/// `every_s` against the state a window before.
+/// because a ball rolling in place keeps its centre), and the forces on
+/// the object balance ([`balanced`]). Checked every `every_s` against the
+/// state a window before.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Rest {
     pub window_s: f64,
@@ -82,6 +84,8 @@ pub(crate) fn run_until(
     // The states every `every` steps over the last window, oldest first.
     let mut kept = std::collections::VecDeque::from([Snapshot::of(w, 0)]);
     for step in 1..=steps {
+        let check = step % every == 0;
+        let v0 = w.world.bodies[w.object].linvel();
         advance(w);
         let t = step as f64 * opts.dt_s;
         let o = &w.world.bodies[w.object];
@@ -92,7 +96,7 @@ pub(crate) fn run_until(
         if (x - origin).length() > 0.5 || gone(w) {
             return (SimStatus::Lost, t);
         }
-        if step % every != 0 {
+        if !check {
             continue;
         }
         let now = Snapshot::of(w, step);
@@ -100,7 +104,7 @@ pub(crate) fn run_until(
             return (SimStatus::Diverged, t);
         }
         if kept[0].step + window == step {
-            if now.rests_since(&kept[0], scale) {
+            if now.rests_since(&kept[0], scale) && balanced(w, v0, opts.dt_s) {
                 return (SimStatus::Settled, t);
             }
             kept.pop_front();
@@ -108,6 +112,22 @@ pub(crate) fn run_until(
         kept.push_back(now);
     }
     (SimStatus::NotSettled, steps as f64 * opts.dt_s)
+}
+
+/// The forces on the object balance: the net force over the last step
+/// (from velocity `v0`) is below 1 % of its contact forces' sum of
+/// magnitudes, or below 1 mN ([`MAX_UNBALANCED_FRACTION`]). A
+/// pose can stay put over a window while the object turns back or starts
+/// to slip; a fixed object always balances (the fixture carries it).
+fn balanced(w: &World, v0: Vector, dt: f64) -> bool {
+    let b = &w.world.bodies[w.object];
+    let net = (b.linvel() - v0).length() * b.mass() / dt;
+    let total: f64 = contacts::read(w, dt, 0.0)
+        .contacts
+        .iter()
+        .map(|c| c.force.norm())
+        .sum();
+    net <= MAX_UNBALANCED_N.max(MAX_UNBALANCED_FRACTION * total)
 }
 
 /// The joint angles and the object's pose at one step (for the rest test).

@@ -77,8 +77,9 @@ pub(crate) struct Setup<'a> {
 
 /// The engine settings of a closing and why each. Time step 1 ms by
 /// default (a 15 Hz finger mode, ten times faster contact dynamics);
-/// `iterations` solver iterations (substeps; default 16: the contact
-/// impulses converge to the applied force); four Gauss–Seidel sweeps each
+/// `iterations` solver iterations (substeps; default 32: at 16 the
+/// released grasps still moved with the substep, README "Closing
+/// simulations"); four Gauss–Seidel sweeps each
 /// (with one, friction does not converge and fingers creep along their
 /// objects for seconds); no contact recycling (the engine's 5 cm reuse
 /// distance is for metre-sized scenes); the contact stiffness as one

@@ -628,6 +628,37 @@ fn released_objects_balance_and_the_pictures_are_written() {
     }
 }
 
+/// A pose can stay put over a rest window while the object accelerates:
+/// the Table III design's released power cylinder passed the pose test at
+/// 0.4 s with 3.6 % of its contact forces unbalanced (0.44 m/s², out of the
+/// hand). Rest also asks the forces to balance: it rests later (0.8 s),
+/// balanced to well under 1 %.
+#[test]
+fn a_release_rests_only_when_its_forces_balance() {
+    let (code, doc, err) = sim(&[
+        &path("hands/anthropomorphic16.toml"),
+        "--design",
+        &path("hands/designs/article_table3.toml"),
+        "--grasp",
+        "power",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let release = &doc["results"][0]["release"];
+    assert_eq!(release["status"], "settled", "{release}");
+    assert!(num(&release["time_s"]) > 0.5, "{release}");
+    let total: f64 = release["contacts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| num(&c["normal_force"]).hypot(num(&c["tangential_force"])))
+        .sum();
+    assert!(total > 1.0, "{release}");
+    assert!(
+        num(&release["object_force_residual"]) < 0.005 * total,
+        "{release}"
+    );
+}
+
 /// With gravity (−z, away from the palm: the hand palm-down) the Table IV
 /// hand still holds the power cylinder after its release, its contacts
 /// carrying the weight (Σ f + m g ≈ 0); the precision ball falls. The
