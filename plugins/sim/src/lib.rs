@@ -432,6 +432,10 @@ fn phase(
     if !fixed && w.world.gravity.length() > 0.0 {
         f += n3(w.world.gravity) * b.mass();
     }
+    let total: f64 = reading.contacts.iter().map(|c| c.force.norm()).sum();
+    if !fixed && status == SimStatus::Settled && step::unbalanced(f.norm(), total) {
+        status = SimStatus::Unbalanced;
+    }
     let center = n3(b.translation());
     let fixture = fixed.then(|| statics::fixture_wrench(&reading.contacts, &center));
     let model = if fixed {

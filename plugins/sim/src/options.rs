@@ -97,7 +97,9 @@ pub const MAX_REST_PENETRATION_M: f64 = 1e-3;
 /// Measured on the bundled hand: the Table III design's power cylinder
 /// stayed within 0.1 mm over a 0.2 s window while 3.6 % of its contact
 /// forces were accelerating it out of the hand (0.44 m/s²); released grasps
-/// at rest leave at most 0.04 %.
+/// at rest leave ≤ 0.04 % (default design) and ≤ 0.72 % (the four named
+/// designs). The same bound on the contact forces read at the end of a
+/// phase at rest makes it `unbalanced` (`--multibody`: 23 %).
 pub const MAX_UNBALANCED_FRACTION: f64 = 0.01;
 /// See [`MAX_UNBALANCED_FRACTION`] (N).
 pub const MAX_UNBALANCED_N: f64 = 1e-3;

@@ -25,6 +25,11 @@ pub enum SimStatus {
     Penetrating,
     /// The object left the hand (more than 0.5 m away).
     Lost,
+    /// At rest (its momentum balanced), but the contact forces read from
+    /// the engine do not balance the free object: more than 1 % of their
+    /// sum and 1 mN left over. They are not the forces holding it, nor is
+    /// the Q_eps made from them (seen with `--multibody`).
+    Unbalanced,
 }
 
 impl SimStatus {
@@ -37,6 +42,7 @@ impl SimStatus {
             SimStatus::StartPenetration => "start_penetration",
             SimStatus::Penetrating => "penetrating",
             SimStatus::Lost => "lost",
+            SimStatus::Unbalanced => "unbalanced",
         }
     }
 }
@@ -127,7 +133,13 @@ fn balanced(w: &World, v0: Vector, dt: f64) -> bool {
         .iter()
         .map(|c| c.force.norm())
         .sum();
-    net <= MAX_UNBALANCED_N.max(MAX_UNBALANCED_FRACTION * total)
+    !unbalanced(net, total)
+}
+
+/// A net force `net` on an object is past 1 % of its contact forces'
+/// summed magnitudes `total` and past 1 mN ([`MAX_UNBALANCED_FRACTION`]).
+pub(crate) fn unbalanced(net: f64, total: f64) -> bool {
+    net > MAX_UNBALANCED_N.max(MAX_UNBALANCED_FRACTION * total)
 }
 
 /// The joint angles and the object's pose at one step (for the rest test).

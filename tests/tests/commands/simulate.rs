@@ -659,6 +659,35 @@ fn a_release_rests_only_when_its_forces_balance() {
     );
 }
 
+/// With the engine's multibody joints the power cylinder's release comes
+/// to rest (its momentum balanced) while the contact forces read from the
+/// engine leave 0.83 N of their 3.6 N unbalanced: `unbalanced`, not held,
+/// and no resistance measured from it (never numbers that look valid).
+#[test]
+fn contact_forces_that_do_not_balance_a_resting_object_are_unbalanced() {
+    let (code, doc, err) = sim(&[
+        &path("hands/anthropomorphic16.toml"),
+        "--grasp",
+        "power",
+        "--multibody",
+        "--resist",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert_eq!(r["release"]["status"], "unbalanced", "{r}");
+    assert_eq!(r["status"], "unbalanced", "{r}");
+    assert_eq!(r["held"], false, "{r}");
+    assert!(num(&r["release"]["object_force_residual"]) > 0.1, "{r}");
+    assert!(r["resist"].is_null(), "{r}");
+    assert!(
+        r["resist_reason"]
+            .as_str()
+            .unwrap()
+            .contains("release ended unbalanced"),
+        "{r}"
+    );
+}
+
 /// With gravity (−z, away from the palm: the hand palm-down) the Table IV
 /// hand still holds the power cylinder after its release, its contacts
 /// carrying the weight (Σ f + m g ≈ 0); the precision ball falls. The
