@@ -43,8 +43,9 @@ mod world;
 
 pub use contacts::SimContact;
 pub use options::{
-    HELD_DISTANCE_M, HELD_TURN_RAD, MAX_RESIST_DIRECTIONS, MAX_REST_PENETRATION_M,
-    MAX_TENDON_FORCE_N, Protocol, RESIST_CAP_N, RESIST_RATE_N_PER_S, SimOptions,
+    HELD_DISTANCE_M, HELD_TURN_RAD, MAX_READING_IMBALANCE, MAX_RESIST_DIRECTIONS,
+    MAX_REST_PENETRATION_M, MAX_TENDON_FORCE_N, MAX_UNBALANCED_FRACTION, MAX_UNBALANCED_N,
+    Protocol, RESIST_CAP_N, RESIST_RATE_N_PER_S, SimOptions,
 };
 pub use resist::{
     AXIS_DIRECTIONS, RESIST_FLOOR, RESIST_TOLERANCE, RampEnd, ResistDirection, Resistance,
@@ -433,7 +434,8 @@ fn phase(
         f += n3(w.world.gravity) * b.mass();
     }
     let total: f64 = reading.contacts.iter().map(|c| c.force.norm()).sum();
-    if !fixed && status == SimStatus::Settled && step::unbalanced(f.norm(), total) {
+    let unbalanced = f.norm() > MAX_UNBALANCED_N.max(MAX_READING_IMBALANCE * total);
+    if !fixed && status == SimStatus::Settled && unbalanced {
         status = SimStatus::Unbalanced;
     }
     let center = n3(b.translation());

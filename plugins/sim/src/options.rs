@@ -98,11 +98,19 @@ pub const MAX_REST_PENETRATION_M: f64 = 1e-3;
 /// stayed within 0.1 mm over a 0.2 s window while 3.6 % of its contact
 /// forces were accelerating it out of the hand (0.44 m/s²); released grasps
 /// at rest leave ≤ 0.04 % (default design) and ≤ 0.72 % (the four named
-/// designs). The same bound on the contact forces read at the end of a
-/// phase at rest makes it `unbalanced` (`--multibody`: 23 %).
+/// designs).
 pub const MAX_UNBALANCED_FRACTION: f64 = 0.01;
 /// See [`MAX_UNBALANCED_FRACTION`] (N).
 pub const MAX_UNBALANCED_N: f64 = 1e-3;
+/// A phase at rest (its momentum balanced) whose contact forces, as read
+/// from the engine, leave more than this fraction of their summed
+/// magnitudes (and more than [`MAX_UNBALANCED_N`]) unbalanced on the free
+/// object is `unbalanced`: the reading is not the forces holding it.
+/// Measured: with impulse joints the reading is off by up to 1.7 % (the
+/// torque design's cylinder at 20 N, a contact at its friction limit: the
+/// step's friction is read from its last substep), with `--multibody` by
+/// 23 % (the power grasp).
+pub const MAX_READING_IMBALANCE: f64 = 0.05;
 
 /// The default rate each resistance trial load is ramped in at (N/s); the
 /// load is then held until rest, and halving the rate changes the bundled

@@ -26,7 +26,7 @@ pub enum SimStatus {
     /// The object left the hand (more than 0.5 m away).
     Lost,
     /// At rest (its momentum balanced), but the contact forces read from
-    /// the engine do not balance the free object: more than 1 % of their
+    /// the engine do not balance the free object: more than 5 % of their
     /// sum and 1 mN left over. They are not the forces holding it, nor is
     /// the Q_eps made from them (seen with `--multibody`).
     Unbalanced,
@@ -133,13 +133,7 @@ fn balanced(w: &World, v0: Vector, dt: f64) -> bool {
         .iter()
         .map(|c| c.force.norm())
         .sum();
-    !unbalanced(net, total)
-}
-
-/// A net force `net` on an object is past 1 % of its contact forces'
-/// summed magnitudes `total` and past 1 mN ([`MAX_UNBALANCED_FRACTION`]).
-pub(crate) fn unbalanced(net: f64, total: f64) -> bool {
-    net > MAX_UNBALANCED_N.max(MAX_UNBALANCED_FRACTION * total)
+    net <= MAX_UNBALANCED_N.max(MAX_UNBALANCED_FRACTION * total)
 }
 
 /// The joint angles and the object's pose at one step (for the rest test).
