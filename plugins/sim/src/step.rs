@@ -124,10 +124,14 @@ pub(crate) fn run_until(
 /// (from velocity `v0`) is below 1 % of its contact forces' sum of
 /// magnitudes, or below 1 mN ([`MAX_UNBALANCED_FRACTION`]). A
 /// pose can stay put over a window while the object turns back or starts
-/// to slip; a fixed object always balances (the fixture carries it).
+/// to slip; a fixed object always balances (the fixture carries it). The
+/// force only: an object turning is left to the pose test's turn.
 fn balanced(w: &World, v0: Vector, dt: f64) -> bool {
     let b = &w.world.bodies[w.object];
     let net = (b.linvel() - v0).length() * b.mass() / dt;
+    if net <= MAX_UNBALANCED_N {
+        return true;
+    }
     let total: f64 = contacts::read(w, dt, 0.0)
         .contacts
         .iter()
