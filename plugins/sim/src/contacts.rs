@@ -1,6 +1,7 @@
 //! Reading the engine's contacts: the force-bearing points of each
 //! link–object pair, merged per link, with their friction; the penetration.
 
+use crate::options::MAX_UNBALANCED_N;
 use crate::world::{World, n3};
 use handopt_core::{Contact, ContactKind};
 use nalgebra::Vector3;
@@ -52,6 +53,16 @@ pub(crate) struct ContactReading {
     pub per_link: BTreeMap<String, usize>,
     /// The deepest force-bearing point inside the object (m, ≥ 0).
     pub max_penetration_m: f64,
+}
+
+impl ContactReading {
+    /// Whether a net force `net` (N) on the object is out of balance: past
+    /// `fraction` of the contact forces' summed magnitudes and past 1 mN
+    /// ([`MAX_UNBALANCED_N`]).
+    pub fn unbalanced(&self, net: f64, fraction: f64) -> bool {
+        let total: f64 = self.contacts.iter().map(|c| c.force.norm()).sum();
+        net > MAX_UNBALANCED_N.max(fraction * total)
+    }
 }
 
 /// The link–object contacts, merged per link.

@@ -433,8 +433,7 @@ fn phase(
     if !fixed && w.world.gravity.length() > 0.0 {
         f += n3(w.world.gravity) * b.mass();
     }
-    let total: f64 = reading.contacts.iter().map(|c| c.force.norm()).sum();
-    let unbalanced = f.norm() > MAX_UNBALANCED_N.max(MAX_READING_IMBALANCE * total);
+    let unbalanced = reading.unbalanced(f.norm(), MAX_READING_IMBALANCE);
     if !fixed && status == SimStatus::Settled && unbalanced {
         status = SimStatus::Unbalanced;
     }

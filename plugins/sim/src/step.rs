@@ -132,12 +132,7 @@ fn balanced(w: &World, v0: Vector, dt: f64) -> bool {
     if net <= MAX_UNBALANCED_N {
         return true;
     }
-    let total: f64 = contacts::read(w, dt, 0.0)
-        .contacts
-        .iter()
-        .map(|c| c.force.norm())
-        .sum();
-    net <= MAX_UNBALANCED_N.max(MAX_UNBALANCED_FRACTION * total)
+    !contacts::read(w, dt, 0.0).unbalanced(net, MAX_UNBALANCED_FRACTION)
 }
 
 /// The joint angles and the object's pose at one step (for the rest test).
