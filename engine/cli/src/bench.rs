@@ -49,11 +49,7 @@ pub fn run(registry: &Registry, a: &BenchArgs, out: &mut dyn Write) -> Result<()
         return Err(Error::input("--repeat", "", "at least 1"));
     }
     let hand = registry.load_hand(&a.file)?;
-    let grasps = if a.grasp.is_empty() {
-        hand.grasps()
-    } else {
-        a.grasp.clone()
-    };
+    let grasps = crate::args::chosen_grasps(&a.grasp, || hand.grasps());
     let metrics: Vec<String> = if a.metric.is_empty() {
         ["pcr", "pgr", "pgr_margin", "q_eps"]
             .map(String::from)

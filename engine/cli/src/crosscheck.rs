@@ -3,8 +3,9 @@
 //! MuJoCo (the exported MJCF run by `scripts/mujoco/close.py` in a Python
 //! that has the `mujoco` package), both scored by handopt, side by side.
 
+use crate::args::ClosingArgs;
 use clap::Args;
-use handopt_core::{Design, Error, HandModel};
+use handopt_core::{Design, Error};
 use handopt_model::TomlHand;
 use handopt_sim::crosscheck::{ForeignClosing, Scored, score};
 use handopt_sim::{SimOptions, SimResult, simulate};
@@ -18,17 +19,8 @@ const CLOSE_PY: &str = include_str!("../../../scripts/mujoco/close.py");
 
 #[derive(Args, Debug)]
 pub struct CrosscheckArgs {
-    /// A tendon-form hand file.
-    pub file: PathBuf,
-    /// Grasp(s) (default: all).
-    #[arg(long)]
-    pub grasp: Vec<String>,
-    /// Design file (TOML or JSON table of parameter = value).
-    #[arg(long)]
-    pub design: Option<PathBuf>,
-    /// Force of every tendon, N.
-    #[arg(long, default_value_t = SimOptions::default().tendon_force_n)]
-    pub tendon_force: f64,
+    #[command(flatten)]
+    pub on: ClosingArgs,
     /// A Python with the `mujoco` and `numpy` packages (`bash
     /// scripts/mujoco/setup.sh` makes one: target/mujoco-venv/bin/python).
     #[arg(long, env = "HANDOPT_MUJOCO_PYTHON", default_value = "python3")]
@@ -54,18 +46,12 @@ struct Row {
 }
 
 pub fn run(a: &CrosscheckArgs, out: &mut dyn Write) -> Result<(), Error> {
-    let hand = TomlHand::load(&a.file)?;
-    let arg = crate::args::DesignArg::load(a.design.as_deref())?;
+    let (hand, arg, grasps) = a.on.load()?;
     let opts = SimOptions {
-        tendon_force_n: a.tendon_force,
+        tendon_force_n: a.on.tendon_force,
         ..Default::default()
     };
     opts.check()?;
-    let grasps = if a.grasp.is_empty() {
-        hand.grasps()
-    } else {
-        a.grasp.clone()
-    };
     let dir = scratch()?;
     let rows: Result<Vec<Row>, Error> = grasps
         .par_iter()

@@ -93,11 +93,7 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
             e => e,
         })?;
     }
-    let grasps = if a.grasp.is_empty() {
-        hand.grasps()
-    } else {
-        a.grasp.clone()
-    };
+    let grasps = crate::args::chosen_grasps(&a.grasp, || hand.grasps());
     let mut results = Vec::new();
     for gname in &grasps {
         let grasp = hand.grasp_system(gname, design).map_err(|e| arg.blame(e))?;

@@ -135,11 +135,7 @@ pub fn run(
     let hand = registry.load_hand(&a.file)?;
     let arg = crate::args::DesignArg::load(a.design.as_deref())?;
     let design = &arg.design;
-    let names = if a.grasp.is_empty() {
-        hand.grasps()
-    } else {
-        a.grasp.clone()
-    };
+    let names = crate::args::chosen_grasps(&a.grasp, || hand.grasps());
     let grasps = names
         .iter()
         .map(|g| hand.grasp_system(g, design).map_err(|e| arg.blame(e)))

@@ -3,8 +3,9 @@
 //! grasp's object in the physics engine (grasps in parallel) and report the
 //! contact forces, whether the object is held, and the force-weighted Q_eps.
 
+use crate::args::ClosingArgs;
 use clap::Args;
-use handopt_core::{Design, Error, HandModel};
+use handopt_core::{Design, Error};
 use handopt_model::TomlHand;
 use handopt_sim::{Protocol, SimOptions, SimResult, simulate};
 use rayon::prelude::*;
@@ -34,17 +35,8 @@ impl From<ProtocolArg> for Protocol {
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
-    /// A tendon-form hand file.
-    pub file: PathBuf,
-    /// Grasp(s) (default: all).
-    #[arg(long)]
-    pub grasp: Vec<String>,
-    /// Design file (TOML or JSON table of parameter = value).
-    #[arg(long)]
-    pub design: Option<PathBuf>,
-    /// Force of every tendon, N (the equal effort).
-    #[arg(long, default_value_t = SimOptions::default().tendon_force_n)]
-    pub tendon_force: f64,
+    #[command(flatten)]
+    pub on: ClosingArgs,
     /// How the closing runs: the object held then released, held
     /// throughout, or free from the start.
     #[arg(long, value_enum, default_value = "two-phase")]
@@ -121,7 +113,7 @@ impl SimulateArgs {
             ));
         }
         Ok(SimOptions {
-            tendon_force_n: self.tendon_force,
+            tendon_force_n: self.on.tendon_force,
             gravity: self.gravity,
             shake: self.shake,
             open_rad: self.open,
@@ -153,22 +145,16 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
             ));
         }
     }
-    let hand = TomlHand::load(&a.file)?;
-    let arg = crate::args::DesignArg::load(a.design.as_deref())?;
+    let (hand, arg, grasps) = a.on.load()?;
     let design = &arg.design;
-    let grasps = if a.grasp.is_empty() {
-        hand.grasps()
-    } else {
-        a.grasp.clone()
-    };
     let results: Vec<SimResult> = grasps
         .par_iter()
         .map(|g| simulate(&hand, g, design, &opts).map_err(|e| arg.blame(e)))
         .collect::<Result<_, _>>()?;
     let doc = serde_json::json!({
         "hand": hand.spec.name,
-        "file": a.file.display().to_string(),
-        "tendon_force_n": a.tendon_force,
+        "file": a.on.file.display().to_string(),
+        "tendon_force_n": a.on.tendon_force,
         "protocol": opts.protocol,
         "gravity": a.gravity,
         "results": results,
@@ -176,7 +162,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
     let text = serde_json::to_string_pretty(&doc)
         .map_err(|e| Error::input("simulate", "", e.to_string()))?;
     if let Some(dir) = &a.out {
-        write_out(dir, &text, &hand, design, &results, a.tendon_force)?;
+        write_out(dir, &text, &hand, design, &results, a.on.tendon_force)?;
     }
     if a.json {
         let _ = writeln!(out, "{text}");
