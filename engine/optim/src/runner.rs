@@ -281,60 +281,17 @@ pub fn run(
             s.termination = Termination::Finished;
             break;
         }
-        // Which proposals are new (first occurrence, not cached), up to the budget.
-        let mut told = asked.len();
-        let mut new: Vec<usize> = Vec::new();
-        let mut seen_in_batch: HashMap<Vec<u64>, usize> = HashMap::new();
-        for (i, x) in asked.iter().enumerate() {
-            let k = key(x);
-            if cache.contains_key(&k) || seen_in_batch.contains_key(&k) {
-                continue;
-            }
-            if s.evaluations + new.len() >= opts.budget {
-                told = i;
-                break;
-            }
-            seen_in_batch.insert(k, i);
-            new.push(i);
-        }
-        // Replayed ones first (in order), then compute the rest in parallel.
-        let mut outcomes: Vec<Option<(Outcome, bool, f64)>> = vec![None; new.len()];
-        for (slot, &i) in new.iter().enumerate() {
-            let r = s.evaluations + slot;
-            if r < replay.len() {
-                if key(&replay[r].x) != key(&asked[i]) {
-                    return Err(Error::Failed(format!(
-                        "resume: evaluation {} of the trace is {:?} but the run now proposes {:?}; the script, the seed or handopt changed since the trace was written",
-                        r + 1,
-                        replay[r].x,
-                        asked[i]
-                    )));
-                }
-                outcomes[slot] = Some((replay[r].result.clone(), true, 0.0));
-            }
-        }
-        let todo: Vec<usize> = (0..new.len()).filter(|&k| outcomes[k].is_none()).collect();
-        let computed: Vec<(Outcome, f64)> = pool.install(|| {
-            todo.par_iter()
-                .map(|&k| evaluate_one(space, objective, &asked[new[k]]))
-                .collect()
-        });
-        for (&k, (r, secs)) in todo.iter().zip(computed) {
-            outcomes[k] = Some((r, false, secs));
-        }
-        if new.is_empty() {
-            idle += 1;
-        } else {
-            idle = 0;
-        }
-        for (slot, &i) in new.iter().enumerate() {
-            let (r, replayed, secs) = outcomes[slot]
-                .take()
-                .expect("every new point has an outcome");
+        let (new, told) = fresh(&asked, &cache, opts.budget - s.evaluations);
+        let batch = Batch {
+            asked: &asked,
+            new: &new,
+            done: s.evaluations,
+        };
+        let outcomes = batch.outcomes(&pool, space, objective, replay)?;
+        idle = if new.is_empty() { idle + 1 } else { 0 };
+        for (&i, (r, replayed, secs)) in new.iter().zip(outcomes) {
             s.evaluations += 1;
-            if r.is_err() {
-                s.failures += 1;
-            }
+            s.failures += usize::from(r.is_err());
             if let Ok(v) = &r {
                 if best.is_none_or(|b| v.values[0] < b) {
                     best = Some(v.values[0]);
@@ -351,18 +308,9 @@ pub fn run(
             });
             cache.insert(key(&asked[i]), r);
         }
-        let results: Vec<Told> = asked[..told]
-            .iter()
-            .map(
-                |x| match cache.get(&key(x)).expect("told points are evaluated") {
-                    Ok(v) => Ok(v.values.clone()),
-                    Err(e) => Err(EvaluationFailed(e.clone())),
-                },
-            )
-            .collect();
         s.proposals += told;
         s.cache_hits += told - new.len();
-        opt.tell(&results);
+        opt.tell(&told_results(&asked[..told], &cache));
         if idle >= opts.max_idle_batches {
             s.termination = Termination::Exhausted;
             break;
@@ -372,6 +320,88 @@ pub fn run(
     s.front = opt.front();
     s.seconds = t_start.elapsed().as_secs_f64();
     Ok(s)
+}
+
+/// The proposals of a batch to evaluate: the first occurrence of each point
+/// not in the cache, up to `left` of them (the budget left). Returns their
+/// indices in `asked` and how many of `asked` are told back (all, or those
+/// before the budget ran out).
+fn fresh(
+    asked: &[Vec<f64>],
+    cache: &HashMap<Vec<u64>, Outcome>,
+    left: usize,
+) -> (Vec<usize>, usize) {
+    let mut new: Vec<usize> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    for (i, x) in asked.iter().enumerate() {
+        let k = key(x);
+        if cache.contains_key(&k) || seen.contains(&k) {
+            continue;
+        }
+        if new.len() >= left {
+            return (new, i);
+        }
+        seen.insert(k);
+        new.push(i);
+    }
+    (new, asked.len())
+}
+
+/// A batch's new points (`new`, indices into `asked`), the run having
+/// made `done` evaluations before them.
+struct Batch<'a> {
+    asked: &'a [Vec<f64>],
+    new: &'a [usize],
+    done: usize,
+}
+
+impl Batch<'_> {
+    /// The outcome of each new point, with whether it was replayed and its
+    /// seconds: from the trace being resumed where it reaches (which must
+    /// hold the same points), the rest computed in parallel.
+    fn outcomes(
+        &self,
+        pool: &rayon::ThreadPool,
+        space: &DesignSpace,
+        objective: &dyn Objective,
+        replay: &[Recorded],
+    ) -> Result<Vec<(Outcome, bool, f64)>, Error> {
+        let replayed = replay.len().saturating_sub(self.done).min(self.new.len());
+        let mut out = Vec::with_capacity(self.new.len());
+        for (slot, &i) in self.new[..replayed].iter().enumerate() {
+            let r = &replay[self.done + slot];
+            if key(&r.x) != key(&self.asked[i]) {
+                return Err(Error::Failed(format!(
+                    "resume: evaluation {} of the trace is {:?} but the run now proposes {:?}; the script, the seed or handopt changed since the trace was written",
+                    self.done + slot + 1,
+                    r.x,
+                    self.asked[i]
+                )));
+            }
+            out.push((r.result.clone(), true, 0.0));
+        }
+        let computed: Vec<(Outcome, f64)> = pool.install(|| {
+            self.new[replayed..]
+                .par_iter()
+                .map(|&i| evaluate_one(space, objective, &self.asked[i]))
+                .collect()
+        });
+        out.extend(computed.into_iter().map(|(r, secs)| (r, false, secs)));
+        Ok(out)
+    }
+}
+
+/// What the optimiser is told for the points `told`, every one of them in
+/// the cache (evaluated in this batch or before).
+fn told_results(told: &[Vec<f64>], cache: &HashMap<Vec<u64>, Outcome>) -> Vec<Told> {
+    told.iter()
+        .map(
+            |x| match cache.get(&key(x)).expect("told points are evaluated") {
+                Ok(v) => Ok(v.values.clone()),
+                Err(e) => Err(EvaluationFailed(e.clone())),
+            },
+        )
+        .collect()
 }
 
 #[cfg(test)]
