@@ -142,144 +142,170 @@ impl Default for SimOptions {
     }
 }
 
+/// How an error names a setting: by its command-line flag, or by its key
+/// in a script's options map (the field's name).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Naming {
+    Flag,
+    Key,
+}
+
+/// A numeric setting's range: (flag, key, the value, lower bound
+/// (excluded), upper bound (included), what is expected).
+type Range = (
+    &'static str,
+    &'static str,
+    fn(&SimOptions) -> f64,
+    f64,
+    f64,
+    &'static str,
+);
+
+const RANGES: [Range; 8] = [
+    (
+        "--tendon-force",
+        "tendon_force_n",
+        |o| o.tendon_force_n,
+        0.0,
+        MAX_TENDON_FORCE_N,
+        "a tendon force in N, > 0 and ≤ 200",
+    ),
+    (
+        "--open",
+        "open_rad",
+        |o| o.open_rad,
+        -1e-12,
+        1.5,
+        "an opening angle in rad, 0 to 1.5",
+    ),
+    (
+        "--max-time",
+        "max_time_s",
+        |o| o.max_time_s,
+        0.0,
+        60.0,
+        "a time limit in s, > 0 and ≤ 60",
+    ),
+    (
+        "--dt",
+        "dt_s",
+        |o| o.dt_s,
+        0.0,
+        0.01,
+        "a time step in s, > 0 and ≤ 0.01",
+    ),
+    (
+        "--contact-hz",
+        "contact_hz",
+        |o| o.contact_hz,
+        0.0,
+        1e5,
+        "a contact natural frequency in Hz, > 0 and ≤ 100000",
+    ),
+    (
+        "--damping",
+        "damping_nms_per_rad",
+        |o| o.damping_nms_per_rad,
+        0.0,
+        10.0,
+        "a joint damping in N·m·s/rad, > 0 and ≤ 10",
+    ),
+    (
+        "--resist-rate",
+        "resist_rate_n_per_s",
+        |o| o.resist_rate_n_per_s,
+        0.0,
+        1e4,
+        "a load ramp rate in N/s, > 0 and ≤ 10000",
+    ),
+    (
+        "--resist-cap",
+        "resist_cap_n",
+        |o| o.resist_cap_n,
+        0.0,
+        1e4,
+        "a load cap in N, > 0 and ≤ 10000",
+    ),
+];
+
 impl SimOptions {
     /// Every setting within its range, or an error naming the option (the
     /// command-line flag) and the range.
     pub fn check(&self) -> Result<(), Error> {
-        let checks = [
-            (
-                "--tendon-force",
-                self.tendon_force_n,
-                0.0,
-                MAX_TENDON_FORCE_N,
-                "a tendon force in N, > 0 and ≤ 200",
-            ),
-            (
-                "--open",
-                self.open_rad,
-                -1e-12,
-                1.5,
-                "an opening angle in rad, 0 to 1.5",
-            ),
-            (
-                "--max-time",
-                self.max_time_s,
-                0.0,
-                60.0,
-                "a time limit in s, > 0 and ≤ 60",
-            ),
-            (
-                "--dt",
-                self.dt_s,
-                0.0,
-                0.01,
-                "a time step in s, > 0 and ≤ 0.01",
-            ),
-            (
-                "--contact-hz",
-                self.contact_hz,
-                0.0,
-                1e5,
-                "a contact natural frequency in Hz, > 0 and ≤ 100000",
-            ),
-            (
-                "--damping",
-                self.damping_nms_per_rad,
-                0.0,
-                10.0,
-                "a joint damping in N·m·s/rad, > 0 and ≤ 10",
-            ),
-            (
-                "--resist-rate",
-                self.resist_rate_n_per_s,
-                0.0,
-                1e4,
-                "a load ramp rate in N/s, > 0 and ≤ 10000",
-            ),
-            (
-                "--resist-cap",
-                self.resist_cap_n,
-                0.0,
-                1e4,
-                "a load cap in N, > 0 and ≤ 10000",
-            ),
-        ];
-        for (key, x, lo, hi, what) in checks {
+        self.check_named(Naming::Flag)
+    }
+
+    /// [`check`](Self::check), the error naming the setting as it entered.
+    fn check_named(&self, naming: Naming) -> Result<(), Error> {
+        let bad = |flag: &str, key: &str, message: String| match naming {
+            Naming::Flag => Error::input(flag, "", message),
+            Naming::Key => Error::input("options", key, message),
+        };
+        for (flag, key, value, lo, hi, what) in RANGES {
+            let x = value(self);
             if !(x.is_finite() && x > lo && x <= hi) {
-                return Err(Error::input(
+                return Err(bad(
+                    flag,
                     key,
-                    "",
                     format!("{what}, got {}", handopt_core::short(x)),
                 ));
             }
         }
         if !(1..=1000).contains(&self.iterations) {
-            return Err(Error::input(
-                "--iterations",
-                "",
-                format!(
-                    "solver iterations per step, 1 to 1000, got {}",
-                    self.iterations
-                ),
-            ));
+            let got = self.iterations;
+            let message = format!("solver iterations per step, 1 to 1000, got {got}");
+            return Err(bad("--iterations", "iterations", message));
         }
         if self.resist_directions > MAX_RESIST_DIRECTIONS {
-            return Err(Error::input(
-                "--directions",
-                "",
-                format!(
-                    "1 to {MAX_RESIST_DIRECTIONS} extra directions, got {}",
-                    self.resist_directions
-                ),
-            ));
+            let got = self.resist_directions;
+            let message = format!("1 to {MAX_RESIST_DIRECTIONS} extra directions, got {got}");
+            return Err(bad("--directions", "resist_directions", message));
         }
+        let protocol = match naming {
+            Naming::Flag => "--protocol",
+            Naming::Key => "protocol",
+        };
+        let two_phase = |what: &str| {
+            format!(
+                "the two-phase protocol (the {what} follows the release), got {protocol} {}",
+                self.protocol.name()
+            )
+        };
         if self.resist && self.protocol != Protocol::TwoPhase {
-            return Err(Error::input(
-                "--resist",
-                "",
-                format!(
-                    "the two-phase protocol (the load follows the release), got --protocol {}",
-                    self.protocol.name()
-                ),
-            ));
+            return Err(bad("--resist", "resist", two_phase("load")));
         }
         if self.resist && self.resist_cap_n / self.resist_rate_n_per_s / self.dt_s > 1e8 {
-            return Err(Error::input(
-                "--resist-rate",
-                "",
-                format!(
-                    "a ramp that reaches its cap within 10^8 steps, got {} N/s to {} N at dt {} s",
-                    handopt_core::short(self.resist_rate_n_per_s),
-                    handopt_core::short(self.resist_cap_n),
-                    handopt_core::short(self.dt_s)
-                ),
-            ));
+            let message = format!(
+                "a ramp that reaches its cap within 10^8 steps, got {} N/s to {} N at dt {} s",
+                handopt_core::short(self.resist_rate_n_per_s),
+                handopt_core::short(self.resist_cap_n),
+                handopt_core::short(self.dt_s)
+            );
+            return Err(bad("--resist-rate", "resist_rate_n_per_s", message));
         }
         if self.shake && self.protocol != Protocol::TwoPhase {
-            return Err(Error::input(
-                "--shake",
-                "",
-                format!(
-                    "the two-phase protocol (the shake follows the release), got --protocol {}",
-                    self.protocol.name()
-                ),
-            ));
+            return Err(bad("--shake", "shake", two_phase("shake")));
         }
         Ok(())
     }
 
     /// From a script's options map (the names of the fields), checked.
     pub fn from_json(v: &serde_json::Value) -> Result<Self, Error> {
-        let o: SimOptions = serde_json::from_value(v.clone()).map_err(|e| {
-            Error::input(
-                "simulate",
-                "options",
-                format!(
-                    "{e} (keys: tendon_force_n, gravity, shake, open_rad, max_time_s, dt_s, iterations, contact_hz, damping_nms_per_rad, protocol, multibody, resist, resist_directions, resist_seed, resist_rate_n_per_s, resist_cap_n)"
-                ),
-            )
-        })?;
-        o.check()?;
+        // serde's message names an unknown key (and every key known) but
+        // not the key of a value of the wrong type: the first key that
+        // fails on its own is named.
+        let named = |e: serde_json::Error| {
+            let culprit = v.as_object().and_then(|m| {
+                m.iter()
+                    .find(|&(k, x)| {
+                        serde_json::from_value::<SimOptions>(serde_json::json!({ k: x })).is_err()
+                    })
+                    .map(|(k, _)| k.clone())
+            });
+            Error::input("options", culprit.unwrap_or_default(), e.to_string())
+        };
+        let o: SimOptions = serde_json::from_value(v.clone()).map_err(named)?;
+        o.check_named(Naming::Key)?;
         Ok(o)
     }
 }

@@ -559,18 +559,51 @@ fn bad_simulation_input_is_refused_by_name() {
         err.contains("an object the physics engine can build"),
         "{err}"
     );
-    // A script's options map: unknown keys and out-of-range values refused.
-    for (opts, what) in [
-        ("#{ tendon_forc: 10.0 }", "unknown field `tendon_forc`"),
-        ("#{ contact_hz: -1.0 }", "a contact natural frequency"),
-        ("#{ protocol: \"wobbly\" }", "unknown variant `wobbly`"),
+    // A script's options map: unknown keys, values of the wrong type and
+    // out-of-range values refused, each naming its key in the map (not a
+    // command-line flag the script never used).
+    for (opts, key, what) in [
+        (
+            "#{ tendon_forc: 10.0 }",
+            "tendon_forc",
+            "unknown field `tendon_forc`",
+        ),
+        (
+            "#{ contact_hz: -1.0 }",
+            "contact_hz",
+            "a contact natural frequency",
+        ),
+        (
+            "#{ protocol: \"wobbly\" }",
+            "protocol",
+            "unknown variant `wobbly`",
+        ),
+        (
+            "#{ gravity: true, iterations: \"many\" }",
+            "iterations",
+            "invalid type",
+        ),
+        (
+            "#{ resist_rate_n_per_s: 0.0 }",
+            "resist_rate_n_per_s",
+            "a load ramp rate",
+        ),
+        (
+            "#{ resist: true, protocol: \"fixed\" }",
+            "resist",
+            "the two-phase protocol (the load follows the release), got protocol fixed",
+        ),
     ] {
         let (code, err) = run_script(
             "sim-script",
             &format!("let h = load_hand({f:?});\nsimulate(h, \"pinch\", #{{}}, {opts});\n"),
         );
         assert_eq!(code, 2, "{opts}: {err}");
-        assert!(err.contains(what), "{opts}: {err}");
+        assert!(
+            err.contains(&format!("options: {key}: {what}")),
+            "{opts}: {err}"
+        );
+        assert!(!err.contains("--"), "{opts} named a flag: {err}");
     }
     // --out on a file: refused before the simulation.
     let file = temp_dir("sim-out-file").join("taken");
