@@ -237,7 +237,12 @@ impl SimOptions {
 
     /// [`check`](Self::check), the error naming the setting as it entered.
     fn check_named(&self, naming: Naming) -> Result<(), Error> {
-        let bad = |flag: &str, key: &str, message: String| match naming {
+        let name = |flag: &'static str, key: &'static str| match naming {
+            Naming::Flag => flag,
+            Naming::Key => key,
+        };
+        // A flag is its own place; a key is one of the options map's.
+        let bad = |flag, key, message: String| match naming {
             Naming::Flag => Error::input(flag, "", message),
             Naming::Key => Error::input("options", key, message),
         };
@@ -261,10 +266,7 @@ impl SimOptions {
             let message = format!("1 to {MAX_RESIST_DIRECTIONS} extra directions, got {got}");
             return Err(bad("--directions", "resist_directions", message));
         }
-        let protocol = match naming {
-            Naming::Flag => "--protocol",
-            Naming::Key => "protocol",
-        };
+        let protocol = name("--protocol", "protocol");
         let two_phase = |what: &str| {
             format!(
                 "the two-phase protocol (the {what} follows the release), got {protocol} {}",
