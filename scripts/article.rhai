@@ -7,7 +7,7 @@
 // Step 1 (Algorithm 1): simulated annealing over the 15 pulley radii (whole
 // mm, 5–9) and the spring stiffness (0.05–0.10 N·m/rad), minimising the
 // coefficient of variation of the grasps' PGRs (`pgr_margin`, the margin form
-// of Appendix B: README, "A finding").
+// of Appendix B: docs/metrics.md, "A finding").
 // Step 2 (Algorithms 2–3), in `finish`: the spring pre-loads of the best
 // design that minimise the unbalanced joint torque before contact, by the
 // exact convex solve rounded to the article's 0.01 rad (`preload`).
@@ -110,7 +110,7 @@ fn validation(ctx, t3, t4) {
         means.push(mean(qs));
         md += row + fixed(mean(qs), 4) + " |\n";
     }
-    md += "\nTwo-phase closing (the object held while the hand closes, then released), no gravity, 10 s at most per phase; Q_eps of the released grasp; `held`: at rest within 2 mm and 2° of its planned pose after the release (README, \"Closing simulations\").\n";
+    md += "\nTwo-phase closing (the object held while the hand closes, then released), no gravity, 10 s at most per phase; Q_eps of the released grasp; `held`: at rest within 2 mm and 2° of its planned pose after the release (docs/physics.md, \"Closing simulations\").\n";
     #{ markdown: md + "\n", mean_q_eps: means }
 }
 

@@ -6,7 +6,7 @@
 //
 // PGR here is the margin form of the article's Appendix B (`pgr_margin`):
 // the barrier form (`pgr`) does not depend on the transmission on these
-// grasps (README, "A finding"). All five grasps, the oblique one re-posed
+// grasps (docs/metrics.md, "A finding"). All five grasps, the oblique one re-posed
 // on the palm (hands/tools/anthropomorphic_postures.py). Edit grasps() to
 // change that.
 //

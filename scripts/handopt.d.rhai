@@ -76,7 +76,7 @@ fn choice(space: DesignSpace, name: String, values: Array);
 /// Number of variables.
 fn get size(space: DesignSpace) -> i64;
 
-// ---- optimisers (README "Writing a study" lists their options) ---------
+// ---- optimisers (docs/studies.md, "Writing a study", lists their options) ---------
 fn simulated_annealing() -> Optimiser;
 fn simulated_annealing(options: Map) -> Optimiser;
 fn grid() -> Optimiser;

@@ -1,4 +1,4 @@
-// Does the quality measure predict the physics? (issue 23)
+// Does the quality measure predict the physics? (docs/physics.md)
 //
 //   handopt run scripts/metrics_vs_physics.rhai --seed 1 [--budget N]
 //

@@ -10,7 +10,7 @@ relative change against the chosen settings.
     python3 scripts/sim_convergence.py [--handopt target/release/handopt]
         [--force 10] [--design hands/designs/article_table3.toml ...]
 
-Standard library only; README "Closing simulations" shows its output.
+Standard library only; docs/physics.md, "Closing simulations", shows its output.
 """
 
 import argparse

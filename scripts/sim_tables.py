@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The closing-simulation tables of the README ("Closing simulations").
+"""The closing-simulation tables of docs/physics.md ("Closing simulations").
 
     python3 scripts/sim_tables.py [--handopt target/release/handopt] comparison
     python3 scripts/sim_tables.py model

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The MuJoCo tests (issue 25): the exported models against MuJoCo itself.
+# The MuJoCo tests: the exported models against MuJoCo itself.
 # Makes the Python with MuJoCo (scripts/mujoco/setup.sh), builds handopt if
 # it is not built, and runs tests/mujoco/test_mujoco.py.
 set -euo pipefail

@@ -1,4 +1,4 @@
-"""MuJoCo as the oracle of handopt's MJCF export (issue 25).
+"""MuJoCo as the oracle of handopt's MJCF export (docs/physics.md, "MuJoCo").
 
 Run by tests/mujoco/run.sh (which makes the Python with `mujoco` and points
 HANDOPT at the binary); each test names what it checks against what.

@@ -1,5 +1,5 @@
 //! `handopt plugins check NAME` with a bare file name in the current
-//! directory (issue 10, item 12): dlopen would search the library path.
+//! directory: dlopen would search the library path.
 
 use handopt_tests::*;
 

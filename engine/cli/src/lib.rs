@@ -1,6 +1,6 @@
 //! # handopt-cli
 //!
-//! The `handopt` command line (DESIGN 7.1). [`run`] takes the arguments and two
+//! The `handopt` command line (docs/design.md §7.1). [`run`] takes the arguments and two
 //! writers and returns the exit status (0 success, 2 bad input, 1 failed run,
 //! 130 interrupted and resumable),
 //! so tests drive it in-process exactly as a user would.

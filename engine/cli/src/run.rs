@@ -1,4 +1,4 @@
-//! `handopt run SCRIPT`: run a study script (README "Writing a study").
+//! `handopt run SCRIPT`: run a study script (docs/studies.md, "Writing a study").
 //!
 //! Arguments → `handopt_study::StudyRun` (new, resumed, or the merge of
 //! shards) executed with the progress bar → the summary printed. Everything

@@ -1,4 +1,4 @@
-//! The linearised grasp (DESIGN section 3) and its compliant analysis.
+//! The linearised grasp (docs/design.md §3) and its compliant analysis.
 //!
 //! A [`GraspSystem`] holds, in world coordinates and consistent units:
 //! the grasp matrix `G` (6 × 3nc, `G_i = [I₃; [p_i − o]×]`), the hand Jacobian
@@ -88,7 +88,7 @@ pub fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     (t1, t2)
 }
 
-/// How the joints are driven (DESIGN 3.2).
+/// How the joints are driven (docs/design.md §3.2).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Actuation {
     /// δq_r = S δz, synergy stiffness Kz; `active` lists the actuated columns.
@@ -206,7 +206,7 @@ pub struct GraspSystem {
 }
 
 /// The joint-level state of a grasp that the unbalanced-torque measure and
-/// the pre-load solver read (DESIGN 5.2).
+/// the pre-load solver read (docs/design.md §5.2).
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointState {
     /// The grasp's posture θ_g (rad), one per joint.
@@ -534,7 +534,7 @@ mod tests {
 mod checked_tests {
     use super::*;
 
-    /// Issue 21, part 3: a system whose matrices disagree in shape is
+    /// A system whose matrices disagree in shape is
     /// refused once, by `checked`, with what disagrees.
     #[test]
     fn checked_refuses_inconsistent_shapes() {

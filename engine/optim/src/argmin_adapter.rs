@@ -13,7 +13,7 @@
 //! spent, Ctrl-C) ends argmin's loop.
 //!
 //! Parameters are `Vec<f64>`: argmin-math has no backend for the nalgebra and
-//! faer versions handopt uses (DESIGN 6).
+//! faer versions handopt uses (docs/design.md §6).
 
 use crate::rng::Rng;
 use crate::sa::random_point;

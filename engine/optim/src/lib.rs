@@ -1,7 +1,7 @@
 //! # handopt-optim
 //!
 //! Optimisers behind the core `Optimiser` trait (ask/tell on batches) and the
-//! runner that evaluates batches in parallel (DESIGN 6).
+//! runner that evaluates batches in parallel (docs/design.md §6).
 //!
 //! | file | what |
 //! |---|---|

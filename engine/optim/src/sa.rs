@@ -1,4 +1,4 @@
-//! Simulated annealing built for hand design (DESIGN 6).
+//! Simulated annealing built for hand design (docs/design.md §6).
 //!
 //! - Start: `init` random points of the space (uniform over each variable's
 //!   admissible set); the best becomes the current point. The initial

@@ -1,7 +1,7 @@
 //! # handopt-plugin
 //!
-//! The C ABI through which third-party metrics cross into handopt (DESIGN
-//! 7.4). This crate owns both sides of the boundary and is the only one with
+//! The C ABI through which third-party metrics cross into handopt (docs/design.md
+//! §7.4). This crate owns both sides of the boundary and is the only one with
 //! `unsafe`:
 //!
 //! | file | side | what |

@@ -1,5 +1,5 @@
 //! Study scripts: the modules a `.rhai` study sees and the bridge that runs
-//! its objective (DESIGN 6–7; README "Writing a study").
+//! its objective (docs/design.md §6–7; docs/studies.md, "Writing a study").
 //!
 //! A script builds a design space and hands `study(#{...})` its objective
 //! function's name, the optimiser and anything the objective needs

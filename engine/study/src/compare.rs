@@ -518,7 +518,7 @@ fn panel(
 
 /// The best value after each evaluation, from the unit's trace, which must
 /// hold every evaluation its report counts (an emptied or cut trace gave
-/// a comparison with a curve missing and exit 0: issue 22, item 7).
+/// a comparison with a curve missing and exit 0).
 fn best_so_far(udir: &Path, evaluations: usize) -> Result<Vec<f64>, Error> {
     let p = udir.join("trace.jsonl");
     let records = rundir::read_trace(&p)?;

@@ -1,4 +1,4 @@
-//! A study run: a study script (README "Writing a study") run into its run
+//! A study run: a study script (docs/studies.md, "Writing a study") run into its run
 //! directory, or a run resumed from one.
 //!
 //! Configuration → run directory (`handopt_optim::rundir`, new or resumed) →

@@ -87,7 +87,7 @@ impl Unit<'_> {
     /// A unit directory that already holds a run must hold this unit's:
     /// the same script (path and contents), objective, seed and budget.
     /// Anything else is refused by name: its results would be another
-    /// comparison's, printed under this one (issue 22, item 6).
+    /// comparison's, printed under this one.
     fn check_same_unit(&self) -> Result<(), Error> {
         if !rundir::holds_run(self.dir) {
             return Ok(());

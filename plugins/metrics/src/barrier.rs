@@ -1,4 +1,4 @@
-//! The contact-constraint cost of PCR and PGR (Pozzi et al. 2017; DESIGN 4.1).
+//! The contact-constraint cost of PCR and PGR (Pozzi et al. 2017; docs/design.md §4.1).
 //!
 //! Per contact i, with λ_i the force the finger applies and n_i the inward
 //! normal, three constraint functions (σ < 0 means satisfied),

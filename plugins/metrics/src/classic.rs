@@ -1,4 +1,4 @@
-//! Classic measures expected by SynGrasp users (DESIGN 4.4), computed on
+//! Classic measures expected by SynGrasp users (docs/design.md §4.4), computed on
 //! dimensionless matrices so that they do not depend on the length unit:
 //! the torque rows of G are divided by the torque scale ρ.
 //!

@@ -1,4 +1,4 @@
-//! Q_eps and the volume of the grasp wrench space (DESIGN 4.3).
+//! Q_eps and the volume of the grasp wrench space (docs/design.md §4.3).
 //!
 //! - L1 (Ferrari–Canny): GWS = conv of the primitive wrenches.
 //! - L∞: GWS = Minkowski sum over contacts of conv({0} ∪ that contact's
@@ -15,8 +15,8 @@
 //! Q_eps uses the expanding-polytope search of [`crate::hull`], which only
 //! builds the hull near the origin; the volume (metric `gws_volume`) needs
 //! the whole hull (quickhull). Both are pure Rust: the default build needs
-//! no C toolchain or libclang (DESIGN 4.3's decision, written down in
-//! README and BENCHMARKS.md).
+//! no C toolchain or libclang (docs/design.md §4.3's decision, written down in
+//! BENCHMARKS.md).
 
 use crate::hull::{self, D, Degenerate, Point};
 use crate::keys::{GWS, GWS_KEYS, GwsNorm};

@@ -1,4 +1,4 @@
-//! Convex hulls of point sets in six dimensions, in pure Rust (DESIGN 4.3).
+//! Convex hulls of point sets in six dimensions, in pure Rust (docs/design.md §4.3).
 //!
 //! Two ways to use one incremental (beneath–beyond) hull:
 //!
@@ -743,7 +743,7 @@ mod tests {
         assert_eq!(nearest_facet(&[]).unwrap_err(), Degenerate::Empty);
     }
 
-    /// Issue 10 item 1: densely sampled friction cones (points on ellipses in
+    /// Densely sampled friction cones (points on ellipses in
     /// 6-D, nearly coplanar in every facet) once left a ridge unlinked and
     /// the builder indexed with u32::MAX. Now a broken link is an error the
     /// caller retries, never an index.

@@ -4,7 +4,7 @@
 
 use handopt_core::params::{EPSILON, FMAX, FMIN, Key, MU, PHYSICS, ParamKey, W, parse_positive};
 
-/// Which PGR definition to use (DESIGN 4.2).
+/// Which PGR definition to use (docs/design.md §4.2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
     /// State 2 keeps the normal force component; particular solution −G_K^R w.

@@ -1,5 +1,5 @@
 //! PCR and PGR: potential contact and grasp robustness (Pozzi, Malvezzi,
-//! Prattichizzo, RA-L 2017; article §3.3 and Appendix B; DESIGN 4.1–4.2).
+//! Prattichizzo, RA-L 2017; article §3.3 and Appendix B; docs/design.md §4.1–4.2).
 //!
 //! - **PCR** = 1 / min_y V(y) with λ(y) = λ0 + E y over all contacts
 //!   (cost in [`crate::barrier`]).

@@ -1,4 +1,4 @@
-//! The unbalanced joint torque before contact (article Eq. 17, DESIGN 5.2)
+//! The unbalanced joint torque before contact (article Eq. 17, docs/design.md §5.2)
 //! and the spring pre-loads that minimise it (article Algorithms 2 and 3).
 //!
 //! For grasp g at posture θ_g and pre-loads θ0,

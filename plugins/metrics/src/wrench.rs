@@ -1,4 +1,4 @@
-//! The grasp wrench space (DESIGN 4.3): primitive wrenches, force closure,
+//! The grasp wrench space (docs/design.md §4.3): primitive wrenches, force closure,
 //! Q_eps (L1 and L∞) and the hull volume.
 //!
 //! Each contact's friction cone is linearised with m edges of unit normal

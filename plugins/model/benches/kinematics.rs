@@ -11,7 +11,7 @@
 //!   `urdf20/load_file`: the whole load, reading and parsing the XML included.
 //! - `mjcf20/load_file`: paradigmatic20 as MJCF (`tests/fixtures/mjcf/`,
 //!   written by `handopt hand export --mjcf`), read, parsed and built into
-//!   its tree (`mjcf::load`; issue 25's target ≤ 5 ms).
+//!   its tree (`mjcf::load`; the target ≤ 5 ms, so that an MJCF hand loads as fast as a TOML one).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use handopt_core::{Design, GraspSystem, HandModel};

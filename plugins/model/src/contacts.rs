@@ -1,4 +1,4 @@
-//! Contact-set files (`handopt-contacts/1`, DESIGN 7.3) for the wrench-space
+//! Contact-set files (`handopt-contacts/1`, docs/design.md §7.3) for the wrench-space
 //! metrics: points, inward normals and friction, no hand. They load as a
 //! [`SingleGrasp`] with no joints, so every metric sees the same `GraspSystem`; the
 //! compliant measures report it as having no controllable internal force.

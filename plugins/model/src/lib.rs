@@ -1,6 +1,6 @@
 //! # handopt-model
 //!
-//! The compliant soft-synergy grasp model of DESIGN section 3 as a built-in
+//! The compliant soft-synergy grasp model of docs/design.md §3 as a built-in
 //! plugin: DH kinematics ([`kinematics`]), object geometry ([`object`]), hand
 //! files with synergy or tendon actuation ([`hand`]) and linearised-grasp
 //! imports ([`linear`]). Each produces [`handopt_core::GraspSystem`]s.

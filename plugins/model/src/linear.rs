@@ -1,4 +1,4 @@
-//! Linearised-grasp files (`handopt-linear-grasp/1`, DESIGN 7.3): a grasp
+//! Linearised-grasp files (`handopt-linear-grasp/1`, docs/design.md §7.3): a grasp
 //! exported from SynGrasp or another tool, as matrices. One file, one grasp.
 
 use crate::spec::{LINEAR_SCHEMA, LinearGraspSpec};

@@ -1,4 +1,4 @@
-//! MJCF hands (issue 25): a MuJoCo model's bodies, joints and collision
+//! MJCF hands: a MuJoCo model's bodies, joints and collision
 //! primitives as handopt's kinematic tree, its fixed tendons and springs
 //! for a starting hand file.
 //!

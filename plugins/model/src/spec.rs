@@ -1090,7 +1090,7 @@ fn validate_params(file: &str, key: &str, s: &GraspParamsSpec, p: &mut Vec<Probl
     }
 }
 
-/// A linearised grasp (DESIGN 7.3).
+/// A linearised grasp (docs/design.md §7.3).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 #[allow(non_snake_case)]
@@ -1140,7 +1140,7 @@ pub struct LinearGraspSpec {
     pub length_unit: Option<String>,
 }
 
-/// A contact set for the wrench-space metrics (DESIGN 7.3).
+/// A contact set for the wrench-space metrics (docs/design.md §7.3).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactsSpec {

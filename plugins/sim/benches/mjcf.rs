@@ -1,4 +1,4 @@
-//! The MJCF export (issue 25's target ≤ 10 ms): the bundled hand with the
+//! The MJCF export (target ≤ 10 ms, negligible beside a closing): the bundled hand with the
 //! power grasp's object and keyframe, and without a grasp. Run: `cargo
 //! bench -p handopt-sim --bench mjcf`.
 

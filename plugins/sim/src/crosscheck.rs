@@ -1,4 +1,4 @@
-//! Another engine's closing, scored as handopt scores its own (issue 25).
+//! Another engine's closing, scored as handopt scores its own.
 //!
 //! `scripts/mujoco/close.py` runs the two-phase closing of an exported
 //! model in MuJoCo and prints its phases in the contract below; here its

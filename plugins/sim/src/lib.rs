@@ -12,7 +12,7 @@
 //! contact natural frequency: at rest they sink less than 0.1 mm); how far
 //! the results converge in the engine's settings, and where they cannot
 //! (contacts at their friction limit on a held object), is measured in the
-//! README, "Closing simulations".
+//! docs/physics.md, "Closing simulations".
 //!
 //! | module | what |
 //! |---|---|

@@ -1,4 +1,4 @@
-//! MJCF export (issue 25): the model `handopt simulate` closes, as a
+//! MJCF export: the model `handopt simulate` closes, as a
 //! MuJoCo model a researcher can open, script and simulate.
 //!
 //! What is written, and how it maps the article's Eq. 19

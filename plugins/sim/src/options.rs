@@ -114,7 +114,7 @@ pub const MAX_READING_IMBALANCE: f64 = 0.05;
 
 /// The default rate each resistance trial load is ramped in at (N/s); the
 /// load is then held until rest, and halving the rate changes the bundled
-/// hand's minimum by less than 3 % (README, "Disturbance resistance").
+/// hand's minimum by less than 3 % (docs/physics.md, "Disturbance resistance").
 pub const RESIST_RATE_N_PER_S: f64 = 10.0;
 /// The default cap of the resistance load (N): twice the largest tendon force.
 pub const RESIST_CAP_N: f64 = 20.0;

@@ -1,4 +1,4 @@
-//! Simulated disturbance resistance (issue 23): from the released grasp at
+//! Simulated disturbance resistance: from the released grasp at
 //! rest, the largest external wrench along each of a set of directions
 //! under which the object comes to rest within 2 mm and 2° of its rested
 //! pose. What Q_eps promises ("the largest perturbation wrench the grasp
@@ -15,7 +15,7 @@
 //! joint damping with a time constant of a few tenths of a second, so the
 //! object reached 2 mm later than the load that moves it there, and
 //! halving the rate lowered the minimum by 12–30 % (measured on the
-//! bundled hand; README, "Disturbance resistance"). The resisted load is
+//! bundled hand; docs/physics.md, "Disturbance resistance"). The resisted load is
 //! found by bisection between a load held and one not held, to 1 % of the
 //! load (or 10⁻⁴ of the cap, where that is coarser).
 //!
@@ -55,7 +55,7 @@ pub const RESIST_FLOOR: f64 = 1e-4;
 /// on the bundled hand: checking 0.1 s windows every 10 ms rather than at
 /// their ends gave the same numbers to the bit in 13 % less simulated
 /// time; 0.05 s windows against 0.1 s, the same minima, means within
-/// 0.5 %, 8–15 % less (README, "Disturbance resistance").
+/// 0.5 %, 8–15 % less (docs/physics.md, "Disturbance resistance").
 pub(crate) const RESIST_REST: Rest = Rest {
     window_s: 0.05,
     every_s: 0.01,

@@ -78,14 +78,14 @@ pub(crate) struct Setup<'a> {
 /// The engine settings of a closing and why each. Time step 1 ms by
 /// default (a 15 Hz finger mode, ten times faster contact dynamics);
 /// `iterations` solver iterations (substeps; default 32: at 16 the
-/// released grasps still moved with the substep, README "Closing
+/// released grasps still moved with the substep, docs/physics.md, "Closing
 /// simulations"); four Gauss–Seidel sweeps each
 /// (with one, friction does not converge and fingers creep along their
 /// objects for seconds); no contact recycling (the engine's 5 cm reuse
 /// distance is for metre-sized scenes); the contact stiffness as one
 /// natural frequency for contacts with moving and with fixed bodies (the
 /// engine's 30/60 Hz defaults soften 10 g phalanges to ~350 N/m: contacts
-/// sank millimetres in, issue 20), so releasing the object in phase 2 does
+/// sank millimetres in), so releasing the object in phase 2 does
 /// not change the contacts' stiffness.
 fn configure(p: &mut IntegrationParameters, opts: &SimOptions) {
     p.dt = opts.dt_s;

@@ -224,7 +224,7 @@ fn merged_shards_equal_the_unsharded_run_and_bad_merges_are_named() {
         untimed(json(&whole.join("compare.json")))
     );
     // A job array larger than the comparison (5 tasks, 4 units): the last
-    // shard is empty, still written, and the merge takes it (issue 22, item 11).
+    // shard is empty, still written, and the merge takes it.
     let five: Vec<PathBuf> = (0..5).map(|k| shard(k, 5)).collect();
     let empty: Value = json(&five[4].join("shard.json"));
     assert_eq!(empty["units"].as_array().map(Vec::len), Some(0), "{empty}");
@@ -239,7 +239,7 @@ fn merged_shards_equal_the_unsharded_run_and_bad_merges_are_named() {
         untimed(json(&whole.join("compare.json")))
     );
     // A unit whose trace was emptied after it ran: the merge names the
-    // trace instead of writing tables without its curve (issue 22, item 7).
+    // trace instead of writing tables without its curve.
     let cut = base.join("shard0of5-cut");
     copy_tree(&five[0], &cut);
     let unit = std::fs::read_dir(cut.join("units"))
@@ -336,7 +336,7 @@ fn compare_refuses_bad_input_by_name() {
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.contains(words), "{args:?}: {err}");
     }
-    // Issue 22, item 6: another budget or another script into a directory
+    // Another budget or another script into a directory
     // that holds a comparison's units is refused, naming what changed (the
     // old units were reported "done in 0.0 s" under the new script).
     let out = s.parent().unwrap().join("stale");
@@ -490,8 +490,7 @@ study(#{ space: s, objective: "objective", optimiser: grid(#{ points: 4, batch: 
         assert!(err.contains("shard 0/3 twice"), "{err}");
         if tag == "grid" {
             // A shard with a trace line deleted: named by file and line, and
-            // the failed merge leaves nothing behind, so it can run again
-            // (issue 22, item 12).
+            // the failed merge leaves nothing behind, so it can run again.
             let cut = d("s1-cut");
             copy_tree(Path::new(&shards[1]), &cut);
             let trace = cut.join("trace.jsonl");
@@ -539,7 +538,7 @@ study(#{ space: s, objective: "objective", optimiser: grid(#{ points: 4, batch: 
     assert!(err.contains("a grid or sweep study"), "{err}");
 }
 
-/// Issue 21, part 5: the README's headline comparison runs end to end at a
+/// The README's headline comparison runs end to end at a
 /// small budget — five objectives, one seed, eight designs each — and every
 /// best design gets a finite panel (the five grasps' PGR margins and Q_eps,
 /// the summaries, the optimised unbalanced torque), each unit's best value

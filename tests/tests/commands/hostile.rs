@@ -1,4 +1,4 @@
-//! Regression tests for defects found by a hostile-input trial (issue 10):
+//! Regression tests for defects found by a hostile-input trial:
 //! each reproduces the defect and asserts the fix.
 
 use handopt_tests::*;
@@ -52,7 +52,7 @@ fn fmin_above_fmax_and_negative_fmin_are_refused_by_validate_and_set() {
         "{err}"
     );
     // The defaults' conflict is named once, at [defaults] (it was repeated
-    // for each of the five grasps: issue 22, messages).
+    // for each of the five grasps).
     assert_eq!(err.matches("fmin_n < fmax_n").count(), 1, "{err}");
     assert!(err.contains("defaults.fmin_n"), "{err}");
     let (code, _, err) = cli(&["eval", &hand(), "--metric", "pcr", "--set", "fmin=-1"]);
@@ -180,7 +180,7 @@ fn study_script_misuse_is_refused() {
         err.contains("--budget") && err.contains("1 to 1000000"),
         "{err}"
     );
-    // Issue 22, item 8: unknown keys in the study map and in stage maps,
+    // Unknown keys in the study map and in stage maps,
     // and budgets past the maximum, are errors naming the key (they were
     // ignored: a stage ran the main budget, no finish step ran).
     let stage = |st: &str| {
@@ -339,7 +339,7 @@ fn power_with_more_contacts(extra: usize, tag: &str) -> String {
     p.display().to_string()
 }
 
-/// Issue 10 item 4: exact PGR at 16 contacts grew past 3.3 GB for ~16 min,
+/// Exact PGR at 16 contacts grew past 3.3 GB for ~16 min,
 /// and a refusal (100 contacts) aborted the other metrics of the same eval.
 #[test]
 fn a_pgr_search_over_budget_is_refused_with_an_estimate_and_other_metrics_still_run() {
@@ -447,7 +447,7 @@ study(#{{ space: sp, objective: "objective", optimiser: grid(#{{ points: 2 }}), 
     );
 }
 
-/// Issue 22, item 9: a spring of 1e-20 N·m/rad (K_hand numerically
+/// A spring of 1e-20 N·m/rad (K_hand numerically
 /// singular: PGR and the manipulability volume said `ok`) and a coupling of
 /// 1e308 (a volume of 3.1e306 `ok`) are refused at the input with the
 /// stated bounds, from a design file and from a script's design map alike.
@@ -503,7 +503,7 @@ fn numerically_singular_designs_are_refused_at_the_input() {
     assert!(err.contains("1e-6 ≤ k"), "{err}");
 }
 
-/// Issue 22, messages: an --out that is a file is refused before any work,
+/// An --out that is a file is refused before any work,
 /// by `run`, `compare` and `simulate` alike, naming the option.
 #[test]
 fn an_out_path_that_is_a_file_is_refused_before_work() {

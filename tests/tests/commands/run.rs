@@ -242,7 +242,7 @@ fn article_step1_runs_with_a_small_budget() {
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("best cv_pgr"), "{stdout}");
     // The trace, record by record (without the timings), equals the one the
-    // tree before the study library (issue 21; commit 9099195) wrote for
+    // tree before the study library (commit 9099195) wrote for
     // the same command: tests/fixtures/golden/. The 40-design trace was
     // compared alike when the fixture was made.
     let golden = std::fs::read_to_string(

@@ -1,4 +1,4 @@
-//! Closing simulations in rapier3d (issues 12, 20): statics computed from
+//! Closing simulations in rapier3d: statics computed from
 //! the *planned* geometry (first touch) that the engine must reproduce,
 //! the two-phase protocol, penetration, tunnelling, rotated hands, the
 //! compliant model's forces, determinism, the JSON contract, bad input.

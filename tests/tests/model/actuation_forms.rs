@@ -1,4 +1,4 @@
-//! The tendon form (DESIGN 3.2 b) with springs on the two distal joints of each
+//! The tendon form (docs/design.md §3.2 b) with springs on the two distal joints of each
 //! finger and the article's synergy matrix S(r) (its Eq. 18, typo corrected:
 //! −r3/r1) give the same K and the same E; the full fundamental grasp equation
 //! agrees with the reduced formulas in both forms.

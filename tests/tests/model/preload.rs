@@ -284,7 +284,7 @@ fn preload_prints_the_contract_and_refuses_bad_arguments() {
     assert!(err.contains("preload_bounds_rad"), "{err}");
 }
 
-/// Issue 22, items 1 and 2: a step that would make a grid past its limit,
+/// A step that would make a grid past its limit,
 /// or one that is not a number, is refused by name before anything is
 /// allocated (1e-12 aborted on a 6.4 TB allocation, 5e-324 panicked, NaN
 /// silently became 0.01); pre-load bounds are two finite angles within one
@@ -343,7 +343,7 @@ fn preload_steps_and_bounds_are_refused_before_any_work() {
     assert!(err.contains("1e-6 ≤ step ≤ 1"), "{err}");
 }
 
-/// Issue 22, messages: the grid breaks ties toward the smallest total
+/// The grid breaks ties toward the smallest total
 /// pre-load, as the QP's polish does (it had kept the first grid point of
 /// a tie: 4.96 rad against the QP's 4.30 on the power grasp at the same
 /// objective). Exhaustive, the grid's total is never above the QP's (the
@@ -381,7 +381,7 @@ fn the_grid_breaks_ties_toward_the_smallest_total_preload() {
     assert!((t - 4.30).abs() < 1e-9, "{t}");
 }
 
-/// Issue 22, messages: a long grid search reports its progress and an
+/// A long grid search reports its progress and an
 /// estimate of the time left (a bar on a terminal, lines otherwise), and
 /// the answer is the same as without it (stdout holds the JSON alone).
 #[test]

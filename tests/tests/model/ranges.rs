@@ -1,4 +1,4 @@
-//! Issue 10: every numeric input key has a documented valid range, and it is
+//! Every numeric input key has a documented valid range, and it is
 //! checked the same way at every entry point — a hand file, a linear-grasp
 //! file, `--set`, a script's parameter map — each refusing with exit 2 and
 //! the key's name.
@@ -143,7 +143,7 @@ fn out_of_range_physics_is_refused_from_every_entry_point() {
     }
 }
 
-/// Issue 10 item 13: the message defects, each with its fixed wording.
+/// The message defects, each with its fixed wording.
 #[test]
 fn messages_name_what_is_wrong_once_and_briefly() {
     let dir = temp_dir("messages");

@@ -228,7 +228,7 @@ fn heuristics_visit_pozzis_combinations_and_never_beat_exact() {
             if name == &"underactuated1_tendon_S6" && kind == "H1" {
                 // Pozzi's H1 fixes contact 2 to state 2 here although its PCR
                 // force is purely normal (σ_f = −4.5, far inside the cone); the
-                // rule of DESIGN 4.2 (σ_f > −k_g) fixes none. Without the code we
+                // rule of docs/design.md §4.2 (σ_f > −k_g) fixes none. Without the code we
                 // keep the documented rule; it matches the other four cases.
                 assert_eq!(tried.len(), 27);
                 continue;
@@ -638,7 +638,7 @@ fn random_limits(
     }
 }
 
-/// Issue 24, exactness: the bounded search (groups of equal contact-state
+/// The bounded search (groups of equal contact-state
 /// counts in bound order, groups below the best skipped) gives what plain
 /// enumeration gives — the same value to the bit, the same winning
 /// combination, the same admissible count — on 200 random grasps of 3–9
@@ -689,7 +689,7 @@ fn the_bounded_pgr_search_equals_plain_enumeration() {
     assert!(skipped * 5 > total, "{skipped} of {total} skipped");
 }
 
-/// Issue 24, exactness of `pgr_margin`'s search (geometry bounds, best
+/// Exactness of `pgr_margin`'s search (geometry bounds, best
 /// first, the LP relaxation of d* pruning SOCPs), with and without the
 /// refined geometry bounds: on 200 random grasps of
 /// 3–6 contacts, each in both modes with random μ, f_min and f_max, its

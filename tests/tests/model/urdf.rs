@@ -1,4 +1,4 @@
-//! URDF import, first part (issue 14): the Inspire RH56 hand's link frames
+//! URDF import, first part: the Inspire RH56 hand's link frames
 //! against an independent 4 × 4 product written from the URDF's numbers,
 //! mimic coupling, and bad URDF files refused by element.
 
@@ -214,7 +214,7 @@ fn one_joint(origin: &str, axis: &str, extra: &str) -> String {
     )
 }
 
-/// Issue 22, items 3–5 and 10: URDF input that overflowed the stack, never
+/// URDF input that overflowed the stack, never
 /// returned, read without bound or produced TOML its own validation refused
 /// is refused by name, and axes of any scale normalise exactly.
 #[test]

@@ -1,4 +1,4 @@
-//! URDF hands (issue 14): DH hands through the general tree give the DH
+//! URDF hands: DH hands through the general tree give the DH
 //! product's J; a DH hand exported to URDF gives the same G, J and metrics;
 //! the Inspire RH56 hand file evaluates, its mimic joints are synergy
 //! columns; a mirrored hand scores the same; contacts on collision
