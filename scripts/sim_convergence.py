@@ -8,7 +8,7 @@ normal force and force-weighted Q_eps of both phases, with the largest
 relative change against the chosen settings.
 
     python3 scripts/sim_convergence.py [--handopt target/release/handopt]
-        [--force 10] [--design hands/designs/article_table3.toml ...]
+        [--force 10] [--design hands/designs/article_table3.toml ...] [--grasp G ...]
 
 Standard library only; docs/physics.md, "Closing simulations", shows its output.
 """
@@ -33,8 +33,10 @@ def variants(hz, dt, it):
     return out
 
 
-def simulate(handopt, design, force, extra, protocol):
+def simulate(handopt, design, force, extra, protocol, grasps):
     cmd = [handopt, "simulate", HAND, "--design", design, "--tendon-force", str(force), "--protocol", protocol, "--json"]
+    for g in grasps or []:
+        cmd += ["--grasp", g]
     out = subprocess.run(cmd + extra, check=True, capture_output=True, text=True).stdout
     return json.loads(out)["results"]
 
@@ -62,6 +64,7 @@ def main():
     ap.add_argument("--dt", type=float, default=0.001)
     ap.add_argument("--iterations", type=int, default=32)
     ap.add_argument("--protocol", default="two-phase")
+    ap.add_argument("--grasp", action="append", help="only this grasp (repeatable; default all)")
     a = ap.parse_args()
     VARIANTS = variants(a.contact_hz, a.dt, a.iterations)
     designs = a.design or DESIGNS
@@ -69,7 +72,7 @@ def main():
     print("|---|---|---|---:|---:|---:|---:|---|")
     worst = {"closing": [0.0, 0.0], "release": [0.0, 0.0]}
     for d in designs:
-        runs = [simulate(a.handopt, d, a.force, extra, a.protocol) for _, extra in VARIANTS]
+        runs = [simulate(a.handopt, d, a.force, extra, a.protocol, a.grasp) for _, extra in VARIANTS]
         for gi, base in enumerate(runs[0]):
             for phase in ["closing", "release"]:
                 ref = numbers(base, phase)

@@ -4,6 +4,8 @@
     python3 scripts/sim_tables.py [--handopt target/release/handopt] comparison
     python3 scripts/sim_tables.py model
     python3 scripts/sim_tables.py lowest
+    python3 scripts/sim_tables.py --design "article Table III" --grasp pinch model   # one row
+
 
 comparison: the article's Table III/IV designs and handopt's two on the five
     grasps at 10 N and 20 N per tendon, two-phase protocol: Q_eps of the
@@ -13,7 +15,10 @@ model: the held closings' contact forces against the forces the compliant
 lowest: the lowest tendon force on a grid at which each design holds each
     object (two-phase closing, `held`).
 
-Standard library only; each table is printed as Markdown.
+Every judgement is `simulate`'s own (`held`, a phase's `in_place`, the
+grasp's `mu`, a contact's `at_friction_limit`): this script re-derives none.
+Standard library only; each table is printed as Markdown. CI runs it on one
+design and one grasp (tests/scripts/run.sh).
 """
 
 import argparse
@@ -28,7 +33,6 @@ DESIGNS = [
     ("handopt torque design", "hands/designs/handopt_torque.toml"),
 ]
 GRASPS = ["power", "cylindrical", "precision", "pinch", "oblique"]
-MU = 0.8  # the bundled hand's μ
 GRID = [1, 1.5, 2, 3, 5, 7, 10, 15, 20, 30, 50]
 
 
@@ -44,15 +48,15 @@ def fn_sum(phase):
     return sum(c["normal_force"] for c in phase["contacts"]) if phase else 0.0
 
 
-def comparison(handopt):
+def comparison(handopt, designs, grasps):
     for force in [10, 20]:
         print(f"\nAt {force} N per tendon (Q_eps of the released grasp; status; Σ fn held → released, N):\n")
-        print("| design | " + " | ".join(GRASPS) + " | mean Q_eps | held |")
-        print("|---|" + "---|" * len(GRASPS) + "---:|---:|")
-        for name, d in DESIGNS:
-            rs = simulate(handopt, d, force)
+        print("| design | " + " | ".join(grasps) + " | mean Q_eps | held |")
+        print("|---|" + "---|" * len(grasps) + "---:|---:|")
+        for name, d in designs:
+            rs = simulate(handopt, d, force, grasps)
             cells, qs, held = [], [], 0
-            for g in GRASPS:
+            for g in grasps:
                 r = rs[g]
                 rel = r.get("release")
                 q = r["q_eps"]
@@ -61,23 +65,22 @@ def comparison(handopt):
                 verdict = "held" if r["held"] else r["status"].replace("_", " ")
                 if r["status"] == "settled" and not r["held"]:
                     moved = rel["object_displacement_m"]
-                    in_place = moved <= 2e-3 and rel["object_turn_rad"] <= 0.0349
-                    verdict = "in place, no force closure" if in_place else f"moved {moved * 1e3:.0f} mm"
+                    verdict = "in place, no force closure" if rel["in_place"] else f"moved {moved * 1e3:.0f} mm"
                 cells.append(f"{q:.4f} ({verdict}; {fn_sum(r['closing']):.1f} → {fn_sum(rel):.1f})")
-            print(f"| {name} | " + " | ".join(cells) + f" | {sum(qs) / len(qs):.4f} | {held}/5 |")
+            print(f"| {name} | " + " | ".join(cells) + f" | {sum(qs) / len(qs):.4f} | {held}/{len(grasps)} |")
 
 
-def model(handopt):
+def model(handopt, designs, grasps):
     print("| design | grasp | contacts | Σ fn engine N | Σ fn model N | worst contact (engine vs model) | engine contacts at μ | model outside the cone |")
     print("|---|---|---:|---:|---:|---|---:|---:|")
-    for name, d in DESIGNS:
-        rs = simulate(handopt, d, 10)
-        for g in GRASPS:
+    for name, d in designs:
+        rs = simulate(handopt, d, 10, grasps)
+        for g in grasps:
             c = rs[g]["closing"]
             fe = [x["normal_force"] for x in c["contacts"]]
             fm = c.get("model_normal_forces") or []
             tm = c.get("model_tangential_forces") or []
-            mu = MU
+            mu = rs[g]["mu"]
             if not fe:
                 print(f"| {name} | {g} | 0 | | | | |")
                 continue
@@ -91,29 +94,33 @@ def model(handopt):
             )
 
 
-def lowest(handopt):
-    print("| design | " + " | ".join(GRASPS) + " |")
-    print("|---|" + "---:|" * len(GRASPS))
-    for name, d in DESIGNS:
+def lowest(handopt, designs, grasps):
+    print("| design | " + " | ".join(grasps) + " |")
+    print("|---|" + "---:|" * len(grasps))
+    for name, d in designs:
         first = {}
         for force in GRID:
-            todo = [g for g in GRASPS if g not in first]
+            todo = [g for g in grasps if g not in first]
             if not todo:
                 break
             rs = simulate(handopt, d, force, todo)
             for g in todo:
                 if rs[g]["held"]:
                     first[g] = force
-        cells = [f"{first[g]} N" if g in first else f"> {GRID[-1]} N" for g in GRASPS]
+        cells = [f"{first[g]} N" if g in first else f"> {GRID[-1]} N" for g in grasps]
         print(f"| {name} | " + " | ".join(cells) + " |")
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--handopt", default="target/release/handopt")
+    ap.add_argument("--design", action="append", choices=[n for n, _ in DESIGNS], help="only this design (repeatable)")
+    ap.add_argument("--grasp", action="append", choices=GRASPS, help="only this grasp (repeatable)")
     ap.add_argument("table", choices=["comparison", "model", "lowest"])
     a = ap.parse_args()
-    {"comparison": comparison, "model": model, "lowest": lowest}[a.table](a.handopt)
+    designs = [(n, d) for n, d in DESIGNS if not a.design or n in a.design]
+    grasps = a.grasp or GRASPS
+    {"comparison": comparison, "model": model, "lowest": lowest}[a.table](a.handopt, designs, grasps)
 
 
 if __name__ == "__main__":

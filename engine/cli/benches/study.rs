@@ -12,7 +12,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use handopt_cli::builtin_registry;
 use handopt_core::{Design, DesignSpace, Optimiser, Point, Told};
 use handopt_optim::runner::{RunOptions, run};
-use handopt_script::study::Script;
+use handopt_script::Script;
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;

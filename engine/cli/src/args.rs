@@ -2,22 +2,69 @@
 //! errors about its values blamed on the design file), `--mode`, `--grasp`'s
 //! default, and what a closing simulation runs on.
 
-use clap::builder::{PossibleValuesParser, TypedValueParser};
 use handopt_core::{Design, Error, HandModel};
 use handopt_metrics::keys::Mode;
+use handopt_metrics::preload::PreloadMethod;
+use handopt_metrics::unbalanced::Aggregate;
 use handopt_model::TomlHand;
 use handopt_sim::SimOptions;
 use std::path::{Path, PathBuf};
 
-/// `--mode consistent|syngrasp`, parsed into the PGR definition.
-pub fn mode_parser() -> impl TypedValueParser<Value = Mode> {
-    PossibleValuesParser::new(["consistent", "syngrasp"]).map(|s| {
-        if s == "syngrasp" {
-            Mode::Syngrasp
-        } else {
-            Mode::Consistent
+/// `--mode`: the PGR definition.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum ModeArg {
+    /// State 2 keeps the normal force component (default).
+    Consistent,
+    /// The published SynGrasp/Pozzi code (state 2 keeps world z).
+    Syngrasp,
+}
+
+impl From<ModeArg> for Mode {
+    fn from(m: ModeArg) -> Self {
+        match m {
+            ModeArg::Consistent => Mode::Consistent,
+            ModeArg::Syngrasp => Mode::Syngrasp,
         }
-    })
+    }
+}
+
+/// `--method`: how the pre-loads are found.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum MethodArg {
+    /// The exact convex solve, rounded to the grid and polished (default).
+    Qp,
+    /// The article's exhaustive search.
+    Grid,
+}
+
+impl From<MethodArg> for PreloadMethod {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Qp => PreloadMethod::Qp,
+            MethodArg::Grid => PreloadMethod::Grid,
+        }
+    }
+}
+
+/// `--aggregate`: how the grasps' unbalanced torques combine.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum AggregateArg {
+    /// ‖(q_1 … q_G)‖₂, the article's (default).
+    L2,
+    /// Σ q_g.
+    Sum,
+    /// max q_g.
+    Max,
+}
+
+impl From<AggregateArg> for Aggregate {
+    fn from(a: AggregateArg) -> Self {
+        match a {
+            AggregateArg::L2 => Aggregate::L2,
+            AggregateArg::Sum => Aggregate::Sum,
+            AggregateArg::Max => Aggregate::Max,
+        }
+    }
 }
 
 /// A design given with `--design FILE`, or none (the hand file's values).

@@ -24,8 +24,8 @@ pub struct BenchArgs {
     #[arg(long = "plugin", value_name = "LIB")]
     pub plugins: Vec<PathBuf>,
     /// PGR definition timed: consistent (default) or syngrasp.
-    #[arg(long, value_parser = crate::args::mode_parser())]
-    pub mode: Option<handopt_metrics::keys::Mode>,
+    #[arg(long, value_enum)]
+    pub mode: Option<crate::args::ModeArg>,
     /// Timed evaluations per grasp and metric.
     #[arg(long, default_value_t = 20)]
     pub repeat: usize,
@@ -66,6 +66,7 @@ pub fn run(registry: &Registry, a: &BenchArgs, out: &mut dyn Write) -> Result<()
             if let Some(mode) = a.mode {
                 // Only the metrics that have a mode take it.
                 if m.metric.keys().iter().any(|k| k.name() == "mode") {
+                    let mode = handopt_metrics::keys::Mode::from(mode);
                     params.set("mode", mode.name(), m.metric.keys())?;
                 }
             }

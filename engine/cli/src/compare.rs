@@ -1,10 +1,11 @@
 //! `handopt compare SCRIPT [--seeds 1,2,3] [--budget N] [--shard K/N]` and
 //! `handopt compare --merge DIR…`: the arguments of
-//! `handopt_study::Comparison`, and what it wrote, printed.
+//! `handopt_study::compare`, and what it wrote, printed.
 
 use clap::Args;
+use handopt_core::Budget;
 use handopt_core::{Error, Registry};
-use handopt_study::{CompareConfig, CompareOutcome, Comparison, Shard};
+use handopt_study::{CompareConfig, CompareOutcome, Settings, Shard, compare};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -17,7 +18,7 @@ pub struct CompareArgs {
     pub seeds: String,
     /// Distinct evaluations per run (default: the script's budget).
     #[arg(long)]
-    pub budget: Option<usize>,
+    pub budget: Option<Budget>,
     /// Worker threads per run (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -75,7 +76,7 @@ pub fn run(
                 "only shard directories (no SCRIPT, no --shard)",
             ));
         }
-        Comparison::merge(
+        compare::merge(
             registry,
             &a.merge,
             a.out.as_deref(),
@@ -88,18 +89,19 @@ pub fn run(
             .script
             .as_deref()
             .ok_or_else(|| bad("SCRIPT", "a comparison script, or --merge DIR…"))?;
-        crate::run::check_budget("handopt compare", a.budget)?;
         let config = CompareConfig {
             seeds: parse_seeds(&a.seeds)?,
             budget: a.budget,
-            threads: a.threads,
+            settings: Settings {
+                threads: a.threads,
+                plugins: a.plugins.clone(),
+                interrupt: Some(crate::run::catch_ctrl_c()),
+            },
             out: a.out.clone(),
             shard: a.shard,
-            plugins: a.plugins.clone(),
-            interrupt: Some(crate::run::catch_ctrl_c()),
             simulate: a.simulate,
         };
-        Comparison::run(registry, script, &config, err)?
+        compare::run(registry, script, &config, err)?
     };
     match outcome {
         CompareOutcome::Shard { shard, units, dir } => {

@@ -7,7 +7,7 @@ use crate::args::ClosingArgs;
 use clap::Args;
 use handopt_core::{Design, Error};
 use handopt_model::TomlHand;
-use handopt_sim::crosscheck::{ForeignClosing, Scored, score};
+use handopt_sim::crosscheck::{ForeignClosing, ForeignScore, score};
 use handopt_sim::{SimOptions, SimResult, simulate};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -36,7 +36,7 @@ struct Row {
     grasp: String,
     rapier: SimResult,
     mujoco: ForeignClosing,
-    mujoco_scored: Option<Scored>,
+    mujoco_scored: Option<ForeignScore>,
     /// Σ of rapier's normal forces in its last phase (N).
     rapier_normal_force_n: f64,
     /// Σ normal force, MuJoCo relative to rapier, of the last phases.

@@ -3,6 +3,7 @@
 
 use clap::Args;
 use handopt_core::{Error, MetricParams, MetricStatus, MetricValue, ParamKey, Registry};
+use handopt_metrics::keys::Mode;
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::PathBuf;
@@ -35,8 +36,8 @@ pub struct EvalArgs {
     #[arg(long)]
     pub metric: Vec<String>,
     /// PGR definition: consistent (default) or syngrasp.
-    #[arg(long, value_parser = crate::args::mode_parser())]
-    pub mode: Option<handopt_metrics::keys::Mode>,
+    #[arg(long, value_enum)]
+    pub mode: Option<crate::args::ModeArg>,
     /// Override a metric parameter, KEY=VALUE.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -66,7 +67,7 @@ pub fn run(registry: &Registry, a: &EvalArgs, out: &mut dyn Write) -> Result<(),
         .collect::<Result<Vec<_>, _>>()?;
     let mut sets: Vec<(String, String)> = Vec::new();
     if let Some(m) = a.mode {
-        sets.push(("mode".into(), m.name().into()));
+        sets.push(("mode".into(), Mode::from(m).name().into()));
     }
     for s in &a.set {
         let (k, v) = s

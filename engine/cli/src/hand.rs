@@ -205,7 +205,7 @@ pub fn frames(
     let q = tree.joint_values(&p).map_err(|e| match e {
         Error::Input(mut ps) => {
             for x in &mut ps {
-                if x.file == "--posture" && !p.contains_key(&x.key) {
+                if x.file == "posture" && !p.contains_key(&x.key) {
                     x.file = file.display().to_string();
                 }
             }

@@ -7,11 +7,21 @@
 //!
 //! | file | role |
 //! |---|---|
-//! | `lib.rs` | argument parsing, dispatch, exit codes |
-//! | `args.rs` | arguments shared by commands: `--design FILE` (errors blamed on it), `--mode` |
+//! | `lib.rs` | argument parsing, dispatch, exit codes, `handopt metrics`, `script-functions` |
+//! | `main.rs` | the binary |
+//! | `args.rs` | arguments shared by commands: `--design FILE` (errors blamed on it), `--mode`, `--method`, `--aggregate` (clap `ValueEnum`s), `--grasp`'s default |
+//! | `flags.rs` | the one table from the libraries' settings (`options: dt_s`) to flags (`--dt`) |
 //! | `eval.rs` | `handopt eval` |
-//! | `hand.rs` | `handopt hand validate`, `handopt hand show` |
+//! | `bench.rs` | `handopt bench` |
+//! | `hand.rs` | `handopt hand validate`, `hand show`, `hand export --mjcf` |
 //! | `picture.rs` | SVG drawing of a grasp (orthographic views) |
+//! | `preload.rs` | `handopt preload` (grid progress) |
+//! | `simulate.rs` | `handopt simulate` |
+//! | `crosscheck.rs` | `handopt crosscheck` (rapier against MuJoCo) |
+//! | `run.rs` | `handopt run` (new, resumed, sharded, merged; Ctrl-C) |
+//! | `compare.rs` | `handopt compare` |
+//! | `progress.rs` | a run's progress bar or lines |
+//! | `plugins.rs` | `handopt plugins check` (the conformance checks) |
 
 #![forbid(unsafe_code)]
 
@@ -20,6 +30,7 @@ mod bench;
 mod compare;
 mod crosscheck;
 mod eval;
+pub mod flags;
 mod hand;
 mod picture;
 mod plugins;
@@ -216,6 +227,8 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         }
     };
     let mut registry = shared_builtin_registry();
+    // How an interrupted run continues depends on the command.
+    let comparing = matches!(cli.command, Command::Compare(_));
     let result = match cli.command {
         Command::Eval(a) => {
             load_plugins(&mut registry, &a.plugins, err).and_then(|_| eval::run(&registry, &a, out))
@@ -277,7 +290,7 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Run(a) => run::run(&registry, &a, out, err),
         Command::Compare(a) => compare::run(&registry, &a, out, err),
         Command::ScriptFunctions => {
-            let mut sigs = handopt_script::study::signatures(std::sync::Arc::new(registry.clone()));
+            let mut sigs = handopt_script::signatures(std::sync::Arc::new(registry.clone()));
             sigs.sort();
             writeln!(out, "{}", sigs.join("\n")).map_err(|e| Error::Io {
                 path: "stdout".into(),
@@ -287,11 +300,28 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     };
     match result {
         Ok(()) => 0,
-        Err(Error::Interrupted(m)) => {
-            let _ = writeln!(err, "interrupted: {m}");
+        Err(Error::Interrupted(dir)) => {
+            let how = if comparing {
+                format!(
+                    "in {}; run the same command again to continue",
+                    dir.display()
+                )
+            } else {
+                format!("continue with handopt run --resume {}", dir.display())
+            };
+            let _ = writeln!(err, "interrupted: {how}");
             130
         }
+        Err(Error::RunExists(dir)) => {
+            let d = dir.display();
+            let _ = writeln!(
+                err,
+                "error: {d}: already holds a run; continue it with handopt run --resume {d}, or choose another --out"
+            );
+            2
+        }
         Err(e) => {
+            let e = flags::named(e);
             let _ = writeln!(err, "error: {e}");
             if e.is_input() { 2 } else { 1 }
         }

@@ -3,25 +3,15 @@
 //! that minimise the unbalanced joint torque of a design (the article's
 //! step 2; `handopt_metrics::unbalanced`).
 
+use crate::args::{AggregateArg, MethodArg};
 use clap::Args;
-use clap::builder::{PossibleValuesParser, TypedValueParser};
 use handopt_core::{Error, GraspSystem, Registry};
-use handopt_metrics::preload::{PreloadMethod, PreloadOptions, PreloadReport};
-use handopt_metrics::unbalanced::Aggregate;
+use handopt_metrics::preload::{PreloadOptions, PreloadReport};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::cell::RefCell;
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
-
-fn method_parser() -> impl TypedValueParser<Value = PreloadMethod> {
-    PossibleValuesParser::new(["qp", "grid"]).map(|s| s.parse().expect("a listed value"))
-}
-
-fn aggregate_parser() -> impl TypedValueParser<Value = Aggregate> {
-    PossibleValuesParser::new(["l2", "sum", "max"])
-        .map(|s| Aggregate::parse(&s).expect("a listed value"))
-}
 
 #[derive(Args, Debug)]
 pub struct PreloadArgs {
@@ -35,11 +25,11 @@ pub struct PreloadArgs {
     pub grasp: Vec<String>,
     /// qp: exact convex solve, then rounded to the grid and polished
     /// (default); grid: the article's exhaustive search.
-    #[arg(long, default_value = "qp", value_parser = method_parser())]
-    pub method: PreloadMethod,
+    #[arg(long, value_enum, default_value_t = MethodArg::Qp)]
+    pub method: MethodArg,
     /// How the grasps' torques combine: l2 (the article), sum or max.
-    #[arg(long, default_value = "l2", value_parser = aggregate_parser())]
-    pub aggregate: Aggregate,
+    #[arg(long, value_enum, default_value_t = AggregateArg::L2)]
+    pub aggregate: AggregateArg,
     /// Grid step of the pre-loads (rad; the article's precision 0.01).
     #[arg(long, default_value_t = 0.01)]
     pub step: f64,
@@ -84,24 +74,13 @@ impl GridProgress<'_> {
     }
 }
 
-/// Solve for the pre-loads, errors naming the command-line flags.
+/// Solve for the pre-loads (errors name the options; `flags` shows them as flags).
 pub fn solve(
     grasps: &[GraspSystem],
     a: &PreloadArgs,
     err: &mut dyn Write,
 ) -> Result<PreloadReport, Error> {
-    let flags = |e: Error| match e {
-        Error::Input(mut ps) => {
-            for p in &mut ps {
-                if ["method", "aggregate", "step"].contains(&p.key.as_str()) {
-                    p.key = format!("--{}", p.key);
-                }
-            }
-            Error::Input(ps)
-        }
-        e => e,
-    };
-    let o = PreloadOptions::new(a.method, a.aggregate, a.step).map_err(flags)?;
+    let o = PreloadOptions::new(a.method.into(), a.aggregate.into(), a.step)?;
     let bar = crate::bar_on_stderr().then(|| {
         let b = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr_with_hz(10));
         b.set_style(
@@ -123,7 +102,7 @@ pub fn solve(
     if let Some(b) = &p.borrow().bar {
         b.finish_and_clear();
     }
-    r.map_err(flags)
+    r
 }
 
 pub fn run(

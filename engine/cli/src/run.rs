@@ -6,8 +6,8 @@
 
 use crate::progress::Progress;
 use clap::Args;
-use handopt_core::{Error, Registry};
-use handopt_study::{RunConfig, RunOutcome, Shard, StudyRun};
+use handopt_core::{Budget, Error, Registry};
+use handopt_study::{RunConfig, RunOutcome, Settings, Shard, StudyRun};
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -40,7 +40,7 @@ pub struct RunArgs {
     pub threads: Option<usize>,
     /// Override the script's evaluation budget.
     #[arg(long)]
-    pub budget: Option<usize>,
+    pub budget: Option<Budget>,
     /// Load metric plugins from these libraries (repeatable; a resumed run
     /// loads the ones its manifest lists).
     #[arg(long = "plugin", value_name = "LIB")]
@@ -62,35 +62,23 @@ pub struct RunArgs {
     pub interrupt_after: Option<usize>,
 }
 
-/// A budget from the command line: 1 to MAX_BUDGET evaluations.
-pub(crate) fn check_budget(command: &str, budget: Option<usize>) -> Result<(), Error> {
-    let max = handopt_script::study::MAX_BUDGET;
-    match budget {
-        Some(b) if b == 0 || b as i64 > max => Err(Error::input(
-            command,
-            "--budget",
-            format!("1 to {max} evaluations, got {b}"),
-        )),
-        _ => Ok(()),
-    }
-}
-
 pub fn run(
     registry: &Registry,
     a: &RunArgs,
     out: &mut dyn Write,
     err: &mut dyn Write,
 ) -> Result<(), Error> {
-    check_budget("handopt run", a.budget)?;
     let config = RunConfig {
         seed: a.seed,
         budget: a.budget,
-        threads: a.threads,
-        plugins: a.plugins.clone(),
+        settings: Settings {
+            threads: a.threads,
+            plugins: a.plugins.clone(),
+            interrupt: Some(catch_ctrl_c()),
+        },
         unit: a.unit.clone(),
         shard: a.shard,
         out: a.out.clone(),
-        interrupt: Some(catch_ctrl_c()),
         interrupt_after: a.interrupt_after,
     };
     let outcome = if !a.merge.is_empty() {

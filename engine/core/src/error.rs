@@ -24,6 +24,9 @@ impl fmt::Display for Problem {
     }
 }
 
+/// The place of a problem with a setting: see [`Error::setting`].
+pub const OPTIONS: &str = "options";
+
 /// handopt's error type.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -57,10 +60,16 @@ pub enum Error {
     /// `path:LINE:COL: message` with the source line and a caret.
     #[error("{0}")]
     Script(String),
-    /// A run stopped early (Ctrl-C) and can be continued: the message says
-    /// how. Exit status 130, as a shell gives an interrupted command.
-    #[error("{0}")]
-    Interrupted(String),
+    /// A run stopped early (Ctrl-C) and can be continued: the directory
+    /// that holds it (the caller says how to continue: the command line
+    /// names its command). Exit status 130, as a shell gives an interrupted
+    /// command.
+    #[error("stopped early; {} holds the run so far and resumes it", .0.display())]
+    Interrupted(std::path::PathBuf),
+    /// A new run was asked for in a directory that holds one (bad input,
+    /// exit 2; the caller says how to resume it).
+    #[error("{}: already holds a run; resume it, or choose another directory", .0.display())]
+    RunExists(std::path::PathBuf),
 }
 
 fn render(problems: &[Problem]) -> String {
@@ -85,11 +94,31 @@ impl Error {
         }])
     }
 
+    /// A problem with a setting of a call: `key` is the field's name in its
+    /// options (`tendon_force_n`, `out`, `shard`), the place [`OPTIONS`].
+    /// Libraries name settings this way only; the command line shows each
+    /// as its flag (`engine/cli/src/flags.rs`), a script as its map key.
+    pub fn setting(key: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::input(OPTIONS, key, message)
+    }
+
+    /// The `Io` error of a read or write of `path`, for `map_err`.
+    pub fn io_at(path: &std::path::Path) -> impl Fn(std::io::Error) -> Error + '_ {
+        move |source| Error::Io {
+            path: path.display().to_string(),
+            source,
+        }
+    }
+
     /// Whether this is a bad-input error (exit status 2).
     pub fn is_input(&self) -> bool {
         matches!(
             self,
-            Error::Input(_) | Error::Unknown { .. } | Error::Io { .. } | Error::Script(_)
+            Error::Input(_)
+                | Error::Unknown { .. }
+                | Error::Io { .. }
+                | Error::Script(_)
+                | Error::RunExists(_)
         )
     }
 }

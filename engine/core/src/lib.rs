@@ -33,8 +33,8 @@ mod registry;
 pub mod stats;
 mod traits;
 
-pub use design::{Design, DesignSpace, Objective, Scored, Variable};
-pub use error::{Error, Problem, short};
+pub use design::{Budget, Design, DesignSpace, Domain, Objective, Scored, Variable};
+pub use error::{Error, OPTIONS, Problem, short};
 pub use grasp::{
     Actuation, Compliance, Contact, ContactKind, E_RTOL, GKG_RCOND_MIN, GraspSystem, JointState,
     LengthUnit, PRELOAD_BOUNDS, Singularity, analyse_with, internal_force_basis, tangent_basis,

@@ -310,7 +310,7 @@ impl MetricParams {
             names.sort_unstable();
             names.dedup();
             return Err(Error::input(
-                "--set",
+                "params",
                 key,
                 format!(
                     "a parameter read by the requested metrics, one of: {}",
@@ -319,7 +319,7 @@ impl MetricParams {
             ));
         };
         k.store(self, value)
-            .map_err(|e| Error::input("--set", key, format!("{e}, got {value:?}")))
+            .map_err(|e| Error::input("params", key, format!("{e}, got {value:?}")))
     }
 
     /// The defaults with the given physics in place (a grasp file's entries).

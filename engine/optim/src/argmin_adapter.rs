@@ -21,7 +21,9 @@ use argmin::core::{CostFunction, Error as ArgminError, Executor, SyncAlias};
 use argmin::solver::neldermead::NelderMead;
 use argmin::solver::particleswarm::ParticleSwarm;
 use argmin::solver::simulatedannealing::{Anneal, SimulatedAnnealing};
-use handopt_core::{DesignSpace, Error, EvaluationFailed, Optimiser, Point, Told, Variable};
+use handopt_core::{
+    DesignSpace, Domain, Error, EvaluationFailed, Optimiser, Point, Told, Variable,
+};
 use serde::{Deserialize, Serialize};
 use std::borrow::Borrow;
 use std::sync::Mutex;
@@ -143,9 +145,9 @@ impl Anneal for Bridge {
             }
             let (lo, hi) = v.bounds();
             // At least one lattice step for integers.
-            let min_step = match v {
-                Variable::Integer { step, .. } => *step as f64,
-                Variable::Float { step: Some(s), .. } => *s,
+            let min_step = match v.domain() {
+                Domain::Integer { step, .. } => *step as f64,
+                Domain::Float { step: Some(s), .. } => *s,
                 _ => 0.0,
             };
             let mut d = rng.normal() * scale * (hi - lo);
@@ -334,18 +336,8 @@ mod tests {
 
     fn bowl(method: Method) -> (f64, Vec<f64>) {
         let space = DesignSpace::with_variables(vec![
-            Variable::Float {
-                name: "a".into(),
-                lo: -2.0,
-                hi: 2.0,
-                step: None,
-            },
-            Variable::Float {
-                name: "b".into(),
-                lo: -2.0,
-                hi: 2.0,
-                step: None,
-            },
+            Variable::float("a", -2.0, 2.0, None).unwrap(),
+            Variable::float("b", -2.0, 2.0, None).unwrap(),
         ])
         .unwrap();
         let mut o = ArgminAdapter::new(method, ArgminConfig::default()).unwrap();

@@ -4,7 +4,8 @@
 //! evenly spaced values (ends included). A grid larger than `max_points` is
 //! refused with its size.
 
-use handopt_core::{DesignSpace, Error, Optimiser, Point, Told, Variable};
+use crate::Shard;
+use handopt_core::{DesignSpace, Domain, Error, Optimiser, Point, Told, Variable};
 use serde::{Deserialize, Serialize};
 
 /// Configuration.
@@ -19,8 +20,8 @@ pub struct GridConfig {
     pub batch: usize,
     /// Accepted so every optimiser takes `--seed`; a grid does not use it.
     pub seed: u64,
-    /// `[K, N]`: only the points k with k mod N = K (`handopt run --shard`).
-    pub shard: Option<[usize; 2]>,
+    /// Only the points k with k mod N = K (written `[K, N]`).
+    pub shard: Option<Shard>,
 }
 
 impl Default for GridConfig {
@@ -41,33 +42,20 @@ pub struct Grid {
     axes: Vec<Vec<f64>>,
     next: u64,
     total: u64,
-    /// (K, N): this shard's points are K, K + N, K + 2N, …
-    shard: (u64, u64),
+    /// This shard's points are K, K + N, K + 2N, …
+    shard: Shard,
     batch: usize,
     asked: Vec<Vec<f64>>,
     best: crate::Incumbent,
 }
 
-/// A shard `[K, N]` as (K, N), checked; (0, 1) for none.
-pub fn shard_of(s: Option<[usize; 2]>) -> Result<(u64, u64), Error> {
-    match s {
-        None => Ok((0, 1)),
-        Some([k, n]) if n > 0 && k < n => Ok((k as u64, n as u64)),
-        Some([k, n]) => Err(Error::input(
-            "optimiser",
-            "shard",
-            format!("[K, N] with 0 ≤ K < N, got [{k}, {n}]"),
-        )),
-    }
-}
-
 /// The values of one variable on the grid.
 pub fn axis(v: &Variable, points: usize) -> Vec<f64> {
-    match v {
-        Variable::Integer { lo, hi, step, .. } => (0..=((hi - lo) / step))
+    match v.domain() {
+        Domain::Integer { lo, hi, step, .. } => (0..=((hi - lo) / step))
             .map(|k| (lo + k * step) as f64)
             .collect(),
-        Variable::Float {
+        Domain::Float {
             lo,
             hi,
             step: Some(s),
@@ -76,7 +64,7 @@ pub fn axis(v: &Variable, points: usize) -> Vec<f64> {
             let n = ((hi - lo) / s + 1e-9).floor() as usize;
             (0..=n).map(|k| v.project(lo + s * k as f64)).collect()
         }
-        Variable::Float { lo, hi, .. } => {
+        Domain::Float { lo, hi, .. } => {
             if points <= 1 {
                 return vec![0.5 * (lo + hi)];
             }
@@ -84,7 +72,7 @@ pub fn axis(v: &Variable, points: usize) -> Vec<f64> {
                 .map(|k| lo + (hi - lo) * k as f64 / (points - 1) as f64)
                 .collect()
         }
-        Variable::Choice { values, .. } => values.clone(),
+        Domain::Choice { values, .. } => values.clone(),
     }
 }
 
@@ -104,7 +92,7 @@ impl Grid {
                 axes,
                 next: 0,
                 total: t,
-                shard: shard_of(cfg.shard)?,
+                shard: cfg.shard.unwrap_or(Shard::WHOLE),
                 batch: cfg.batch.max(1),
                 asked: Vec::new(),
                 best: Default::default(),
@@ -150,7 +138,7 @@ impl Optimiser for Grid {
     }
     fn ask(&mut self, _space: &DesignSpace) -> Vec<Vec<f64>> {
         // The shard's j-th point is the grid's point K + N j.
-        let (k0, n) = self.shard;
+        let (k0, n) = (self.shard.k() as u64, self.shard.n() as u64);
         let count = self.total.saturating_sub(k0).div_ceil(n);
         let end = (self.next + self.batch as u64).min(count);
         self.asked = (self.next..end).map(|j| self.point(k0 + n * j)).collect();
@@ -173,12 +161,7 @@ mod tests {
     fn refuses_an_impossible_grid_and_says_how_large() {
         let space = DesignSpace::with_variables(
             (0..15)
-                .map(|i| Variable::Integer {
-                    name: format!("r{i}"),
-                    lo: 5,
-                    hi: 9,
-                    step: 1,
-                })
+                .map(|i| Variable::integer(format!("r{i}"), 5, 9, 1).unwrap())
                 .collect(),
         )
         .unwrap();
@@ -191,16 +174,8 @@ mod tests {
     #[test]
     fn visits_every_point_once() {
         let space = DesignSpace::with_variables(vec![
-            Variable::Integer {
-                name: "a".into(),
-                lo: 0,
-                hi: 2,
-                step: 1,
-            },
-            Variable::Choice {
-                name: "b".into(),
-                values: vec![1.0, 4.0],
-            },
+            Variable::integer("a", 0, 2, 1).unwrap(),
+            Variable::choice("b", vec![1.0, 4.0]).unwrap(),
         ])
         .unwrap();
         let mut g = Grid::new(GridConfig::default(), &space).unwrap();

@@ -14,6 +14,7 @@
 //! | `sweep.rs` | one-at-a-time sweeps around a design (sensitivity) |
 //! | `runner.rs` | the executor: parallel batches, cache, budget, observers, resume by replay |
 //! | `rundir.rs` | the run directory (`handopt-run/1`): manifest, trace, report, lock |
+//! | `shard.rs` | [`Shard`]: K of N, the one way work is split between processes |
 
 #![forbid(unsafe_code)]
 
@@ -25,7 +26,10 @@ pub mod rundir;
 pub mod runner;
 pub mod sa;
 pub mod sample;
+pub mod shard;
 pub mod sweep;
+
+pub use shard::Shard;
 
 use handopt_core::{Capabilities, DesignSpace, Error, Optimiser, Point, Registry, Told};
 use serde_json::Value;

@@ -297,13 +297,9 @@ mod tests {
     /// Schaffer's problem: f1 = x², f2 = (x − 2)²; the front is x ∈ [0, 2].
     #[test]
     fn finds_the_schaffer_front() {
-        let space = DesignSpace::with_variables(vec![Variable::Float {
-            name: "x".into(),
-            lo: -5.0,
-            hi: 5.0,
-            step: None,
-        }])
-        .unwrap();
+        let space =
+            DesignSpace::with_variables(vec![Variable::float("x", -5.0, 5.0, None).unwrap()])
+                .unwrap();
         let mut o = Nsga2::new(Nsga2Config::default()).unwrap();
         for _ in 0..40 {
             let pts = o.ask(&space);

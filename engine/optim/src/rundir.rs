@@ -40,7 +40,7 @@ pub struct FileHash {
 impl FileHash {
     /// Hash the file at `path` now.
     pub fn of(path: &Path) -> Result<Self, Error> {
-        let bytes = std::fs::read(path).map_err(io(path))?;
+        let bytes = std::fs::read(path).map_err(Error::io_at(path))?;
         Ok(Self {
             path: path.display().to_string(),
             hash: fnv1a(&bytes),
@@ -209,13 +209,6 @@ pub fn fnv1a(bytes: &[u8]) -> String {
     format!("{h:016x}")
 }
 
-fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
-    move |source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    }
-}
-
 /// Write a file atomically: a temporary sibling, flushed to disk, then renamed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
     let tmp = path.with_extension(format!(
@@ -223,11 +216,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
         path.extension().and_then(|e| e.to_str()).unwrap_or(""),
         std::process::id()
     ));
-    let mut f = File::create(&tmp).map_err(io(&tmp))?;
+    let mut f = File::create(&tmp).map_err(Error::io_at(&tmp))?;
     f.write_all(bytes)
         .and_then(|_| f.sync_all())
-        .map_err(io(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(io(path))
+        .map_err(Error::io_at(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(Error::io_at(path))
 }
 
 /// An open run directory: locked for this process until dropped.
@@ -242,21 +235,19 @@ impl RunDir {
     /// Start a new run in `dir` (created if needed); refused when it holds one.
     pub fn create(dir: &Path, manifest: &Manifest) -> Result<Self, Error> {
         if dir.exists() && !dir.is_dir() {
-            return Err(Error::input(
-                dir.display().to_string(),
-                "--out",
-                "a directory for the run (this path is a file)",
+            return Err(Error::setting(
+                "out",
+                format!(
+                    "{}: a directory for the run (this path is a file)",
+                    dir.display()
+                ),
             ));
         }
-        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        std::fs::create_dir_all(dir).map_err(Error::io_at(dir))?;
         let lock = take_lock(dir)?;
         let guard = LockGuard(lock.clone());
         if dir.join("trace.jsonl").exists() || dir.join("manifest.json").exists() {
-            return Err(Error::input(
-                dir.display().to_string(),
-                "",
-                "already holds a run; continue it with --resume, or choose another --out",
-            ));
+            return Err(Error::RunExists(dir.to_path_buf()));
         }
         let text = serde_json::to_string_pretty(manifest).expect("a manifest serialises");
         write_atomic(&dir.join("manifest.json"), text.as_bytes())?;
@@ -300,7 +291,7 @@ impl RunDir {
         let path = self.dir.join("trace.jsonl");
         writeln!(self.trace, "{line}")
             .and_then(|_| self.trace.flush())
-            .map_err(io(&path))
+            .map_err(Error::io_at(&path))
     }
 
     /// Write `report.json` atomically.
@@ -343,7 +334,7 @@ impl Drop for LockGuard {
 /// Read `manifest.json` of a run directory.
 pub fn read_manifest(dir: &Path) -> Result<Manifest, Error> {
     let path = dir.join("manifest.json");
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let text = std::fs::read_to_string(&path).map_err(Error::io_at(&path))?;
     let m: Manifest = serde_json::from_str(&text).map_err(|e| {
         Error::input(
             path.display().to_string(),
@@ -376,7 +367,7 @@ pub fn read_report(dir: &Path) -> Result<Option<Report>, Error> {
     if !path.exists() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let text = std::fs::read_to_string(&path).map_err(Error::io_at(&path))?;
     serde_json::from_str(&text)
         .map(Some)
         .map_err(|e| Error::input(path.display().to_string(), "", format!("a run report: {e}")))
@@ -408,7 +399,7 @@ fn take_lock(dir: &Path) -> Result<PathBuf, Error> {
                 // A stale lock (its process is gone): take it over.
                 let _ = std::fs::remove_file(&path);
             }
-            Err(e) => return Err(io(&path)(e)),
+            Err(e) => return Err(Error::io_at(&path)(e)),
         }
     }
     Err(Error::input(
@@ -437,7 +428,7 @@ fn open_trace(path: &Path) -> Result<File, Error> {
         .create(true)
         .append(true)
         .open(path)
-        .map_err(io(path))
+        .map_err(Error::io_at(path))
 }
 
 /// The records of a trace. A last line without its newline is what a crash
@@ -451,13 +442,13 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceRecord>, Error> {
         .read(true)
         .write(true)
         .open(path)
-        .map_err(io(path))?;
+        .map_err(Error::io_at(path))?;
     let mut bytes = Vec::new();
-    f.read_to_end(&mut bytes).map_err(io(path))?;
+    f.read_to_end(&mut bytes).map_err(Error::io_at(path))?;
     let complete = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
     if complete < bytes.len() {
-        f.set_len(complete as u64).map_err(io(path))?;
-        f.seek(SeekFrom::End(0)).map_err(io(path))?;
+        f.set_len(complete as u64).map_err(Error::io_at(path))?;
+        f.seek(SeekFrom::End(0)).map_err(Error::io_at(path))?;
     }
     let text = String::from_utf8_lossy(&bytes[..complete]);
     let mut out = Vec::new();

@@ -412,13 +412,8 @@ mod tests {
 
     #[test]
     fn a_panicking_objective_fails_one_evaluation_not_the_run() {
-        let space = DesignSpace::with_variables(vec![Variable::Integer {
-            name: "n".into(),
-            lo: 0,
-            hi: 3,
-            step: 1,
-        }])
-        .unwrap();
+        let space =
+            DesignSpace::with_variables(vec![Variable::integer("n", 0, 3, 1).unwrap()]).unwrap();
         let mut g = Grid::new(GridConfig::default(), &space).unwrap();
         let objective = |d: &Design| -> Outcome {
             let n = d.get("n").unwrap();

@@ -17,7 +17,7 @@
 //!   counts distinct evaluations. Failed evaluations count as +∞ (rejected).
 
 use crate::rng::Rng;
-use handopt_core::{DesignSpace, Error, Optimiser, Point, Told, Variable};
+use handopt_core::{DesignSpace, Domain, Error, Optimiser, Point, Told, Variable};
 use serde::{Deserialize, Serialize};
 
 /// Configuration (every field has a default).
@@ -142,27 +142,27 @@ impl SimulatedAnnealing {
                 y
             }
         };
-        match v {
-            Variable::Integer { lo, hi, step, .. } => {
+        match v.domain() {
+            Domain::Integer { lo, hi, step, .. } => {
                 if hi == lo {
                     return x;
                 }
                 v.project(lattice(*lo as f64, *hi as f64, *step as f64))
             }
-            Variable::Float {
+            Domain::Float {
                 lo,
                 hi,
                 step: Some(s),
                 ..
             } if *s > 0.0 => v.project(lattice(*lo, *hi, *s)),
-            Variable::Float { lo, hi, .. } => {
+            Domain::Float { lo, hi, .. } => {
                 let y = x + self.rng.normal() * self.cfg.step * (hi - lo);
                 // Reflect into the box.
                 let y = if y > *hi { 2.0 * hi - y } else { y };
                 let y = if y < *lo { 2.0 * lo - y } else { y };
                 v.project(y)
             }
-            Variable::Choice { values, .. } => {
+            Domain::Choice { values, .. } => {
                 if values.len() < 2 {
                     return x;
                 }
@@ -178,12 +178,12 @@ pub fn random_point(rng: &mut Rng, space: &DesignSpace) -> Vec<f64> {
     space
         .variables()
         .iter()
-        .map(|v| match v {
-            Variable::Integer { lo, hi, step, .. } => {
+        .map(|v| match v.domain() {
+            Domain::Integer { lo, hi, step, .. } => {
                 let n = ((hi - lo) / step + 1) as usize;
                 (*lo + step * rng.below(n) as i64) as f64
             }
-            Variable::Float {
+            Domain::Float {
                 lo,
                 hi,
                 step: Some(s),
@@ -192,8 +192,8 @@ pub fn random_point(rng: &mut Rng, space: &DesignSpace) -> Vec<f64> {
                 let n = ((hi - lo) / s + 1e-9).floor() as usize + 1;
                 v.project(lo + s * rng.below(n) as f64)
             }
-            Variable::Float { lo, hi, .. } => v.project(lo + rng.uniform() * (hi - lo)),
-            Variable::Choice { values, .. } => values[rng.below(values.len())],
+            Domain::Float { lo, hi, .. } => v.project(lo + rng.uniform() * (hi - lo)),
+            Domain::Choice { values, .. } => values[rng.below(values.len())],
         })
         .collect()
 }
@@ -293,18 +293,8 @@ mod tests {
 
     fn space() -> DesignSpace {
         DesignSpace::with_variables(vec![
-            Variable::Integer {
-                name: "a".into(),
-                lo: 5,
-                hi: 9,
-                step: 1,
-            },
-            Variable::Float {
-                name: "b".into(),
-                lo: -1.0,
-                hi: 1.0,
-                step: None,
-            },
+            Variable::integer("a", 5, 9, 1).unwrap(),
+            Variable::float("b", -1.0, 1.0, None).unwrap(),
         ])
         .unwrap()
     }

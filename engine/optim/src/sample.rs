@@ -79,18 +79,8 @@ mod tests {
     #[test]
     fn samples_are_admissible_seeded_and_the_best_is_kept() {
         let space = DesignSpace::with_variables(vec![
-            Variable::Float {
-                name: "a".into(),
-                lo: 1.0,
-                hi: 2.0,
-                step: None,
-            },
-            Variable::Integer {
-                name: "n".into(),
-                lo: 0,
-                hi: 3,
-                step: 1,
-            },
+            Variable::float("a", 1.0, 2.0, None).unwrap(),
+            Variable::integer("n", 0, 3, 1).unwrap(),
         ])
         .unwrap();
         let mut s = Sample::new(SampleConfig { batch: 50, seed: 3 }).unwrap();

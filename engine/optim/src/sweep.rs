@@ -4,7 +4,7 @@
 //! objective's report against each variable (`sensitivity.svg`).
 
 use crate::grid::axis;
-use handopt_core::{DesignSpace, Error, Optimiser, Point, Told, Variable};
+use handopt_core::{DesignSpace, Domain, Error, Optimiser, Point, Told};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -19,8 +19,8 @@ pub struct SweepConfig {
     pub points: Option<usize>,
     /// Accepted so every optimiser takes `--seed`; unused.
     pub seed: u64,
-    /// `[K, N]`: only the designs k with k mod N = K (`handopt run --shard`).
-    pub shard: Option<[usize; 2]>,
+    /// Only the designs k with k mod N = K (written `[K, N]`).
+    pub shard: Option<crate::Shard>,
 }
 
 /// The base point of a sweep, in variable order.
@@ -38,10 +38,10 @@ pub fn base_point(cfg: &SweepConfig, space: &DesignSpace) -> Result<Vec<f64>, Er
         .variables()
         .iter()
         .map(|v| {
-            let mid = match v {
-                Variable::Integer { lo, hi, .. } => 0.5 * (*lo + *hi) as f64,
-                Variable::Float { lo, hi, .. } => 0.5 * (lo + hi),
-                Variable::Choice { values, .. } => values[values.len() / 2],
+            let mid = match v.domain() {
+                Domain::Integer { lo, hi, .. } => 0.5 * (*lo + *hi) as f64,
+                Domain::Float { lo, hi, .. } => 0.5 * (lo + hi),
+                Domain::Choice { values, .. } => values[values.len() / 2],
             };
             v.project(cfg.base.get(v.name()).copied().unwrap_or(mid))
         })
@@ -71,11 +71,11 @@ impl Sweep {
                 }
             }
         }
-        let (k0, n) = crate::grid::shard_of(cfg.shard)?;
+        let shard = cfg.shard.unwrap_or(crate::Shard::WHOLE);
         let points = points
             .into_iter()
             .enumerate()
-            .filter(|(k, _)| *k as u64 % n == k0)
+            .filter(|(k, _)| shard.holds(*k))
             .map(|(_, x)| x)
             .collect();
         Ok(Sweep {

@@ -84,7 +84,7 @@ impl std::fmt::Display for LoadError {
 
 impl From<LoadError> for Error {
     fn from(e: LoadError) -> Self {
-        Error::input("--plugin", "", e.to_string())
+        Error::setting("plugins", e.to_string())
     }
 }
 

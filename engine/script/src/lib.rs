@@ -4,11 +4,17 @@
 //! explicitly and no module resolver (scripts read files only through
 //! `load_hand`, confined to the script's directory and the project), errors
 //! rendered as `path:LINE:COL: message` with the source line and a caret, and
-//! the study modules ([`study`]).
+//! the Rhai bridge ([`bridge`]: the modules a study sees, the compiled
+//! [`Script`] and what it declares).
 
 #![forbid(unsafe_code)]
 
-pub mod study;
+pub mod bridge;
+
+pub use bridge::{
+    Comparison, Evaluated, HandRef, OptimiserSpec, ScoreError, Script, SpaceRef, Stage, Study,
+    signatures,
+};
 
 use rhai::{AST, Engine};
 

@@ -12,18 +12,19 @@
 //! as an unsharded run.
 
 use crate::panel::{Column, Panel};
+use crate::plugins::with_plugins;
+use crate::run::Settings;
 use crate::stages::Unit;
-use crate::{Shard, io, plot, with_plugins};
-use handopt_core::{Design, Error, GraspSystem, Registry};
+use crate::{Shard, plot};
+use handopt_core::{Budget, Design, Error, GraspSystem, Registry};
 use handopt_optim::rundir::{self, fnv1a, write_atomic};
-use handopt_script::study::{Script, Study};
+use handopt_script::{Script, Study};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 
 /// How to run a comparison.
 #[derive(Clone, Debug, Default)]
@@ -31,18 +32,14 @@ pub struct CompareConfig {
     /// Seeds; every objective runs once per seed.
     pub seeds: Vec<u64>,
     /// Distinct evaluations per run (default: the script's budget).
-    pub budget: Option<usize>,
-    /// Worker threads per run (default: all cores).
-    pub threads: Option<usize>,
+    pub budget: Option<Budget>,
+    /// Threads (per run), plugins (their metrics join the panel), Ctrl-C.
+    pub settings: Settings,
     /// Output directory (default runs/<script>-compare, or
     /// runs/<script>-compare-shardKofN for a shard).
     pub out: Option<PathBuf>,
     /// Run only this shard of the units.
     pub shard: Option<Shard>,
-    /// Plugin libraries (their metrics join the panel).
-    pub plugins: Vec<PathBuf>,
-    /// The caller's Ctrl-C.
-    pub interrupt: Option<&'static AtomicBool>,
     /// Add each best design's closing simulations to the panel: the
     /// released grasp's Q_eps and the disturbance resistance per grasp.
     pub simulate: bool,
@@ -72,11 +69,6 @@ pub enum CompareOutcome {
         scoring_seconds: f64,
     },
 }
-
-/// A comparison script's objectives, each optimised per seed as a unit,
-/// then cross-scored.
-#[derive(Debug)]
-pub struct Comparison;
 
 /// What identifies a comparison: every shard of it must agree.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -121,96 +113,96 @@ const SHARD_SCHEMA: &str = "handopt-compare-shard/1";
 const COMPARE_SCHEMA: &str = "handopt-compare/1";
 
 fn bad(key: &str, message: impl Into<String>) -> Error {
-    Error::input("handopt compare", key, message)
+    Error::setting(key, message)
 }
 
-impl Comparison {
-    /// Run the comparison script's units (or one shard's), then, unsharded,
-    /// the tables. Unit notes ("unit 2/6 …: done in 4.1 s") go to `log`.
-    /// An interrupted unit stops the comparison with `Error::Interrupted`:
-    /// the same call continues it.
-    pub fn run(
-        registry: &Registry,
-        script_path: &Path,
-        a: &CompareConfig,
-        log: &mut dyn Write,
-    ) -> Result<CompareOutcome, Error> {
-        let reg = with_plugins(registry, &a.plugins, log)?;
-        let (script, study) = Script::load(script_path, reg.clone()).map_err(Error::Script)?;
-        let Some(c) = &study.compare else {
-            return Err(Error::input(
-                script_path.display().to_string(),
-                "",
-                "a comparison script: it must call compare(#{ objectives: #{ label: \"function\", … }, … }), not study()",
-            ));
-        };
-        let source = std::fs::read(script_path).map_err(io(script_path))?;
-        let plan = Plan {
-            script: script_path.display().to_string(),
-            script_hash: fnv1a(&source),
-            labels: c.objectives.iter().map(|o| o.0.clone()).collect(),
-            seeds: a.seeds.clone(),
-            budget: a.budget.unwrap_or(study.budget),
-        };
-        let dir = a
-            .out
-            .clone()
-            .unwrap_or_else(|| default_dir(script_path, a.shard));
-        if dir.exists() && !dir.is_dir() {
-            return Err(Error::input(
-                dir.display().to_string(),
-                "--out",
-                "a directory for the comparison (this path is a file)",
-            ));
-        }
-        let units = plan.units();
-        let mine: Vec<usize> = (0..units.len())
-            .filter(|&i| a.shard.is_none_or(|s| s.holds(i)))
-            .collect();
-        for (done, &i) in mine.iter().enumerate() {
-            let (label, seed) = &units[i];
-            let t = std::time::Instant::now();
-            run_unit(
-                registry,
-                a,
-                script_path,
-                &dir,
-                label,
-                *seed,
-                plan.budget,
-                log,
-            )?;
-            let _ = writeln!(
-                log,
-                "unit {}/{} {}: done in {:.1} s",
-                done + 1,
-                mine.len(),
-                unit_name(label, *seed),
-                t.elapsed().as_secs_f64()
-            );
-        }
-        if let Some(shard) = a.shard {
-            let names = mine
-                .iter()
-                .map(|&i| unit_name(&units[i].0, units[i].1))
-                .collect();
-            return write_shard(plan, shard, names, dir);
-        }
-        let sources: BTreeMap<String, PathBuf> = units
-            .iter()
-            .map(|(l, s)| (unit_name(l, *s), dir.join("units").join(unit_name(l, *s))))
-            .collect();
-        tables(&script, &study, &reg, &plan, &sources, &dir, a.simulate)
+/// Run a comparison script's objectives, each optimised per seed as a unit
+/// (or one shard's units), then, unsharded, cross-score them:
+/// the tables. Unit notes ("unit 2/6 …: done in 4.1 s") go to `log`.
+/// An interrupted unit stops the comparison with `Error::Interrupted`:
+/// the same call continues it.
+pub fn run(
+    registry: &Registry,
+    script_path: &Path,
+    a: &CompareConfig,
+    log: &mut dyn Write,
+) -> Result<CompareOutcome, Error> {
+    let reg = with_plugins(registry, &a.settings.plugins, log)?;
+    let (script, study) = Script::load(script_path, reg.clone()).map_err(Error::Script)?;
+    let Some(c) = &study.compare else {
+        return Err(Error::input(
+            script_path.display().to_string(),
+            "",
+            "a comparison script: it must call compare(#{ objectives: #{ label: \"function\", … }, … }), not study()",
+        ));
+    };
+    let source = std::fs::read(script_path).map_err(Error::io_at(script_path))?;
+    let plan = Plan {
+        script: script_path.display().to_string(),
+        script_hash: fnv1a(&source),
+        labels: c.objectives.iter().map(|o| o.0.clone()).collect(),
+        seeds: a.seeds.clone(),
+        budget: a.budget.map_or(study.budget, Budget::get),
+    };
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| default_dir(script_path, a.shard));
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::setting(
+            "out",
+            format!(
+                "{}: a directory for the comparison (this path is a file)",
+                dir.display()
+            ),
+        ));
     }
+    let units = plan.units();
+    let mine: Vec<usize> = (0..units.len())
+        .filter(|&i| a.shard.is_none_or(|s| s.holds(i)))
+        .collect();
+    for (done, &i) in mine.iter().enumerate() {
+        let (label, seed) = &units[i];
+        let t = std::time::Instant::now();
+        run_unit(
+            registry,
+            a,
+            script_path,
+            &dir,
+            label,
+            *seed,
+            plan.budget,
+            log,
+        )?;
+        let _ = writeln!(
+            log,
+            "unit {}/{} {}: done in {:.1} s",
+            done + 1,
+            mine.len(),
+            unit_name(label, *seed),
+            t.elapsed().as_secs_f64()
+        );
+    }
+    if let Some(shard) = a.shard {
+        let names = mine
+            .iter()
+            .map(|&i| unit_name(&units[i].0, units[i].1))
+            .collect();
+        return write_shard(plan, shard, names, dir);
+    }
+    let sources: BTreeMap<String, PathBuf> = units
+        .iter()
+        .map(|(l, s)| (unit_name(l, *s), dir.join("units").join(unit_name(l, *s))))
+        .collect();
+    tables(&script, &study, &reg, &plan, &sources, &dir, a.simulate)
 }
-
 /// `runs/<stem>-compare`, each shard its own (shards never share shard.json).
 fn default_dir(script: &Path, shard: Option<Shard>) -> PathBuf {
     let stem = script
         .file_stem()
         .and_then(|s| s.to_str())
         .unwrap_or("compare");
-    let tail = shard.map_or(String::new(), |s| format!("-shard{}of{}", s.k, s.n));
+    let tail = shard.map_or(String::new(), |s| format!("-shard{}of{}", s.k(), s.n()));
     PathBuf::from("runs").join(format!("{stem}-compare{tail}"))
 }
 
@@ -223,12 +215,12 @@ fn write_shard(
     dir: PathBuf,
 ) -> Result<CompareOutcome, Error> {
     std::fs::create_dir_all(&dir)
-        .map_err(|e| Error::input(dir.display().to_string(), "--out", e.to_string()))?;
+        .map_err(|e| Error::setting("out", format!("{}: {e}", dir.display())))?;
     let f = ShardFile {
         schema: SHARD_SCHEMA.into(),
         plan,
-        shard: shard.k,
-        of: shard.n,
+        shard: shard.k(),
+        of: shard.n(),
         units,
     };
     write_json(
@@ -260,17 +252,13 @@ fn run_unit(
         dir: &udir,
         label,
         seed,
-        budget,
-        threads: a.threads,
-        plugins: a.plugins.clone(),
-        interrupt: a.interrupt,
+        budget: Budget::try_from(budget)
+            .map_err(|e| Error::input(script.display().to_string(), "budget", e))?,
+        settings: a.settings.clone(),
     };
     let report = unit.run(registry, log)?;
     if report.termination == handopt_optim::runner::Termination::Interrupted {
-        return Err(Error::Interrupted(format!(
-            "in {}; run the same command again to continue",
-            udir.display()
-        )));
+        return Err(Error::Interrupted(udir));
     }
     Ok(())
 }
@@ -280,41 +268,38 @@ fn write_json(path: &Path, v: &Value) -> Result<(), Error> {
     write_atomic(path, format!("{text}\n").as_bytes())
 }
 
-impl Comparison {
-    /// The tables of a sharded comparison from its shards' directories
-    /// (every unit exactly once, the same plan, the script unchanged),
-    /// written to `out` (default: `merged` beside the first shard).
-    pub fn merge(
-        registry: &Registry,
-        shard_dirs: &[PathBuf],
-        out: Option<&Path>,
-        plugins: &[PathBuf],
-        simulate: bool,
-        log: &mut dyn Write,
-    ) -> Result<CompareOutcome, Error> {
-        let shards = read_shards(shard_dirs)?;
-        let (d0, f0) = &shards[0];
-        let plan = f0.plan.clone();
-        let sources = merged_sources(&shards)?;
-        let reg = with_plugins(registry, plugins, log)?;
-        // The shards' script, unchanged: it scores the panel.
-        let source = std::fs::read(&plan.script).map_err(io(Path::new(&plan.script)))?;
-        if fnv1a(&source) != plan.script_hash {
-            return Err(Error::input(
-                &plan.script,
-                "",
-                "changed since the shards ran (its hash differs from shard.json's); merge with the script they ran",
-            ));
-        }
-        let (script, study) =
-            Script::load(Path::new(&plan.script), reg.clone()).map_err(Error::Script)?;
-        let dir = out
-            .map(Path::to_path_buf)
-            .unwrap_or_else(|| d0.parent().unwrap_or(Path::new(".")).join("merged"));
-        tables(&script, &study, &reg, &plan, &sources, &dir, simulate)
+/// The tables of a sharded comparison from its shards' directories
+/// (every unit exactly once, the same plan, the script unchanged),
+/// written to `out` (default: `merged` beside the first shard).
+pub fn merge(
+    registry: &Registry,
+    shard_dirs: &[PathBuf],
+    out: Option<&Path>,
+    plugins: &[PathBuf],
+    simulate: bool,
+    log: &mut dyn Write,
+) -> Result<CompareOutcome, Error> {
+    let shards = read_shards(shard_dirs)?;
+    let (d0, f0) = &shards[0];
+    let plan = f0.plan.clone();
+    let sources = merged_sources(&shards)?;
+    let reg = with_plugins(registry, plugins, log)?;
+    // The shards' script, unchanged: it scores the panel.
+    let source = std::fs::read(&plan.script).map_err(Error::io_at(Path::new(&plan.script)))?;
+    if fnv1a(&source) != plan.script_hash {
+        return Err(Error::input(
+            &plan.script,
+            "",
+            "changed since the shards ran (its hash differs from shard.json's); merge with the script they ran",
+        ));
     }
+    let (script, study) =
+        Script::load(Path::new(&plan.script), reg.clone()).map_err(Error::Script)?;
+    let dir = out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| d0.parent().unwrap_or(Path::new(".")).join("merged"));
+    tables(&script, &study, &reg, &plan, &sources, &dir, simulate)
 }
-
 /// Every shard's `shard.json`, all of one plan.
 fn read_shards(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, ShardFile)>, Error> {
     let mut shards = Vec::new();
@@ -324,7 +309,7 @@ fn read_shards(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, ShardFile)>, Error> {
             Error::input(
                 p.display().to_string(),
                 "",
-                format!("a shard of handopt compare --shard: {e}"),
+                format!("a shard of a comparison (its shard.json): {e}"),
             )
         })?;
         let f: ShardFile = serde_json::from_str(&text)
@@ -339,11 +324,11 @@ fn read_shards(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, ShardFile)>, Error> {
         shards.push((d.clone(), f));
     }
     let Some((d0, f0)) = shards.first() else {
-        return Err(bad("--merge", "at least one shard directory"));
+        return Err(bad("merge", "at least one shard directory"));
     };
     if let Some((d, _)) = shards[1..].iter().find(|(_, f)| f.plan != f0.plan) {
         return Err(bad(
-            "--merge",
+            "merge",
             format!(
                 "{} and {} are shards of different comparisons (script, seeds, objectives or budget differ)",
                 d0.display(),
@@ -361,7 +346,7 @@ fn merged_sources(shards: &[(PathBuf, ShardFile)]) -> Result<BTreeMap<String, Pa
         for u in &f.units {
             if let Some(prev) = sources.insert(u.clone(), d.join("units").join(u)) {
                 return Err(bad(
-                    "--merge",
+                    "merge",
                     format!(
                         "unit {u} is in two shards: {} and {}",
                         prev.display(),
@@ -385,7 +370,7 @@ fn merged_sources(shards: &[(PathBuf, ShardFile)]) -> Result<BTreeMap<String, Pa
             .map(|(_, f)| format!("{}/{}", f.shard, f.of))
             .collect();
         return Err(bad(
-            "--merge",
+            "merge",
             format!(
                 "missing units {} (shards given: {}; a shard K/N holds units i with i mod N = K)",
                 missing.join(", "),
@@ -397,7 +382,7 @@ fn merged_sources(shards: &[(PathBuf, ShardFile)]) -> Result<BTreeMap<String, Pa
 }
 
 /// The comparison of a study (loaded scripts are checked to have one).
-fn comparison(study: &Study) -> Result<&handopt_script::study::Comparison, Error> {
+fn comparison(study: &Study) -> Result<&handopt_script::Comparison, Error> {
     study
         .compare
         .as_ref()
@@ -749,7 +734,7 @@ fn markdown(plan: &Plan, results: &[UnitResult]) -> String {
     }
     s += "\nCV, mean and min of PGR over the grasps (pgr_margin: N, the article's Appendix B form); Q_eps of the L1 grasp wrench space (dimensionless); unbalanced torque in N·m with the pre-loads optimised (QP). Lower CV and torque, higher PGR and Q_eps are better. Plots: convergence.svg, panel.svg.\n";
     if simulated {
-        s += "\nWith --simulate: each best design closed in the physics engine (two-phase, 10 N per tendon): mean_sim_q_eps the released grasps' force-weighted Q_eps; min_resistance and mean_resistance (N) the disturbance resistance (the largest load held along 12 directions; min over grasps of the weakest direction, mean over grasps of the mean), over the grasps whose release rested.\n";
+        s += "\nWith the closing simulations (`simulate`): each best design closed in the physics engine (two-phase, 10 N per tendon): mean_sim_q_eps the released grasps' force-weighted Q_eps; min_resistance and mean_resistance (N) the disturbance resistance (the largest load held along 12 directions; min over grasps of the weakest direction, mean over grasps of the mean), over the grasps whose release rested.\n";
     }
     s
 }

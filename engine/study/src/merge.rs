@@ -2,8 +2,9 @@
 //! into one run directory, which is then resumed: every design replayed,
 //! the report and plots written exactly as an unsharded run writes them.
 
-use crate::run::{RunConfig, RunOutcome, StudyRun};
+use crate::run::{RunConfig, RunOutcome, Settings, StudyRun};
 use handopt_core::{Error, Registry};
+use handopt_optim::Shard;
 use handopt_optim::rundir::{self, Manifest, RunDir, TraceRecord};
 use serde_json::Value;
 use std::io::Write;
@@ -23,7 +24,7 @@ pub fn merge(
     threads: Option<usize>,
     log: &mut dyn Write,
 ) -> Result<RunOutcome, Error> {
-    let bad = |m: String| Error::input("handopt run", "--merge", m);
+    let bad = |m: String| Error::setting("merge", m);
     let mut shards = Vec::new();
     for d in shard_dirs {
         let m = rundir::read_manifest(d)?;
@@ -31,10 +32,10 @@ pub fn merge(
             .optimiser
             .config
             .get("shard")
-            .and_then(|v| serde_json::from_value::<[usize; 2]>(v.clone()).ok());
-        let Some([k, n]) = shard else {
+            .and_then(|v| serde_json::from_value::<Shard>(v.clone()).ok());
+        let Some(shard) = shard else {
             return Err(bad(format!(
-                "{} is not a shard (run with --shard K/N)",
+                "{} is not a shard (a run of one shard K/N)",
                 d.display()
             )));
         };
@@ -47,13 +48,13 @@ pub fn merge(
                 d.join("trace.jsonl").display().to_string(),
                 format!("line {}", j + 1),
                 format!(
-                    "design {} of shard {k}/{n} in order, got design {}: a line of this trace is missing, repeated or out of order; rerun this shard",
+                    "design {} of shard {shard} in order, got design {}: a line of this trace is missing, repeated or out of order; rerun this shard",
                     j + 1,
                     r.i
                 ),
             ));
         }
-        shards.push((d.clone(), m, k, n, records));
+        shards.push((d.clone(), m, shard, records));
     }
     let unsharded = |m: &Manifest| {
         let mut m = m.clone();
@@ -63,24 +64,24 @@ pub fn merge(
         m
     };
     let manifest = unsharded(&shards[0].1);
-    let n = shards[0].3;
+    let n = shards[0].2.n();
     let mut seen: Vec<Option<&PathBuf>> = vec![None; n];
-    for (d, m, k, nn, _) in &shards {
-        if unsharded(m) != manifest || *nn != n {
+    for (d, m, shard, _) in &shards {
+        if unsharded(m) != manifest || shard.n() != n {
             return Err(bad(format!(
                 "{} and {} are shards of different runs (script, seed, budget, space or shard count differ)",
                 shards[0].0.display(),
                 d.display()
             )));
         }
-        if let Some(prev) = seen[*k] {
+        if let Some(prev) = seen[shard.k()] {
             return Err(bad(format!(
-                "shard {k}/{n} twice: {} and {}",
+                "shard {shard} twice: {} and {}",
                 prev.display(),
                 d.display()
             )));
         }
-        seen[*k] = Some(d);
+        seen[shard.k()] = Some(d);
     }
     let missing: Vec<String> = (0..n)
         .filter(|k| seen[*k].is_none())
@@ -92,10 +93,10 @@ pub fn merge(
     // Global order: shard K's j-th record is design K + N j.
     let mut all: Vec<(usize, TraceRecord)> = shards
         .iter()
-        .flat_map(|(_, _, k, n, recs)| {
+        .flat_map(|(_, _, shard, recs)| {
             recs.iter()
                 .enumerate()
-                .map(move |(j, r)| (k + n * j, r.clone()))
+                .map(move |(j, r)| (shard.item(j), r.clone()))
         })
         .collect();
     all.sort_by_key(|(g, _)| *g);
@@ -107,7 +108,10 @@ pub fn merge(
     drop(dir);
     let config = RunConfig {
         seed: manifest.seed,
-        threads,
+        settings: Settings {
+            threads,
+            ..Settings::default()
+        },
         ..RunConfig::default()
     };
     let result = written

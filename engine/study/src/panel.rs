@@ -149,8 +149,7 @@ impl Panel {
                 .iter()
                 .zip(systems)
                 .map(|(g, sys)| {
-                    m.metric
-                        .evaluate(sys, &sys.params)
+                    m.evaluate(sys, &sys.params)
                         .map(|v| v.value)
                         .map_err(|e| Error::Failed(format!("panel: metric {id} on grasp {g}: {e}")))
                 })
@@ -184,7 +183,7 @@ impl Panel {
             .find(|(n, _)| n.as_str() == "simulate")
         else {
             return Err(Error::Failed(
-                "--simulate: no simulate tool is registered".into(),
+                "the comparison's closing simulations: no simulate tool is registered".into(),
             ));
         };
         let opts = json!({ "resist": true });

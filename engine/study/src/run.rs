@@ -8,8 +8,9 @@
 //! replays the trace, so the continued run is bit-identical to an
 //! uninterrupted one.
 
-use crate::{Shard, io, plot, stages, with_plugins};
-use handopt_core::{Design, Error, Registry, Variable};
+use crate::plugins::with_plugins;
+use crate::{Shard, plot};
+use handopt_core::{Budget, Design, Error, Registry, Variable};
 use handopt_optim::rundir::{
     FileHash, Manifest, OptimiserRecord, RUN_SCHEMA, Report, RunDir, ScoredDesign, TraceRecord,
     fnv1a,
@@ -17,12 +18,31 @@ use handopt_optim::rundir::{
 use handopt_optim::runner::{
     Evaluation, Executor, Observer, Outcome, Scored, Summary, Termination,
 };
-use handopt_script::study::{Evaluated, Script, Study};
+use handopt_script::{Evaluated, Script, Study};
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
+
+/// What a study run, a comparison and each of their units are given alike.
+#[derive(Clone, Debug, Default)]
+pub struct Settings {
+    /// Worker threads (default: all cores).
+    pub threads: Option<usize>,
+    /// Plugin libraries to load (a resume adds the manifest's).
+    pub plugins: Vec<PathBuf>,
+    /// Stop at the next batch once this is set (the caller's Ctrl-C).
+    pub interrupt: Option<&'static AtomicBool>,
+}
+
+impl Settings {
+    /// The worker threads: as set, else all cores.
+    pub fn threads(&self) -> usize {
+        self.threads
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+    }
+}
 
 /// How to run a study. A resume takes its seed, unit and shard from the
 /// manifest; `budget` raises or keeps the manifest's.
@@ -30,29 +50,18 @@ use std::sync::{Arc, Mutex};
 pub struct RunConfig {
     /// Seed of the optimiser (same seed, same run), unless the script sets one.
     pub seed: u64,
-    /// The evaluation budget instead of the script's (checked by the caller: 1..=MAX_BUDGET).
-    pub budget: Option<usize>,
-    /// Worker threads (default: all cores).
-    pub threads: Option<usize>,
-    /// Plugin libraries to load (a resume adds the manifest's).
-    pub plugins: Vec<PathBuf>,
+    /// The evaluation budget instead of the script's.
+    pub budget: Option<Budget>,
+    /// Threads, plugins, Ctrl-C.
+    pub settings: Settings,
     /// One objective of a comparison script, or one stage of a study.
     pub unit: Option<String>,
     /// One shard of a grid or sweep study.
     pub shard: Option<Shard>,
     /// The run directory (default `runs/<script>-seed<N>`, numbered when taken).
     pub out: Option<PathBuf>,
-    /// Stop at the next batch once this is set (the caller's Ctrl-C).
-    pub interrupt: Option<&'static AtomicBool>,
     /// Testing aid: stop as if interrupted after this many evaluations.
     pub interrupt_after: Option<usize>,
-}
-
-impl RunConfig {
-    fn threads(&self) -> usize {
-        self.threads
-            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-    }
 }
 
 /// A study ready to run: its directory (locked), script, manifest and the
@@ -100,13 +109,10 @@ pub struct RunOutcome {
 
 impl RunOutcome {
     /// Whether the run is complete: `Interrupted` (resumable, with the
-    /// command that continues it) or `Failed` when every evaluation failed.
+    /// directory that continues it) or `Failed` when every evaluation failed.
     pub fn status(&self) -> Result<(), Error> {
         if self.summary.termination == Termination::Interrupted || self.stages.is_none() {
-            return Err(Error::Interrupted(format!(
-                "continue with handopt run --resume {}",
-                self.dir.display()
-            )));
+            return Err(Error::Interrupted(self.dir.clone()));
         }
         if self.summary.evaluations > 0 && self.summary.failures == self.summary.evaluations {
             return Err(Error::Failed(format!(
@@ -151,12 +157,12 @@ impl StudyRun {
     }
 
     /// Run it to its budget (or an interruption) and write the report and
-    /// plots; [`Optimised::complete`] then runs the stages and `finish`.
+    /// plots; `Optimised::complete` (in [`crate::stages`]) then runs the stages and `finish`.
     /// `progress` observes every evaluation. A script bug stops the run with
     /// `Error::Script` and leaves no new run directory behind (a resumed
     /// one keeps its trace).
     pub fn optimise(mut self, progress: &mut dyn Observer) -> Result<Optimised, Error> {
-        let threads = self.config.threads();
+        let threads = self.config.settings.threads();
         let (summary, history) = execute(&mut self, threads, progress)?;
         let summary = match summary {
             Ok(s) => s,
@@ -196,15 +202,6 @@ impl StudyRun {
         })
     }
 
-    /// [`optimise`](Self::optimise), then [`Optimised::complete`].
-    pub fn execute(
-        self,
-        progress: &mut dyn Observer,
-        log: &mut dyn Write,
-    ) -> Result<RunOutcome, Error> {
-        self.optimise(progress)?.complete(log)
-    }
-
     pub(crate) fn study(&self) -> &Study {
         &self.study
     }
@@ -217,73 +214,23 @@ impl StudyRun {
     pub(crate) fn config(&self) -> &RunConfig {
         &self.config
     }
+    pub(crate) fn script(&self) -> &Script {
+        &self.script
+    }
+    pub(crate) fn rundir(&self) -> &RunDir {
+        &self.dir
+    }
 }
 
 /// A run whose optimisation ended (its report and plots written).
 pub struct Optimised {
-    run: StudyRun,
-    summary: Summary,
-    report: Report,
-    threads: usize,
-    first_error: Option<String>,
+    pub(crate) run: StudyRun,
+    pub(crate) summary: Summary,
+    pub(crate) report: Report,
+    pub(crate) threads: usize,
+    pub(crate) first_error: Option<String>,
     /// Every evaluation (for `finish`).
-    evaluated: Vec<Evaluated>,
-}
-
-impl Optimised {
-    /// The stages (each a unit, notes on `log`) and `finish`, after a whole
-    /// study only: an interrupted one leaves them to its resume.
-    pub fn complete(self, log: &mut dyn Write) -> Result<RunOutcome, Error> {
-        let Optimised {
-            run,
-            summary,
-            mut report,
-            threads,
-            first_error,
-            evaluated,
-        } = self;
-        let stages = match summary.termination {
-            Termination::Interrupted => None,
-            _ => stages::run_stages(&run, threads, log)?,
-        };
-        if let (Some(best), Some(stages)) = (&summary.best, &stages) {
-            let bests: Vec<(String, Design)> = stages
-                .iter()
-                .map(|s| (s.label.clone(), Design(s.best.design.clone())))
-                .collect();
-            report.finish = run
-                .script
-                .finish(
-                    &run.study,
-                    &run.study.space.design(&best.x),
-                    &bests,
-                    &evaluated,
-                )
-                .map_err(Error::Script)?;
-            if let Some(f) = &report.finish {
-                run.dir.write_report(&report)?;
-                if let Some(md) = f.get("markdown").and_then(|m| m.as_str()) {
-                    run.dir.write_file("report.md", md.as_bytes())?;
-                }
-                crate::outputs::write(&run.dir, &run.manifest.script, f)?;
-            }
-        }
-        let variables = run
-            .study
-            .space
-            .variables()
-            .iter()
-            .map(|v| v.name().to_string())
-            .collect();
-        Ok(RunOutcome {
-            dir: run.dir.path().to_path_buf(),
-            report,
-            summary,
-            variables,
-            stages,
-            first_error,
-        })
-    }
+    pub(crate) evaluated: Vec<Evaluated>,
 }
 
 /// A new run: load the script, build the manifest, create the directory.
@@ -293,30 +240,29 @@ fn prepare_new(
     a: RunConfig,
     log: &mut dyn Write,
 ) -> Result<StudyRun, Error> {
-    let source = std::fs::read(script_path).map_err(io(script_path))?;
-    let registry = with_plugins(registry, &a.plugins, log)?;
+    let source = std::fs::read(script_path).map_err(Error::io_at(script_path))?;
+    let registry = with_plugins(registry, &a.settings.plugins, log)?;
     let (script, study) = Script::load(script_path, registry.clone()).map_err(Error::Script)?;
     let mut study = select_unit(script_path, study, a.unit.as_deref())?;
     if let Some(b) = a.budget {
-        study.budget = b;
+        study.budget = b.get();
     }
     let mut config = seeded(&study, a.seed);
-    if let Some(Shard { k, n }) = a.shard {
+    if let Some(shard) = a.shard {
         if !registry
             .optimiser_capabilities(&study.optimiser.name)?
             .shardable
         {
-            return Err(Error::input(
-                "handopt run",
-                "--shard",
+            return Err(Error::setting(
+                "shard",
                 format!(
-                    "a grid or sweep study (its designs are split between shards); this one uses {} (run seeds in parallel instead, or handopt compare --shard)",
+                    "a grid or sweep study (its designs are split between shards); this one uses {} (run seeds in parallel instead, or shard a comparison)",
                     study.optimiser.name
                 ),
             ));
         }
         if let Value::Object(o) = &mut config {
-            o.insert("shard".into(), json!([k, n]));
+            o.insert("shard".into(), json!(shard));
         }
     }
     let manifest = Manifest {
@@ -333,6 +279,7 @@ fn prepare_new(
         space: study.space.clone(),
         objectives: study.objectives.clone(),
         plugins: a
+            .settings
             .plugins
             .iter()
             .map(|p| FileHash::of(p))
@@ -381,7 +328,7 @@ fn create_default_dir(script: &Path, seed: u64, manifest: &Manifest) -> Result<R
     Err(Error::input(
         base.display().to_string(),
         "",
-        "999 runs of this script and seed exist; choose a directory with --out",
+        "999 runs of this script and seed exist; choose a directory (out)",
     ))
 }
 
@@ -394,7 +341,7 @@ fn prepare_resume(
 ) -> Result<StudyRun, Error> {
     let (rundir, manifest, replay) = RunDir::resume(dir)?;
     let script_path = PathBuf::from(&manifest.script);
-    let source = std::fs::read(&script_path).map_err(io(&script_path))?;
+    let source = std::fs::read(&script_path).map_err(Error::io_at(&script_path))?;
     let hash = fnv1a(&source);
     if hash != manifest.script_hash {
         return Err(Error::input(
@@ -419,7 +366,7 @@ fn prepare_resume(
         .iter()
         .map(|p| PathBuf::from(&p.path))
         .collect();
-    for p in &a.plugins {
+    for p in &a.settings.plugins {
         if !plugins.contains(p) {
             plugins.push(p.clone());
         }
@@ -427,7 +374,7 @@ fn prepare_resume(
     let registry = with_plugins(registry, &plugins, log)?;
     let (script, study) = Script::load(&script_path, registry.clone()).map_err(Error::Script)?;
     let mut study = select_unit(&script_path, study, manifest.unit.as_deref())?;
-    study.budget = a.budget.unwrap_or(manifest.budget);
+    study.budget = a.budget.map_or(manifest.budget, Budget::get);
     Ok(StudyRun {
         dir: rundir,
         registry,
@@ -443,12 +390,12 @@ fn prepare_resume(
 /// A comparison script runs one objective at a time (`--unit LABEL`); a
 /// plain study takes no `--unit`.
 fn select_unit(script: &Path, study: Study, unit: Option<&str>) -> Result<Study, Error> {
-    let bad = |m: String| Error::input(script.display().to_string(), "--unit", m);
+    let bad = |m: String| Error::setting("unit", format!("{}: {m}", script.display()));
     match (unit, &study.compare) {
         (None, None) => Ok(study),
         (Some(l), _) => study.unit(l).map_err(bad),
         (None, Some(c)) => Err(bad(format!(
-            "a comparison script: run it with handopt compare, or one objective with --unit ({})",
+            "a comparison script: run it as a comparison, or one objective as its unit ({})",
             c.objectives
                 .iter()
                 .map(|o| o.0.as_str())
@@ -557,7 +504,11 @@ fn execute(
         config: a,
         ..
     } = p;
-    let interrupted = || a.interrupt.is_some_and(|f| f.load(Ordering::SeqCst));
+    let interrupted = || {
+        a.settings
+            .interrupt
+            .is_some_and(|f| f.load(Ordering::SeqCst))
+    };
     let stop = AtomicBool::new(false);
     let fatal: Mutex<Option<String>> = Mutex::new(None);
     let computed = AtomicUsize::new(0);
@@ -571,10 +522,7 @@ fn execute(
             stop.store(true, Ordering::SeqCst);
         }
         match r {
-            Ok(s) => Ok(Scored {
-                values: s.values,
-                report: s.report,
-            }),
+            Ok(s) => Ok(s),
             Err(e) => {
                 if e.fatal {
                     *fatal.lock().unwrap_or_else(|x| x.into_inner()) = Some(e.message.clone());

@@ -1,15 +1,15 @@
 //! Units: one run of a comparison's objective or of a study's stage, in its
 //! own directory — kept when finished, resumed when interrupted, else new —
-//! run by the same [`StudyRun`] as any study.
+//! run by the same [`StudyRun`] as any study; and a run's completion (its
+//! stages, then `finish`), which is where a study meets its units. Data flows
+//! one way: this module uses [`crate::run`], never the reverse.
 
-use crate::io;
-use crate::run::{RunConfig, StageResult, StudyRun};
-use handopt_core::{Error, Registry};
+use crate::run::{Optimised, RunConfig, RunOutcome, Settings, StageResult, StudyRun};
+use handopt_core::{Budget, Design, Error, Registry};
 use handopt_optim::rundir::{self, Report, fnv1a};
 use handopt_optim::runner::{Evaluation, Observer, Termination};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 
 /// One unit of a comparison or a study.
 #[derive(Debug)]
@@ -23,13 +23,76 @@ pub struct Unit<'a> {
     /// The seed.
     pub seed: u64,
     /// Its budget.
-    pub budget: usize,
-    /// Worker threads (default: all cores).
-    pub threads: Option<usize>,
-    /// Plugin libraries to load.
-    pub plugins: Vec<PathBuf>,
-    /// The caller's Ctrl-C.
-    pub interrupt: Option<&'static AtomicBool>,
+    pub budget: Budget,
+    /// Threads, plugins, Ctrl-C.
+    pub settings: Settings,
+}
+
+impl StudyRun {
+    /// [`optimise`](Self::optimise), then [`Optimised::complete`].
+    pub fn execute(
+        self,
+        progress: &mut dyn Observer,
+        log: &mut dyn Write,
+    ) -> Result<RunOutcome, Error> {
+        self.optimise(progress)?.complete(log)
+    }
+}
+
+impl Optimised {
+    /// The stages (each a unit, notes on `log`) and `finish`, after a whole
+    /// study only: an interrupted one leaves them to its resume.
+    pub fn complete(self, log: &mut dyn Write) -> Result<RunOutcome, Error> {
+        let Optimised {
+            run,
+            summary,
+            mut report,
+            threads,
+            first_error,
+            evaluated,
+        } = self;
+        let stages = match summary.termination {
+            Termination::Interrupted => None,
+            _ => run_stages(&run, threads, log)?,
+        };
+        if let (Some(best), Some(stages)) = (&summary.best, &stages) {
+            let bests: Vec<(String, Design)> = stages
+                .iter()
+                .map(|s| (s.label.clone(), Design(s.best.design.clone())))
+                .collect();
+            report.finish = run
+                .script()
+                .finish(
+                    run.study(),
+                    &run.study().space.design(&best.x),
+                    &bests,
+                    &evaluated,
+                )
+                .map_err(Error::Script)?;
+            if let Some(f) = &report.finish {
+                run.rundir().write_report(&report)?;
+                if let Some(md) = f.get("markdown").and_then(|m| m.as_str()) {
+                    run.rundir().write_file("report.md", md.as_bytes())?;
+                }
+                crate::outputs::write(run.rundir(), &run.manifest().script, f)?;
+            }
+        }
+        let variables = run
+            .study()
+            .space
+            .variables()
+            .iter()
+            .map(|v| v.name().to_string())
+            .collect();
+        Ok(RunOutcome {
+            dir: run.dir().to_path_buf(),
+            report,
+            summary,
+            variables,
+            stages,
+            first_error,
+        })
+    }
 }
 
 /// Observes nothing: a unit's progress stays quiet.
@@ -50,7 +113,7 @@ impl Unit<'_> {
         if let Some(r) = rundir::read_report(self.dir)? {
             let done = match r.termination {
                 Termination::Interrupted => false,
-                Termination::Budget => r.evaluations >= self.budget,
+                Termination::Budget => r.evaluations >= self.budget.get(),
                 _ => true,
             };
             if done {
@@ -60,11 +123,9 @@ impl Unit<'_> {
         let config = RunConfig {
             seed: self.seed,
             budget: Some(self.budget),
-            threads: self.threads,
-            plugins: self.plugins.clone(),
+            settings: self.settings.clone(),
             unit: Some(self.label.to_string()),
             out: Some(self.dir.to_path_buf()),
-            interrupt: self.interrupt,
             ..RunConfig::default()
         };
         let mut quiet = Vec::new();
@@ -93,7 +154,7 @@ impl Unit<'_> {
             return Ok(());
         }
         let m = rundir::read_manifest(self.dir)?;
-        let source = std::fs::read(self.script).map_err(io(self.script))?;
+        let source = std::fs::read(self.script).map_err(Error::io_at(self.script))?;
         let now = fnv1a(&source);
         let mut changed = Vec::new();
         let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
@@ -115,7 +176,7 @@ impl Unit<'_> {
         if m.seed != self.seed {
             changed.push(format!("seed {} then, {} now", m.seed, self.seed));
         }
-        if m.budget != self.budget {
+        if m.budget != self.budget.get() {
             changed.push(format!("budget {} then, {} now", m.budget, self.budget));
         }
         if changed.is_empty() {
@@ -125,7 +186,7 @@ impl Unit<'_> {
             self.dir.display().to_string(),
             "manifest.json",
             format!(
-                "the run of this unit, but it holds another: {}; choose another --out or remove this directory",
+                "the run of this unit, but it holds another: {}; choose another directory or remove this one",
                 changed.join("; ")
             ),
         ))
@@ -155,21 +216,24 @@ pub(crate) fn run_stages(
             dir: &sdir,
             label: &st.label,
             seed: manifest.seed,
-            budget,
-            threads: run.config().threads.or(Some(threads)),
-            plugins: manifest
-                .plugins
-                .iter()
-                .map(|p| PathBuf::from(&p.path))
-                .collect(),
-            interrupt: run.config().interrupt,
+            budget: Budget::try_from(budget)
+                .map_err(|e| Error::input(&manifest.script, "budget", e))?,
+            settings: Settings {
+                threads: run.config().settings.threads.or(Some(threads)),
+                plugins: manifest
+                    .plugins
+                    .iter()
+                    .map(|p| PathBuf::from(&p.path))
+                    .collect(),
+                interrupt: run.config().settings.interrupt,
+            },
         };
         let report = unit.run(run.registry(), log)?;
         if report.termination == Termination::Interrupted {
             // No `finish` on a partial stage: the resume finishes it.
             let _ = writeln!(
                 log,
-                "stage {} interrupted; continue with handopt run --resume {}",
+                "stage {} interrupted; resuming the run in {} continues it",
                 st.label,
                 run.dir().display()
             );

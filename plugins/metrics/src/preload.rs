@@ -41,12 +41,14 @@ impl std::str::FromStr for PreloadMethod {
     }
 }
 
-/// What to solve: method, aggregate over grasps, grid step (rad).
+/// What to solve: method, aggregate over grasps, grid step (rad). Built
+/// only by [`new`](Self::new), [`from_json`](Self::from_json) or
+/// `default`: the step is always in range.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PreloadOptions {
-    pub method: PreloadMethod,
-    pub aggregate: Aggregate,
-    pub step: f64,
+    method: PreloadMethod,
+    aggregate: Aggregate,
+    step: f64,
 }
 
 impl Default for PreloadOptions {
@@ -77,6 +79,21 @@ impl PreloadOptions {
             aggregate,
             step,
         })
+    }
+
+    /// The method.
+    pub fn method(&self) -> PreloadMethod {
+        self.method
+    }
+
+    /// How the grasps' torques combine.
+    pub fn aggregate(&self) -> Aggregate {
+        self.aggregate
+    }
+
+    /// The grid step (rad).
+    pub fn step(&self) -> f64 {
+        self.step
     }
 
     /// From the design tool's JSON map: `method`, `aggregate`, `step`
@@ -207,4 +224,38 @@ pub fn preload_tool(grasps: &[GraspSystem], opts: &Value) -> Result<Value, Error
     let o = PreloadOptions::from_json(opts)?;
     let r = solve(grasps, &o, &|_, _| {})?;
     Ok(serde_json::to_value(r).expect("a report serialises"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    /// The step is checked however the options are built; there is no other way in.
+    #[test]
+    fn options_with_a_bad_step_cannot_be_built() {
+        let o = PreloadOptions::new(PreloadMethod::Grid, Aggregate::Max, 0.02).unwrap();
+        assert_eq!(
+            (o.method(), o.aggregate(), o.step()),
+            (PreloadMethod::Grid, Aggregate::Max, 0.02)
+        );
+        for step in [0.0, -0.01, 2.0, f64::NAN, f64::INFINITY, 1e-12] {
+            let e = PreloadOptions::new(PreloadMethod::Qp, Aggregate::L2, step).unwrap_err();
+            assert!(
+                e.to_string().starts_with("preload: step: a step in rad"),
+                "{e}"
+            );
+            // JSON has no NaN or infinity (serde_json writes null: the default).
+            if step.is_finite() {
+                assert!(
+                    PreloadOptions::from_json(&json!({ "step": step })).is_err(),
+                    "{step}"
+                );
+            }
+        }
+        assert_eq!(
+            PreloadOptions::from_json(&json!({})).unwrap(),
+            PreloadOptions::default()
+        );
+    }
 }

@@ -606,7 +606,7 @@ pub fn too_large(
     let threads = rayon::current_num_threads().max(1) as f64;
     let secs = n as f64 * cpu_seconds_each / threads;
     Some(format!(
-        "{metric} with search {} visits {n} combinations for {nc} contacts, about {} on {threads} threads; the limit is max_combinations = {budget} (allow it with --set max_combinations={n}, or use a heuristic search, e.g. pgr_search=h4)",
+        "{metric} with search {} visits {n} combinations for {nc} contacts, about {} on {threads} threads; the limit is max_combinations = {budget} (allow it with max_combinations = {n}, or use a heuristic search, e.g. pgr_search=h4)",
         search.name(),
         human_seconds(secs),
     ))
@@ -1040,7 +1040,7 @@ mod tests {
     fn a_search_over_its_budget_is_refused_with_an_estimate_and_the_override() {
         let why = too_large("pgr", &Search::Exact, 13, None, 531_441, 4e-5).unwrap();
         assert!(why.contains("1594323 combinations"), "{why}");
-        assert!(why.contains("--set max_combinations=1594323"), "{why}");
+        assert!(why.contains("max_combinations = 1594323"), "{why}");
         assert!(too_large("pgr", &Search::Exact, 12, None, 531_441, 4e-5).is_none());
         assert!(too_large("pgr", &Search::H2(3), 16, None, 531_441, 4e-5).is_none());
         let why = too_large("pgr", &Search::H2(3), 17, None, u64::MAX, 4e-5).unwrap();

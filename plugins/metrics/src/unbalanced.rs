@@ -713,9 +713,9 @@ pub fn solve_grid_observed(
         if full > GRID_MAX_POINTS {
             return Err(Error::input(
                 "preload",
-                "--method",
+                "method",
                 format!(
-                    "a grid search that can finish: the full grid has {full:.3e} points ({} pre-loads at step {step}), and it does not separate by finger ({}); use --method qp (exact), or --aggregate l2 on a hand whose tendons each act on one finger",
+                    "a grid search that can finish: the full grid has {full:.3e} points ({} pre-loads at step {step}), and it does not separate by finger ({}); use method qp (exact), or aggregate l2 on a hand whose tendons each act on one finger",
                     vars.len(),
                     if agg != Aggregate::L2 {
                         "the aggregate is not l2"
@@ -732,7 +732,7 @@ pub fn solve_grid_observed(
         if pts > GRID_MAX_POINTS {
             return Err(Error::input(
                 "preload",
-                "--step",
+                "step",
                 format!(
                     "a step giving at most {GRID_MAX_POINTS:.0e} points per finger, got {pts:.3e}"
                 ),

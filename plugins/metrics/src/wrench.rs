@@ -17,7 +17,7 @@ use handopt_core::linalg::rank;
 use handopt_core::{
     Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey, QualityMetric,
 };
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Vector3};
 
 /// Threshold on the min-weight LP optimum for force closure.
 pub const FC_MIN_WEIGHT: f64 = 1e-9;
@@ -34,17 +34,38 @@ pub fn weighted_wrenches(
     p: &MetricParams,
     normal_forces: Option<&[f64]>,
 ) -> Result<DMatrix<f64>, Error> {
+    contact_wrenches(
+        &g.name,
+        &g.contacts,
+        &g.object_center,
+        g.torque_scale,
+        p,
+        normal_forces,
+    )
+}
+
+/// [`weighted_wrenches`] of any contacts about `center` with torque scale
+/// ρ (e.g. the contacts an engine reports, about the grasp's reference
+/// point): no grasp system of mismatched parts is built for them.
+pub fn contact_wrenches(
+    name: &str,
+    contacts: &[handopt_core::Contact],
+    center: &Vector3<f64>,
+    torque_scale: f64,
+    p: &MetricParams,
+    normal_forces: Option<&[f64]>,
+) -> Result<DMatrix<f64>, Error> {
     let m = NUM_EDGES.get(p)?;
     let edge_unit = EDGE_UNIT.get(p)?;
-    let rho = if g.torque_scale > 0.0 {
-        g.torque_scale
+    let rho = if torque_scale > 0.0 {
+        torque_scale
     } else {
         1.0
     };
-    let mut w = DMatrix::zeros(g.n_contacts() * m, 6);
-    for (i, c) in g.contacts.iter().enumerate() {
+    let mut w = DMatrix::zeros(contacts.len() * m, 6);
+    for (i, c) in contacts.iter().enumerate() {
         let (t1, t2) = c.tangents();
-        let r = c.point - g.object_center;
+        let r = c.point - center;
         for j in 0..m {
             let th = std::f64::consts::TAU * j as f64 / m as f64;
             let mut f = c.normal + (t1 * th.cos() + t2 * th.sin()) * p.mu;
@@ -65,7 +86,7 @@ pub fn weighted_wrenches(
     // spin on infinities: refuse them here, for every wrench metric.
     if w.iter().any(|x| !x.is_finite()) {
         return Err(Error::input(
-            &g.name,
+            name,
             "contacts",
             "contact points and normals whose wrenches are finite (a coordinate overflows)",
         ));

@@ -127,7 +127,7 @@ fn bench(c: &mut Criterion) {
 
     let dir = std::env::temp_dir().join(format!("handopt-bench-urdf-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
-    let (urdf, spec) = handopt_model::urdf::export(&dh, "hand.urdf");
+    let (urdf, spec) = dh.to_urdf("hand.urdf");
     std::fs::write(dir.join("hand.urdf"), &urdf).expect("write");
     let file = dir.join("hand.toml");
     std::fs::write(&file, toml::to_string(&spec).expect("toml")).expect("write");

@@ -3,7 +3,7 @@
 //! [`SingleGrasp`] with no joints, so every metric sees the same `GraspSystem`; the
 //! compliant measures report it as having no controllable internal force.
 
-use crate::linear::SingleGrasp;
+use crate::linear::{MAX_REACH, SingleGrasp};
 use crate::spec::{CONTACTS_SCHEMA, ContactsSpec};
 use handopt_core::input::InputFile;
 use handopt_core::params::MAX_CONE_EDGES;
@@ -16,9 +16,6 @@ use std::path::Path;
 /// Loader of contact-set files; they load as a [`SingleGrasp`].
 #[derive(Clone, Copy, Debug)]
 pub struct ContactSet;
-
-/// How far (in torque scales ρ) a contact may lie from the reference point.
-pub const MAX_REACH: f64 = 1e3;
 
 impl ContactSet {
     /// Load and check a contact-set file.

@@ -68,6 +68,58 @@ pub struct Scene {
 type Placed = (Vec<Contact>, Object, DMatrix<f64>, Vec<f64>);
 
 impl TomlHand {
+    /// A DH hand as a URDF hand: the tree as URDF text and the hand file that
+    /// names it (`urdf = urdf_name`), with each DH joint's properties in
+    /// `[joints.NAME]`, postures by name and each contact at the same point of
+    /// its link (`point_m`, with the DH default offset made explicit). The two
+    /// give the same G, J and metrics (tests/tests/model/urdf_hands.rs).
+    pub fn to_urdf(&self, urdf_name: &str) -> (String, HandSpec) {
+        use crate::spec::{JointSpec, Posture, UrdfJointSpec};
+        let tree = &self.body.tree;
+        let mut spec = self.spec.clone();
+        let fingers = std::mem::take(&mut spec.fingers);
+        spec.urdf = Some(urdf_name.into());
+        let dh: Vec<&JointSpec> = fingers.iter().flat_map(|f| &f.joints).collect();
+        for j in &dh {
+            let props = UrdfJointSpec {
+                stiffness_nm_per_rad: j.stiffness_nm_per_rad.clone(),
+                spring_nm_per_rad: j.spring_nm_per_rad.clone(),
+                preload_rad: j.preload_rad.clone(),
+                preload_bounds_rad: j.preload_bounds_rad.clone(),
+                link_radius_m: j.link_radius_m,
+                ..Default::default()
+            };
+            spec.joints.insert(j.name.clone(), props);
+        }
+        let names = self.body.names();
+        for g in &mut spec.grasps {
+            if let Posture::List(v) = &g.posture_rad {
+                g.posture_rad =
+                    Posture::Named(names.iter().cloned().zip(v.iter().copied()).collect());
+            }
+            let auto = matches!(g.object, ObjectSpec::Auto);
+            for c in &mut g.contacts {
+                let (Some(l), Some(at)) = (&c.link, c.at) else {
+                    continue;
+                };
+                let (Some(link), Some(j)) = (tree.link(l), dh.iter().find(|j| &j.name == l)) else {
+                    continue;
+                };
+                let Some(next) = tree.joints.iter().find(|j| j.parent == link) else {
+                    continue;
+                };
+                let end = next.origin.fixed_view::<3, 1>(0, 3) * at;
+                c.point_m = Some([end[0], end[1], end[2]]);
+                c.at = None;
+                c.offset_m = Some(
+                    c.offset_m
+                        .unwrap_or(if auto { 0.0 } else { j.link_radius_m }),
+                );
+            }
+        }
+        (crate::urdf::to_xml(tree), spec)
+    }
+
     /// Load and validate a hand file.
     pub fn load(path: &Path) -> Result<Self, Error> {
         Self::from_input(&InputFile::read(path)?)
@@ -896,6 +948,8 @@ impl HandModel for TomlHand {
             joints: Some(self.joint_state(gi, design)?),
         }
         .checked()
-        .map_err(|e| Error::Failed(format!("{}: grasp {grasp}: {e}", self.file)))
+        // Every input of the grasp came from the file (an object of 1e308 m
+        // gives a torque scale of inf): the file's problem, exit 2.
+        .map_err(|e| Error::input(&self.file, format!("grasps.{grasp}"), e))
     }
 }

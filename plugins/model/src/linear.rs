@@ -11,6 +11,10 @@ use handopt_core::{
 use nalgebra::{DMatrix, Vector3};
 use std::path::Path;
 
+/// How far (in torque scales ρ) a contact may lie from the reference point
+/// (linearised grasps and contact sets alike).
+pub const MAX_REACH: f64 = 1e3;
+
 /// Loader of linearised-grasp files; they load as a [`SingleGrasp`].
 #[derive(Clone, Copy, Debug)]
 pub struct LinearGrasp;
@@ -308,13 +312,13 @@ fn read_contacts(file: &str, s: &LinearGraspSpec, p: &mut Vec<Problem>) -> Vec<C
         } else if let Some(rho) = s.torque_scale.filter(|r| *r > 0.0) {
             let o = Vector3::new(s.object_center[0], s.object_center[1], s.object_center[2]);
             let r = (pt - o).norm();
-            if r.is_nan() || r > crate::contacts::MAX_REACH * rho {
+            if r.is_nan() || r > MAX_REACH * rho {
                 p.push(Problem {
                     file: file.into(),
                     key: format!("contact_points[{i}]"),
                     message: format!(
                         "a point within {} × torque_scale of object_center, got {r:.3e} away",
-                        crate::contacts::MAX_REACH
+                        MAX_REACH
                     ),
                 });
             }

@@ -292,27 +292,27 @@ impl Tree {
         for (name, &v) in posture {
             let Some(j) = self.joints.iter().find(|j| &j.name == name) else {
                 return Err(Error::input(
-                    "--posture",
+                    "posture",
                     name,
                     format!("a joint of {}", self.file),
                 ));
             };
             if j.mimic.is_some() {
                 return Err(Error::input(
-                    "--posture",
+                    "posture",
                     name,
                     "a driven joint: this one mimics another and follows it",
                 ));
             }
             if j.motion == Motion::Fixed {
                 return Err(Error::input(
-                    "--posture",
+                    "posture",
                     name,
                     "a moving joint, not a fixed one",
                 ));
             }
             if !v.is_finite() {
-                return Err(Error::input("--posture", name, "a finite value"));
+                return Err(Error::input("posture", name, "a finite value"));
             }
         }
         let own = |j: &TreeJoint| posture.get(&j.name).copied().unwrap_or(0.0);
@@ -336,11 +336,11 @@ impl Tree {
                         } else if j.mimic.is_some() {
                             format!(" (it follows {})", self.joints[root].name)
                         } else {
-                            " (no --posture value given: 0 by default; give one inside the limits)"
+                            " (no posture value given: 0 by default; give one inside the limits)"
                                 .into()
                         };
                         return Err(Error::input(
-                            "--posture",
+                            "posture",
                             &j.name,
                             format!(
                                 "a value within the joint limits [{}, {}], got {}{why}",

@@ -431,57 +431,6 @@ pub fn to_xml(tree: &Tree) -> String {
     x + "</robot>\n"
 }
 
-/// A DH hand as a URDF hand: the tree as URDF text and the hand file that
-/// names it (`urdf = urdf_name`), with each DH joint's properties in
-/// `[joints.NAME]`, postures by name and each contact at the same point of
-/// its link (`point_m`, with the DH default offset made explicit). The two
-/// give the same G, J and metrics (tests/tests/model/urdf_hands.rs).
-pub fn export(hand: &crate::TomlHand, urdf_name: &str) -> (String, crate::spec::HandSpec) {
-    use crate::spec::{ObjectSpec, Posture, UrdfJointSpec};
-    let tree = &hand.body.tree;
-    let mut spec = hand.spec.clone();
-    let fingers = std::mem::take(&mut spec.fingers);
-    spec.urdf = Some(urdf_name.into());
-    let dh: Vec<&crate::spec::JointSpec> = fingers.iter().flat_map(|f| &f.joints).collect();
-    for j in &dh {
-        let props = UrdfJointSpec {
-            stiffness_nm_per_rad: j.stiffness_nm_per_rad.clone(),
-            spring_nm_per_rad: j.spring_nm_per_rad.clone(),
-            preload_rad: j.preload_rad.clone(),
-            preload_bounds_rad: j.preload_bounds_rad.clone(),
-            link_radius_m: j.link_radius_m,
-            ..Default::default()
-        };
-        spec.joints.insert(j.name.clone(), props);
-    }
-    let names = hand.body.names();
-    for g in &mut spec.grasps {
-        if let Posture::List(v) = &g.posture_rad {
-            g.posture_rad = Posture::Named(names.iter().cloned().zip(v.iter().copied()).collect());
-        }
-        let auto = matches!(g.object, ObjectSpec::Auto);
-        for c in &mut g.contacts {
-            let (Some(l), Some(at)) = (&c.link, c.at) else {
-                continue;
-            };
-            let (Some(link), Some(j)) = (tree.link(l), dh.iter().find(|j| &j.name == l)) else {
-                continue;
-            };
-            let Some(next) = tree.joints.iter().find(|j| j.parent == link) else {
-                continue;
-            };
-            let end = next.origin.fixed_view::<3, 1>(0, 3) * at;
-            c.point_m = Some([end[0], end[1], end[2]]);
-            c.at = None;
-            c.offset_m = Some(
-                c.offset_m
-                    .unwrap_or(if auto { 0.0 } else { j.link_radius_m }),
-            );
-        }
-    }
-    (to_xml(tree), spec)
-}
-
 /// A starting hand file for a URDF (`handopt hand from-urdf`): the `urdf`
 /// line, the mimic structure as the actuation (the default), a compliance
 /// for every moving joint, limits for continuous joints, and one example

@@ -58,7 +58,7 @@ impl ForeignClosing {
 
 /// What handopt makes of another engine's last phase.
 #[derive(Clone, Debug, Serialize)]
-pub struct Scored {
+pub struct ForeignScore {
     /// Q_eps of the force-weighted wrench space of its contacts.
     pub q_eps: f64,
     /// Q_eps of the unweighted one (> 0: force closure).
@@ -77,7 +77,7 @@ pub fn score(
     grasp: &str,
     design: &Design,
     phase: &ForeignPhase,
-) -> Result<Scored, Error> {
+) -> Result<ForeignScore, Error> {
     let gs = hand.grasp_system(grasp, design)?;
     // The JSON carries no force vector; the wrench space needs none.
     let contacts = &phase.contacts;
@@ -86,7 +86,7 @@ pub fn score(
         && phase.object_displacement_m <= HELD_DISTANCE_M
         && phase.object_turn_rad <= HELD_TURN_RAD
         && q_eps_unweighted > 0.0;
-    Ok(Scored {
+    Ok(ForeignScore {
         q_eps,
         q_eps_unweighted,
         held,

@@ -128,6 +128,7 @@ pub fn simulate(
         resist: None,
         resist_reason: None,
         tendon_force_n: opts.tendon_force_n,
+        mu: p.gs.params.mu,
         open_rad: p.open_used,
         settings: settings(opts),
         reason: None,
@@ -259,9 +260,7 @@ impl Planned {
     /// touched by two fingertips stays in place as well as one gripped, and
     /// only the contacts' wrench space tells them apart.
     fn holds(&self, ph: &Phase) -> bool {
-        ph.status == SimStatus::Settled
-            && self.within(ph.object_displacement_m, ph.object_turn_rad)
-            && ph.force_closure
+        ph.in_place && ph.force_closure
     }
 }
 
@@ -341,7 +340,13 @@ fn prepare(
         },
         inside.1 * 1e3
     );
-    Ok(Err(stopped(grasp, &p.drive.target, opts, why)))
+    Ok(Err(stopped(
+        grasp,
+        &p.drive.target,
+        p.gs.params.mu,
+        opts,
+        why,
+    )))
 }
 
 /// The grasp posture opened by `open` on each tendon-driven joint (against
@@ -450,6 +455,7 @@ fn phase(
         time_s: time,
         object_displacement_m: dx,
         object_turn_rad: turn,
+        in_place: status == SimStatus::Settled && planned.within(dx, turn),
         torque_balance_residual: statics::torque_residual(hand, &reading.contacts, &q, &p.drive),
         contacts: reading.contacts,
         contacts_per_link: reading.per_link,
@@ -467,12 +473,13 @@ fn phase(
     })
 }
 
-fn stopped(grasp: &str, q: &[f64], opts: &SimOptions, reason: String) -> SimResult {
+fn stopped(grasp: &str, q: &[f64], mu: f64, opts: &SimOptions, reason: String) -> SimResult {
     let closing = Phase {
         status: SimStatus::StartPenetration,
         time_s: 0.0,
         object_displacement_m: 0.0,
         object_turn_rad: 0.0,
+        in_place: false,
         contacts: Vec::new(),
         contacts_per_link: Default::default(),
         max_penetration_m: 0.0,
@@ -500,6 +507,7 @@ fn stopped(grasp: &str, q: &[f64], opts: &SimOptions, reason: String) -> SimResu
         resist: opts.resist.then_some(None),
         resist_reason: opts.resist.then(|| reason.clone()),
         tendon_force_n: opts.tendon_force_n,
+        mu,
         open_rad: 0.0,
         settings: settings(opts),
         reason: Some(reason),

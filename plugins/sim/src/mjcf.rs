@@ -221,7 +221,7 @@ pub fn export(
     let mut w = Writer::new_with_indent(Vec::new(), b' ', 2);
     model
         .write(&mut w)
-        .map_err(|e| Error::input("--mjcf", "", e.to_string()))?;
+        .map_err(|e| Error::Failed(format!("writing the MJCF: {e}")))?;
     // Every byte written came from a `&str`: valid UTF-8 by construction.
     let mut text = String::from_utf8(w.into_inner()).expect("UTF-8 names");
     text.push('\n');

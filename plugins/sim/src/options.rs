@@ -142,28 +142,12 @@ impl Default for SimOptions {
     }
 }
 
-/// How an error names a setting: by its command-line flag, or by its key
-/// in a script's options map (the field's name).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Naming {
-    Flag,
-    Key,
-}
-
-/// A numeric setting's range: (flag, key, the value, lower bound
+/// A numeric setting's range: (its field, the value, lower bound
 /// (excluded), upper bound (included), what is expected).
-type Range = (
-    &'static str,
-    &'static str,
-    fn(&SimOptions) -> f64,
-    f64,
-    f64,
-    &'static str,
-);
+type Range = (&'static str, fn(&SimOptions) -> f64, f64, f64, &'static str);
 
 const RANGES: [Range; 8] = [
     (
-        "--tendon-force",
         "tendon_force_n",
         |o| o.tendon_force_n,
         0.0,
@@ -171,7 +155,6 @@ const RANGES: [Range; 8] = [
         "a tendon force in N, > 0 and ≤ 200",
     ),
     (
-        "--open",
         "open_rad",
         |o| o.open_rad,
         -1e-12,
@@ -179,7 +162,6 @@ const RANGES: [Range; 8] = [
         "an opening angle in rad, 0 to 1.5",
     ),
     (
-        "--max-time",
         "max_time_s",
         |o| o.max_time_s,
         0.0,
@@ -187,7 +169,6 @@ const RANGES: [Range; 8] = [
         "a time limit in s, > 0 and ≤ 60",
     ),
     (
-        "--dt",
         "dt_s",
         |o| o.dt_s,
         0.0,
@@ -195,7 +176,6 @@ const RANGES: [Range; 8] = [
         "a time step in s, > 0 and ≤ 0.01",
     ),
     (
-        "--contact-hz",
         "contact_hz",
         |o| o.contact_hz,
         0.0,
@@ -203,7 +183,6 @@ const RANGES: [Range; 8] = [
         "a contact natural frequency in Hz, > 0 and ≤ 100000",
     ),
     (
-        "--damping",
         "damping_nms_per_rad",
         |o| o.damping_nms_per_rad,
         0.0,
@@ -211,7 +190,6 @@ const RANGES: [Range; 8] = [
         "a joint damping in N·m·s/rad, > 0 and ≤ 10",
     ),
     (
-        "--resist-rate",
         "resist_rate_n_per_s",
         |o| o.resist_rate_n_per_s,
         0.0,
@@ -219,7 +197,6 @@ const RANGES: [Range; 8] = [
         "a load ramp rate in N/s, > 0 and ≤ 10000",
     ),
     (
-        "--resist-cap",
         "resist_cap_n",
         |o| o.resist_cap_n,
         0.0,
@@ -229,52 +206,34 @@ const RANGES: [Range; 8] = [
 ];
 
 impl SimOptions {
-    /// Every setting within its range, or an error naming the option (the
-    /// command-line flag) and the range.
+    /// Every setting within its range, or an error naming the setting by
+    /// its field ([`Error::setting`]) and the range.
     pub fn check(&self) -> Result<(), Error> {
-        self.check_named(Naming::Flag)
-    }
-
-    /// [`check`](Self::check), the error naming the setting as it entered.
-    fn check_named(&self, naming: Naming) -> Result<(), Error> {
-        let name = |flag: &'static str, key: &'static str| match naming {
-            Naming::Flag => flag,
-            Naming::Key => key,
-        };
-        // A flag is its own place; a key is one of the options map's.
-        let bad = |flag, key, message: String| match naming {
-            Naming::Flag => Error::input(flag, "", message),
-            Naming::Key => Error::input("options", key, message),
-        };
-        for (flag, key, value, lo, hi, what) in RANGES {
+        let bad = |key: &str, message: String| Error::setting(key, message);
+        for (key, value, lo, hi, what) in RANGES {
             let x = value(self);
             if !(x.is_finite() && x > lo && x <= hi) {
-                return Err(bad(
-                    flag,
-                    key,
-                    format!("{what}, got {}", handopt_core::short(x)),
-                ));
+                return Err(bad(key, format!("{what}, got {}", handopt_core::short(x))));
             }
         }
         if !(1..=1000).contains(&self.iterations) {
             let got = self.iterations;
             let message = format!("solver iterations per step, 1 to 1000, got {got}");
-            return Err(bad("--iterations", "iterations", message));
+            return Err(bad("iterations", message));
         }
         if self.resist_directions > MAX_RESIST_DIRECTIONS {
             let got = self.resist_directions;
             let message = format!("1 to {MAX_RESIST_DIRECTIONS} extra directions, got {got}");
-            return Err(bad("--directions", "resist_directions", message));
+            return Err(bad("resist_directions", message));
         }
-        let protocol = name("--protocol", "protocol");
         let two_phase = |what: &str| {
             format!(
-                "the two-phase protocol (the {what} follows the release), got {protocol} {}",
+                "the two-phase protocol (the {what} follows the release), got protocol {}",
                 self.protocol.name()
             )
         };
         if self.resist && self.protocol != Protocol::TwoPhase {
-            return Err(bad("--resist", "resist", two_phase("load")));
+            return Err(bad("resist", two_phase("load")));
         }
         if self.resist && self.resist_cap_n / self.resist_rate_n_per_s / self.dt_s > 1e8 {
             let message = format!(
@@ -283,10 +242,10 @@ impl SimOptions {
                 handopt_core::short(self.resist_cap_n),
                 handopt_core::short(self.dt_s)
             );
-            return Err(bad("--resist-rate", "resist_rate_n_per_s", message));
+            return Err(bad("resist_rate_n_per_s", message));
         }
         if self.shake && self.protocol != Protocol::TwoPhase {
-            return Err(bad("--shake", "shake", two_phase("shake")));
+            return Err(bad("shake", two_phase("shake")));
         }
         Ok(())
     }
@@ -304,10 +263,10 @@ impl SimOptions {
                     })
                     .map(|(k, _)| k.clone())
             });
-            Error::input("options", culprit.unwrap_or_default(), e.to_string())
+            Error::setting(culprit.unwrap_or_default(), e.to_string())
         };
         let o: SimOptions = serde_json::from_value(v.clone()).map_err(named)?;
-        o.check_named(Naming::Key)?;
+        o.check()?;
         Ok(o)
     }
 }

@@ -21,6 +21,10 @@ pub struct Phase {
     pub object_displacement_m: f64,
     /// How far it turned from its planned orientation (rad).
     pub object_turn_rad: f64,
+    /// At rest (`settled`) within 2 mm and 2° of its planned pose: `held`
+    /// when its contacts are also in force closure. Readers take this, not
+    /// their own thresholds.
+    pub in_place: bool,
     /// Contacts at the end.
     pub contacts: Vec<SimContact>,
     /// Contacts per link (joint name → count of force-bearing engine points).
@@ -124,6 +128,8 @@ pub struct SimResult {
     pub resist_reason: Option<String>,
     /// The tendon force used (N).
     pub tendon_force_n: f64,
+    /// The grasp's friction coefficient μ (the engine's and the metrics').
+    pub mu: f64,
     /// The opening the start posture used (rad; less than asked where a
     /// link would start inside the object).
     pub open_rad: f64,

@@ -164,13 +164,6 @@ fn contact_stiffness(gs: &GraspSystem) -> Option<(f64, f64)> {
     ))
 }
 
-/// The grasp system with the simulated contacts in place of the file's.
-fn simulated_system(gs: &GraspSystem, contacts: &[SimContact]) -> GraspSystem {
-    let mut g = gs.clone();
-    g.contacts = contacts.iter().map(SimContact::contact).collect();
-    g
-}
-
 /// The primitive wrenches of the simulated contacts (torques divided by
 /// the grasp's torque scale): each cone edge scaled by its contact's normal
 /// force when `weighted`, unit normal components otherwise.
@@ -179,10 +172,16 @@ pub(crate) fn wrench_points(
     contacts: &[SimContact],
     weighted: bool,
 ) -> Result<Vec<[f64; 6]>, Error> {
-    let g = simulated_system(gs, contacts);
+    let simulated: Vec<_> = contacts.iter().map(SimContact::contact).collect();
     let forces: Vec<f64> = contacts.iter().map(|c| c.normal_force).collect();
-    let w =
-        handopt_metrics::wrench::weighted_wrenches(&g, &g.params, weighted.then_some(&forces[..]))?;
+    let w = handopt_metrics::wrench::contact_wrenches(
+        &gs.name,
+        &simulated,
+        &gs.object_center,
+        gs.torque_scale,
+        &gs.params,
+        weighted.then_some(&forces[..]),
+    )?;
     Ok((0..w.nrows())
         .map(|i| std::array::from_fn(|k| w[(i, k)]))
         .collect())

@@ -257,3 +257,26 @@ fn pcr_reports_a_newton_solve_stopped_at_its_limit() {
             < cut.details["gradient_norm"].as_f64().unwrap()
     );
 }
+
+/// The libraries name settings by field; the command line shows each under
+/// its flag, from one table (`engine/cli/src/flags.rs`).
+#[test]
+fn settings_are_shown_as_flags_from_one_table() {
+    use handopt_cli::flags::{flag, named};
+    use handopt_core::{Error, OPTIONS};
+    let e = named(Error::setting("dt_s", "a time step in s, got 0"));
+    assert_eq!(e.to_string(), "--dt: a time step in s, got 0");
+    let e = named(Error::input("params", "mu", "a number, got \"x\""));
+    assert_eq!(e.to_string(), "--set: mu: a number, got \"x\"");
+    let e = named(Error::input("hand.toml", "grasps[0]", "a table"));
+    assert_eq!(e.to_string(), "hand.toml: grasps[0]: a table");
+    let e = named(Error::setting("not_a_setting", "m"));
+    assert_eq!(e.to_string(), "options: not_a_setting: m");
+    // Every field of the simulation settings has a flag.
+    let fields = serde_json::to_value(handopt_sim::SimOptions::default()).unwrap();
+    for k in fields.as_object().unwrap().keys() {
+        assert!(flag(OPTIONS, k).is_some(), "no flag for the setting {k}");
+    }
+    assert_eq!(flag(OPTIONS, "tendon_force_n"), Some("--tendon-force"));
+    assert_eq!(flag("preload", "step"), Some("--step"));
+}

@@ -628,7 +628,7 @@ fn compare_simulate_adds_the_closing_and_the_resistance_to_the_panel() {
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(
-        text.contains("min_resistance") && text.contains("With --simulate"),
+        text.contains("min_resistance") && text.contains("With the closing simulations"),
         "{text}"
     );
     let doc: Value =

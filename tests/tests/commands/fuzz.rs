@@ -96,7 +96,8 @@ fn write(tag: &str, name: &str, text: &str) -> PathBuf {
 
 /// An answer is an error naming one of `inputs` (exit 2, or 1 naming the
 /// metric and grasp that failed) or a valid result (exit 0, checked by
-/// [`valid_eval`] when the output is `eval --json`).
+/// [`valid_eval`] when the output is `eval --json`); never a non-finite
+/// value passed off as a failed computation.
 fn answered(args: &[&str], inputs: &[&str]) -> Result<(), TestCaseError> {
     let (code, out, err) = cli(args);
     match code {
@@ -112,11 +113,18 @@ fn answered(args: &[&str], inputs: &[&str]) -> Result<(), TestCaseError> {
             inputs.iter().any(|i| err.contains(i)),
             "exit 2 naming none of {inputs:?}: {err}"
         ),
-        // A computation that failed says which one.
-        1 => prop_assert!(
-            err.contains("on grasp") || err.contains("pre-load problem"),
-            "exit 1 naming no computation: {err}"
-        ),
+        // A computation that failed says which one, and a value that is
+        // not a number is never a documented refusal.
+        1 => {
+            prop_assert!(
+                err.contains("on grasp") || err.contains("pre-load problem"),
+                "exit 1 naming no computation: {err}"
+            );
+            prop_assert!(
+                !err.contains("non-finite") && !err.contains("NaN"),
+                "exit 1 on a non-finite value: {err}"
+            );
+        }
         c => prop_assert!(false, "exit {c}: {err}"),
     }
     Ok(())

@@ -370,7 +370,7 @@ fn a_pgr_search_over_budget_is_refused_with_an_estimate_and_other_metrics_still_
         );
         if extra == 4 {
             assert!(
-                out.contains(words) && out.contains("--set max_combinations=1594323"),
+                out.contains(words) && out.contains("max_combinations = 1594323"),
                 "{out}"
             );
         } else {

@@ -425,7 +425,7 @@ fn a_rotated_urdf_hand_closes_like_the_original() {
     use handopt_model::TomlHand;
     let dir = temp_dir("sim-rotated");
     let hand = TomlHand::load(&repo().join("tests/fixtures/two_finger_pinch.toml")).unwrap();
-    let (urdf, mut spec) = handopt_model::urdf::export(&hand, "hand.urdf");
+    let (urdf, mut spec) = hand.to_urdf("hand.urdf");
     let root = &hand.body.tree.links[hand.body.tree.root];
     let (roll, yaw) = (0.5, 2.0);
     let mount = format!(

@@ -83,7 +83,7 @@ fn dh_hands_through_the_general_tree_match_the_dh_product() {
 /// points, joint properties in `[joints.NAME]`.
 fn as_urdf_hand(file: &str, dir: &Path) -> std::path::PathBuf {
     let hand = TomlHand::load(&repo().join(file)).unwrap();
-    let (urdf, spec) = handopt_model::urdf::export(&hand, "hand.urdf");
+    let (urdf, spec) = hand.to_urdf("hand.urdf");
     std::fs::write(dir.join("hand.urdf"), urdf).unwrap();
     let out = dir.join("hand.toml");
     std::fs::write(&out, toml::to_string(&spec).unwrap()).unwrap();
@@ -534,7 +534,7 @@ fn a_hand_exported_to_mjcf_and_imported_gives_the_same_g_and_j() {
     ]);
     assert_eq!(code, 0, "{err}");
     let dh = TomlHand::load(&file).unwrap();
-    let (_, mut spec) = handopt_model::urdf::export(&dh, "hand.xml");
+    let (_, mut spec) = dh.to_urdf("hand.xml");
     spec.urdf = None;
     spec.mjcf = Some("hand.xml".into());
     let toml_file = dir.join("hand.toml");

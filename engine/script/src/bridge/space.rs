@@ -11,56 +11,26 @@ pub(super) fn module() -> Module {
     t.func(
         "integer",
         |s: &mut SpaceRef, name: &str, lo: i64, hi: i64, step: i64| -> Rhai<()> {
-            push(
-                s,
-                Variable::Integer {
-                    name: name.into(),
-                    lo,
-                    hi,
-                    step,
-                },
-            )
+            push(s, Variable::integer(name, lo, hi, step))
         },
     );
     t.func(
         "float",
         |s: &mut SpaceRef, name: &str, lo: f64, hi: f64| -> Rhai<()> {
-            push(
-                s,
-                Variable::Float {
-                    name: name.into(),
-                    lo,
-                    hi,
-                    step: None,
-                },
-            )
+            push(s, Variable::float(name, lo, hi, None))
         },
     );
     t.func(
         "float",
         |s: &mut SpaceRef, name: &str, lo: f64, hi: f64, step: f64| -> Rhai<()> {
-            push(
-                s,
-                Variable::Float {
-                    name: name.into(),
-                    lo,
-                    hi,
-                    step: Some(step),
-                },
-            )
+            push(s, Variable::float(name, lo, hi, Some(step)))
         },
     );
     t.func(
         "choice",
         |s: &mut SpaceRef, name: &str, values: Array| -> Rhai<()> {
             let v = numbers(&values, "choice")?;
-            push(
-                s,
-                Variable::Choice {
-                    name: name.into(),
-                    values: v,
-                },
-            )
+            push(s, Variable::choice(name, v))
         },
     );
     t.getter("size", |s: &mut SpaceRef| s.0.variables().len() as i64);
