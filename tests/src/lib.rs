@@ -257,7 +257,7 @@ pub fn moved(
     r: &nalgebra::Matrix3<f64>,
     t: &nalgebra::Vector3<f64>,
 ) -> handopt_core::GraspSystem {
-    let mut m = g.clone();
+    let mut m = g.clone().into_parts();
     for c in &mut m.contacts {
         c.point = r * c.point + t;
         c.normal = r * c.normal;
@@ -276,17 +276,18 @@ pub fn moved(
     let f = r * nalgebra::Vector3::new(g.params.w[0], g.params.w[1], g.params.w[2]);
     let tq = r * nalgebra::Vector3::new(g.params.w[3], g.params.w[4], g.params.w[5]);
     m.params.w = [f.x, f.y, f.z, tq.x, tq.y, tq.z];
-    m
+    handopt_core::GraspSystem::new(m).expect("a moved grasp is consistent")
 }
 
 /// The same grasp with its contacts listed in another order: contact k of
-/// the result is contact `perm[k]` of `g` (G columns, J rows, Kc blocks follow).
+/// the result is contact `perm[k]` of `g` (G columns, J rows, Kc blocks
+/// follow). A `perm` of fewer contacts keeps only those.
 pub fn permuted(g: &handopt_core::GraspSystem, perm: &[usize]) -> handopt_core::GraspSystem {
-    let mut m = g.clone();
+    let mut m = g.clone().into_parts();
     m.contacts = perm.iter().map(|&i| g.contacts[i].clone()).collect();
     m.g = handopt_core::GraspSystem::grasp_matrix(&m.contacts, &m.object_center);
     let n = 3 * perm.len();
-    let p = nalgebra::DMatrix::from_fn(n, n, |r, c| {
+    let p = nalgebra::DMatrix::from_fn(n, 3 * g.n_contacts(), |r, c| {
         if c == 3 * perm[r / 3] + r % 3 {
             1.0
         } else {
@@ -295,7 +296,12 @@ pub fn permuted(g: &handopt_core::GraspSystem, perm: &[usize]) -> handopt_core::
     });
     m.j = &p * &g.j;
     m.kc = &p * &g.kc * p.transpose();
-    m
+    handopt_core::GraspSystem::new(m).expect("a permuted grasp is consistent")
+}
+
+/// The grasp with only its first `n` contacts.
+pub fn first_contacts(g: &handopt_core::GraspSystem, n: usize) -> handopt_core::GraspSystem {
+    permuted(g, &(0..n).collect::<Vec<_>>())
 }
 
 /// `handopt run` of a script written from `body` into a fresh temporary

@@ -173,9 +173,10 @@ impl Actuation {
     }
 }
 
-/// The linearised grasp exchanged between hand models and metrics.
+/// The parts of a linearised grasp, as a hand model assembles them; a
+/// [`GraspSystem`] is made of parts that agree ([`GraspSystem::new`]).
 #[derive(Clone, Debug)]
-pub struct GraspSystem {
+pub struct GraspParts {
     /// Grasp name.
     pub name: String,
     /// Contacts in order; force vectors stack [λ₁; λ₂; …].
@@ -315,15 +316,30 @@ pub struct Compliance {
     pub notes: Vec<Singularity>,
 }
 
+/// The linearised grasp exchanged between hand models and metrics: parts
+/// that agree in shape, every entry finite, checked when built
+/// ([`new`](Self::new), the only way in). Its parts are read as fields
+/// (`sys.g`, `sys.contacts`, through `Deref`) and never changed in place: a
+/// changed grasp is [`into_parts`](Self::into_parts), changed, then `new`
+/// again, so the metrics can index without checking.
+#[derive(Clone, Debug)]
+pub struct GraspSystem(GraspParts);
+
+impl std::ops::Deref for GraspSystem {
+    type Target = GraspParts;
+    fn deref(&self) -> &GraspParts {
+        &self.0
+    }
+}
+
 impl GraspSystem {
-    /// This system, if its matrices agree in shape (G 6 × 3nc, J 3nc × nq,
-    /// Kc 3nc × 3nc, Cq nq × nq, the actuation and the joint state sized to
-    /// nq) and every entry is finite with ρ > 0; else what does not. Every
-    /// builder (hand, linearised-grasp and contact-set files, the
-    /// simulation's) passes its system through here once, so the metrics
-    /// can index without checking.
-    pub fn checked(self) -> Result<Self, String> {
-        let (nc, nq) = (self.contacts.len(), self.j.ncols());
+    /// The grasp of these parts, if its matrices agree in shape (G 6 × 3nc,
+    /// J 3nc × nq, Kc 3nc × 3nc, Cq nq × nq, the actuation and the joint
+    /// state sized to nq) and every entry is finite with ρ > 0; else what
+    /// does not.
+    pub fn new(parts: GraspParts) -> Result<Self, String> {
+        let this = &parts;
+        let (nc, nq) = (this.contacts.len(), this.j.ncols());
         let shape = |what: &str, m: &DMatrix<f64>, r: usize, c: usize| {
             if m.shape() != (r, c) {
                 Err(format!(
@@ -337,20 +353,20 @@ impl GraspSystem {
                 Ok(())
             }
         };
-        shape("G", &self.g, 6, 3 * nc)?;
-        shape("J", &self.j, 3 * nc, nq)?;
-        shape("Kc", &self.kc, 3 * nc, 3 * nc)?;
-        shape("Cq", &self.cq, nq, nq)?;
-        if self.joint_names.len() != nq {
+        shape("G", &this.g, 6, 3 * nc)?;
+        shape("J", &this.j, 3 * nc, nq)?;
+        shape("Kc", &this.kc, 3 * nc, 3 * nc)?;
+        shape("Cq", &this.cq, nq, nq)?;
+        if this.joint_names.len() != nq {
             return Err(format!(
                 "{} joint names for {nq} joints",
-                self.joint_names.len()
+                this.joint_names.len()
             ));
         }
-        if !(self.torque_scale.is_finite() && self.torque_scale > 0.0) {
-            return Err(format!("torque scale {} (expected > 0)", self.torque_scale));
+        if !(this.torque_scale.is_finite() && this.torque_scale > 0.0) {
+            return Err(format!("torque scale {} (expected > 0)", this.torque_scale));
         }
-        match &self.actuation {
+        match &this.actuation {
             Actuation::Synergy { s, kz, active } => {
                 let nz = s.ncols();
                 shape("S", s, nq, nz)?;
@@ -374,7 +390,7 @@ impl GraspSystem {
                 }
             }
         }
-        if let Some(js) = &self.joints {
+        if let Some(js) = &this.joints {
             let lens = [
                 js.posture.len(),
                 js.preload.len(),
@@ -386,7 +402,12 @@ impl GraspSystem {
                 return Err(format!("joint state of lengths {lens:?} for {nq} joints"));
             }
         }
-        Ok(self)
+        Ok(GraspSystem(parts))
+    }
+
+    /// The parts, to change and check again.
+    pub fn into_parts(self) -> GraspParts {
+        self.0
     }
 
     /// Number of contacts.
@@ -535,16 +556,16 @@ mod checked_tests {
     use super::*;
 
     /// A system whose matrices disagree in shape is
-    /// refused once, by `checked`, with what disagrees.
+    /// refused once, by `GraspSystem::new`, with what disagrees.
     #[test]
-    fn checked_refuses_inconsistent_shapes() {
+    fn a_grasp_of_parts_that_disagree_cannot_be_built() {
         let c = Contact {
             label: "c1".into(),
             point: Vector3::new(0.01, 0.0, 0.0),
             normal: Vector3::new(-1.0, 0.0, 0.0),
             kind: ContactKind::HardFinger,
         };
-        let ok = GraspSystem {
+        let ok = GraspParts {
             name: "g".into(),
             contacts: vec![c.clone()],
             object_center: Vector3::zeros(),
@@ -563,18 +584,18 @@ mod checked_tests {
             length_unit: LengthUnit::M,
             joints: None,
         };
-        assert!(ok.clone().checked().is_ok());
+        assert!(GraspSystem::new(ok.clone()).is_ok());
         let mut bad = ok.clone();
         bad.j = DMatrix::zeros(4, 2);
         assert!(
-            bad.checked()
+            GraspSystem::new(bad)
                 .unwrap_err()
                 .contains("J is 4 × 2, expected 3 × 2")
         );
         let mut bad = ok.clone();
         bad.joint_names.pop();
         assert!(
-            bad.checked()
+            GraspSystem::new(bad)
                 .unwrap_err()
                 .contains("1 joint names for 2 joints")
         );
@@ -584,16 +605,20 @@ mod checked_tests {
             kz: DMatrix::identity(1, 1),
             active: vec![1],
         };
-        assert!(bad.checked().unwrap_err().contains("active synergy 1 of 1"));
+        assert!(
+            GraspSystem::new(bad)
+                .unwrap_err()
+                .contains("active synergy 1 of 1")
+        );
         let mut bad = ok.clone();
         bad.kc[(0, 0)] = f64::NAN;
         assert!(
-            bad.checked()
+            GraspSystem::new(bad)
                 .unwrap_err()
                 .contains("Kc has a non-finite entry")
         );
         let mut bad = ok;
         bad.torque_scale = 0.0;
-        assert!(bad.checked().unwrap_err().contains("torque scale"));
+        assert!(GraspSystem::new(bad).unwrap_err().contains("torque scale"));
     }
 }

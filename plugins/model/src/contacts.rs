@@ -8,7 +8,8 @@ use crate::spec::{CONTACTS_SCHEMA, ContactsSpec};
 use handopt_core::input::InputFile;
 use handopt_core::params::MAX_CONE_EDGES;
 use handopt_core::{
-    Actuation, Contact, ContactKind, Error, GraspSystem, LengthUnit, MetricParams, Problem,
+    Actuation, Contact, ContactKind, Error, GraspParts, GraspSystem, LengthUnit, MetricParams,
+    Problem,
 };
 use nalgebra::{DMatrix, Vector3};
 use std::path::Path;
@@ -148,7 +149,7 @@ impl ContactSet {
             params = params.with_setting("num_edges", m);
         }
         params = params.with_setting("edge_norm", if edge_unit { "unit" } else { "normal" });
-        let grasp = GraspSystem {
+        let grasp = GraspSystem::new(GraspParts {
             name: name.into(),
             g: GraspSystem::grasp_matrix(&contacts, &o),
             kc: DMatrix::identity(nl, nl),
@@ -166,9 +167,9 @@ impl ContactSet {
             params,
             length_unit: LengthUnit::M,
             joints: None,
-        }
-        .checked()
-        .map_err(|e| Error::Failed(format!("{file}: the contact set is inconsistent: {e}")))?;
+        })
+        // Every contact came from the file: its problem, exit 2.
+        .map_err(|e| Error::input(file, "", format!("a consistent contact set: {e}")))?;
         Ok(SingleGrasp::new(grasp, "a contact set"))
     }
 }

@@ -7,8 +7,8 @@ use crate::object::Object;
 use crate::spec::{ContactSpec, GraspParamsSpec, HandSpec, Names, Num, ObjectSpec};
 use handopt_core::input::InputFile;
 use handopt_core::{
-    Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, JointState, LengthUnit,
-    MetricParams, PRELOAD_BOUNDS, Problem, short,
+    Actuation, Contact, ContactKind, Design, Error, GraspParts, GraspSystem, HandModel, JointState,
+    LengthUnit, MetricParams, PRELOAD_BOUNDS, Problem, short,
 };
 use nalgebra::{DMatrix, Matrix3, Matrix4, Vector3};
 use std::path::Path;
@@ -932,7 +932,7 @@ impl HandModel for TomlHand {
                 .map(|c| (c.point - o).norm())
                 .fold(0.0, f64::max)
         });
-        GraspSystem {
+        GraspSystem::new(GraspParts {
             name: grasp.to_string(),
             contacts,
             object_center: o,
@@ -946,8 +946,7 @@ impl HandModel for TomlHand {
             params,
             length_unit: LengthUnit::M,
             joints: Some(self.joint_state(gi, design)?),
-        }
-        .checked()
+        })
         // Every input of the grasp came from the file (an object of 1e308 m
         // gives a torque scale of inf): the file's problem, exit 2.
         .map_err(|e| Error::input(&self.file, format!("grasps.{grasp}"), e))

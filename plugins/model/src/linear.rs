@@ -5,7 +5,7 @@ use crate::spec::{LINEAR_SCHEMA, LinearGraspSpec};
 use handopt_core::input::InputFile;
 use handopt_core::linalg::{from_rows, spd_inverse};
 use handopt_core::{
-    Actuation, Contact, ContactKind, Design, Error, GraspSystem, HandModel, LengthUnit,
+    Actuation, Contact, ContactKind, Design, Error, GraspParts, GraspSystem, HandModel, LengthUnit,
     MetricParams, Problem,
 };
 use nalgebra::{DMatrix, Vector3};
@@ -200,7 +200,7 @@ impl LinearGrasp {
                 .map(|c| (c.point - o).norm())
                 .fold(0.0, f64::max)
         });
-        let grasp = GraspSystem {
+        let grasp = GraspSystem::new(GraspParts {
             name: name.into(),
             contacts,
             object_center: o,
@@ -214,9 +214,9 @@ impl LinearGrasp {
             params,
             length_unit: unit,
             joints: None,
-        }
-        .checked()
-        .map_err(|e| Error::Failed(format!("{file}: the linearised grasp is inconsistent: {e}")))?;
+        })
+        // Every matrix came from the file: its problem, exit 2.
+        .map_err(|e| Error::input(file, "", format!("a consistent linearised grasp: {e}")))?;
         Ok(SingleGrasp::new(grasp, "a linearised grasp"))
     }
 }

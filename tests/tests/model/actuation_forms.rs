@@ -89,12 +89,13 @@ fn tendon_form_and_article_synergy_matrix_agree() {
             .with("r_a1_m", r1)
             .with("k_spring_nm_per_rad", ks);
         let tendon = tendon_grasp(&design);
-        let mut synergy = tendon.clone();
+        let mut synergy = tendon.clone().into_parts();
         synergy.actuation = article_synergy(
             [[r1, 0.007, 0.005], [0.006, 0.008, 0.007]],
             [4000.0, 3000.0],
             ks,
         );
+        let synergy = GraspSystem::new(synergy).unwrap();
         let ct = tendon.analyse().unwrap();
         let cs = synergy.analyse().unwrap();
         assert!(
@@ -158,12 +159,13 @@ fn check_fge(g: &GraspSystem) {
 fn full_fundamental_grasp_equation_agrees_with_reduced_formulas() {
     let tendon = tendon_grasp(&Design::new());
     check_fge(&tendon);
-    let mut synergy = tendon.clone();
+    let mut synergy = tendon.clone().into_parts();
     synergy.actuation = article_synergy(
         [[0.009, 0.007, 0.005], [0.006, 0.008, 0.007]],
         [4000.0, 3000.0],
         0.08,
     );
+    let synergy = GraspSystem::new(synergy).unwrap();
     check_fge(&synergy);
     for name in CASES {
         let case = load_case(name);

@@ -335,7 +335,7 @@ fn pcr_and_pgr_are_invariant_under_rigid_motion() {
 fn pgr_is_invariant_under_contact_permutation() {
     let g = linear(&load_case("paradigmatic_5tips_syn3"));
     let perm = [3usize, 0, 4, 1, 2];
-    let mut m = g.clone();
+    let mut m = g.clone().into_parts();
     m.contacts = perm.iter().map(|&i| g.contacts[i].clone()).collect();
     let rows: Vec<usize> = perm
         .iter()
@@ -344,6 +344,7 @@ fn pgr_is_invariant_under_contact_permutation() {
     m.g = nalgebra::DMatrix::from_fn(6, rows.len(), |i, j| g.g[(i, rows[j])]);
     m.j = nalgebra::DMatrix::from_fn(rows.len(), g.j.ncols(), |i, j| g.j[(rows[i], j)]);
     m.kc = nalgebra::DMatrix::from_fn(rows.len(), rows.len(), |i, j| g.kc[(rows[i], rows[j])]);
+    let m = GraspSystem::new(m).unwrap();
     for mode in [Mode::Consistent, Mode::Syngrasp] {
         let a = Pgr.evaluate(&g, &params(&g, mode, "exact")).unwrap().value;
         let b = Pgr.evaluate(&m, &params(&m, mode, "exact")).unwrap().value;
@@ -356,7 +357,7 @@ fn pgr_does_not_depend_on_the_length_unit() {
     // The same grasp in m (the hand file) and in mm (scaled matrices).
     let hand = anthropomorphic();
     let g = hand.grasp_system("precision", &Design::new()).unwrap();
-    let mut mm = g.clone();
+    let mut mm = g.clone().into_parts();
     let s = 1e3;
     for c in &mut mm.contacts {
         c.point *= s;
@@ -384,6 +385,7 @@ fn pgr_does_not_depend_on_the_length_unit() {
         }
     }
     mm.length_unit = handopt_core::LengthUnit::Mm;
+    let mm = GraspSystem::new(mm).unwrap();
     let a = pgr_of(&g);
     let b = pgr_of(&mm);
     assert!(close(b, a, 1e-8), "PGR {b} (mm) vs {a} (m)");

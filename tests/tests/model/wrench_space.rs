@@ -236,13 +236,8 @@ fn q_eps_is_invariant_under_rigid_motion() {
     let base = gws::evaluate(&g0, &g0.params, true).unwrap();
     let rot = Rotation3::from_axis_angle(&Vector3::x_axis(), 0.7);
     let shift = Vector3::new(0.3, -0.1, 0.25);
-    let mut g = g0.clone();
-    for c in &mut g.contacts {
-        assert!(c.normal.x.abs() <= 0.9);
-        c.point = rot * c.point + shift;
-        c.normal = rot * c.normal;
-    }
-    g.object_center = rot * g.object_center + shift;
+    assert!(g0.contacts.iter().all(|c| c.normal.x.abs() <= 0.9));
+    let g = moved(&g0, rot.matrix(), &shift);
     let moved = gws::evaluate(&g, &g.params, true).unwrap();
     assert!(
         close(moved.q_eps, base.q_eps, 1e-12, 1e-12),
@@ -260,9 +255,7 @@ fn q_eps_is_invariant_under_rigid_motion() {
     let mut p = g0.params.clone();
     p.set("gws", "linf", &handopt_metrics::keys::GWS_KEYS)
         .unwrap();
-    let (mut g03, mut g3) = (g0.clone(), g.clone());
-    g03.contacts.truncate(3);
-    g3.contacts.truncate(3);
+    let (g03, g3) = (first_contacts(&g0, 3), first_contacts(&g, 3));
     let a = gws::evaluate(&g03, &p, false).unwrap();
     let b = gws::evaluate(&g3, &p, false).unwrap();
     assert!(
@@ -280,8 +273,7 @@ fn adding_a_contact_never_lowers_q_eps() {
     let mut last = 0.0;
     let mut closed = 0;
     for n in 1..=full.contacts.len() {
-        let mut g = full.clone();
-        g.contacts.truncate(n);
+        let g = first_contacts(&full, n);
         let r = gws::evaluate(&g, &g.params, false).unwrap();
         assert!(
             r.q_eps >= last - 1e-12,
@@ -298,8 +290,7 @@ fn adding_a_contact_never_lowers_q_eps() {
     let mut p = sphere.params.clone();
     p.set("gws", "linf", &handopt_metrics::keys::GWS_KEYS)
         .unwrap();
-    let mut three = sphere.clone();
-    three.contacts.truncate(3);
+    let three = first_contacts(&sphere, 3);
     let q3 = gws::evaluate(&three, &p, false).unwrap().q_signed;
     let q4 = gws::evaluate(&sphere, &p, false).unwrap().q_signed;
     assert!(q4 >= q3, "L∞: 4 contacts {q4} < 3 contacts {q3}");
