@@ -32,7 +32,8 @@ fn metric(hand: Hand, grasp: String, id: String, design: Map, params: Map) -> f6
 fn preload(hand: Hand, design: Map, opts: Map) -> Map;
 
 /// The closing simulation of one grasp in the physics engine (rapier3d):
-/// `opts` may hold `tendon_force_n` (default 10), `protocol` ("two_phase",
+/// `opts` may hold `tendon_force_n` (default 10) or instead `stroke_m` (equal
+/// stroke: each actuator pulls its tendon by this many metres), `protocol` ("two_phase",
 /// "fixed", "free"), `gravity`, `shake`, `open_rad` (0.3), `max_time_s`
 /// (10, per phase), `dt_s`, `iterations`, `contact_hz`,
 /// `damping_nms_per_rad`, `multibody`, `resist` (the disturbance

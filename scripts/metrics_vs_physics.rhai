@@ -17,8 +17,9 @@
 // {"designs": [...], "spearman": {"<measure>": {"pooled", "ci", "per_grasp"}},
 // "spearman_mean": …}, metrics_vs_physics.csv (every design × grasp row) and
 // one scatter plot per measure (scatter_<measure>.svg, a colour per grasp).
-// A grasp whose release does not rest has no resistance: its rows count
-// for no correlation (the CSV says why).
+// A grasp whose release does not rest holds nothing: its resistance counts
+// as 0 in every correlation and mean (a failure is a result, never a missing
+// row); the tables say how many such rows there are and the CSV says why.
 
 fn grasps() { ["power", "cylindrical", "precision", "pinch", "oblique"] }
 fn measures() { ["pgr_margin", "pgr", "pcr", "pcr_margin", "q_eps", "unbalanced_torque"] }
@@ -72,12 +73,14 @@ fn rows(ctx, p, sims) {
         row.held = r.held;
         row.release = if r.release == () { r.status } else { r.release.status };
         if r.resist == () {
-            row.resist_min = ();
-            row.resist_mean = ();
+            row.resist_min = 0.0;
+            row.resist_mean = 0.0;
+            row.rested = false;
             row.why = r.resist_reason;
         } else {
             row.resist_min = r.resist.min;
             row.resist_mean = r.resist.mean;
+            row.rested = true;
         }
         rows[g] = row;
         k += 1;
@@ -90,10 +93,8 @@ fn rows(ctx, p, sims) {
 fn objective(d, ctx) {
     let rows = score(ctx, hand_design(d));
     let v = [];
-    for g in grasps() {
-        if rows[g].resist_mean != () { v.push(rows[g].resist_mean); }
-    }
-    #{ value: if v.is_empty() { 0.0 } else { -mean(v) }, report: rows }
+    for g in grasps() { v.push(rows[g].resist_mean); }
+    #{ value: -mean(v), report: rows }
 }
 
 fn fixed(x, n) {
@@ -108,25 +109,25 @@ fn correlate(designs, m, target) {
     let xs = [];
     let ys = [];
     let per = #{};
+    let failed = 0;
     for g in grasps() {
         let gx = [];
         let gy = [];
         for d in designs {
             let row = d.rows[g];
-            if row[target] != () {
-                gx.push(row[m]);
-                gy.push(row[target]);
-            }
+            gx.push(row[m]);
+            gy.push(row[target]);
+            if !row.rested { failed += 1; }
         }
         per[g] = spearman(gx, gy);
         xs += gx;
         ys += gy;
     }
-    #{ pooled: spearman(xs, ys), ci: spearman_ci(xs, ys, 2000, 1), per_grasp: per, n: xs.len() }
+    #{ pooled: spearman(xs, ys), ci: spearman_ci(xs, ys, 2000, 1), per_grasp: per, n: xs.len(), failed: failed }
 }
 
 fn table(title, s) {
-    let md = "### " + title + "\n\n| measure | pooled ρ | 95 % CI | rows | ";
+    let md = "### " + title + "\n\n| measure | pooled ρ | 95 % CI | rows (failed releases, as 0) | ";
     for g in grasps() { md += g + " | "; }
     md += "\n|---|---|---|---|";
     for g in grasps() { md += "---|"; }
@@ -134,7 +135,7 @@ fn table(title, s) {
     for m in measures() {
         let c = s[m];
         let ci = if c.ci == () { "—" } else { "[" + fixed(c.ci[0], 2) + ", " + fixed(c.ci[1], 2) + "]" };
-        md += "| " + m + " | " + fixed(c.pooled, 3) + " | " + ci + " | " + c.n + " | ";
+        md += "| " + m + " | " + fixed(c.pooled, 3) + " | " + ci + " | " + c.n + " (" + c.failed + ") | ";
         for g in grasps() { md += fixed(c.per_grasp[g], 2) + " | "; }
         md += "\n";
     }
@@ -142,14 +143,14 @@ fn table(title, s) {
 }
 
 fn csv(designs) {
-    let s = "design,grasp," + measures().reduce(|a, m| a + m + ",", "") + "resist_min_n,resist_mean_n,held,release,why\n";
+    let s = "design,grasp," + measures().reduce(|a, m| a + m + ",", "") + "resist_min_n,resist_mean_n,rested,held,release,why\n";
     for d in designs {
         for g in grasps() {
             let r = d.rows[g];
             s += d.label + "," + g + ",";
             for m in measures() { s += r[m].to_string() + ","; }
             let q = |x| if x == () { "" } else { x.to_string() };
-            s += q.call(r.resist_min) + "," + q.call(r.resist_mean) + "," + r.held + "," + r.release + ",";
+            s += q.call(r.resist_min) + "," + q.call(r.resist_mean) + "," + r.rested + "," + r.held + "," + r.release + ",";
             s += (if r.why == () { "" } else { r.why.replace(",", ";") }) + "\n";
         }
     }
@@ -162,7 +163,7 @@ fn scatter(designs, m) {
         let pts = [];
         for d in designs {
             let r = d.rows[g];
-            if r.resist_min != () { pts.push([r[m], r.resist_min]); }
+            pts.push([r[m], r.resist_min]);
         }
         groups[g] = pts;
     }
@@ -196,19 +197,22 @@ fn finish(best, ctx) {
     md += "Spearman's ρ of each measure against the disturbance resistance of the closing simulation (10 N per tendon, the largest load held along 12 directions), pooled over (design, grasp) rows with a 95 % bootstrap interval (2000 resamples), and within each grasp over the designs. The unbalanced torque is better when lower: a useful torque has ρ < 0.\n\n";
     md += table("Against the weakest direction (resistance min)", s_min);
     md += table("Against the mean over directions", s_mean);
-    md += "## Per design (mean over grasps with a resistance)\n\n| design | resist min | resist mean | mean pgr_margin | mean q_eps |\n|---|---|---|---|---|\n";
+    md += "## Per design (mean over grasps; a failed release counts 0)\n\n| design | resist min | resist mean | failed releases | mean pgr_margin | mean q_eps |\n|---|---|---|---|---|---|\n";
     for d in designs {
         let a = [];
         let b = [];
         let c = [];
         let q = [];
+        let failed = 0;
         for g in grasps() {
             let r = d.rows[g];
             c.push(r.pgr_margin);
             q.push(r.q_eps);
-            if r.resist_min != () { a.push(r.resist_min); b.push(r.resist_mean); }
+            a.push(r.resist_min);
+            b.push(r.resist_mean);
+            if !r.rested { failed += 1; }
         }
-        md += "| " + d.label + " | " + (if a.is_empty() { "—" } else { fixed(mean(a), 3) }) + " | " + (if b.is_empty() { "—" } else { fixed(mean(b), 3) }) + " | " + fixed(mean(c), 3) + " | " + fixed(mean(q), 4) + " |\n";
+        md += "| " + d.label + " | " + fixed(mean(a), 3) + " | " + fixed(mean(b), 3) + " | " + failed + " | " + fixed(mean(c), 3) + " | " + fixed(mean(q), 4) + " |\n";
     }
     let plots = [];
     for m in measures() { plots.push(scatter(designs, m)); }

@@ -17,6 +17,7 @@ const ANY: &str = "*";
 const FLAGS: &[(&str, &str, &str)] = &[
     // handopt simulate, crosscheck (handopt_sim::SimOptions).
     (OPTIONS, "tendon_force_n", "--tendon-force"),
+    (OPTIONS, "stroke_m", "--stroke"),
     (OPTIONS, "open_rad", "--open"),
     (OPTIONS, "max_time_s", "--max-time"),
     (OPTIONS, "dt_s", "--dt"),

@@ -37,6 +37,10 @@ impl From<ProtocolArg> for Protocol {
 pub struct SimulateArgs {
     #[command(flatten)]
     pub on: ClosingArgs,
+    /// Equal effort as equal stroke instead of equal force: every actuator
+    /// pulls its tendon by M metres through the tendon's series stiffness.
+    #[arg(long, value_name = "M", conflicts_with = "tendon_force")]
+    pub stroke: Option<f64>,
     /// How the closing runs: the object held then released, held
     /// throughout, or free from the start.
     #[arg(long, value_enum, default_value = "two-phase")]
@@ -114,6 +118,7 @@ impl SimulateArgs {
         }
         Ok(SimOptions {
             tendon_force_n: self.on.tendon_force,
+            stroke_m: self.stroke,
             gravity: self.gravity,
             shake: self.shake,
             open_rad: self.open,
@@ -154,7 +159,8 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
     let doc = serde_json::json!({
         "hand": hand.spec.name,
         "file": a.on.file.display().to_string(),
-        "tendon_force_n": a.on.tendon_force,
+        "tendon_force_n": a.stroke.is_none().then_some(a.on.tendon_force),
+        "stroke_m": a.stroke,
         "protocol": opts.protocol,
         "gravity": a.gravity,
         "results": results,
@@ -162,7 +168,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
     let text = serde_json::to_string_pretty(&doc)
         .map_err(|e| Error::input("simulate", "", e.to_string()))?;
     if let Some(dir) = &a.out {
-        write_out(dir, &text, &hand, design, &results, a.on.tendon_force)?;
+        write_out(dir, &text, &hand, design, &results, &effort(&opts))?;
     }
     if a.json {
         let _ = writeln!(out, "{text}");
@@ -181,7 +187,7 @@ fn write_out(
     hand: &TomlHand,
     design: &Design,
     results: &[SimResult],
-    force: f64,
+    effort: &str,
 ) -> Result<(), Error> {
     std::fs::create_dir_all(dir)
         .map_err(|e| Error::input(dir.display().to_string(), "", e.to_string()))?;
@@ -190,9 +196,9 @@ fn write_out(
         let scene = handopt_sim::final_scene(hand, r)?;
         let last = r.last();
         let title = format!(
-            "{} at {} N: {}{} · {} contacts · Σ fn {:.2} N · Q_eps {:.4}",
+            "{} at {}: {}{} · {} contacts · Σ fn {:.2} N · Q_eps {:.4}",
             r.grasp,
-            force,
+            effort,
             r.status.name(),
             if r.held { ", held" } else { "" },
             last.contacts.len(),
@@ -217,13 +223,21 @@ fn write_out(
     Ok(())
 }
 
+/// The effort, as a reader says it: "10 N per tendon" or "a 5 mm stroke".
+fn effort(opts: &SimOptions) -> String {
+    match opts.stroke_m {
+        Some(m) => format!("a {} mm stroke", m * 1e3),
+        None => format!("{} N per tendon", opts.tendon_force_n),
+    }
+}
+
 /// One line per grasp and phase.
 fn table(out: &mut dyn Write, hand: &TomlHand, opts: &SimOptions, results: &[SimResult]) {
     let _ = writeln!(
         out,
-        "{} — tendon force {} N, {} protocol{} (contacts {} Hz, step {} ms, {} iterations)",
+        "{} — {}, {} protocol{} (contacts {} Hz, step {} ms, {} iterations)",
         hand.spec.name,
-        opts.tendon_force_n,
+        effort(opts),
         opts.protocol.name(),
         if opts.gravity { ", gravity on" } else { "" },
         opts.contact_hz,

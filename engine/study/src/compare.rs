@@ -734,7 +734,7 @@ fn markdown(plan: &Plan, results: &[UnitResult]) -> String {
     }
     s += "\nCV, mean and min of PGR over the grasps (pgr_margin: N, the article's Appendix B form); Q_eps of the L1 grasp wrench space (dimensionless); unbalanced torque in N·m with the pre-loads optimised (QP). Lower CV and torque, higher PGR and Q_eps are better. Plots: convergence.svg, panel.svg.\n";
     if simulated {
-        s += "\nWith the closing simulations (`simulate`): each best design closed in the physics engine (two-phase, 10 N per tendon): mean_sim_q_eps the released grasps' force-weighted Q_eps; min_resistance and mean_resistance (N) the disturbance resistance (the largest load held along 12 directions; min over grasps of the weakest direction, mean over grasps of the mean), over the grasps whose release rested.\n";
+        s += "\nWith the closing simulations (`simulate`): each best design closed in the physics engine (two-phase, 10 N per tendon): mean_sim_q_eps the released grasps' force-weighted Q_eps; min_resistance and mean_resistance (N) the disturbance resistance (the largest load held along 12 directions; min over grasps of the weakest direction, mean over grasps of the mean), a grasp whose release did not rest counted as 0 (it holds nothing); failed_releases how many grasps that is.\n";
     }
     s
 }

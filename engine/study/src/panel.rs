@@ -19,6 +19,9 @@ pub const SIM_Q_EPS: &str = "sim_q_eps";
 pub const RESIST_MIN: &str = "resist_min";
 /// See [`SIM_Q_EPS`].
 pub const RESIST_MEAN: &str = "resist_mean";
+/// See [`SIM_Q_EPS`]: 1 where the release rested (its resistance
+/// measured), 0 where it did not (its resistance counted as 0).
+pub const SIM_RESTED: &str = "sim_rested";
 
 /// The built-in metrics every panel scores, in order.
 pub const METRICS: [&str; 4] = ["pgr_margin", "pgr", "pcr", "q_eps"];
@@ -48,16 +51,19 @@ pub enum Column {
     /// (force-weighted, after the release).
     MeanSimQEps,
     /// With `--simulate`: the smallest disturbance resistance over the
-    /// grasps with one (N).
+    /// grasps (N; 0 for a grasp whose release did not rest: it holds
+    /// nothing).
     MinResistance,
-    /// With `--simulate`: the mean over those grasps of their mean
-    /// resistance (N).
+    /// With `--simulate`: the mean over the grasps of their mean
+    /// resistance (N; 0 likewise).
     MeanResistance,
+    /// With `--simulate`: how many grasps' releases did not rest.
+    FailedReleases,
 }
 
 impl Column {
     /// Every summary, in `compare.json`'s names' order of appearance.
-    pub const ALL: [Column; 12] = [
+    pub const ALL: [Column; 13] = [
         Column::CvPgrMargin,
         Column::MeanPgrMargin,
         Column::MinPgrMargin,
@@ -70,13 +76,15 @@ impl Column {
         Column::MeanSimQEps,
         Column::MinResistance,
         Column::MeanResistance,
+        Column::FailedReleases,
     ];
 
     /// The simulation's columns (`--simulate`), after [`TABLE`](Self::TABLE).
-    pub const SIMULATED: [Column; 3] = [
+    pub const SIMULATED: [Column; 4] = [
         Column::MeanSimQEps,
         Column::MinResistance,
         Column::MeanResistance,
+        Column::FailedReleases,
     ];
 
     /// The columns of the comparison's table, in order.
@@ -105,6 +113,7 @@ impl Column {
             Column::MeanSimQEps => "mean_sim_q_eps",
             Column::MinResistance => "min_resistance",
             Column::MeanResistance => "mean_resistance",
+            Column::FailedReleases => "failed_releases",
         }
     }
 }
@@ -171,7 +180,8 @@ impl Panel {
 
     /// Add the closing simulations of the design (the registry's `simulate`
     /// hand tool, resistance on): per grasp the released grasp's Q_eps and
-    /// its resistance, NaN where the release did not rest.
+    /// its resistance, 0 where the release did not rest (a grasp that
+    /// fails resists nothing; [`SIM_RESTED`] says which).
     pub fn simulate(
         &mut self,
         registry: &Registry,
@@ -187,18 +197,32 @@ impl Panel {
             ));
         };
         let opts = json!({ "resist": true });
-        let (mut q, mut lo, mut mean) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut q, mut lo, mut mean, mut rested) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for g in &self.grasps {
             let r = tool(hand_file, g, design, &opts)?;
             let num =
                 |v: Option<&serde_json::Value>| v.and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
             q.push(num(r.get("q_eps")));
-            lo.push(num(r.pointer("/resist/min")));
-            mean.push(num(r.pointer("/resist/mean")));
+            // `resist` is null (with its reason) when the release did not
+            // rest: the grasp holds nothing, and counts so.
+            let measured = r.pointer("/resist/min").is_some_and(|v| v.is_f64());
+            lo.push(if measured {
+                num(r.pointer("/resist/min"))
+            } else {
+                0.0
+            });
+            mean.push(if measured {
+                num(r.pointer("/resist/mean"))
+            } else {
+                0.0
+            });
+            rested.push(if measured { 1.0 } else { 0.0 });
         }
         self.metrics.push((SIM_Q_EPS.into(), q));
         self.metrics.push((RESIST_MIN.into(), lo));
         self.metrics.push((RESIST_MEAN.into(), mean));
+        self.metrics.push((SIM_RESTED.into(), rested));
         Ok(())
     }
 
@@ -217,8 +241,8 @@ impl Panel {
     }
 
     /// A summary across the grasps (None when its metric or tool is absent).
-    /// Simulated values are NaN on a grasp the simulation could not measure
-    /// (a lost release): the summaries of those skip it.
+    /// A failed release counts 0 in the resistance summaries; the simulated
+    /// Q_eps skips a grasp whose value is not a number.
     pub fn get(&self, c: Column) -> Option<f64> {
         let of = |id: &str| self.metric(id).filter(|v| !v.is_empty()).map(stats);
         let finite = |id: &str| {
@@ -241,8 +265,11 @@ impl Panel {
             Column::MinQEps => of("q_eps").map(|s| s.2),
             Column::UnbalancedTorque => self.unbalanced_torque,
             Column::MeanSimQEps => finite(SIM_Q_EPS).map(|s| s.0),
-            Column::MinResistance => finite(RESIST_MIN).map(|s| s.2),
-            Column::MeanResistance => finite(RESIST_MEAN).map(|s| s.0),
+            Column::MinResistance => of(RESIST_MIN).map(|s| s.2),
+            Column::MeanResistance => of(RESIST_MEAN).map(|s| s.0),
+            Column::FailedReleases => self
+                .metric(SIM_RESTED)
+                .map(|v| v.iter().filter(|&&x| x == 0.0).count() as f64),
         }
     }
 
@@ -297,5 +324,19 @@ mod tests {
         assert_eq!(c["pgr_margin.b"], 3.0);
         assert_eq!(c["cv_pgr_margin"], 0.5);
         assert!(!c.contains_key("mean_pgr"));
+    }
+
+    /// A grasp whose release did not rest holds nothing: 0 in the
+    /// resistance summaries, never a grasp left out, and counted.
+    #[test]
+    fn a_failed_release_counts_as_zero_resistance() {
+        let mut p = panel();
+        p.metrics.push((RESIST_MIN.into(), vec![2.0, 0.0]));
+        p.metrics.push((RESIST_MEAN.into(), vec![4.0, 0.0]));
+        p.metrics.push((SIM_RESTED.into(), vec![1.0, 0.0]));
+        assert_eq!(p.get(Column::MinResistance), Some(0.0));
+        assert_eq!(p.get(Column::MeanResistance), Some(2.0));
+        assert_eq!(p.get(Column::FailedReleases), Some(1.0));
+        assert_eq!(panel().get(Column::FailedReleases), None);
     }
 }

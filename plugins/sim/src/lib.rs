@@ -33,6 +33,7 @@
 
 mod contacts;
 pub mod crosscheck;
+mod effort;
 pub mod mjcf;
 mod options;
 mod resist;
@@ -44,16 +45,18 @@ mod world;
 pub use contacts::SimContact;
 pub use options::{
     HELD_DISTANCE_M, HELD_TURN_RAD, MAX_READING_IMBALANCE, MAX_RESIST_DIRECTIONS,
-    MAX_REST_PENETRATION_M, MAX_TENDON_FORCE_N, MAX_UNBALANCED_FRACTION, MAX_UNBALANCED_N,
-    Protocol, RESIST_CAP_N, RESIST_RATE_N_PER_S, SimOptions,
+    MAX_REST_PENETRATION_M, MAX_STROKE_M, MAX_TENDON_FORCE_N, MAX_UNBALANCED_FRACTION,
+    MAX_UNBALANCED_N, Protocol, RESIST_CAP_N, RESIST_RATE_N_PER_S, SimOptions,
 };
 pub use resist::{
-    AXIS_DIRECTIONS, RESIST_FLOOR, RESIST_TOLERANCE, RampEnd, ResistDirection, Resistance,
+    AXIS_DIRECTIONS, Limit, LimitCounts, RESIST_FLOOR, RESIST_TOLERANCE, RampEnd, ResistDirection,
+    Resistance,
 };
 pub use result::{Phase, Settings, ShakeStep, SimResult};
 pub use step::SimStatus;
 pub use world::PGS_ITERATIONS;
 
+use effort::{Effort, Tendons};
 use handopt_core::{Actuation, Design, Error, GraspSystem, HandModel};
 use handopt_model::TomlHand;
 use handopt_model::object::Object;
@@ -127,7 +130,9 @@ pub fn simulate(
         shake: None,
         resist: None,
         resist_reason: None,
-        tendon_force_n: opts.tendon_force_n,
+        effort: effort_name(opts),
+        tendon_force_n: opts.stroke_m.is_none().then_some(opts.tendon_force_n),
+        stroke_m: opts.stroke_m,
         mu: p.gs.params.mu,
         open_rad: p.open_used,
         settings: settings(opts),
@@ -288,10 +293,18 @@ fn prepare(
     let nq = js.posture.len();
     let nt = js.n_tendons;
     let drive = Drive {
-        // Equal effort: τ = R f_t, every tendon at the same force.
-        tau: (0..nq)
-            .map(|k| (0..nt).map(|t| r[(k, t)]).sum::<f64>() * opts.tendon_force_n)
-            .collect(),
+        // Equal effort: every tendon at the same force, or every actuator
+        // pulled by the same stroke (docs/physics.md, "Effort").
+        tendons: Tendons {
+            r: r.columns(0, nt).into_owned(),
+            kt: kt[..nt].to_vec(),
+            effort: match opts.stroke_m {
+                Some(m) => Effort::Stroke(m),
+                None => Effort::Force(opts.tendon_force_n),
+            },
+            // Set to the start posture once it is found.
+            open: js.posture.clone(),
+        },
         ks: ks.clone(),
         preload: js.preload.clone(),
         // Direct drives (servos) hold their joints at the grasp's angle.
@@ -324,6 +337,7 @@ fn prepare(
         let w = build_at(hand, &p, &q, true, opts)?;
         match world::start_penetration(&w) {
             None => {
+                p.drive.tendons.open = q.clone();
                 p.start = q;
                 p.open_used = opts.open_rad * f;
                 return Ok(Ok(p));
@@ -354,8 +368,9 @@ fn prepare(
 fn opened(d: &Drive, open: f64) -> Vec<f64> {
     (0..d.target.len())
         .map(|k| {
-            let o = if d.tau[k] != 0.0 && d.servo[k].is_none() {
-                open * d.tau[k].signum()
+            let side = d.tendons.closing_sign(k);
+            let o = if side != 0.0 && d.servo[k].is_none() {
+                open * side
             } else {
                 0.0
             };
@@ -384,7 +399,7 @@ fn build_at(
             hand,
             object: &p.object,
             q,
-            tau: &d.tau,
+            tendons: &d.tendons,
             limits: &d.limits,
             motors: &motors,
             mu: p.gs.params.mu,
@@ -457,6 +472,7 @@ fn phase(
         object_turn_rad: turn,
         in_place: status == SimStatus::Settled && planned.within(dx, turn),
         torque_balance_residual: statics::torque_residual(hand, &reading.contacts, &q, &p.drive),
+        tendon_tension_n: p.drive.tendons.tensions(&q),
         contacts: reading.contacts,
         contacts_per_link: reading.per_link,
         max_penetration_m: reading.max_penetration_m,
@@ -481,6 +497,7 @@ fn stopped(grasp: &str, q: &[f64], mu: f64, opts: &SimOptions, reason: String) -
         object_turn_rad: 0.0,
         in_place: false,
         contacts: Vec::new(),
+        tendon_tension_n: Vec::new(),
         contacts_per_link: Default::default(),
         max_penetration_m: 0.0,
         q_eps: 0.0,
@@ -506,11 +523,22 @@ fn stopped(grasp: &str, q: &[f64], mu: f64, opts: &SimOptions, reason: String) -
         shake: None,
         resist: opts.resist.then_some(None),
         resist_reason: opts.resist.then(|| reason.clone()),
-        tendon_force_n: opts.tendon_force_n,
+        effort: effort_name(opts),
+        tendon_force_n: opts.stroke_m.is_none().then_some(opts.tendon_force_n),
+        stroke_m: opts.stroke_m,
         mu,
         open_rad: 0.0,
         settings: settings(opts),
         reason: Some(reason),
+    }
+}
+
+/// The effort's name in the JSON.
+fn effort_name(opts: &SimOptions) -> &'static str {
+    if opts.stroke_m.is_some() {
+        "stroke"
+    } else {
+        "tendon_force"
     }
 }
 

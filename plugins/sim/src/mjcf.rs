@@ -116,6 +116,12 @@ pub fn export(
     opts: &SimOptions,
 ) -> Result<String, Error> {
     opts.check()?;
+    if opts.stroke_m.is_some() {
+        return Err(Error::setting(
+            "stroke_m",
+            "a tendon force: the MJCF export drives its tendons by force (a stroke is not exported yet)",
+        ));
+    }
     let drive = drive(hand, design)?;
     let nq = hand.body.joints.len();
     // The start posture, each servo's target (the grasp's angle), the object, μ.

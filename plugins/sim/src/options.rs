@@ -37,8 +37,12 @@ impl Protocol {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SimOptions {
-    /// Force of every tendon (N): the equal effort.
+    /// Force of every tendon (N): equal effort as equal force (the default).
     pub tendon_force_n: f64,
+    /// Equal effort as equal stroke instead: every actuator pulls its tendon
+    /// by this much (m), through the tendon's series stiffness (the article's
+    /// actuator displacement; `effort.rs`). Exclusive with `tendon_force_n`.
+    pub stroke_m: Option<f64>,
     /// Gravity (−9.81 m/s² along world −z, the palm's normal) on the object
     /// once it is free.
     pub gravity: bool,
@@ -84,6 +88,10 @@ pub const MAX_RESIST_DIRECTIONS: usize = 10_000;
 /// designs apply; the tunnelling test runs at this force.
 pub const MAX_TENDON_FORCE_N: f64 = 200.0;
 
+/// The largest stroke accepted (m): 10 cm of tendon, past any finger's
+/// travel (a 9 mm pulley over 1.5 rad runs 13.5 mm).
+pub const MAX_STROKE_M: f64 = 0.1;
+
 /// An object still within this distance of its phase-1 place is held (m).
 pub const HELD_DISTANCE_M: f64 = 2e-3;
 /// … and within this turn (rad): 2°.
@@ -123,6 +131,7 @@ impl Default for SimOptions {
     fn default() -> Self {
         SimOptions {
             tendon_force_n: 10.0,
+            stroke_m: None,
             gravity: false,
             shake: false,
             open_rad: 0.3,
@@ -216,6 +225,13 @@ impl SimOptions {
                 return Err(bad(key, format!("{what}, got {}", handopt_core::short(x))));
             }
         }
+        if let Some(m) = self.stroke_m {
+            if !(m.is_finite() && m > 0.0 && m <= MAX_STROKE_M) {
+                let got = handopt_core::short(m);
+                let message = format!("a tendon stroke in m, > 0 and ≤ {MAX_STROKE_M}, got {got}");
+                return Err(bad("stroke_m", message));
+            }
+        }
         if !(1..=1000).contains(&self.iterations) {
             let got = self.iterations;
             let message = format!("solver iterations per step, 1 to 1000, got {got}");
@@ -266,6 +282,13 @@ impl SimOptions {
             Error::setting(culprit.unwrap_or_default(), e.to_string())
         };
         let o: SimOptions = serde_json::from_value(v.clone()).map_err(named)?;
+        // Two definitions of equal effort: one or the other, never both.
+        if v.get("stroke_m").is_some() && v.get("tendon_force_n").is_some() {
+            return Err(Error::setting(
+                "stroke_m",
+                "a stroke or a tendon force (tendon_force_n), not both: they are two definitions of equal effort",
+            ));
+        }
         o.check()?;
         Ok(o)
     }

@@ -76,6 +76,24 @@ pub enum RampEnd {
     Diverged,
 }
 
+/// What ended a direction's load: what its number measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Limit {
+    /// A contact reached its friction limit: under the largest load held
+    /// (or, when not even the floor was held, as the object left) some
+    /// contact was at μ f_n. The grip's strength.
+    Slip,
+    /// The object yielded or turned past 2 mm / 2° with every contact
+    /// inside its friction cone: the hand's and contacts' compliance, not
+    /// a slip.
+    Compliance,
+    /// The cap itself was held: the number is a lower bound.
+    Cap,
+    /// The engine's state became non-finite: nothing measured.
+    Diverged,
+}
+
 /// One direction's measurement.
 #[derive(Clone, Debug, Serialize)]
 pub struct ResistDirection {
@@ -89,6 +107,8 @@ pub struct ResistDirection {
     pub capped: bool,
     /// How the search ended.
     pub end: RampEnd,
+    /// What ended the load (what `resisted` measures).
+    pub limit: Limit,
     /// The links whose contacts were at their friction limit under the
     /// largest load held and not at rest (else all at the limit under it):
     /// where the slip that loses the grasp begins.
@@ -112,6 +132,14 @@ pub struct Resistance {
     pub mean: f64,
     /// Directions whose engine state diverged (left out of min and mean).
     pub diverged: usize,
+    /// The smallest resisted load over the slip-limited directions (N):
+    /// the grip's strength, apart from compliance and the cap. None when
+    /// no direction ended in a slip.
+    pub slip_min: Option<f64>,
+    /// The mean over the same (N).
+    pub slip_mean: Option<f64>,
+    /// Directions by what ended them.
+    pub limits: LimitCounts,
     /// The rate each trial load is ramped in at (N/s).
     pub rate_n_per_s: f64,
     /// The cap (N).
@@ -124,6 +152,34 @@ pub struct Resistance {
     pub floor_n: f64,
     /// The torque scale ρ the torque parts are divided by (m).
     pub torque_scale_m: f64,
+}
+
+/// How many directions ended in each way.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct LimitCounts {
+    /// Ended by a slip.
+    pub slip: usize,
+    /// Ended by compliance, no contact at its friction limit.
+    pub compliance: usize,
+    /// Held at the cap.
+    pub cap: usize,
+    /// Diverged.
+    pub diverged: usize,
+}
+
+impl LimitCounts {
+    fn of(dirs: &[ResistDirection]) -> Self {
+        let mut c = LimitCounts::default();
+        for d in dirs {
+            match d.limit {
+                Limit::Slip => c.slip += 1,
+                Limit::Compliance => c.compliance += 1,
+                Limit::Cap => c.cap += 1,
+                Limit::Diverged => c.diverged += 1,
+            }
+        }
+        c
+    }
 }
 
 /// The unit directions: the 12 axis ones, then `extra` spread on the 6-D
@@ -183,6 +239,7 @@ fn fork(w: &World) -> World {
         links: w.links.clone(),
         object: w.object,
         object_collider: w.object_collider,
+        tendons: w.tendons.clone(),
     }
 }
 
@@ -218,10 +275,18 @@ pub(crate) fn measure(
             directions.len()
         ));
     }
+    let slips: Vec<f64> = directions
+        .iter()
+        .filter(|d| d.limit == Limit::Slip)
+        .map(|d| d.resisted)
+        .collect();
     Ok(Resistance {
         min: measured.iter().copied().fold(f64::INFINITY, f64::min),
         mean: measured.iter().sum::<f64>() / measured.len() as f64,
         diverged: directions.len() - measured.len(),
+        slip_min: slips.iter().copied().reduce(f64::min),
+        slip_mean: (!slips.is_empty()).then(|| slips.iter().sum::<f64>() / slips.len() as f64),
+        limits: LimitCounts::of(&directions),
         directions,
         rate_n_per_s: opts.resist_rate_n_per_s,
         cap_n: opts.resist_cap_n,
@@ -243,6 +308,8 @@ struct Trial {
     /// The load at which the object left (during the ramp: below the load asked).
     gone_at: Option<f64>,
     diverged: bool,
+    /// Links at their friction limit: at rest under the load when held, as
+    /// the object left when not.
     at_limit: Vec<String>,
     penetration: f64,
     time: f64,
@@ -362,6 +429,7 @@ impl<'a> Ramp<'a> {
             }
             if gone(&w) {
                 out.gone_at = Some(sk);
+                out.at_limit = at_limit(&contacts::read(&w, dt, mu));
                 return out;
             }
             keep(k, &w);
@@ -377,10 +445,12 @@ impl<'a> Ramp<'a> {
         if status == SimStatus::Lost {
             out.gone_at = Some(s);
         }
-        if out.held {
+        if !out.diverged {
             let r = contacts::read(&w, dt, mu);
             out.at_limit = at_limit(&r);
-            out.penetration = r.max_penetration_m;
+            if out.held {
+                out.penetration = r.max_penetration_m;
+            }
         }
         out
     }
@@ -406,6 +476,7 @@ fn search(
         failed_at: cap,
         capped: false,
         end: RampEnd::Nothing,
+        limit: Limit::Compliance,
         first_slip: Vec::new(),
         max_penetration_m: 0.0,
         trials: 0,
@@ -427,21 +498,31 @@ fn search(
         t
     };
     let mut held: Option<(f64, Trial)> = None;
+    let mut slipped_leaving = false;
     let mut s = cap;
     while s >= cap * RESIST_FLOOR {
         let t = run(s, &mut out);
         if t.diverged {
             out.end = RampEnd::Diverged;
+            out.limit = Limit::Diverged;
             return out;
         }
         if t.held {
             held = Some((s, t));
             break;
         }
+        slipped_leaving = !t.at_limit.is_empty();
         out.failed_at = t.gone_at.unwrap_or(s).min(s);
         s = out.failed_at / 2.0;
     }
     let Some((mut lo, mut lo_trial)) = held else {
+        // Not even the floor held: a slip if a contact was at its limit
+        // as the object left.
+        out.limit = if slipped_leaving {
+            Limit::Slip
+        } else {
+            Limit::Compliance
+        };
         return out;
     };
     if lo == cap {
@@ -477,6 +558,12 @@ fn search(
         lo_trial.at_limit
     } else {
         fresh
+    };
+    out.limit = match out.end {
+        RampEnd::Capped => Limit::Cap,
+        RampEnd::Diverged => Limit::Diverged,
+        _ if out.first_slip.is_empty() => Limit::Compliance,
+        _ => Limit::Slip,
     };
     out
 }

@@ -27,6 +27,9 @@ pub struct Phase {
     pub in_place: bool,
     /// Contacts at the end.
     pub contacts: Vec<SimContact>,
+    /// Each tendon's tension at the end (N): the force under equal force,
+    /// k_a times the stroke left under a stroke.
+    pub tendon_tension_n: Vec<f64>,
     /// Contacts per link (joint name → count of force-bearing engine points).
     pub contacts_per_link: BTreeMap<String, usize>,
     /// The deepest force-bearing contact point inside the object (m).
@@ -126,8 +129,14 @@ pub struct SimResult {
     /// Why `resist` is null.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub resist_reason: Option<String>,
-    /// The tendon force used (N).
-    pub tendon_force_n: f64,
+    /// What "equal effort" was: `tendon_force` or `stroke`.
+    pub effort: &'static str,
+    /// The tendon force used (N), under equal force.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tendon_force_n: Option<f64>,
+    /// The stroke used (m), under equal stroke.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stroke_m: Option<f64>,
     /// The grasp's friction coefficient μ (the engine's and the metrics').
     pub mu: f64,
     /// The opening the start posture used (rad; less than asked where a

@@ -3,6 +3,7 @@
 //! the quasi-static compliant model predicts for the same closing.
 
 use crate::contacts::SimContact;
+use crate::effort::Tendons;
 use handopt_core::{Error, GraspSystem};
 use handopt_model::TomlHand;
 use nalgebra::{DMatrix, DVector, Vector3};
@@ -10,8 +11,8 @@ use nalgebra::{DMatrix, DVector, Vector3};
 /// The joint actuation of a closing: tendon torques at equal effort,
 /// springs, servos, limits.
 pub(crate) struct Drive {
-    /// R f_t per joint (N·m).
-    pub tau: Vec<f64>,
+    /// The tendons and their effort: R f_t per joint at a posture.
+    pub tendons: Tendons,
     /// Spring stiffness per joint (N·m/rad).
     pub ks: Vec<f64>,
     /// Spring pre-load θ0 per joint (rad).
@@ -24,12 +25,12 @@ pub(crate) struct Drive {
 }
 
 impl Drive {
-    /// The actuation torque at posture q: R f_t − K(q + θ0), or the servo's
-    /// k(q* − q).
-    pub fn torque(&self, k: usize, q: f64) -> f64 {
+    /// The actuation torque of joint k at posture q: R f_t(q) − K(q + θ0),
+    /// or the servo's k(q* − q).
+    pub fn torque(&self, k: usize, q: &[f64]) -> f64 {
         match self.servo[k] {
-            Some(kk) => kk * (self.target[k] - q),
-            None => self.tau[k] - self.ks[k] * (q + self.preload[k]),
+            Some(kk) => kk * (self.target[k] - q[k]),
+            None => self.tendons.torques(q)[k] - self.ks[k] * (q[k] + self.preload[k]),
         }
     }
 
@@ -80,7 +81,7 @@ pub(crate) fn torque_residual(
     let jt_f = jac.transpose() * f;
     (0..q.len())
         .filter(|&k| d.free(k, q[k]))
-        .map(|k| (d.torque(k, q[k]) + jt_f[k]).abs())
+        .map(|k| (d.torque(k, q) + jt_f[k]).abs())
         .fold(0.0, f64::max)
 }
 
@@ -130,7 +131,7 @@ pub(crate) fn model_forces(
     for j in 0..nq {
         if d.free(j, q[j]) {
             k[(j, j)] += d.stiffness(j);
-            tau[j] = d.torque(j, q[j]);
+            tau[j] = d.torque(j, q);
         } else {
             k[(j, j)] += 1e6;
         }

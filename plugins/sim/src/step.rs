@@ -171,6 +171,14 @@ impl Snapshot {
 /// One time step: the tendon torques on the two bodies of each joint, then
 /// the engine.
 pub(crate) fn advance(w: &mut World) {
+    // Under a stroke the tensions follow the posture: this step's torques
+    // from this step's angles.
+    if let Some(t) = &w.tendons {
+        let tau = t.torques(&angles(w));
+        for (j, x) in w.joints.iter_mut().zip(tau) {
+            j.torque = x;
+        }
+    }
     for j in &w.joints {
         w.world.bodies[j.child].reset_torques(true);
         w.world.bodies[j.parent].reset_torques(true);

@@ -2,6 +2,7 @@
 //! revolute joints of the kinematic tree, the springs and servos as joint
 //! motors, the object; the engine settings and why each.
 
+use crate::effort::Tendons;
 use crate::options::SimOptions;
 use handopt_core::Error;
 use handopt_model::TomlHand;
@@ -56,6 +57,9 @@ pub(crate) struct World {
     pub links: Vec<(String, ColliderHandle, RigidBodyHandle)>,
     pub object: RigidBodyHandle,
     pub object_collider: ColliderHandle,
+    /// Under a stroke, the tendons whose tensions follow the posture: the
+    /// joints' torques are recomputed every step. None under equal force.
+    pub tendons: Option<Tendons>,
 }
 
 /// What a world is built from.
@@ -64,8 +68,8 @@ pub(crate) struct Setup<'a> {
     pub object: &'a Object,
     /// Start posture (rad).
     pub q: &'a [f64],
-    /// Tendon torque per joint (N·m).
-    pub tau: &'a [f64],
+    /// The tendons and their effort (R f_t per joint at a posture).
+    pub tendons: &'a Tendons,
     pub limits: &'a [(f64, f64)],
     /// (target angle, stiffness) of each joint's motor: a spring −k(q + θ0)
     /// or a servo k(q* − q).
@@ -170,6 +174,7 @@ pub(crate) fn build(s: &Setup, opts: &SimOptions) -> Result<World, Error> {
         links,
         object,
         object_collider,
+        tendons: s.tendons.vary().then(|| s.tendons.clone()),
     })
 }
 
@@ -204,6 +209,7 @@ fn insert_joints(
 ) -> Result<Vec<SimJoint>, Error> {
     let hand = s.hand;
     let tree = &hand.body.tree;
+    let tau = s.tendons.torques(s.q);
     let mut joints = Vec::new();
     for (k, j) in hand.body.joints.iter().enumerate() {
         let tj = &tree.joints[j.tree];
@@ -263,7 +269,7 @@ fn insert_joints(
             axis,
             frame1,
             frame2: align,
-            torque: s.tau[k],
+            torque: tau[k],
         });
     }
     Ok(joints)

@@ -640,7 +640,11 @@ fn compare_simulate_adds_the_closing_and_the_resistance_to_the_panel() {
         assert_eq!(p["min_resistance"], p["resist_min.tripod"]);
         assert!(p["sim_q_eps.tripod"].as_f64().unwrap() > 0.5, "{p}");
         assert!(p["mean_resistance"].as_f64().unwrap() >= lo, "{p}");
+        // The tripod's release rests: no failed release, and it says so.
+        assert_eq!(p["failed_releases"], 0.0, "{p}");
+        assert_eq!(p["sim_rested.tripod"], 1.0, "{p}");
     }
+    assert!(text.contains("failed_releases"), "{text}");
     // Without it the panel has no simulated keys.
     let plain = temp_dir("compare-simulate").join("plain");
     let (code, text, err) = cli(&[

@@ -223,6 +223,73 @@ fn closings_reproduce_the_statics_of_the_planned_geometry() {
     assert_statics(&doc["results"][0]["closing"], &refs, "three fingers");
 }
 
+/// Equal stroke, the article's effort: each actuator pulls its tendon by M
+/// through its series stiffness k_a (10⁴ N/m here), so the tension is what
+/// the fingers' run leaves, f_t = k_a (M − r (q − q_open)), q_open the start
+/// posture (the grasp's minus `open_rad`). On the held box at its first
+/// touch q* the tension from that formula, and the planned statics with it,
+/// f_n = (r f_t − k q*)/(a cos q*), within 1 %. Bad strokes exit 2 by name;
+/// a stroke and a tendon force together are refused.
+#[test]
+fn a_stroke_closes_with_the_tension_its_run_leaves() {
+    let f = path("tests/fixtures/two_finger_box.toml");
+    let stroke = 0.004;
+    let (code, doc, err) = sim(&[&f, "--protocol", "fixed", "--stroke", "0.004"]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert_eq!(r["effort"], "stroke", "{r}");
+    assert_eq!(num(&r["stroke_m"]), stroke);
+    assert!(r.get("tendon_force_n").is_none(), "{r}");
+    let touch = box_statics(1.0).q;
+    let q_open = 0.0600360 - num(&r["open_rad"]);
+    let f_t = 1e4 * (stroke - PULLEY_M * (touch - q_open));
+    assert!(
+        f_t > 5.0 && f_t < 15.0,
+        "{f_t} N: the test's stroke gives about 10 N"
+    );
+    let b = box_statics(f_t);
+    let ph = &r["closing"];
+    for t in ph["tendon_tension_n"].as_array().unwrap() {
+        assert!(
+            (num(t) - f_t).abs() < 0.01 * f_t,
+            "tension {t} against {f_t} N"
+        );
+    }
+    let contacts = ph["contacts"].as_array().unwrap();
+    assert_eq!(contacts.len(), 2, "{ph}");
+    for c in contacts {
+        let got = num(&c["normal_force"]);
+        assert!(
+            (got - b.normal).abs() < 0.01 * b.normal,
+            "{got} N against {} N",
+            b.normal
+        );
+    }
+    // Under equal force the tension is the force, whatever the run.
+    let (_, doc, _) = sim(&[&f, "--protocol", "fixed", "--tendon-force", "7"]);
+    let r = &doc["results"][0];
+    assert_eq!(r["effort"], "tendon_force");
+    assert!(r.get("stroke_m").is_none(), "{r}");
+    for t in r["closing"]["tendon_tension_n"].as_array().unwrap() {
+        assert_eq!(num(t), 7.0);
+    }
+    for v in ["0", "-0.001", "0.2", "nan", "inf"] {
+        let arg = format!("--stroke={v}");
+        let (code, _, err) = sim(&[&f, &arg]);
+        assert_eq!(code, 2, "{arg}: {err}");
+        assert!(
+            err.contains("--stroke") && err.contains("a tendon stroke in m"),
+            "{arg}: {err}"
+        );
+    }
+    let (code, _, err) = sim(&[&f, "--stroke", "0.004", "--tendon-force", "5"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--stroke") && err.contains("--tendon-force"),
+        "{err}"
+    );
+}
+
 /// The compliant model's forces for the same closing: with the object held
 /// the net joint torque τ = r f_t − k q balances as (k + Jᵀ K_c J) δq = τ,
 /// λ = K_c J δq. On the box the link's Jacobian has the arm a cos q along
@@ -593,6 +660,16 @@ fn bad_simulation_input_is_refused_by_name() {
             "resist",
             "the two-phase protocol (the load follows the release), got protocol fixed",
         ),
+        (
+            "#{ stroke_m: 0.5 }",
+            "stroke_m",
+            "a tendon stroke in m, > 0 and ≤ 0.1, got 0.5",
+        ),
+        (
+            "#{ stroke_m: 0.004, tendon_force_n: 10.0 }",
+            "stroke_m",
+            "a stroke or a tendon force (tendon_force_n), not both",
+        ),
     ] {
         let (code, err) = run_script(
             "sim-script",
@@ -820,10 +897,56 @@ fn the_resistance_equals_the_slip_force_of_the_statics() {
             num(&d["failed_at"]) > got && num(&d["failed_at"]) < 1.011 * got,
             "{d}"
         );
-        // All three contacts at their friction limit when it goes.
+        // All three contacts at their friction limit when it goes: a slip.
         assert_eq!(d["first_slip"].as_array().unwrap().len(), 3, "{d}");
+        assert_eq!(d["limit"], "slip", "{d}");
         assert!(num(&d["max_penetration_m"]) < 1e-4, "{d}");
     }
+    // What ended each direction: a slip exactly when a contact was at its
+    // limit, the cap exactly when capped; counted, and the slip-limited
+    // directions summarised apart.
+    let (mut slips, mut counts) = (Vec::new(), [0usize; 3]);
+    for d in dirs {
+        let limit = d["limit"].as_str().unwrap();
+        match limit {
+            "slip" => {
+                slips.push(num(&d["resisted"]));
+                counts[0] += 1;
+            }
+            "compliance" => counts[1] += 1,
+            "cap" => counts[2] += 1,
+            other => panic!("limit {other}: {d}"),
+        }
+        assert_eq!(d["capped"] == true, limit == "cap", "{d}");
+        if d["end"] == "bracketed" {
+            assert_eq!(
+                d["first_slip"].as_array().unwrap().is_empty(),
+                limit == "compliance",
+                "{d}"
+            );
+        }
+    }
+    let l = &res["limits"];
+    assert_eq!(
+        [
+            l["slip"].as_u64(),
+            l["compliance"].as_u64(),
+            l["cap"].as_u64(),
+            l["diverged"].as_u64()
+        ],
+        [
+            Some(counts[0] as u64),
+            Some(counts[1] as u64),
+            Some(counts[2] as u64),
+            Some(0)
+        ],
+        "{l}"
+    );
+    assert!(counts[0] >= 2, "{l}");
+    let slip_min = slips.iter().copied().fold(f64::INFINITY, f64::min);
+    assert_eq!(num(&res["slip_min"]), slip_min);
+    let slip_mean = slips.iter().sum::<f64>() / slips.len() as f64;
+    assert!((num(&res["slip_mean"]) - slip_mean).abs() < 1e-12, "{res}");
     let wz = dirs[4]["wrench"].as_array().unwrap();
     assert_eq!(
         wz.iter().map(num).collect::<Vec<_>>(),
