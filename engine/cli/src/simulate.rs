@@ -109,13 +109,6 @@ impl SimulateArgs {
                 "1 or more extra directions (the 12 axis directions are always loaded)",
             ));
         }
-        if self.directions.is_some() && !self.resist {
-            return Err(Error::input(
-                "--directions",
-                "",
-                "--resist (the directions are the resistance load's)",
-            ));
-        }
         Ok(SimOptions {
             tendon_force_n: self.on.tendon_force,
             stroke_m: self.stroke,

@@ -88,6 +88,10 @@ pub const MAX_RESIST_DIRECTIONS: usize = 10_000;
 /// designs apply; the tunnelling test runs at this force.
 pub const MAX_TENDON_FORCE_N: f64 = 200.0;
 
+/// The most time steps a phase may take: ten times the default's
+/// (10 s at 1 ms); at about 0.1–1 ms of CPU a step, minutes at most.
+pub const MAX_STEPS_PER_PHASE: f64 = 1e5;
+
 /// The largest stroke accepted (m): 10 cm of tendon, past any finger's
 /// travel (a 9 mm pulley over 1.5 rad runs 13.5 mm).
 pub const MAX_STROKE_M: f64 = 0.1;
@@ -166,7 +170,8 @@ const RANGES: [Range; 8] = [
     (
         "open_rad",
         |o| o.open_rad,
-        -1e-12,
+        // Excluded: 0 (and −0) pass, −5e-13 does not.
+        -f64::MIN_POSITIVE,
         1.5,
         "an opening angle in rad, 0 to 1.5",
     ),
@@ -232,6 +237,18 @@ impl SimOptions {
                 return Err(bad("stroke_m", message));
             }
         }
+        // A bound on the steps of a phase: dt 1e-6 took 111 s, 1e-9 never
+        // answered, 5e-324 saturated the step count.
+        let steps = self.max_time_s / self.dt_s;
+        if steps > MAX_STEPS_PER_PHASE {
+            let message = format!(
+                "a time step giving at most {MAX_STEPS_PER_PHASE:e} steps per phase (max_time_s / dt_s), got {} s for {} s: {} steps",
+                handopt_core::short(self.dt_s),
+                handopt_core::short(self.max_time_s),
+                handopt_core::short(steps)
+            );
+            return Err(bad("dt_s", message));
+        }
         if !(1..=1000).contains(&self.iterations) {
             let got = self.iterations;
             let message = format!("solver iterations per step, 1 to 1000, got {got}");
@@ -248,6 +265,14 @@ impl SimOptions {
                 self.protocol.name()
             )
         };
+        if self.resist_directions > 0 && !self.resist {
+            let message = "resist (the extra directions are the resistance load's)".to_string();
+            return Err(bad("resist_directions", message));
+        }
+        if self.gravity && self.protocol == Protocol::Fixed {
+            let message = "a protocol that frees the object (two_phase or free): the fixed protocol holds it, gravity would never act, got protocol fixed".to_string();
+            return Err(bad("gravity", message));
+        }
         if self.resist && self.protocol != Protocol::TwoPhase {
             return Err(bad("resist", two_phase("load")));
         }
@@ -279,7 +304,15 @@ impl SimOptions {
                     })
                     .map(|(k, _)| k.clone())
             });
-            Error::setting(culprit.unwrap_or_default(), e.to_string())
+            let key = culprit.unwrap_or_default();
+            // A script's NaN or infinity reaches JSON as null.
+            let message = if v.get(&key).is_some_and(|x| x.is_null()) {
+                "a finite number, got NaN, an infinity or nothing (they all reach JSON as null)"
+                    .to_string()
+            } else {
+                e.to_string()
+            };
+            Error::setting(key, message)
         };
         let o: SimOptions = serde_json::from_value(v.clone()).map_err(named)?;
         // Two definitions of equal effort: one or the other, never both.

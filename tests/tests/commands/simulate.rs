@@ -589,8 +589,23 @@ fn bad_simulation_input_is_refused_by_name() {
         (
             &["--directions", "3"][..],
             "--directions",
-            "--resist (the directions",
+            "resist (the extra directions",
         ),
+        // Found by the hostile round: a phase of 10⁷ steps (dt 1e-6 took
+        // 111 s, 1e-9 never answered), gravity that never acts, an opening
+        // below zero.
+        (&["--dt", "1e-6"][..], "--dt", "at most 1e5 steps per phase"),
+        (
+            &["--dt", "5e-324"][..],
+            "--dt",
+            "at most 1e5 steps per phase",
+        ),
+        (
+            &["--protocol", "fixed", "--gravity"][..],
+            "--gravity",
+            "a protocol that frees the object",
+        ),
+        (&["--open=-5e-13"][..], "--open", "an opening angle in rad"),
         (
             &["--resist", "--protocol", "fixed"][..],
             "--resist",
@@ -664,6 +679,17 @@ fn bad_simulation_input_is_refused_by_name() {
             "#{ stroke_m: 0.5 }",
             "stroke_m",
             "a tendon stroke in m, > 0 and ≤ 0.1, got 0.5",
+        ),
+        // The same refusals as the command line's, whatever the entry.
+        (
+            "#{ resist_directions: 3 }",
+            "resist_directions",
+            "resist (the extra directions",
+        ),
+        (
+            "#{ tendon_force_n: 0.0 / 0.0 }",
+            "tendon_force_n",
+            "a finite number, got NaN",
         ),
         (
             "#{ stroke_m: 0.004, tendon_force_n: 10.0 }",
