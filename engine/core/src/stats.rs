@@ -2,15 +2,23 @@
 //! Spearman's rank correlation (average ranks for ties) and its
 //! percentile bootstrap interval.
 
-/// Ranks 1..n, ties sharing their average rank.
+/// Values closer than this fraction of a sample's largest magnitude are
+/// ties: a measure constant to round-off (PGR spread 2e-15 … 1.6e-11 of
+/// itself across designs) has no order to correlate, and its ρ is
+/// undefined rather than ±1 from its last digits.
+pub const TIE_RTOL: f64 = 1e-9;
+
+/// Ranks 1..n, ties (within [`TIE_RTOL`] of the sample's largest
+/// magnitude) sharing their average rank.
 pub fn ranks(x: &[f64]) -> Vec<f64> {
     let mut idx: Vec<usize> = (0..x.len()).collect();
     idx.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
+    let tol = TIE_RTOL * x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let mut r = vec![0.0; x.len()];
     let mut i = 0;
     while i < idx.len() {
         let mut j = i;
-        while j + 1 < idx.len() && x[idx[j + 1]] == x[idx[i]] {
+        while j + 1 < idx.len() && x[idx[j + 1]] - x[idx[i]] <= tol {
             j += 1;
         }
         let avg = (i + j) as f64 / 2.0 + 1.0;
@@ -86,6 +94,34 @@ mod tests {
     #[test]
     fn ties_share_their_average_rank() {
         assert_eq!(ranks(&[3.0, 1.0, 3.0, 2.0]), vec![3.5, 1.0, 3.5, 2.0]);
+        // Equal to round-off is equal.
+        assert_eq!(
+            ranks(&[3.0, 1.0, 3.0 + 1e-14, 2.0]),
+            vec![3.5, 1.0, 3.5, 2.0]
+        );
+    }
+
+    /// A sample constant to 14 digits has no order: ρ undefined, not 1
+    /// (found by the hostile round, from `pgr` values equal to round-off).
+    #[test]
+    fn a_sample_constant_to_round_off_has_no_correlation() {
+        let x = [
+            0.7,
+            0.7 * (1.0 + 2e-15),
+            0.7 * (1.0 + 1.6e-11),
+            0.7 * (1.0 - 3e-12),
+        ];
+        let y = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(spearman(&x, &y), None);
+        assert_eq!(spearman_ci(&x, &y, 200, 1), None);
+        // Distinct at 1e-6: ranked.
+        let x = [
+            0.7,
+            0.7 * (1.0 + 1e-6),
+            0.7 * (1.0 + 2e-6),
+            0.7 * (1.0 + 3e-6),
+        ];
+        assert_eq!(spearman(&x, &y), Some(1.0));
     }
 
     #[test]

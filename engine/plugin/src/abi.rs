@@ -130,12 +130,14 @@ pub struct MetricEntry {
     pub description: *const c_char,
     /// 1 when an instance may be evaluated from several threads at once.
     pub thread_safe: u8,
-    /// Constructor.
-    pub create: CreateFn,
-    /// Evaluation.
-    pub evaluate: EvaluateFn,
-    /// Destructor.
-    pub destroy: DestroyFn,
+    /// Constructor. A C descriptor may hold NULL here (an `Option` of a
+    /// function pointer has the pointer's layout, NULL being `None`): the
+    /// host refuses the metric by name instead of calling it.
+    pub create: Option<CreateFn>,
+    /// Evaluation (NULL refused alike).
+    pub evaluate: Option<EvaluateFn>,
+    /// Destructor (NULL refused alike).
+    pub destroy: Option<DestroyFn>,
 }
 
 /// What the entry symbol returns.

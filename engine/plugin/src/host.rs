@@ -3,8 +3,8 @@
 //! Libraries are never unloaded (their code may be running on any thread).
 
 use crate::abi::{
-    ABI_VERSION, Descriptor, ENTRY_SYMBOL, EntryFn, ErrorBuf, GraspView, MatView, MetricEntry,
-    STATUS_OK, STATUS_PANIC,
+    ABI_VERSION, Descriptor, DestroyFn, ENTRY_SYMBOL, EntryFn, ErrorBuf, EvaluateFn, GraspView,
+    MatView, MetricEntry, STATUS_OK, STATUS_PANIC,
 };
 use handopt_core::nalgebra::DMatrix;
 use handopt_core::{
@@ -108,7 +108,8 @@ pub struct LoadedMetric {
     id: String,
     description: String,
     path: String,
-    entry: MetricEntry,
+    evaluate: EvaluateFn,
+    destroy: DestroyFn,
     handle: *mut c_void,
     /// Serialises calls of metrics that are not thread-safe.
     lock: Option<Mutex<()>>,
@@ -131,7 +132,7 @@ unsafe impl Sync for LoadedMetric {}
 impl Drop for LoadedMetric {
     fn drop(&mut self) {
         // SAFETY: the handle came from this entry's `create`.
-        unsafe { (self.entry.destroy)(self.handle) };
+        unsafe { (self.destroy)(self.handle) };
     }
 }
 
@@ -236,6 +237,23 @@ pub fn from_entry(entry: EntryFn, shown: &str, config: &str) -> Result<Plugin, L
         let e: MetricEntry = unsafe { *d.metrics.add(k) };
         let id = cstr(e.id, "a metric id", &shown)?;
         let description = cstr(e.description, "a metric description", &shown)?;
+        // A NULL function would be called (SIGSEGV, or at exit for
+        // `destroy`): refused here, by name, the plugin's other metrics kept.
+        let (Some(create), Some(evaluate), Some(destroy)) = (e.create, e.evaluate, e.destroy)
+        else {
+            let null = [
+                ("create", e.create.is_none()),
+                ("evaluate", e.evaluate.is_none()),
+                ("destroy", e.destroy.is_none()),
+            ]
+            .iter()
+            .filter(|(_, n)| *n)
+            .map(|(f, _)| *f)
+            .collect::<Vec<_>>()
+            .join(", ");
+            metrics.push(Err(format!("{shown}: metric {id}: {null} is null")));
+            continue;
+        };
         let mut buf = vec![0u8; 4096];
         let mut err = ErrorBuf {
             data: buf.as_mut_ptr(),
@@ -244,7 +262,7 @@ pub fn from_entry(entry: EntryFn, shown: &str, config: &str) -> Result<Plugin, L
         };
         let mut handle: *mut c_void = std::ptr::null_mut();
         // SAFETY: valid config bytes, output pointer and error buffer.
-        let status = unsafe { (e.create)(config.as_ptr(), config.len(), &mut handle, &mut err) };
+        let status = unsafe { create(config.as_ptr(), config.len(), &mut handle, &mut err) };
         if status != STATUS_OK || handle.is_null() {
             let why = match status {
                 STATUS_OK => "returned OK without an instance (a null handle: store a non-null pointer in *out, even for a metric without state)".to_string(),
@@ -258,7 +276,8 @@ pub fn from_entry(entry: EntryFn, shown: &str, config: &str) -> Result<Plugin, L
             id,
             description,
             path: shown.clone(),
-            entry: e,
+            evaluate,
+            destroy,
             handle,
             lock: (e.thread_safe == 0).then(|| Mutex::new(())),
             thread_safe: e.thread_safe != 0,
@@ -360,7 +379,7 @@ impl QualityMetric for LoadedMetric {
             .map(|l| l.lock().unwrap_or_else(|e| e.into_inner()));
         // SAFETY: the views borrow matrices that live until the call returns;
         // the handle came from this entry's `create`.
-        let status = unsafe { (self.entry.evaluate)(self.handle, &gv, &mut value, &mut err) };
+        let status = unsafe { (self.evaluate)(self.handle, &gv, &mut value, &mut err) };
         drop(_guard);
         match status {
             STATUS_OK if value.is_finite() => {

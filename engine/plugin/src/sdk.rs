@@ -245,9 +245,9 @@ pub const fn entry<M: PluginMetric>() -> MetricEntry {
         id: M::ID.as_ptr(),
         description: M::DESCRIPTION.as_ptr(),
         thread_safe: M::THREAD_SAFE as u8,
-        create: create::<M>,
-        evaluate: evaluate::<M>,
-        destroy: destroy::<M>,
+        create: Some(create::<M>),
+        evaluate: Some(evaluate::<M>),
+        destroy: Some(destroy::<M>),
     }
 }
 

@@ -57,6 +57,9 @@ static const HandoptMetricEntry METRICS[] = {
     {"c_overlong_error", "an error whose length is past the buffer (C fixture)", 1, create, overlong, destroy},
     {"c_nan", "returns NaN (C fixture)", 1, create, nan_value, destroy},
     {"c_null_instance", "constructs nothing (C fixture)", 1, create_null, contacts, destroy},
+    {"c_null_evaluate", "no evaluate function (C fixture)", 1, create, NULL, destroy},
+    {"c_null_create", "no constructor (C fixture)", 1, NULL, contacts, destroy},
+    {"c_null_destroy", "no destructor (C fixture)", 1, create, contacts, NULL},
 };
 
 static const HandoptDescriptor DESCRIPTOR = {

@@ -566,3 +566,20 @@ fn a_finish_naming_no_function_is_refused_before_the_run() {
     );
     assert!(!err.contains("evaluation 1/"), "the study ran first: {err}");
 }
+
+/// A design tool's error names the tool once: "preload: step: …", never
+/// "preload: preload: step: …" (found by the hostile round).
+#[test]
+fn a_design_tool_error_names_the_tool_once() {
+    let hand = repo().join("hands/anthropomorphic16.toml");
+    let (code, err) = run_script(
+        "tool-prefix",
+        &format!(
+            "let h = load_hand({:?});\npreload(h, #{{}}, #{{ step: 0.0 }});\n",
+            hand.display().to_string()
+        ),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("preload: step: a step in rad"), "{err}");
+    assert!(!err.contains("preload: preload:"), "{err}");
+}

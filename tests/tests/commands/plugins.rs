@@ -587,4 +587,23 @@ fn misbehaving_c_plugins_fail_their_evaluations_not_the_host() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("returned NaN"), "{err}");
     assert_eq!(eval("c_contacts").0, 0);
+    // NULL functions in a descriptor (found by the hostile round: SIGSEGV,
+    // `plugins list` included, and at exit for a NULL destroy): each such
+    // metric refused by name at load, the library's others kept.
+    for (metric, null) in [
+        ("c_null_evaluate", "evaluate is null"),
+        ("c_null_create", "create is null"),
+        ("c_null_destroy", "destroy is null"),
+    ] {
+        let (code, _, err) = eval(metric);
+        assert_eq!(code, 2, "{metric}: {err}");
+        assert!(
+            err.contains(&format!("metric {metric}: {null}")) && err.contains(so),
+            "{metric}: {err}"
+        );
+    }
+    let (code, out, err) = cli(&["plugins", "list", "--plugin", so]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("c_contacts"), "{out}");
+    assert!(err.contains("c_null_evaluate: evaluate is null"), "{err}");
 }

@@ -70,6 +70,17 @@ fn add_metric(t: &mut Topic, registry: Arc<Registry>) {
     );
 }
 
+/// A tool's error, its name in front once ("preload: step: …", never
+/// "preload: preload: step: …" when the tool named itself already).
+fn prefixed(tool: &str, e: impl std::fmt::Display) -> String {
+    let m = e.to_string();
+    if m.starts_with(&format!("{tool}:")) {
+        m
+    } else {
+        format!("{tool}: {m}")
+    }
+}
+
 /// The registry's design tools (`preload`, …): hand, design map, options map → a map.
 fn add_design_tools(t: &mut Topic, registry: &Registry) {
     let tools: Vec<(String, handopt_core::GraspTool)> =
@@ -94,9 +105,9 @@ fn add_design_tools(t: &mut Topic, registry: &Registry) {
                     .iter()
                     .map(|g| h.model.grasp_system(g, &d))
                     .collect::<Result<Vec<_>, _>>()
-                    .map_err(|x| format!("{n2}: {x}"))?;
+                    .map_err(|x| prefixed(&n2, x))?;
                 let json = to_json(&Dynamic::from_map(opts));
-                let r = tool(&systems, &json).map_err(|x| format!("{n2}: {x}"))?;
+                let r = tool(&systems, &json).map_err(|x| prefixed(&n2, x))?;
                 Ok(from_json(&r))
             },
         );
@@ -120,7 +131,7 @@ fn add_hand_tools(t: &mut Topic, registry: &Registry) {
             move |h: &mut HandRef, g: &str, design: Map, opts: Map| -> Rhai<Dynamic> {
                 let d = design_of(&design)?;
                 let json = to_json(&Dynamic::from_map(opts));
-                let r = tool(&h.file, g, &d, &json).map_err(|x| format!("{n2}: {x}"))?;
+                let r = tool(&h.file, g, &d, &json).map_err(|x| prefixed(&n2, x))?;
                 Ok(from_json(&r))
             },
         );
@@ -179,7 +190,7 @@ fn pool(
         .collect();
     let rs = jobs
         .par_iter()
-        .map(|&(d, g)| tool(&h.file, g, &designs[d], &json).map_err(|x| format!("{name}: {x}")))
+        .map(|&(d, g)| tool(&h.file, g, &designs[d], &json).map_err(|x| prefixed(name, x)))
         .collect::<Result<Vec<_>, _>>()?;
     if names.is_empty() {
         return Ok(vec![Array::new(); designs.len()]);
