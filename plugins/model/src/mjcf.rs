@@ -70,11 +70,10 @@ struct Files {
     texts: Vec<String>,
 }
 
-fn read(path: &Path) -> Result<String, Error> {
-    std::fs::read_to_string(path).map_err(|e| Error::Io {
-        path: path.display().to_string(),
-        source: e,
-    })
+/// A model file's text, checked as the URDF importer checks its files;
+/// problems are blamed on `file` at `key` (the including file and line).
+fn read(path: &Path, file: &str, key: &str) -> Result<String, Error> {
+    crate::urdf::read_model_text(path, file, key, "MJCF")
 }
 
 impl Files {
@@ -82,7 +81,7 @@ impl Files {
     fn load(main: &Path) -> Result<Files, Error> {
         let mut f = Files {
             paths: vec![main.to_path_buf()],
-            texts: vec![read(main)?],
+            texts: vec![read(main, &main.display().to_string(), "")?],
         };
         let dir = main.parent().unwrap_or(Path::new(".")).to_path_buf();
         f.includes(0, &dir, &mut vec![canonical(main)])?;
@@ -115,7 +114,7 @@ impl Files {
             if self.paths.iter().any(|q| canonical(q) == c) {
                 continue;
             }
-            let text = read(&p)?;
+            let text = read(&p, &here, &key)?;
             self.paths.push(p);
             self.texts.push(text);
             stack.push(c);

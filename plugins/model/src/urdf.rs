@@ -148,37 +148,53 @@ pub fn xml_depth_within(text: &str, max: usize) -> Result<(), String> {
 
 /// Read a URDF file: a regular file of at most [`MAX_URDF_BYTES`].
 fn read_text(path: &Path, file: &str) -> Result<String, Error> {
+    read_model_text(path, file, "", "URDF")
+}
+
+/// Read a model file (`kind`: "URDF", "MJCF"): a regular file — not a
+/// directory, device or pipe (`/dev/zero` read until memory ran out, a
+/// FIFO blocked for ever) — of at most [`MAX_URDF_BYTES`], valid UTF-8.
+/// Problems are blamed on `file` at `key` (an include's file and line).
+pub(crate) fn read_model_text(
+    path: &Path,
+    file: &str,
+    key: &str,
+    kind: &str,
+) -> Result<String, Error> {
     use std::io::Read;
-    let meta = std::fs::metadata(path)
-        .map_err(|e| Error::input(file, "", format!("a readable URDF file: {e}")))?;
+    let meta = std::fs::metadata(path).map_err(|e| {
+        Error::input(
+            file,
+            key,
+            format!("a readable {kind} file {}: {e}", path.display()),
+        )
+    })?;
     if !meta.is_file() {
         return Err(Error::input(
             file,
-            "",
-            "a regular URDF file (this is a directory, device or pipe)",
-        ));
-    }
-    if meta.len() > MAX_URDF_BYTES {
-        return Err(Error::input(
-            file,
-            "",
+            key,
             format!(
-                "a URDF file of at most {} MiB, got {:.1} MiB",
-                MAX_URDF_BYTES >> 20,
-                meta.len() as f64 / (1u64 << 20) as f64
+                "a regular {kind} file ({} is a directory, device or pipe)",
+                path.display()
             ),
         ));
+    }
+    let too_big = || {
+        format!(
+            "a {kind} file of at most {} MiB, got {:.1} MiB",
+            MAX_URDF_BYTES >> 20,
+            meta.len() as f64 / (1u64 << 20) as f64
+        )
+    };
+    if meta.len() > MAX_URDF_BYTES {
+        return Err(Error::input(file, key, too_big()));
     }
     let mut text = String::new();
     std::fs::File::open(path)
         .and_then(|f| f.take(MAX_URDF_BYTES + 1).read_to_string(&mut text))
-        .map_err(|e| Error::input(file, "", format!("a readable UTF-8 URDF file: {e}")))?;
+        .map_err(|e| Error::input(file, key, format!("a readable UTF-8 {kind} file: {e}")))?;
     if text.len() as u64 > MAX_URDF_BYTES {
-        return Err(Error::input(
-            file,
-            "",
-            format!("a URDF file of at most {} MiB", MAX_URDF_BYTES >> 20),
-        ));
+        return Err(Error::input(file, key, too_big()));
     }
     Ok(text)
 }

@@ -624,6 +624,25 @@ fn bad_mjcf_is_refused_naming_the_element() {
             "line 2, <include",
             "cycle",
         ),
+        // Found by the hostile round: an include of /dev/zero read until
+        // memory ran out (a FIFO blocked for ever: not a regular file
+        // either); a missing include named neither file nor line.
+        (
+            write(
+                "zero.xml",
+                "<mujoco>\n<include file=\"/dev/zero\"/>\n</mujoco>",
+            ),
+            "line 2, <include file=\"/dev/zero\">",
+            "a regular MJCF file (/dev/zero is a directory, device or pipe)",
+        ),
+        (
+            write(
+                "absent.xml",
+                "<mujoco>\n\n<include file=\"nowhere.xml\"/>\n</mujoco>",
+            ),
+            "line 3, <include file=\"nowhere.xml\">",
+            "a readable MJCF file",
+        ),
     ];
     for (f, key, message) in &cases {
         let (code, _, err) = cli(&["hand", "frames", f]);
