@@ -28,7 +28,7 @@ def handopt(*args):
 
 def export(hand_file, *extra, name=None):
     out = TMP / f"{name or Path(hand_file).stem}.xml"
-    code, _, err = handopt("hand", "export", hand_file, "--mjcf", out, *extra)
+    code, _, err = handopt("hand", "export", hand_file, "--mjcf", out, "--force", *extra)
     assert code == 0, err
     return mujoco.MjModel.from_xml_path(str(out)), out
 

@@ -4,7 +4,7 @@
 use handopt_core::{Design, Error, HandModel};
 use handopt_model::TomlHand;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 pub fn validate(file: &Path, out: &mut dyn Write) -> Result<(), Error> {
     let hand = TomlHand::load(file)?;
@@ -260,14 +260,19 @@ pub fn frames(
 }
 
 /// `handopt hand export FILE --mjcf OUT.xml [--design D] [--grasp G]`.
-pub fn export(
-    file: &Path,
-    mjcf: &Path,
-    design: Option<&Path>,
-    grasp: Option<&str>,
-    tendon_force: f64,
-    out: &mut dyn Write,
-) -> Result<(), Error> {
+/// What `hand export` is asked.
+pub struct ExportArgs<'a> {
+    pub file: &'a Path,
+    pub mjcf: &'a Path,
+    pub design: Option<&'a Path>,
+    pub grasp: Option<&'a str>,
+    pub tendon_force: f64,
+    /// Replace an existing file (not one of the hand's sources).
+    pub force: bool,
+}
+
+pub fn export(a: &ExportArgs, out: &mut dyn Write) -> Result<(), Error> {
+    let (file, mjcf) = (a.file, a.mjcf);
     if mjcf.extension().and_then(|e| e.to_str()) != Some("xml") {
         return Err(Error::input(
             "--mjcf",
@@ -276,14 +281,45 @@ pub fn export(
         ));
     }
     let hand = TomlHand::load(file)?;
-    let arg = crate::args::DesignArg::load(design)?;
+    let arg = crate::args::DesignArg::load(a.design)?;
     let opts = handopt_sim::SimOptions {
-        tendon_force_n: tendon_force,
+        tendon_force_n: a.tendon_force,
         ..Default::default()
     };
     let xml =
-        handopt_sim::mjcf::export(&hand, &arg.design, grasp, &opts).map_err(|e| arg.blame(e))?;
+        handopt_sim::mjcf::export(&hand, &arg.design, a.grasp, &opts).map_err(|e| arg.blame(e))?;
+    check_target(&hand, file, mjcf, a.force)?;
     crate::write_atomic(mjcf, xml.as_bytes())?;
     let _ = writeln!(out, "wrote {}", mjcf.display());
+    Ok(())
+}
+
+/// An export never overwrites the hand's own sources (its file, and the
+/// URDF or MJCF its kinematics come from: the hand would no longer load),
+/// nor any existing file without `--force`.
+fn check_target(hand: &TomlHand, file: &Path, target: &Path, force: bool) -> Result<(), Error> {
+    let canon = |p: &Path| std::fs::canonicalize(p).ok();
+    let sources: Vec<PathBuf> = std::iter::once(file.to_path_buf())
+        .chain(
+            hand.spec
+                .tree_file()
+                .map(|(name, _)| file.parent().unwrap_or(Path::new(".")).join(name)),
+        )
+        .collect();
+    let t = canon(target);
+    if t.is_some() && sources.iter().any(|s| canon(s) == t) {
+        return Err(Error::input(
+            "--mjcf",
+            target.display().to_string(),
+            "a file other than the hand's own sources (this is the hand file or the model its kinematics come from: the hand would no longer load)",
+        ));
+    }
+    if target.exists() && !force {
+        return Err(Error::input(
+            "--mjcf",
+            target.display().to_string(),
+            "a new file: this one exists (replace it with --force)",
+        ));
+    }
     Ok(())
 }

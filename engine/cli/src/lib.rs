@@ -197,6 +197,10 @@ enum HandCommand {
         /// Each tendon's force in the keyframe, N.
         #[arg(long, default_value_t = handopt_sim::SimOptions::default().tendon_force_n)]
         tendon_force: f64,
+        /// Replace an existing file (never the hand file or the URDF/MJCF
+        /// its kinematics come from).
+        #[arg(long)]
+        force: bool,
     },
     /// Draw a grasp: hand, object, contacts and normals in three orthogonal views (SVG).
     Show {
@@ -253,13 +257,17 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
                     design,
                     grasp,
                     tendon_force,
+                    force,
                 },
         } => hand::export(
-            &file,
-            &mjcf,
-            design.as_deref(),
-            grasp.as_deref(),
-            tendon_force,
+            &hand::ExportArgs {
+                file: &file,
+                mjcf: &mjcf,
+                design: design.as_deref(),
+                grasp: grasp.as_deref(),
+                tendon_force,
+                force,
+            },
             out,
         ),
         Command::Hand {

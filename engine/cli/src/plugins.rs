@@ -59,6 +59,28 @@ pub fn check(lib: &Path, out: &mut dyn Write) -> Result<(), Error> {
     );
     let (grasps, degenerate) = test_grasps()?;
     let mut failed = 0;
+    // An id the host already has, or one the library gives twice, would be
+    // refused when loaded for use: a failure here, before anyone relies on it.
+    let builtin = crate::builtin_registry();
+    let ids: Vec<String> = p
+        .metrics
+        .iter()
+        .flatten()
+        .map(|m| handopt_core::QualityMetric::id(m.as_ref()).to_string())
+        .collect();
+    for (k, id) in ids.iter().enumerate() {
+        let why = if builtin.metrics().any(|(b, _)| b == id) {
+            Some("clashes with a built-in metric of the same id")
+        } else if ids[..k].contains(id) {
+            Some("is given twice by this library")
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            failed += 1;
+            let _ = writeln!(out, "  FAIL metric id {id} {why}");
+        }
+    }
     for m in &p.metrics {
         match m {
             Err(e) => {

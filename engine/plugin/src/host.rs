@@ -147,8 +147,19 @@ fn cstr(p: *const std::ffi::c_char, what: &str, path: &str) -> Result<String, Lo
     Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
 }
 
+/// A plugin's error text as it may reach a terminal: control characters
+/// (newlines, ANSI colour codes) escaped, never passed on raw.
 fn call_error(buf: &[u8], len: usize) -> String {
-    String::from_utf8_lossy(&buf[..len.min(buf.len())]).into_owned()
+    String::from_utf8_lossy(&buf[..len.min(buf.len())])
+        .chars()
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect()
 }
 
 /// Load a plugin library and create each of its metrics with `config`
@@ -396,13 +407,18 @@ impl QualityMetric for LoadedMetric {
                 g.name,
                 call_error(&buf, err.len)
             ))),
-            _ => Err(Error::Failed(format!(
-                "plugin metric {} ({}) on grasp {}: {}",
-                self.id,
-                self.path,
-                g.name,
-                call_error(&buf, err.len)
-            ))),
+            _ => {
+                let text = call_error(&buf, err.len);
+                let why = if text.is_empty() {
+                    format!("failed with status {status} and no message")
+                } else {
+                    text
+                };
+                Err(Error::Failed(format!(
+                    "plugin metric {} ({}) on grasp {}: {why}",
+                    self.id, self.path, g.name
+                )))
+            }
         }
     }
 }
@@ -433,6 +449,17 @@ pub fn conformance(
         ));
         first.push(a.ok().map(|v| v.value.to_bits()));
     }
+    // A metric that fails on every grasp of the test set measures nothing
+    // (it passed every other check: "all checks passed" for status 42).
+    out.push((
+        "a value on at least one test grasp".into(),
+        first.iter().any(Option::is_some),
+        format!(
+            "{} of {} grasps",
+            first.iter().filter(|v| v.is_some()).count(),
+            first.len()
+        ),
+    ));
     let d = m.evaluate(degenerate, &degenerate.params);
     let panicked = matches!(&d, Err(e) if e.to_string().contains("panicked"));
     out.push((

@@ -31,6 +31,12 @@ use std::path::{Path, PathBuf};
 /// The deepest `<include>` nesting read.
 const MAX_INCLUDE_DEPTH: usize = 16;
 
+/// The most elements a model may have once its includes are expanded:
+/// an include bomb (2.5 KB of files, each including the next ten times,
+/// eight deep) expands to 10⁸ and never answered; the bundled and Menagerie
+/// hands have a few thousand.
+const MAX_EXPANDED_ELEMENTS: f64 = 1e6;
+
 /// A joint's passive properties (the starting hand file's springs).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Passive {
@@ -85,7 +91,52 @@ impl Files {
         };
         let dir = main.parent().unwrap_or(Path::new(".")).to_path_buf();
         f.includes(0, &dir, &mut vec![canonical(main)])?;
+        f.check_expanded_size(&dir)?;
         Ok(f)
+    }
+
+    /// The elements of the model with every include expanded in place
+    /// (each occurrence counts: an included file's elements as many times as
+    /// it is included), counted without expanding, refused past
+    /// [`MAX_EXPANDED_ELEMENTS`].
+    fn check_expanded_size(&self, dir: &Path) -> Result<(), Error> {
+        let canon: Vec<PathBuf> = self.paths.iter().map(|p| canonical(p)).collect();
+        let mut own = Vec::new();
+        let mut included = Vec::new();
+        for (p, t) in self.paths.iter().zip(&self.texts) {
+            let doc = parse(p, t)?;
+            let (mut n, mut inc) = (0.0, Vec::new());
+            for e in doc.descendants().filter(|e| e.is_element()) {
+                if e.has_tag_name("include") {
+                    let c = canonical(&dir.join(e.attribute("file").unwrap_or("")));
+                    inc.extend(canon.iter().position(|q| *q == c));
+                } else {
+                    n += 1.0;
+                }
+            }
+            own.push(n);
+            included.push(inc);
+        }
+        // The includes form no cycle (checked as they were read).
+        fn size(i: usize, own: &[f64], inc: &[Vec<usize>], memo: &mut [Option<f64>]) -> f64 {
+            if let Some(s) = memo[i] {
+                return s;
+            }
+            let s = own[i] + inc[i].iter().map(|&d| size(d, own, inc, memo)).sum::<f64>();
+            memo[i] = Some(s);
+            s
+        }
+        let total = size(0, &own, &included, &mut vec![None; own.len()]);
+        if total > MAX_EXPANDED_ELEMENTS {
+            return Err(Error::input(
+                self.paths[0].display().to_string(),
+                "",
+                format!(
+                    "an MJCF model of at most {MAX_EXPANDED_ELEMENTS:e} elements once its includes are expanded, got {total:.2e}"
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn includes(&mut self, i: usize, dir: &Path, stack: &mut Vec<PathBuf>) -> Result<(), Error> {

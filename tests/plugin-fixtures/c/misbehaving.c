@@ -37,6 +37,22 @@ static HandoptStatus error(void *h, const HandoptGraspView *g, double *v, Handop
     return HANDOPT_STATUS_ERROR;
 }
 
+/* A message with terminal control codes and a newline. */
+static HandoptStatus ansi(void *h, const HandoptGraspView *g, double *v, HandoptErrorBuf *e) {
+    (void)h; (void)g; (void)v;
+    const char *msg = "\x1b[31mred\x1b[0m\nsecond line";
+    size_t n = strlen(msg) < e->cap ? strlen(msg) : e->cap;
+    memcpy(e->data, msg, n);
+    e->len = n;
+    return HANDOPT_STATUS_ERROR;
+}
+
+/* An unknown status and no message. */
+static HandoptStatus silent(void *h, const HandoptGraspView *g, double *v, HandoptErrorBuf *e) {
+    (void)h; (void)g; (void)v; (void)e;
+    return (HandoptStatus)42;
+}
+
 /* Fills the whole buffer and claims ten times as much. */
 static HandoptStatus overlong(void *h, const HandoptGraspView *g, double *v, HandoptErrorBuf *e) {
     (void)h; (void)g; (void)v;
@@ -57,6 +73,8 @@ static const HandoptMetricEntry METRICS[] = {
     {"c_overlong_error", "an error whose length is past the buffer (C fixture)", 1, create, overlong, destroy},
     {"c_nan", "returns NaN (C fixture)", 1, create, nan_value, destroy},
     {"c_null_instance", "constructs nothing (C fixture)", 1, create_null, contacts, destroy},
+    {"c_ansi", "an error with terminal control codes (C fixture)", 1, create, ansi, destroy},
+    {"c_silent", "an unknown status, no message (C fixture)", 1, create, silent, destroy},
     {"c_null_evaluate", "no evaluate function (C fixture)", 1, create, NULL, destroy},
     {"c_null_create", "no constructor (C fixture)", 1, NULL, contacts, destroy},
     {"c_null_destroy", "no destructor (C fixture)", 1, create, contacts, NULL},

@@ -549,6 +549,30 @@ fn the_c_example_plugin_is_used_like_a_built_in() {
     assert_eq!(r["best"]["design"]["k_spring_nm_per_rad"], 0.10);
 }
 
+/// `plugins check` fails a library whose metric ids clash (with a built-in,
+/// or twice in the library) and a metric that fails on every call (found by
+/// the hostile round: "all checks passed" for both, then `eval --plugin`
+/// refused the library).
+#[test]
+fn plugins_check_fails_clashing_ids_and_a_metric_that_always_fails() {
+    let so = compile_c("tests/plugin-fixtures/c/clash.c", "libc_clash.so", true);
+    let (code, out, err) = cli(&["plugins", "check", so.to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        out.contains("FAIL metric id pcr clashes with a built-in"),
+        "{out}"
+    );
+    assert!(
+        out.contains("FAIL metric id c_twice is given twice"),
+        "{out}"
+    );
+    assert!(
+        out.contains("FAIL a value on at least one test grasp: 0 of"),
+        "{out}"
+    );
+    assert!(!out.contains("all checks passed"), "{out}");
+}
+
 /// C plugins that fail as C code can: an error message, an error whose
 /// reported length is past the buffer (clamped by the host), a NaN; each a
 /// clear error naming the library, the evaluation failed, the host alive.
@@ -587,6 +611,21 @@ fn misbehaving_c_plugins_fail_their_evaluations_not_the_host() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("returned NaN"), "{err}");
     assert_eq!(eval("c_contacts").0, 0);
+    // A message with control codes is escaped, never sent to the terminal
+    // raw; an unknown status without a message says so.
+    let (code, _, err) = eval("c_ansi");
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("\\u{1b}[31mred") && err.contains("\\nsecond line"),
+        "{err}"
+    );
+    assert!(!err.contains('\u{1b}'), "{err:?}");
+    let (code, _, err) = eval("c_silent");
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("failed with status 42 and no message"),
+        "{err}"
+    );
     // NULL functions in a descriptor (found by the hostile round: SIGSEGV,
     // `plugins list` included, and at exit for a NULL destroy): each such
     // metric refused by name at load, the library's others kept.

@@ -1146,4 +1146,13 @@ fn hand_export_writes_the_closing_as_mjcf() {
         &["hand", "export", &hand, "--mjcf", out, "--tendon-force=-1"],
         "tendon",
     );
+    // An existing file is replaced only with --force (found by the hostile
+    // round: an export onto the hand's own MJCF overwrote it), and never
+    // one of the hand's sources.
+    bad(
+        &["hand", "export", &hand, "--mjcf", out],
+        "this one exists (replace it with --force)",
+    );
+    let (code, _, err) = cli(&["hand", "export", &hand, "--mjcf", out, "--force"]);
+    assert_eq!(code, 0, "{err}");
 }

@@ -541,6 +541,28 @@ fn a_hand_exported_to_mjcf_and_imported_gives_the_same_g_and_j() {
     std::fs::write(&toml_file, toml::to_string(&spec).unwrap()).unwrap();
     let back = TomlHand::load(&toml_file).unwrap();
     assert!(back.body.urdf);
+    // Exporting this hand onto its own MJCF is refused, even with --force
+    // (found by the hostile round: it overwrote the source, and the hand no
+    // longer loaded).
+    let before = std::fs::read(&xml).unwrap();
+    let (code, _, err) = cli(&[
+        "hand",
+        "export",
+        toml_file.to_str().unwrap(),
+        "--mjcf",
+        xml.to_str().unwrap(),
+        "--force",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("a file other than the hand's own sources"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(&xml).unwrap(),
+        before,
+        "the source is untouched"
+    );
     for g in dh.grasps() {
         let (a, b) = (
             dh.grasp_system(&g, &Design::new()).unwrap(),
@@ -644,6 +666,23 @@ fn bad_mjcf_is_refused_naming_the_element() {
             "a readable MJCF file",
         ),
     ];
+    // An include bomb: each file includes the next ten times, eight deep
+    // (no cycle, within the depth limit): 10⁸ elements once expanded.
+    for k in 0..8 {
+        let inc = format!("<include file=\"bomb{}.xml\"/>", k + 1).repeat(10);
+        write(&format!("bomb{k}.xml"), &format!("<mujoco>{inc}</mujoco>"));
+    }
+    write(
+        "bomb8.xml",
+        "<mujoco><worldbody><body/></worldbody></mujoco>",
+    );
+    let bomb = dir.join("bomb0.xml").display().to_string();
+    let (code, _, err) = cli(&["hand", "frames", &bomb]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(&bomb) && err.contains("at most 1e6 elements once its includes are expanded"),
+        "{err}"
+    );
     for (f, key, message) in &cases {
         let (code, _, err) = cli(&["hand", "frames", f]);
         assert_eq!(code, 2, "{f}: {err}");
