@@ -37,9 +37,18 @@ def turn(q1, q2):
     return 2.0 * np.arccos(min(1.0, d))
 
 
+# The exit status that says MuJoCo refused the model (not the Python):
+# `handopt crosscheck` reports it as the model's failure, with MuJoCo's reason.
+REFUSED = 3
+
+
 class Closing:
     def __init__(self, path):
-        self.m = mujoco.MjModel.from_xml_path(path)
+        try:
+            self.m = mujoco.MjModel.from_xml_path(path)
+        except ValueError as e:
+            print(f"MuJoCo refused the model {path}: {' '.join(str(e).split())}", file=sys.stderr)
+            sys.exit(REFUSED)
         self.d = mujoco.MjData(self.m)
         m = self.m
         key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "open")

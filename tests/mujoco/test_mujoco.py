@@ -7,6 +7,7 @@ HANDOPT at the binary); each test names what it checks against what.
 import json
 import os
 import subprocess
+import sys
 import tempfile
 import tomllib
 import unittest
@@ -227,6 +228,23 @@ class Closing(unittest.TestCase):
         for link, f in forces.items():
             self.assertLess(abs(f / statics - 1), 0.03, f"{link}: MuJoCo {f} N, statics {statics} N")
             self.assertLess(abs(f / rapier[link] - 1), 0.03, f"{link}: MuJoCo {f} N, rapier {rapier[link]} N")
+
+
+    def test_a_model_mujoco_refuses_exits_refused_with_the_reason(self):
+        # crosscheck tells this (status 3) from a Python that cannot run MuJoCo.
+        bad = TMP / "repeated.xml"
+        bad.write_text(
+            "<mujoco><worldbody><body name='b'><geom size='0.01'/></body>"
+            "<body name='b'><geom size='0.01'/></body></worldbody></mujoco>"
+        )
+        p = subprocess.run(
+            [sys.executable, str(ROOT / "scripts" / "mujoco" / "close.py"), str(bad)],
+            capture_output=True,
+            text=True,
+        )
+        self.assertEqual(p.returncode, 3, p.stderr)
+        self.assertIn("MuJoCo refused the model", p.stderr)
+        self.assertIn("repeated name", p.stderr)
 
 
 if __name__ == "__main__":

@@ -127,6 +127,9 @@ fn one(
     })
 }
 
+/// The exit status of `close.py` when MuJoCo refused the model.
+const MUJOCO_REFUSED: i32 = 3;
+
 /// Run `close.py` on one model; its JSON, or an error that says how to get
 /// a Python with MuJoCo.
 fn run_mujoco(
@@ -153,8 +156,27 @@ fn run_mujoco(
         .map_err(|e| fail(e.to_string()))?;
     if !output.status.success() {
         let err = String::from_utf8_lossy(&output.stderr);
-        let last = err.lines().last().unwrap_or("").to_string();
-        return Err(fail(last));
+        let last = err
+            .lines()
+            .rev()
+            .map(str::trim)
+            .find(|l| !l.is_empty())
+            .unwrap_or("")
+            .to_string();
+        // close.py's REFUSED: the Python and MuJoCo work; the exported model
+        // is what MuJoCo would not compile.
+        if output.status.code() == Some(MUJOCO_REFUSED) {
+            return Err(Error::Failed(format!(
+                "MuJoCo refused the exported model {} (a defect of the export; {last})",
+                model.display()
+            )));
+        }
+        let why = if last.is_empty() {
+            format!("it exited with {} and printed nothing", output.status)
+        } else {
+            last
+        };
+        return Err(fail(why));
     }
     serde_json::from_slice(&output.stdout).map_err(|e| {
         Error::Failed(format!(

@@ -323,12 +323,28 @@ fn at_limit(r: &contacts::ContactReading) -> Vec<String> {
         .collect()
 }
 
-/// Steps of the ramp between two kept states.
+/// Steps of the ramp between two kept states, at least.
 const SNAPSHOT_STEPS: usize = 10;
+
+/// The most states a ramp keeps: a world copy every 10 steps grew memory as
+/// 1/rate (0.9 GB and growing at 0.01 N/s on the bundled power grasp). At
+/// the default rate and cap a ramp has 2000 steps, 200 states: unchanged.
+const MAX_KEPT_STATES: usize = 200;
+
+/// Steps between kept states for a ramp of `steps` steps: every 10, or
+/// sparser so that at most [`MAX_KEPT_STATES`] are kept.
+fn snapshot_every(steps: f64) -> usize {
+    let needed = (steps / MAX_KEPT_STATES as f64).ceil();
+    if needed.is_finite() && needed > SNAPSHOT_STEPS as f64 {
+        needed.min(usize::MAX as f64) as usize
+    } else {
+        SNAPSHOT_STEPS
+    }
+}
 
 /// One direction's ramp, run once: the load rises at the rate from the
 /// rested world (by `rate · dt` a step) to the cap, or until the object
-/// leaves. Every [`SNAPSHOT_STEPS`] steps its state is kept, so that a
+/// leaves. Every `every` steps (10, or sparser: [`snapshot_every`]) its state is kept, so that a
 /// trial at a load below where the object left starts from the ramp's
 /// state at that load instead of ramping again from zero: the same
 /// loading path, and only the hold is simulated anew.
@@ -336,8 +352,10 @@ struct Ramp<'a> {
     load: &'a Load,
     /// The object's rested pose, that 2 mm and 2° are measured from.
     rested: (Vector, Rotation),
-    /// The ramp's state after `i · SNAPSHOT_STEPS` steps.
+    /// The ramp's state after `i · every` steps.
     states: Vec<World>,
+    /// Steps between kept states.
+    every: usize,
     /// The load added per step (N).
     per_step: f64,
 }
@@ -358,10 +376,12 @@ impl<'a> Ramp<'a> {
             rested: (b.translation(), *b.rotation()),
             states: vec![fork(&w)],
             per_step: opts.resist_rate_n_per_s * opts.dt_s,
+            every: snapshot_every(opts.resist_cap_n / (opts.resist_rate_n_per_s * opts.dt_s)),
         };
         let mut states = Vec::new();
+        let every = ramp.every;
         let t = ramp.ramp_and_hold(w, 0, opts.resist_cap_n, mu, opts, |k, w| {
-            if k % SNAPSHOT_STEPS == 0 {
+            if k % every == 0 {
                 states.push(fork(w));
             }
         });
@@ -373,14 +393,14 @@ impl<'a> Ramp<'a> {
     /// all below `s` (the test the ramp from rest makes, in the same
     /// arithmetic), ramp on to `s` and hold it.
     fn trial(&self, s: f64, mu: f64, opts: &SimOptions) -> Trial {
-        let under = |i: usize| ((i * SNAPSHOT_STEPS) as f64 * self.per_step) < s;
+        let under = |i: usize| ((i * self.every) as f64 * self.per_step) < s;
         let steps = (s / self.per_step).floor() as usize;
-        let mut below = (steps / SNAPSHOT_STEPS).min(self.states.len() - 1);
+        let mut below = (steps / self.every).min(self.states.len() - 1);
         while below > 0 && !under(below) {
             below -= 1;
         }
         let w = fork(&self.states[below]);
-        self.ramp_and_hold(w, below * SNAPSHOT_STEPS, s, mu, opts, |_, _| {})
+        self.ramp_and_hold(w, below * self.every, s, mu, opts, |_, _| {})
     }
 
     /// From the ramp's state after `k0` steps, raise the load a ramp step
@@ -603,11 +623,16 @@ mod tests {
         let (ramp, cap) = Ramp::run(&w, &load, mu, &opts);
         let gone = cap.gone_at.expect("the ramp to 20 N loses the ball");
         assert!(ramp.states.len() > 10, "{} states kept", ramp.states.len());
+        assert_eq!(
+            ramp.every, SNAPSHOT_STEPS,
+            "the default rate keeps every 10 steps"
+        );
         let from_rest = Ramp {
             load: &load,
             rested: ramp.rested,
             states: vec![fork(&ramp.states[0])],
             per_step: ramp.per_step,
+            every: ramp.every,
         };
         // The last: a load the ramp reaches exactly at a kept state.
         let on_kept = (30 * SNAPSHOT_STEPS) as f64 * ramp.per_step;
@@ -636,5 +661,24 @@ mod tests {
             assert_eq!(a.at_limit, b.at_limit);
             assert_eq!(a.penetration.to_bits(), b.penetration.to_bits());
         }
+    }
+
+    /// A ramp keeps at most 200 states whatever the rate: every 10 steps at
+    /// the default 2000-step ramp, sparser at slower rates (found by the
+    /// hostile round: memory grew as 1/rate).
+    #[test]
+    fn a_ramp_keeps_a_bounded_number_of_states() {
+        assert_eq!(snapshot_every(2000.0), 10);
+        assert_eq!(snapshot_every(10.0), 10);
+        // 20 N at 0.01 N/s and 1 ms: 2·10⁶ steps, a state every 10⁴.
+        assert_eq!(snapshot_every(20.0 / (0.01 * 1e-3)), 10_000);
+        for steps in [1e3, 1e5, 2e6, 1e8, 1e12] {
+            let kept = (steps / snapshot_every(steps) as f64).floor() + 1.0;
+            assert!(
+                kept <= (MAX_KEPT_STATES + 1) as f64,
+                "{steps}: {kept} states"
+            );
+        }
+        assert_eq!(snapshot_every(f64::INFINITY), 10);
     }
 }

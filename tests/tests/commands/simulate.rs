@@ -1156,3 +1156,38 @@ fn hand_export_writes_the_closing_as_mjcf() {
     let (code, _, err) = cli(&["hand", "export", &hand, "--mjcf", out, "--force"]);
     assert_eq!(code, 0, "{err}");
 }
+
+/// `crosscheck` tells a MuJoCo that refused the exported model from a
+/// Python that cannot run MuJoCo (found by the hostile round: it blamed
+/// `--python` with an empty reason). Two stand-ins for the Python: one that
+/// exits as close.py does when MuJoCo refuses a model, one that prints nothing.
+#[test]
+fn crosscheck_names_a_refused_model_apart_from_a_broken_python() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = temp_dir("crosscheck-refused");
+    let fake = |name: &str, body: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, format!("#!/bin/sh\n{body}\n")).unwrap();
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+        p.display().to_string()
+    };
+    let refused = fake(
+        "refusing",
+        "echo \"MuJoCo refused the model x.xml: XML Error: repeated name 'world' in body\" >&2\nexit 3",
+    );
+    let silent = fake("silent", "exit 1");
+    let f = path("tests/fixtures/two_finger_box.toml");
+    let (code, _, err) = cli(&["crosscheck", &f, "--python", &refused]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("MuJoCo refused the exported model") && err.contains("repeated name 'world'"),
+        "{err}"
+    );
+    assert!(!err.contains("--python"), "{err}");
+    let (code, _, err) = cli(&["crosscheck", &f, "--python", &silent]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--python") && err.contains("exited with exit status: 1 and printed nothing"),
+        "{err}"
+    );
+}
