@@ -158,9 +158,18 @@ pub fn export(
     let center = object.as_ref().map(|o| o.center());
     let mut asset = El::new("asset");
     // The root link as a body without a joint (welded to the world), so
-    // that it keeps its name (an import reads it back as that link).
+    // that it keeps its name (an import reads it back as that link). A root
+    // named `world` (an imported MJCF hand's) is the world itself: its geoms
+    // and children go in <worldbody> (a body named world is refused by
+    // MuJoCo: "repeated name 'world' in body").
     let root = hand.body.tree.root;
-    let mut palm = El::new("body").a("name", hand.body.tree.links[root].clone());
+    reserved_names(hand)?;
+    let flat = hand.body.tree.links[root] == "world";
+    let mut palm = if flat {
+        El::new("worldbody")
+    } else {
+        El::new("body").a("name", hand.body.tree.links[root].clone())
+    };
     if let Some(slab) = crate::world::palm_slab(&hand.spec.palm_outline_m, center.as_ref()) {
         let v: Vec<f64> = slab.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
         asset = asset.child(El::new("mesh").a("name", "palm").a("vertex", nums(&v)));
@@ -174,7 +183,11 @@ pub fn export(
     for c in children(hand, root) {
         palm = palm.child(body(hand, &drive, opts, c, &mut order));
     }
-    let mut world = El::new("worldbody").child(palm);
+    let mut world = if flat {
+        palm
+    } else {
+        El::new("worldbody").child(palm)
+    };
     if let Some(o) = &object {
         world = world.child(object_body(o, &hand.file)?);
     }
@@ -301,6 +314,35 @@ fn hand_geom(g: El) -> El {
     g.a("contype", "1")
         .a("conaffinity", "0")
         .a("density", "1000")
+}
+
+/// Names the export gives its own elements, refused on the hand's: a body
+/// `world` (other than the root) or `object`, a joint (and so its geom)
+/// `object` or `palm`. MuJoCo refuses a repeated name of one kind.
+fn reserved_names(hand: &TomlHand) -> Result<(), Error> {
+    let t = &hand.body.tree;
+    for (k, l) in t.links.iter().enumerate() {
+        if k != t.root && (l == "world" || l == "object") {
+            return Err(Error::input(
+                &hand.file,
+                format!("link {l}"),
+                "a link name other than world and object: the MJCF export names its world and its object so",
+            ));
+        }
+    }
+    for j in &hand.body.joints {
+        if j.name == "object" || j.name == "palm" {
+            return Err(Error::input(
+                &hand.file,
+                &j.key,
+                format!(
+                    "a joint name other than object and palm: the MJCF export names the object's joint and the palm's geom so (got {})",
+                    j.name
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The body of tree joint `tj`'s child link, with its joint and capsule,

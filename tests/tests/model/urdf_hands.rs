@@ -563,6 +563,21 @@ fn a_hand_exported_to_mjcf_and_imported_gives_the_same_g_and_j() {
         before,
         "the source is untouched"
     );
+    // Its own export has no body named world (found by the hostile round:
+    // every MJCF hand exported a model MuJoCo refuses, "repeated name
+    // 'world' in body"): the imported root is the world itself.
+    let again = dir.join("again.xml");
+    let (code, _, err) = cli(&[
+        "hand",
+        "export",
+        toml_file.to_str().unwrap(),
+        "--mjcf",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&again).unwrap();
+    assert!(!text.contains("<body name=\"world\""), "{text}");
+    assert_eq!(text.matches("<worldbody>").count(), 1);
     for g in dh.grasps() {
         let (a, b) = (
             dh.grasp_system(&g, &Design::new()).unwrap(),
