@@ -322,9 +322,14 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         }
         Err(Error::RunExists(dir)) => {
             let d = dir.display();
+            let how = if comparing {
+                "run the same command again to continue it".to_string()
+            } else {
+                format!("continue it with handopt run --resume {d}")
+            };
             let _ = writeln!(
                 err,
-                "error: {d}: already holds a run; continue it with handopt run --resume {d}, or choose another --out"
+                "error: {d}: already holds a run; {how}, or choose another --out"
             );
             2
         }
