@@ -8,8 +8,9 @@
 
 
 comparison: the article's Table III/IV designs and handopt's two on the five
-    grasps at 10 N and 20 N per tendon, two-phase protocol: Q_eps of the
-    released grasp with its status, and the summed normal force of both phases.
+    grasps at 10 N and 20 N per tendon and at an equal stroke (--stroke M,
+    default STROKE_M), two-phase protocol: Q_eps of the released grasp with
+    its status, and the summed normal force of both phases.
 model: the held closings' contact forces against the forces the compliant
     grasp model predicts for the same tendon forces at the same posture.
 lowest: the lowest tendon force on a grid at which each design holds each
@@ -34,10 +35,15 @@ DESIGNS = [
 ]
 GRASPS = ["power", "cylindrical", "precision", "pinch", "oblique"]
 GRID = [1, 1.5, 2, 3, 5, 7, 10, 15, 20, 30, 50]
+# The comparison's equal stroke (m): the one that leaves the median design's
+# tendons at about 10 N at rest (docs/physics.md, "The article's comparison").
+STROKE_M = 0.0065
 
 
-def simulate(handopt, design, force, grasps=None):
-    cmd = [handopt, "simulate", HAND, "--design", design, "--tendon-force", str(force), "--json"]
+def simulate(handopt, design, effort, grasps=None):
+    """`effort`: a tendon force in N, or ("stroke", metres)."""
+    e = ["--stroke", str(effort[1])] if isinstance(effort, tuple) else ["--tendon-force", str(effort)]
+    cmd = [handopt, "simulate", HAND, "--design", design, *e, "--json"]
     for g in grasps or []:
         cmd += ["--grasp", g]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
@@ -48,13 +54,24 @@ def fn_sum(phase):
     return sum(c["normal_force"] for c in phase["contacts"]) if phase else 0.0
 
 
-def comparison(handopt, designs, grasps):
-    for force in [10, 20]:
-        print(f"\nAt {force} N per tendon (Q_eps of the released grasp; status; Σ fn held → released, N):\n")
-        print("| design | " + " | ".join(grasps) + " | mean Q_eps | held |")
-        print("|---|" + "---|" * len(grasps) + "---:|---:|")
+def tensions(r):
+    """Each tendon's tension at the end of the released grasp (or the closing)."""
+    ph = r.get("release") or r.get("closing") or {}
+    return ph.get("tendon_tension_n") or []
+
+
+def comparison(handopt, designs, grasps, stroke):
+    for effort in [10, 20, ("stroke", stroke)]:
+        if isinstance(effort, tuple):
+            head = f"At an equal stroke of {stroke * 1e3:g} mm per actuator (median tendon tension at rest in the last column)"
+        else:
+            head = f"At {effort} N per tendon"
+        print(f"\n{head} (Q_eps of the released grasp; status; Σ fn held → released, N):\n")
+        extra = " median tension N |" if isinstance(effort, tuple) else ""
+        print("| design | " + " | ".join(grasps) + " | mean Q_eps | held |" + extra)
+        print("|---|" + "---|" * len(grasps) + "---:|---:|" + ("---:|" if extra else ""))
         for name, d in designs:
-            rs = simulate(handopt, d, force, grasps)
+            rs = simulate(handopt, d, effort, grasps)
             cells, qs, held = [], [], 0
             for g in grasps:
                 r = rs[g]
@@ -67,7 +84,11 @@ def comparison(handopt, designs, grasps):
                     moved = rel["object_displacement_m"]
                     verdict = "in place, no force closure" if rel["in_place"] else f"moved {moved * 1e3:.0f} mm"
                 cells.append(f"{q:.4f} ({verdict}; {fn_sum(r['closing']):.1f} → {fn_sum(rel):.1f})")
-            print(f"| {name} | " + " | ".join(cells) + f" | {sum(qs) / len(qs):.4f} | {held}/{len(grasps)} |")
+            row = f"| {name} | " + " | ".join(cells) + f" | {sum(qs) / len(qs):.4f} | {held}/{len(grasps)} |"
+            if extra:
+                t = sorted(x for g in grasps for x in tensions(rs[g]))
+                row += f" {t[len(t) // 2]:.1f} |" if t else " |"
+            print(row)
 
 
 def model(handopt, designs, grasps):
@@ -116,11 +137,15 @@ def main():
     ap.add_argument("--handopt", default="target/release/handopt")
     ap.add_argument("--design", action="append", choices=[n for n, _ in DESIGNS], help="only this design (repeatable)")
     ap.add_argument("--grasp", action="append", choices=GRASPS, help="only this grasp (repeatable)")
+    ap.add_argument("--stroke", type=float, default=STROKE_M, help="the comparison's equal stroke in m")
     ap.add_argument("table", choices=["comparison", "model", "lowest"])
     a = ap.parse_args()
     designs = [(n, d) for n, d in DESIGNS if not a.design or n in a.design]
     grasps = a.grasp or GRASPS
-    {"comparison": comparison, "model": model, "lowest": lowest}[a.table](a.handopt, designs, grasps)
+    if a.table == "comparison":
+        comparison(a.handopt, designs, grasps, a.stroke)
+    else:
+        {"model": model, "lowest": lowest}[a.table](a.handopt, designs, grasps)
 
 
 if __name__ == "__main__":

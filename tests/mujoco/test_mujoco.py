@@ -89,6 +89,34 @@ def frame_errors(m, d, frames_json):
     return worst, compared
 
 
+def twist_limit(m, rate=0.005, turn=np.radians(2)):
+    """The moment about x (N·m, ramped at `rate` N·m/s after the closing and
+    the release) at which the object has turned `turn`; with the summed
+    normal force of its contacts at rest before the ramp."""
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("open").id)
+    for _ in range(1000):
+        mujoco.mj_step(m, d)
+    d.eq_active[m.equality("hold").id] = 0
+    for _ in range(500):
+        mujoco.mj_step(m, d)
+    f6 = np.zeros(6)
+    fn = 0.0
+    for i in range(d.ncon):
+        mujoco.mj_contactForce(m, d, i, f6)
+        fn += f6[0]
+    obj = m.body("object").id
+    q0, t, dq = d.xquat[obj].copy(), 0.0, np.zeros(3)
+    while t < 20.0:
+        d.xfrc_applied[obj, 3] = rate * t
+        mujoco.mj_step(m, d)
+        t += m.opt.timestep
+        mujoco.mju_subQuat(dq, d.xquat[obj], q0)
+        if np.linalg.norm(dq) > turn:
+            break
+    return fn, rate * t
+
+
 class Export(unittest.TestCase):
     def test_bundled_hands_compile_with_every_grasp(self):
         for h in HANDS:
@@ -229,6 +257,30 @@ class Closing(unittest.TestCase):
             self.assertLess(abs(f / statics - 1), 0.03, f"{link}: MuJoCo {f} N, statics {statics} N")
             self.assertLess(abs(f / rapier[link] - 1), 0.03, f"{link}: MuJoCo {f} N, rapier {rapier[link]} N")
 
+
+    def test_the_contact_model_is_the_grasps_hard_or_soft(self):
+        # docs/physics.md, "The contact model": a hard finger (condim 3) carries
+        # no moment about its normal, a soft finger (condim 4) up to γ f_n. A
+        # twist about the pinch line of the two-finger box (μ 0.5), ramped
+        # after the release until the box turns 2°: the soft pinch's limit is
+        # 2 γ f_n (its two contacts' normal forces as MuJoCo holds them), the
+        # hard pinch's only the box's inertia against the ramp.
+        src = (ROOT / "tests" / "fixtures" / "two_finger_box.toml").read_text()
+        gamma = 0.005
+        limits = {}
+        for model, params in [
+            ("hard", "mu = 0.5"),
+            ("soft", f'mu = 0.5, contact_model = "soft_finger", torsional_friction_m = {gamma}'),
+        ]:
+            hand = TMP / f"box_{model}.toml"
+            hand.write_text(src.replace("params = { mu = 0.0 }", f"params = {{ {params} }}"))
+            m, _ = export(hand, "--grasp", "pinch", name=f"box_{model}")
+            self.assertEqual(int(m.geom_condim[0]), 3 if model == "hard" else 4)
+            limits[model] = twist_limit(m)
+        fn, soft = limits["soft"]
+        # fn sums both contacts: 2 γ f_n = γ Σ f_n.
+        self.assertLess(abs(soft / (gamma * fn) - 1), 0.10, f"{soft} N·m against 2γf_n = {gamma * fn}")
+        self.assertLess(limits["hard"][1], 0.1 * soft, limits)
 
     def test_a_model_mujoco_refuses_exits_refused_with_the_reason(self):
         # crosscheck tells this (status 3) from a Python that cannot run MuJoCo.

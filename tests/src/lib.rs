@@ -174,6 +174,7 @@ pub fn hand_spec(case: &Value) -> HandSpec {
         contact_tangential_n_per_m: Some(kc * 1e3),
         pgr_ks_n_per_m: p["pgr_contact_stiffness_ks"].as_f64().map(|x| x * 1e3),
         contact_tolerance_m: None,
+        ..Default::default()
     };
     HandSpec {
         schema: handopt_model::spec::HAND_SCHEMA.into(),

@@ -45,14 +45,6 @@ impl LengthUnit {
     }
 }
 
-/// Contact model of one contact.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ContactKind {
-    /// Point contact with friction: three force components.
-    HardFinger,
-}
-
 /// One contact: point, inward unit normal (pointing into the object), and where it sits.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Contact {
@@ -62,8 +54,6 @@ pub struct Contact {
     pub point: Vector3<f64>,
     /// Inward unit normal (into the object).
     pub normal: Vector3<f64>,
-    /// Contact model.
-    pub kind: ContactKind,
 }
 
 impl Contact {
@@ -563,7 +553,6 @@ mod checked_tests {
             label: "c1".into(),
             point: Vector3::new(0.01, 0.0, 0.0),
             normal: Vector3::new(-1.0, 0.0, 0.0),
-            kind: ContactKind::HardFinger,
         };
         let ok = GraspParts {
             name: "g".into(),

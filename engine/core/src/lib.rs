@@ -36,11 +36,10 @@ mod traits;
 pub use design::{Budget, Design, DesignSpace, Domain, Objective, Scored, Variable};
 pub use error::{Error, OPTIONS, Problem, short};
 pub use grasp::{
-    Actuation, Compliance, Contact, ContactKind, E_RTOL, GKG_RCOND_MIN, GraspParts, GraspSystem,
-    JointState, LengthUnit, PRELOAD_BOUNDS, Singularity, analyse_with, internal_force_basis,
-    tangent_basis,
+    Actuation, Compliance, Contact, E_RTOL, GKG_RCOND_MIN, GraspParts, GraspSystem, JointState,
+    LengthUnit, PRELOAD_BOUNDS, Singularity, analyse_with, internal_force_basis, tangent_basis,
 };
-pub use params::{Key, MetricParams, ParamKey};
+pub use params::{ContactModel, Key, MetricParams, ParamKey};
 pub use registry::{
     Capabilities, GraspTool, HandLoader, HandTool, MetricEntry, OptimiserFactory, Provenance,
     Registry,

@@ -295,6 +295,91 @@ impl ParamKey for PhysicsKey {
     }
 }
 
+/// How a contact transmits force: one model per grasp, read by the metrics
+/// and by every engine (docs/metrics.md, "The contact model").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactModel {
+    /// A point with Coulomb friction: three force components, no moment
+    /// about the normal (SynGrasp's default and the article's).
+    HardFinger,
+    /// A hard finger that also carries a moment about its normal of up to
+    /// γ f_n, γ the torsional friction (m).
+    SoftFinger,
+}
+
+impl ContactModel {
+    /// `hard_finger` or `soft_finger`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ContactModel::HardFinger => "hard_finger",
+            ContactModel::SoftFinger => "soft_finger",
+        }
+    }
+
+    /// The model of `p` and its torsional friction γ (m; 0 for a hard
+    /// finger). A torsional friction given to hard fingers is refused: it
+    /// would be silently ignored.
+    pub fn of(p: &MetricParams) -> Result<(Self, f64), Error> {
+        let model = CONTACT_MODEL.get(p)?;
+        let given = p.settings.contains_key(TORSIONAL_FRICTION.name);
+        match model {
+            ContactModel::SoftFinger => Ok((model, TORSIONAL_FRICTION.get(p)?)),
+            ContactModel::HardFinger if given => Err(Error::input(
+                "parameters",
+                TORSIONAL_FRICTION.name,
+                "no torsional friction for hard-finger contacts (set contact_model = soft_finger, or leave it out)",
+            )),
+            ContactModel::HardFinger => Ok((model, 0.0)),
+        }
+    }
+
+    /// `Err` naming `metric` if `p` asks for another model than the hard
+    /// finger: for measures defined for hard-finger contacts only (PCR, PGR).
+    pub fn require_hard(p: &MetricParams, metric: &str) -> Result<(), Error> {
+        match Self::of(p)?.0 {
+            ContactModel::HardFinger => Ok(()),
+            other => Err(Error::input(
+                "parameters",
+                CONTACT_MODEL.name,
+                format!(
+                    "hard_finger for {metric} (it is defined for hard-finger contacts only), got {}",
+                    other.name()
+                ),
+            )),
+        }
+    }
+}
+
+/// The torsional friction γ of a soft finger (m): a contact patch wider
+/// than 10 cm is not a finger's.
+pub const TORSION_RANGE: Range = Range {
+    what: "a torsional friction in m",
+    lo: 0.0,
+    lo_open: true,
+    hi: 0.1,
+};
+
+/// `contact_model = hard_finger | soft_finger`.
+pub static CONTACT_MODEL: Key<ContactModel> = Key {
+    name: "contact_model",
+    doc: "contact model: hard_finger | soft_finger (default hard_finger)",
+    parse: |v| match v.trim() {
+        "hard_finger" => Ok(ContactModel::HardFinger),
+        "soft_finger" => Ok(ContactModel::SoftFinger),
+        _ => Err("hard_finger or soft_finger".into()),
+    },
+    default: || ContactModel::HardFinger,
+};
+
+/// `torsional_friction`: γ of soft-finger contacts (m); MuJoCo's default.
+pub static TORSIONAL_FRICTION: Key<f64> = Key {
+    name: "torsional_friction",
+    doc: "torsional friction γ of soft-finger contacts in m, 0 < γ ≤ 0.1 (default 0.005, MuJoCo's)",
+    parse: |v| TORSION_RANGE.check(parse_number(v)?),
+    default: || 0.005,
+};
+
 /// The shared physics keys, in documentation order.
 pub static PHYSICS: [&dyn ParamKey; 5] = [&MU, &FMIN, &FMAX, &EPSILON, &W];
 /// The same keys, typed (with their ranges).

@@ -14,7 +14,7 @@
 //! - `uniformity`: σ_min(Ĥ) / σ_max(Ĥ) (`SGunifTransf`).
 
 use handopt_core::linalg::{pinv, rank, singular_values};
-use handopt_core::{Error, GraspSystem, MetricParams, MetricValue, QualityMetric};
+use handopt_core::{ContactModel, Error, GraspSystem, MetricParams, MetricValue, QualityMetric};
 use nalgebra::DMatrix;
 
 fn g_hat(g: &GraspSystem) -> DMatrix<f64> {
@@ -81,7 +81,9 @@ impl QualityMetric for Classic {
         }
     }
 
-    fn evaluate(&self, g: &GraspSystem, _p: &MetricParams) -> Result<MetricValue, Error> {
+    fn evaluate(&self, g: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
+        // G and J here are the hard-finger model's (three rows per contact).
+        ContactModel::require_hard(p, self.id())?;
         let rho = g.torque_scale;
         let v = match self {
             Classic::MinSvG | Classic::Isotropy => {

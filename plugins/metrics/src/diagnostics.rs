@@ -1,7 +1,9 @@
 //! Model diagnostics: dim E (controllable internal forces), dim N(G), ranks.
 
 use handopt_core::linalg::rank;
-use handopt_core::{Error, GraspSystem, MetricParams, MetricValue, QualityMetric, Singularity};
+use handopt_core::{
+    ContactModel, Error, GraspSystem, MetricParams, MetricValue, QualityMetric, Singularity,
+};
 
 /// `dim_e` or `dim_null_g`.
 #[derive(Clone, Copy, Debug)]
@@ -27,7 +29,8 @@ impl QualityMetric for Diagnostic {
         }
     }
 
-    fn evaluate(&self, g: &GraspSystem, _p: &MetricParams) -> Result<MetricValue, Error> {
+    fn evaluate(&self, g: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
+        ContactModel::require_hard(p, self.id())?;
         let n = 3 * g.n_contacts();
         let rank_g = rank(&g.g);
         let rank_j = rank(&g.j);

@@ -1,8 +1,13 @@
 //! The parameter keys of the built-in metrics, each declared once with its
 //! parser: `mode`, `ks`, `pgr_search`, `num_edges`, `edge_norm`, `gws`. The
-//! shared physics keys (`mu`, `fmin`, `fmax`, `epsilon`, `w`) are core's.
+//! shared physics keys (`mu`, `fmin`, `fmax`, `epsilon`, `w`) and the contact
+//! model's (`contact_model`, `torsional_friction`) are core's. PCR and PGR
+//! read the contact model only to refuse a soft finger by name.
 
-use handopt_core::params::{EPSILON, FMAX, FMIN, Key, MU, PHYSICS, ParamKey, W, parse_positive};
+use handopt_core::params::{
+    CONTACT_MODEL, EPSILON, FMAX, FMIN, Key, MU, PHYSICS, ParamKey, TORSIONAL_FRICTION, W,
+    parse_positive,
+};
 
 /// Which PGR definition to use (docs/design.md §4.2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -181,9 +186,18 @@ pub static GWS: Key<GwsNorm> = Key {
 };
 
 /// Keys of PCR.
-pub static PCR_KEYS: [&dyn ParamKey; 6] = [&MU, &FMIN, &FMAX, &EPSILON, &W, &MODE];
+pub static PCR_KEYS: [&dyn ParamKey; 8] = [
+    &MU,
+    &FMIN,
+    &FMAX,
+    &EPSILON,
+    &W,
+    &MODE,
+    &CONTACT_MODEL,
+    &TORSIONAL_FRICTION,
+];
 /// Keys of PGR.
-pub static PGR_KEYS: [&dyn ParamKey; 9] = [
+pub static PGR_KEYS: [&dyn ParamKey; 11] = [
     &MU,
     &FMIN,
     &FMAX,
@@ -193,11 +207,21 @@ pub static PGR_KEYS: [&dyn ParamKey; 9] = [
     &KS,
     &PGR_SEARCH,
     &MAX_COMBINATIONS,
+    &CONTACT_MODEL,
+    &TORSIONAL_FRICTION,
 ];
 /// Keys of the PCR margin.
-pub static PCR_MARGIN_KEYS: [&dyn ParamKey; 5] = [&MU, &FMIN, &FMAX, &W, &MODE];
+pub static PCR_MARGIN_KEYS: [&dyn ParamKey; 7] = [
+    &MU,
+    &FMIN,
+    &FMAX,
+    &W,
+    &MODE,
+    &CONTACT_MODEL,
+    &TORSIONAL_FRICTION,
+];
 /// Keys of the PGR margin.
-pub static PGR_MARGIN_KEYS: [&dyn ParamKey; 8] = [
+pub static PGR_MARGIN_KEYS: [&dyn ParamKey; 10] = [
     &MU,
     &FMIN,
     &FMAX,
@@ -206,11 +230,26 @@ pub static PGR_MARGIN_KEYS: [&dyn ParamKey; 8] = [
     &KS,
     &PGR_SEARCH,
     &MAX_COMBINATIONS,
+    &CONTACT_MODEL,
+    &TORSIONAL_FRICTION,
 ];
 /// Keys of force closure.
-pub static CONE_KEYS: [&dyn ParamKey; 3] = [&MU, &NUM_EDGES, &EDGE_UNIT];
+pub static CONE_KEYS: [&dyn ParamKey; 5] = [
+    &MU,
+    &NUM_EDGES,
+    &EDGE_UNIT,
+    &CONTACT_MODEL,
+    &TORSIONAL_FRICTION,
+];
 /// Keys of Q_eps and the wrench-space volume.
-pub static GWS_KEYS: [&dyn ParamKey; 4] = [&MU, &NUM_EDGES, &EDGE_UNIT, &GWS];
+pub static GWS_KEYS: [&dyn ParamKey; 6] = [
+    &MU,
+    &NUM_EDGES,
+    &EDGE_UNIT,
+    &GWS,
+    &CONTACT_MODEL,
+    &TORSIONAL_FRICTION,
+];
 
 /// Every key of the built-in metrics, each once, physics first.
 pub fn all() -> Vec<&'static dyn ParamKey> {
@@ -223,6 +262,8 @@ pub fn all() -> Vec<&'static dyn ParamKey> {
         &NUM_EDGES,
         &EDGE_UNIT,
         &GWS,
+        &CONTACT_MODEL,
+        &TORSIONAL_FRICTION,
     ]);
     v
 }

@@ -27,7 +27,8 @@ use clarabel::solver::{NonnegativeConeT, SecondOrderConeT, SupportedConeT};
 use handopt_core::linalg::{pinv, singular_values};
 use handopt_core::tangent_basis;
 use handopt_core::{
-    Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey, QualityMetric,
+    ContactModel, Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey,
+    QualityMetric,
 };
 use nalgebra::{DMatrix, DVector, Vector3};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -208,6 +209,7 @@ impl QualityMetric for PcrMargin {
         &PCR_MARGIN_KEYS
     }
     fn evaluate(&self, grasp: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
+        ContactModel::require_hard(p, self.id())?;
         let mode = MODE.get(p)?;
         let c = match grasp.analyse() {
             Ok(c) => c,
@@ -520,6 +522,7 @@ impl QualityMetric for PgrMargin {
     }
     fn evaluate(&self, grasp: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
         use crate::robustness::{Definition, Prepared, combination_of, too_large};
+        ContactModel::require_hard(p, self.id())?;
         let nc = grasp.n_contacts();
         let search = PGR_SEARCH.get(p)?;
         let mode = MODE.get(p)?;

@@ -26,8 +26,8 @@ use crate::keys::{KS, MAX_COMBINATIONS, MODE, PCR_KEYS, PGR_KEYS, PGR_SEARCH};
 pub use crate::keys::{Mode, Search};
 use handopt_core::linalg::{pinv, rank, spd_inverse};
 use handopt_core::{
-    Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey, QualityMetric,
-    Singularity, internal_force_basis,
+    ContactModel, Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey,
+    QualityMetric, Singularity, internal_force_basis,
 };
 use nalgebra::{DMatrix, DVector, Matrix6, Vector3};
 use rayon::prelude::*;
@@ -879,6 +879,7 @@ impl QualityMetric for Pcr {
         &PCR_KEYS
     }
     fn evaluate(&self, grasp: &GraspSystem, params: &MetricParams) -> Result<MetricValue, Error> {
+        ContactModel::require_hard(params, self.id())?;
         let mode = MODE.get(params)?;
         match pcr_with(grasp, params, mode, &self.newton) {
             Err(s) => Ok(MetricValue::singular(&s)),
@@ -932,6 +933,7 @@ impl QualityMetric for Pgr {
         &PGR_KEYS
     }
     fn evaluate(&self, grasp: &GraspSystem, params: &MetricParams) -> Result<MetricValue, Error> {
+        ContactModel::require_hard(params, self.id())?;
         let nc = grasp.n_contacts();
         let search = PGR_SEARCH.get(params)?;
         let mode = MODE.get(params)?;

@@ -9,13 +9,20 @@
 //! have rank 6 and the origin is strictly inside their convex hull: the
 //! min-weight LP  max s  s.t.  Σ α_k w_k = 0, Σ α_k = 1, α_k ≥ s  has s* > 1e-9
 //! (solved by clarabel; s* < 0 measures how far the origin is outside).
+//!
+//! Soft-finger contacts (`contact_model = soft_finger`, torsional friction
+//! γ) also carry a moment about their normal of up to γ f_n, independent of
+//! the friction force (the linear soft-finger model): each edge gives two
+//! wrenches, [f_ij ; ((p_i − o) × f_ij ± γ n_i) / ρ] (rows i·2m + 2j and
+//! i·2m + 2j + 1), still contact-major.
 
 use crate::keys::{CONE_KEYS, EDGE_UNIT, NUM_EDGES};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{NonnegativeConeT, ZeroConeT};
 use handopt_core::linalg::rank;
 use handopt_core::{
-    Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey, QualityMetric,
+    ContactModel, Error, GraspSystem, MetricParams, MetricStatus, MetricValue, ParamKey,
+    QualityMetric,
 };
 use nalgebra::{DMatrix, Vector3};
 
@@ -57,28 +64,32 @@ pub fn contact_wrenches(
 ) -> Result<DMatrix<f64>, Error> {
     let m = NUM_EDGES.get(p)?;
     let edge_unit = EDGE_UNIT.get(p)?;
+    let (_, gamma) = ContactModel::of(p)?;
+    // ±γ about the normal (soft finger), or none.
+    let twists: &[f64] = if gamma > 0.0 { &[1.0, -1.0] } else { &[0.0] };
+    let per = m * twists.len();
     let rho = if torque_scale > 0.0 {
         torque_scale
     } else {
         1.0
     };
-    let mut w = DMatrix::zeros(contacts.len() * m, 6);
+    let mut w = DMatrix::zeros(contacts.len() * per, 6);
     for (i, c) in contacts.iter().enumerate() {
         let (t1, t2) = c.tangents();
         let r = c.point - center;
         for j in 0..m {
             let th = std::f64::consts::TAU * j as f64 / m as f64;
-            let mut f = c.normal + (t1 * th.cos() + t2 * th.sin()) * p.mu;
-            if edge_unit {
-                f /= f.norm();
-            }
-            if let Some(fz) = normal_forces {
-                f *= fz[i];
-            }
-            let tq = r.cross(&f) / rho;
-            for k in 0..3 {
-                w[(i * m + j, k)] = f[k];
-                w[(i * m + j, 3 + k)] = tq[k];
+            let f = c.normal + (t1 * th.cos() + t2 * th.sin()) * p.mu;
+            // The edge's scale: unit length, and its contact's normal force.
+            let scale = if edge_unit { 1.0 / f.norm() } else { 1.0 }
+                * normal_forces.map_or(1.0, |fz| fz[i]);
+            for (s, sign) in twists.iter().enumerate() {
+                let tq = (r.cross(&f) + c.normal * (sign * gamma)) * (scale / rho);
+                let row = i * per + j * twists.len() + s;
+                for k in 0..3 {
+                    w[(row, k)] = f[k] * scale;
+                    w[(row, 3 + k)] = tq[k];
+                }
             }
         }
     }

@@ -8,8 +8,7 @@ use crate::spec::{CONTACTS_SCHEMA, ContactsSpec};
 use handopt_core::input::InputFile;
 use handopt_core::params::MAX_CONE_EDGES;
 use handopt_core::{
-    Actuation, Contact, ContactKind, Error, GraspParts, GraspSystem, LengthUnit, MetricParams,
-    Problem,
+    Actuation, Contact, Error, GraspParts, GraspSystem, LengthUnit, MetricParams, Problem,
 };
 use nalgebra::{DMatrix, Vector3};
 use std::path::Path;
@@ -124,7 +123,6 @@ impl ContactSet {
                 label: format!("c{}", i + 1),
                 point: Vector3::new(c.p[0], c.p[1], c.p[2]),
                 normal: n.normalize(),
-                kind: ContactKind::HardFinger,
             });
         }
         if let Some(m) = s.num_edges {

@@ -6,9 +6,10 @@ use crate::body::Body;
 use crate::object::Object;
 use crate::spec::{ContactSpec, GraspParamsSpec, HandSpec, Names, Num, ObjectSpec};
 use handopt_core::input::InputFile;
+use handopt_core::params::{CONTACT_MODEL, TORSIONAL_FRICTION};
 use handopt_core::{
-    Actuation, Contact, ContactKind, Design, Error, GraspParts, GraspSystem, HandModel, JointState,
-    LengthUnit, MetricParams, PRELOAD_BOUNDS, Problem, short,
+    Actuation, Contact, ContactModel, Design, Error, GraspParts, GraspSystem, HandModel,
+    JointState, LengthUnit, MetricParams, PRELOAD_BOUNDS, Problem, short,
 };
 use nalgebra::{DMatrix, Matrix3, Matrix4, Vector3};
 use std::path::Path;
@@ -318,6 +319,8 @@ impl TomlHand {
                 .or(d.contact_tangential_n_per_m),
             pgr_ks_n_per_m: g.pgr_ks_n_per_m.or(d.pgr_ks_n_per_m),
             contact_tolerance_m: g.contact_tolerance_m.or(d.contact_tolerance_m),
+            contact_model: g.contact_model.or(d.contact_model),
+            torsional_friction_m: g.torsional_friction_m.or(d.torsional_friction_m),
         }
     }
 
@@ -404,7 +407,6 @@ impl TomlHand {
                 label,
                 point: *p,
                 normal,
-                kind: ContactKind::HardFinger,
             });
             gaps.push(gap);
         }
@@ -924,8 +926,21 @@ impl HandModel for TomlHand {
                 cq[(k, k)] = 1.0 / v;
             }
         }
-        let params = MetricParams::with_values(ps.mu, ps.fmin_n, ps.fmax_n, ps.epsilon, ps.w)
+        let mut params = MetricParams::with_values(ps.mu, ps.fmin_n, ps.fmax_n, ps.epsilon, ps.w)
             .with_setting("ks", ps.pgr_ks_n_per_m.unwrap_or(kn));
+        if let Some(m) = ps.contact_model {
+            params = params.with_setting(CONTACT_MODEL.name, m.name());
+        }
+        if let Some(t) = ps.torsional_friction_m {
+            params = params.with_setting(TORSIONAL_FRICTION.name, t);
+        }
+        if ps.torsional_friction_m.is_some() && ps.contact_model != Some(ContactModel::SoftFinger) {
+            return Err(Error::input(
+                &self.file,
+                format!("{grasp}.params.torsional_friction_m"),
+                "a torsional friction only with contact_model = \"soft_finger\" (hard fingers carry no moment about the normal)",
+            ));
+        }
         let torque_scale = object.max_radius().unwrap_or_else(|| {
             contacts
                 .iter()

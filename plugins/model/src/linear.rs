@@ -5,7 +5,7 @@ use crate::spec::{LINEAR_SCHEMA, LinearGraspSpec};
 use handopt_core::input::InputFile;
 use handopt_core::linalg::{from_rows, spd_inverse};
 use handopt_core::{
-    Actuation, Contact, ContactKind, Design, Error, GraspParts, GraspSystem, HandModel, LengthUnit,
+    Actuation, Contact, Design, Error, GraspParts, GraspSystem, HandModel, LengthUnit,
     MetricParams, Problem,
 };
 use nalgebra::{DMatrix, Vector3};
@@ -327,7 +327,6 @@ fn read_contacts(file: &str, s: &LinearGraspSpec, p: &mut Vec<Problem>) -> Vec<C
             label: format!("c{}", i + 1),
             point: pt,
             normal: n.normalize(),
-            kind: ContactKind::HardFinger,
         });
     }
     contacts

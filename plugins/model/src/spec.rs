@@ -257,6 +257,11 @@ pub struct GraspParamsSpec {
     pub pgr_ks_n_per_m: Option<f64>,
     /// How far (m) a contact may be from the object surface.
     pub contact_tolerance_m: Option<f64>,
+    /// The contact model (default hard finger), read by the metrics and
+    /// by every engine.
+    pub contact_model: Option<handopt_core::ContactModel>,
+    /// Torsional friction γ of soft-finger contacts (m).
+    pub torsional_friction_m: Option<f64>,
 }
 
 /// One grasp: posture, object and contacts.
@@ -1052,7 +1057,8 @@ fn validate_object(file: &str, key: &str, o: &ObjectSpec, p: &mut Vec<Problem>) 
 
 fn validate_params(file: &str, key: &str, s: &GraspParamsSpec, p: &mut Vec<Problem>) {
     use handopt_core::params::{
-        EPSILON_RANGE, FMAX_RANGE, FMIN_RANGE, MU_RANGE, Range, STIFFNESS_RANGE, W_RANGE,
+        EPSILON_RANGE, FMAX_RANGE, FMIN_RANGE, MU_RANGE, Range, STIFFNESS_RANGE, TORSION_RANGE,
+        W_RANGE,
     };
     // The same ranges as `--set`, scripts and the check before a metric runs.
     const TOLERANCE: Range = Range {
@@ -1079,6 +1085,11 @@ fn validate_params(file: &str, key: &str, s: &GraspParamsSpec, p: &mut Vec<Probl
         ),
         ("pgr_ks_n_per_m", s.pgr_ks_n_per_m, STIFFNESS_RANGE),
         ("contact_tolerance_m", s.contact_tolerance_m, TOLERANCE),
+        (
+            "torsional_friction_m",
+            s.torsional_friction_m,
+            TORSION_RANGE,
+        ),
     ]
     .into_iter()
     .map(|(k, v, r)| (k.to_string(), v, r))

@@ -57,7 +57,7 @@ pub use step::SimStatus;
 pub use world::PGS_ITERATIONS;
 
 use effort::{Effort, Tendons};
-use handopt_core::{Actuation, Design, Error, GraspSystem, HandModel};
+use handopt_core::{Actuation, ContactModel, Design, Error, GraspSystem, HandModel};
 use handopt_model::TomlHand;
 use handopt_model::object::Object;
 use nalgebra::Vector3;
@@ -111,6 +111,13 @@ pub fn simulate(
         Ok(p) => p,
         Err(stop) => return Ok(stop),
     };
+    if ContactModel::of(&p.gs.params)?.0 != ContactModel::HardFinger {
+        return Err(Error::input(
+            &hand.file,
+            format!("{grasp}.params.contact_model"),
+            "hard_finger for simulate (rapier realises the hard finger only; a soft finger's moment about its normal is MuJoCo's condim 4: hand export --mjcf)",
+        ));
+    }
     let fixed = opts.protocol != Protocol::Free;
     let mut w = build_at(hand, &p, &p.start, fixed, opts)?;
     let planned = Planned::of(&w);
@@ -229,6 +236,7 @@ fn settings(opts: &SimOptions) -> Settings {
         contact_hz: opts.contact_hz,
         dt_s: opts.dt_s,
         iterations: opts.iterations,
+        contact_model: ContactModel::HardFinger.name(),
     }
 }
 

@@ -10,8 +10,9 @@
 //! - one capsule per link along its segment with the phalanx radius, and
 //!   the palm as the 4 mm slab `simulate` builds (a convex mesh), the same
 //!   shapes the closing uses; links touch only the object (contype 1,
-//!   conaffinity 0 on the hand; 0 and 1 on the object), point contacts
-//!   with Coulomb friction μ (`condim` 3), as stiff as MuJoCo allows at the
+//!   conaffinity 0 on the hand; 0 and 1 on the object), the grasp's
+//!   contact model (hard finger: `condim` 3, Coulomb friction μ; soft
+//!   finger: `condim` 4 with its torsional friction), as stiff as MuJoCo allows at the
 //!   time step (see [`stiff_defaults`]), and MuJoCo's no-slip pass (10
 //!   iterations) so that static friction holds;
 //! - one fixed tendon per handopt tendon, its coefficients the design's
@@ -32,7 +33,7 @@
 //! `simulate` names contacts), tendons and actuators keep their names.
 
 use crate::options::{MAX_TENDON_FORCE_N, SimOptions};
-use handopt_core::{Actuation, Design, Error, HandModel};
+use handopt_core::{Actuation, ContactModel, Design, Error, HandModel};
 use handopt_model::TomlHand;
 use handopt_model::object::Object;
 use handopt_model::tree::Motion;
@@ -124,8 +125,9 @@ pub fn export(
     }
     let drive = drive(hand, design)?;
     let nq = hand.body.joints.len();
-    // The start posture, each servo's target (the grasp's angle), the object, μ.
-    let (start, target, object, mu) = match grasp {
+    // The start posture, each servo's target (the grasp's angle), the
+    // object, the grasp's parameters (μ and the contact model).
+    let (start, target, object, params) = match grasp {
         Some(g) => {
             let p = match crate::prepare(hand, g, design, opts)? {
                 Ok(p) => p,
@@ -140,7 +142,7 @@ pub fn export(
                     ));
                 }
             };
-            (p.start, p.drive.target, Some(p.object), p.gs.params.mu)
+            (p.start, p.drive.target, Some(p.object), p.gs.params.clone())
         }
         None => {
             let q: Vec<f64> = hand
@@ -149,8 +151,11 @@ pub fn export(
                 .iter()
                 .map(|j| j.limits.map_or(0.0, |(lo, hi)| 0.0_f64.clamp(lo, hi)))
                 .collect();
-            let mu = hand.grasp_system(&first_grasp(hand)?, design)?.params.mu;
-            (q.clone(), q, None, mu)
+            let params = hand
+                .grasp_system(&first_grasp(hand)?, design)?
+                .params
+                .clone();
+            (q.clone(), q, None, params)
         }
     };
     debug_assert_eq!(start.len(), nq);
@@ -209,7 +214,7 @@ pub fn export(
                 // (0.6 mm, at rest in 1 s).
                 .a("noslip_iterations", "10"),
         )
-        .child(stiff_defaults(mu, opts.dt_s));
+        .child(stiff_defaults(&params, opts.dt_s)?);
     if !asset.children.is_empty() {
         model = model.child(asset);
     }
@@ -252,18 +257,27 @@ pub fn export(
 /// with MuJoCo's defaults (20 ms, 0.9–0.95) the power grasp's contacts sank
 /// 0.7 mm and the weld let the held cylinder move 6.3 mm in phase 1, where
 /// the rapier closing's object is fixed and its contacts sink < 0.1 mm.
-fn stiff_defaults(mu: f64, dt: f64) -> El {
+///
+/// The contact model is the grasp's: a hard finger is `condim` 3 (no
+/// moment about the normal), a soft finger `condim` 4 with its torsional
+/// friction γ (MuJoCo's second friction coefficient, in m as here).
+fn stiff_defaults(params: &handopt_core::MetricParams, dt: f64) -> Result<El, Error> {
     let solref = nums(&[2.0 * dt, 1.0]);
     let solimp = "0.99 0.999 0.001";
-    El::new("default")
+    let (model, gamma) = ContactModel::of(params)?;
+    let condim = match model {
+        ContactModel::HardFinger => "3",
+        ContactModel::SoftFinger => "4",
+    };
+    Ok(El::new("default")
         .child(
             El::new("geom")
-                .a("condim", "3")
-                .a("friction", nums(&[mu, 0.0, 0.0]))
+                .a("condim", condim)
+                .a("friction", nums(&[params.mu, gamma, 0.0]))
                 .a("solref", solref.clone())
                 .a("solimp", solimp),
         )
-        .child(El::new("equality").a("solref", solref).a("solimp", solimp))
+        .child(El::new("equality").a("solref", solref).a("solimp", solimp)))
 }
 
 fn first_grasp(hand: &TomlHand) -> Result<String, Error> {

@@ -121,7 +121,8 @@ pub const MAX_UNBALANCED_N: f64 = 1e-3;
 /// Measured: with impulse joints the reading is off by up to 1.7 % (the
 /// torque design's cylinder at 20 N, a contact at its friction limit: the
 /// step's friction is read from its last substep), with `--multibody` by
-/// 23 % (the power grasp).
+/// 23 % (the power grasp) under the engine's own multi-point manifolds, by
+/// 8e-6 N under the hard finger (one solver point per contact).
 pub const MAX_READING_IMBALANCE: f64 = 0.05;
 
 /// The default rate each resistance trial load is ramped in at (N/s); the

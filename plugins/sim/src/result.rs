@@ -95,6 +95,9 @@ pub struct Settings {
     pub dt_s: f64,
     /// Solver iterations per step.
     pub iterations: usize,
+    /// The contact model the engine realised (docs/physics.md, "The
+    /// contact model").
+    pub contact_model: &'static str,
 }
 
 /// The result of one closing simulation.

@@ -188,7 +188,7 @@ pub(crate) fn advance(w: &mut World) {
         w.world.bodies[j.child].add_torque(axis_w * j.torque, true);
         w.world.bodies[j.parent].add_torque(-axis_w * j.torque, true);
     }
-    w.world.step();
+    w.world.step_with_events(&crate::contacts::HardFinger, &());
 }
 
 /// Joint angles from the bodies' rotations (the engine's revolute angle).

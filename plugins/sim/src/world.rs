@@ -352,7 +352,10 @@ fn object_body(
         shape
             .density(500.0)
             .friction(mu)
-            .collision_groups(groups(OBJECT, HAND)),
+            .collision_groups(groups(OBJECT, HAND))
+            // Every pair touches the object: its contacts go through the
+            // hard-finger model (crate::contacts::HardFinger).
+            .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS),
         Some(rb),
     );
     Ok((rb, c))

@@ -205,7 +205,13 @@ fn closings_reproduce_the_statics_of_the_planned_geometry() {
                     e.tau / (e.arm + 0.5 * e.lever),
                     e.tau / (e.arm - 0.5 * e.lever),
                 );
-                assert!(f > lo && f < hi, "{file}: {f} N outside [{lo}, {hi}]");
+                // (A contact at its friction limit sits on a bound, to
+                // the solver's round-off.)
+                let slack = 1e-4;
+                assert!(
+                    f > lo * (1.0 - slack) && f < hi * (1.0 + slack),
+                    "{file}: {f} N outside [{lo}, {hi}]"
+                );
             }
         }
     }
@@ -221,6 +227,96 @@ fn closings_reproduce_the_statics_of_the_planned_geometry() {
         .collect();
     let refs: Vec<&Statics> = expect.iter().collect();
     assert_statics(&doc["results"][0]["closing"], &refs, "three fingers");
+}
+
+/// The hard finger in the engine (docs/physics.md, "The contact model"):
+/// on the two-finger box (μ 0.5), whose capsules lie on its faces, rapier's
+/// own two-point manifolds and twist friction resisted a twist about the
+/// pinch line of 0.7125 (× ρ 0.0463 m = 0.033 N·m) and a pull along z of
+/// 1.983 N (measured at 14d5b28), where hard-finger statics gives 0 for
+/// both: now each contact carries no moment about its normal and both
+/// resist ≤ 5 % of that. Along ±y the box slips at the statics of the
+/// contacts the engine reports: each finger's joint keeps its moment, so
+/// N = N₀ A/(A + sμB), A and B the moments about the joint of −n and of
+/// the friction's direction at the contact, and F = Σ μN, within 5 %. The
+/// ball pinch (one-point manifolds) resists as before, to the bit.
+#[test]
+fn a_hard_finger_carries_no_moment_about_its_normal() {
+    use nalgebra::Vector3;
+    let file = with_mu("tests/fixtures/two_finger_box.toml", "sim-box-hard");
+    let (code, doc, err) = sim(&[&file, "--resist"]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert_eq!(r["settings"]["contact_model"], "hard_finger", "{r}");
+    for phase in ["closing", "release"] {
+        for c in r[phase]["contacts"].as_array().unwrap() {
+            assert!(num(&c["normal_moment_nm"]).abs() < 1e-9, "{phase}: {c}");
+        }
+        let per_link = r[phase]["contacts_per_link"].as_object().unwrap();
+        assert!(per_link.values().all(|n| n == 1), "{phase}: {per_link:?}");
+    }
+    let dirs = r["resist"]["directions"].as_array().unwrap();
+    let resisted = |k: usize| num(&dirs[k]["resisted"]);
+    for (k, before) in [(4, 1.983), (5, 1.983), (6, 0.7125), (7, 0.7125)] {
+        assert!(resisted(k) <= 0.05 * before, "direction {k}: {}", dirs[k]);
+    }
+    // ±y: the statics at the engine's contacts, the joints at (∓0.02, 0, 0)
+    // turning about ∓z (the fixture's bases).
+    let contacts = r["release"]["contacts"].as_array().unwrap();
+    for (k, s) in [(2, 1.0), (3, -1.0)] {
+        let expect: f64 = contacts
+            .iter()
+            .map(|c| {
+                let v = |x: &Value| Vector3::new(num(&x[0]), num(&x[1]), num(&x[2]));
+                let (p, n) = (v(&c["p"]), v(&c["n"]));
+                let (joint, axis) = if p.x < 0.0 {
+                    (Vector3::new(-0.02, 0.0, 0.0), -Vector3::z())
+                } else {
+                    (Vector3::new(0.02, 0.0, 0.0), Vector3::z())
+                };
+                let moment = |f: Vector3<f64>| (p - joint).cross(&f).dot(&axis);
+                let (a, b) = (moment(-n), moment(Vector3::y()));
+                0.5 * num(&c["normal_force"]) * a / (a + s * 0.5 * b)
+            })
+            .sum();
+        let got = resisted(k);
+        assert_eq!(dirs[k]["limit"], "slip", "{}", dirs[k]);
+        assert!(
+            (got / expect - 1.0).abs() < 0.01,
+            "direction {k}: {got} N against {expect} N"
+        );
+    }
+    // The ball pinch: one point per contact before and now, the same numbers.
+    let ball = with_mu("tests/fixtures/two_finger_pinch.toml", "sim-ball-hard");
+    let (code, doc, err) = sim(&[&ball, "--resist"]);
+    assert_eq!(code, 0, "{err}");
+    let got: Vec<f64> = doc["results"][0]["resist"]["directions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| (num(&d["resisted"]) * 1e4).round() / 1e4)
+        .collect();
+    assert_eq!(
+        got,
+        [
+            0.0575, 0.0575, 1.1473, 1.5155, 0.0, 0.0, 0.0, 0.0, 0.7481, 0.7481, 0.1805, 0.1805
+        ]
+    );
+    // A soft finger is MuJoCo's (condim 4): simulate refuses it by name.
+    let soft = edited(
+        "tests/fixtures/two_finger_box.toml",
+        "sim-box-soft",
+        &[(
+            "params = { mu = 0.0 }",
+            "params = { mu = 0.5, contact_model = \"soft_finger\" }",
+        )],
+    );
+    let (code, _, err) = sim(&[&soft]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("pinch.params.contact_model") && err.contains("condim 4"),
+        "{err}"
+    );
 }
 
 /// Equal stroke, the article's effort: each actuator pulls its tendon by M
@@ -795,33 +891,24 @@ fn a_release_rests_only_when_its_forces_balance() {
     );
 }
 
-/// With the engine's multibody joints the power cylinder's release comes
-/// to rest (its momentum balanced) while the contact forces read from the
-/// engine leave 0.83 N of their 3.6 N unbalanced: `unbalanced`, not held,
-/// and no resistance measured from it (never numbers that look valid).
+/// With the engine's multibody joints and its own multi-point manifolds
+/// the power cylinder's release came to rest while the contact forces read
+/// from the engine left 0.83 N of their 3.6 N unbalanced (23 %; the check
+/// that marks such a reading `unbalanced` is tested in the sim crate). With
+/// the hard finger, one solver point per contact, the reading is the
+/// forces holding it: the release balances to 10⁻⁴ N.
 #[test]
-fn contact_forces_that_do_not_balance_a_resting_object_are_unbalanced() {
+fn hard_finger_contact_forces_balance_a_resting_multibody_release() {
     let (code, doc, err) = sim(&[
         &path("hands/anthropomorphic16.toml"),
         "--grasp",
         "power",
         "--multibody",
-        "--resist",
     ]);
     assert_eq!(code, 0, "{err}");
     let r = &doc["results"][0];
-    assert_eq!(r["release"]["status"], "unbalanced", "{r}");
-    assert_eq!(r["status"], "unbalanced", "{r}");
-    assert_eq!(r["held"], false, "{r}");
-    assert!(num(&r["release"]["object_force_residual"]) > 0.1, "{r}");
-    assert!(r["resist"].is_null(), "{r}");
-    assert!(
-        r["resist_reason"]
-            .as_str()
-            .unwrap()
-            .contains("release ended unbalanced"),
-        "{r}"
-    );
+    assert_eq!(r["release"]["status"], "settled", "{r}");
+    assert!(num(&r["release"]["object_force_residual"]) < 1e-4, "{r}");
 }
 
 /// With gravity (−z, away from the palm: the hand palm-down) the Table IV

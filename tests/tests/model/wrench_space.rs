@@ -311,3 +311,109 @@ fn linf_refuses_large_grasps_with_a_reason() {
         "{why}"
     );
 }
+
+/// `p` with the soft-finger model of torsional friction `gamma` (m).
+fn soft(p: &handopt_core::MetricParams, gamma: f64) -> handopt_core::MetricParams {
+    let keys = &handopt_metrics::keys::GWS_KEYS;
+    let mut p = p.clone();
+    p.set("contact_model", "soft_finger", keys).unwrap();
+    p.set("torsional_friction", &gamma.to_string(), keys)
+        .unwrap();
+    p
+}
+
+/// Soft fingers (docs/metrics.md, "The contact model"): each edge of a
+/// hard finger's cone becomes two wrenches with ±γ n about the normal; two
+/// antipodal soft fingers are in force closure where two hard ones cannot
+/// resist a twist about their line (the classic result); the soft wrench
+/// space contains the hard one, so Q_eps never falls and grows with γ.
+#[test]
+fn soft_fingers_add_the_moment_about_the_normal() {
+    let pinch = contact_set(&case("sphere_2_pinch")).grasp().clone();
+    let hard = ForceClosure.evaluate(&pinch, &pinch.params).unwrap();
+    assert_eq!((hard.value, hard.status), (0.0, MetricStatus::LowRank));
+    let p = soft(&pinch.params, 0.005);
+    let fc = ForceClosure.evaluate(&pinch, &p).unwrap();
+    assert_eq!((fc.value, fc.status), (1.0, MetricStatus::Ok), "{fc:?}");
+    // The wrenches: 2m per contact, a pair differing by 2γn/ρ in torque
+    // and equal in force.
+    let (wh, ws) = (
+        primitive_wrenches(&pinch, &pinch.params).unwrap(),
+        primitive_wrenches(&pinch, &p).unwrap(),
+    );
+    assert_eq!(ws.nrows(), 2 * wh.nrows());
+    let rho = pinch.torque_scale;
+    for (i, c) in pinch.contacts.iter().enumerate() {
+        for j in 0..8 {
+            let (h, a, b) = (i * 8 + j, i * 16 + 2 * j, i * 16 + 2 * j + 1);
+            for k in 0..3 {
+                assert_eq!(ws[(a, k)], wh[(h, k)]);
+                assert!(
+                    (ws[(a, 3 + k)] - wh[(h, 3 + k)] - 0.005 * c.normal[k] / rho).abs() < 1e-15
+                );
+                assert!(
+                    (ws[(b, 3 + k)] - wh[(h, 3 + k)] + 0.005 * c.normal[k] / rho).abs() < 1e-15
+                );
+            }
+        }
+    }
+    let g = contact_set(&case("sphere_4_tetra")).grasp().clone();
+    let q = |p: &handopt_core::MetricParams| gws::evaluate(&g, p, true).unwrap();
+    let (q0, q1, q2) = (
+        q(&g.params),
+        q(&soft(&g.params, 0.002)),
+        q(&soft(&g.params, 0.01)),
+    );
+    assert!(
+        q0.q_eps > 0.0 && q1.q_eps >= q0.q_eps && q2.q_eps > q1.q_eps,
+        "{q0:?} {q1:?} {q2:?}"
+    );
+    assert!(q2.volume.unwrap() > q1.volume.unwrap() && q1.volume.unwrap() > q0.volume.unwrap());
+    // γ → 0: the hard finger's value.
+    let q_tiny = q(&soft(&g.params, 1e-12));
+    assert!((q_tiny.q_eps - q0.q_eps).abs() < 1e-9, "{q_tiny:?} {q0:?}");
+}
+
+/// PCR and PGR (and the measures of the hard-finger compliant model) are
+/// defined for hard fingers only: a soft-finger grasp is refused by name,
+/// never scored as hard; a torsional friction given to hard fingers is
+/// refused (it would be ignored).
+#[test]
+fn hard_finger_measures_refuse_a_soft_finger_by_name() {
+    use handopt_metrics::robustness::{Pcr, Pgr};
+    let g = contact_set(&case("sphere_4_tetra")).grasp().clone();
+    let p = soft(&g.params, 0.005);
+    for m in [&Pcr::default() as &dyn QualityMetric, &Pgr] {
+        let e = m.evaluate(&g, &p).unwrap_err().to_string();
+        assert!(
+            e.contains("contact_model") && e.contains(m.id()) && e.contains("soft_finger"),
+            "{e}"
+        );
+    }
+    let mut bad = g.params.clone();
+    bad.set(
+        "torsional_friction",
+        "0.004",
+        &handopt_metrics::keys::GWS_KEYS,
+    )
+    .unwrap();
+    let e = gws::evaluate(&g, &bad, false).unwrap_err().to_string();
+    assert!(
+        e.contains("torsional_friction") && e.contains("hard"),
+        "{e}"
+    );
+    for bad in ["0", "-1", "0.2", "nan", "soft"] {
+        let mut p = g.params.clone();
+        assert!(
+            p.set("torsional_friction", bad, &handopt_metrics::keys::GWS_KEYS)
+                .is_err(),
+            "{bad}"
+        );
+    }
+    let mut p = g.params.clone();
+    let e = p
+        .set("contact_model", "soft", &handopt_metrics::keys::GWS_KEYS)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("hard_finger or soft_finger"), "{e}");
+}
