@@ -57,6 +57,18 @@ fn spearman(xs: Array, ys: Array) -> ?;
 /// Its 95 % percentile bootstrap interval [lo, hi] from `resamples`
 /// resamplings of the pairs, drawn from a stream of `seed`; () where undefined.
 fn spearman_ci(xs: Array, ys: Array, resamples: i64, seed: i64) -> ?;
+/// The partial Spearman ρ of xs and ys given zs (both ranks regressed on
+/// zs's ranks, the residuals correlated); () where undefined.
+fn partial_spearman(xs: Array, ys: Array, zs: Array) -> ?;
+/// Its 95 % interval from `resamples` resamplings of whole clusters
+/// (`clusters[i]` names row i's: its design), [lo, hi]; () where undefined.
+fn partial_spearman_ci(xs: Array, ys: Array, zs: Array, clusters: Array, resamples: i64, seed: i64) -> ?;
+/// Its two-sided permutation p-value ((1 + hits)/(1 + permutations)); ().
+fn partial_spearman_p(xs: Array, ys: Array, zs: Array, permutations: i64, seed: i64) -> ?;
+/// Holm's step-down adjustment of a family's p-values, in their order.
+fn holm(ps: Array) -> Array;
+/// Whether the values are constant to round-off (spread ≤ 1e-9 of the largest).
+fn is_constant(xs: Array) -> bool;
 fn min_of(xs: Array) -> f64;
 fn max_of(xs: Array) -> f64;
 fn sum_of(xs: Array) -> f64;

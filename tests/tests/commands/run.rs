@@ -717,3 +717,43 @@ study(#{{ space: s, objective: "pcr", optimiser: grid(#{{ points: 6, batch: 2 }}
         "{err}"
     );
 }
+
+/// The study statistics from a script, against the numbers the core's own
+/// tests check: the partial ρ given a confounder, its cluster interval,
+/// its permutation p, Holm's adjustment and the constant test; bad input
+/// refused by name.
+#[test]
+fn scripts_reach_the_partial_spearman_and_holm() {
+    let body = r#"
+let z = []; let x = []; let y = []; let c = [];
+for k in 0..24 { let v = k.to_float(); z.push(v); x.push(v + 5.0 * sin(v * 1.3)); y.push(v + 5.0 * cos(v * 0.7)); c.push(k / 2); }
+let r = partial_spearman(x, y, z);
+if type_of(r) != "f64" || r.abs() > 0.6 { throw `partial ρ ${r}`; }
+let ci = partial_spearman_ci(x, y, z, c, 500, 1);
+if !(ci[0] < r && r < ci[1]) { throw `interval ${ci} around ${r}`; }
+let p = partial_spearman_p(x, y, z, 199, 1);
+if !(p > 0.0 && p <= 1.0) { throw `p ${p}`; }
+let h = holm([0.01, 0.04, 0.03, 0.005]);
+if (h[0] - 0.03).abs() > 1e-12 || (h[1] - 0.06).abs() > 1e-12 || (h[3] - 0.02).abs() > 1e-12 { throw `holm ${h}`; }
+if !is_constant([0.7, 0.7 * (1.0 + 1e-11)]) || is_constant([0.7, 0.71]) { throw "is_constant"; }
+if partial_spearman(z, z, z) != () { throw "a function of z has no partial ρ"; }
+let s = design_space();
+s.float("x", 0.0, 1.0);
+fn o(d, ctx) { d.x }
+study(#{ space: s, objective: "o", optimiser: random_sample(), budget: 2 });
+"#;
+    let (code, err) = run_script("partial-spearman", body);
+    assert_eq!(code, 0, "{err}");
+    let (code, err) = run_script(
+        "partial-spearman-bad",
+        "partial_spearman([1.0, 2.0], [1.0], [1.0, 2.0]);\n",
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("partial_spearman: arrays of one length, got 2, 1 and 2"),
+        "{err}"
+    );
+    let (code, err) = run_script("holm-bad", "holm([0.5, 1.5]);\n");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("holm: p-values from 0 to 1"), "{err}");
+}

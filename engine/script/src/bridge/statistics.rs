@@ -1,6 +1,20 @@
-//! Statistics over arrays of numbers: mean, std, cv, extremes, weighted sums, Spearman's ρ and its bootstrap interval.
+//! Statistics over arrays of numbers: mean, std, cv, extremes, weighted sums, Spearman's ρ and its bootstrap interval, the partial ρ given a confounder with its cluster-bootstrap interval and permutation p-value, Holm's adjustment.
 
 use super::*;
+
+/// Three arrays of numbers of one length.
+fn three(a: &Array, b: &Array, c: &Array, what: &str) -> Rhai<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let (x, y, z) = (numbers(a, what)?, numbers(b, what)?, numbers(c, what)?);
+    if x.len() != y.len() || x.len() != z.len() {
+        return err(format!(
+            "{what}: arrays of one length, got {}, {} and {}",
+            x.len(),
+            y.len(),
+            z.len()
+        ));
+    }
+    Ok((x, y, z))
+}
 
 /// Statistics over arrays of numbers.
 pub(super) fn module() -> Module {
@@ -43,6 +57,83 @@ pub(super) fn module() -> Module {
             }))
         },
     );
+    t.func(
+        "partial_spearman",
+        |a: Array, b: Array, c: Array| -> Rhai<Dynamic> {
+            let (x, y, z) = three(&a, &b, &c, "partial_spearman")?;
+            Ok(handopt_core::stats::partial_spearman(&x, &y, &z)
+                .map_or(Dynamic::UNIT, Dynamic::from_float))
+        },
+    );
+    // The partial ρ's interval over resamples of whole clusters (designs).
+    t.func(
+        "partial_spearman_ci",
+        |a: Array,
+         b: Array,
+         c: Array,
+         clusters: Array,
+         resamples: i64,
+         seed: i64|
+         -> Rhai<Dynamic> {
+            let what = "partial_spearman_ci";
+            let (x, y, z) = three(&a, &b, &c, what)?;
+            let ids: Vec<String> = clusters.iter().map(|v| v.to_string()).collect();
+            if ids.len() != x.len() || !(1..=1_000_000).contains(&resamples) {
+                return err(format!(
+                    "{what}: one cluster per value and 1 to 10^6 resamples"
+                ));
+            }
+            let pick = |rows: &[usize], v: &[f64]| rows.iter().map(|&i| v[i]).collect::<Vec<_>>();
+            let ci = handopt_core::stats::cluster_bootstrap_ci(
+                &ids,
+                resamples as usize,
+                seed as u64,
+                |rows| {
+                    handopt_core::stats::partial_spearman(
+                        &pick(rows, &x),
+                        &pick(rows, &y),
+                        &pick(rows, &z),
+                    )
+                },
+            );
+            Ok(ci.map_or(Dynamic::UNIT, |(lo, hi)| {
+                Dynamic::from_array(vec![Dynamic::from_float(lo), Dynamic::from_float(hi)])
+            }))
+        },
+    );
+    t.func(
+        "partial_spearman_p",
+        |a: Array, b: Array, c: Array, permutations: i64, seed: i64| -> Rhai<Dynamic> {
+            let (x, y, z) = three(&a, &b, &c, "partial_spearman_p")?;
+            if !(1..=1_000_000).contains(&permutations) {
+                return err("partial_spearman_p: 1 to 10^6 permutations");
+            }
+            Ok(handopt_core::stats::permutation_p(
+                &x,
+                &y,
+                Some(&z),
+                permutations as usize,
+                seed as u64,
+            )
+            .map_or(Dynamic::UNIT, Dynamic::from_float))
+        },
+    );
+    t.func("holm", |a: Array| -> Rhai<Array> {
+        let p = numbers(&a, "holm")?;
+        if p.iter().any(|v| !(0.0..=1.0).contains(v)) {
+            return err("holm: p-values from 0 to 1");
+        }
+        Ok(handopt_core::stats::holm(&p)
+            .into_iter()
+            .map(Dynamic::from_float)
+            .collect())
+    });
+    t.func("is_constant", |a: Array| -> Rhai<bool> {
+        Ok(handopt_core::stats::is_constant(&numbers(
+            &a,
+            "is_constant",
+        )?))
+    });
     t.func("std", |a: Array| std(&numbers(&a, "std")?));
     t.func("cv", |a: Array| -> Rhai<f64> {
         let x = numbers(&a, "cv")?;
