@@ -107,6 +107,10 @@ fn particle_swarm(options: Map) -> Optimiser;
 /// Uniform random designs of the space, `batch` (8) at a time from `seed`.
 fn random_sample() -> Optimiser;
 fn random_sample(options: Map) -> Optimiser;
+/// A Latin hypercube of `n` (100) designs from `seed`: one design in each of
+/// n equal strata of every variable's range; `batch` (8) at a time; shardable.
+fn latin_hypercube() -> Optimiser;
+fn latin_hypercube(options: Map) -> Optimiser;
 /// Any registered optimiser by name.
 fn optimiser(name: String, options: Map) -> Optimiser;
 

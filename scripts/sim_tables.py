@@ -24,6 +24,7 @@ design and one grasp (tests/scripts/run.sh).
 
 import argparse
 import json
+import math
 import subprocess
 
 HAND = "hands/anthropomorphic16.toml"
@@ -82,7 +83,13 @@ def comparison(handopt, designs, grasps, stroke):
                 verdict = "held" if r["held"] else r["status"].replace("_", " ")
                 if r["status"] == "settled" and not r["held"]:
                     moved = rel["object_displacement_m"]
-                    verdict = "in place, no force closure" if rel["in_place"] else f"moved {moved * 1e3:.0f} mm"
+                    turn = rel["object_turn_rad"]
+                    if rel["in_place"]:
+                        verdict = "in place, no force closure"
+                    elif moved > 2e-3:
+                        verdict = f"moved {moved * 1e3:.0f} mm"
+                    else:
+                        verdict = f"turned {math.degrees(turn):.0f}°"
                 cells.append(f"{q:.4f} ({verdict}; {fn_sum(r['closing']):.1f} → {fn_sum(rel):.1f})")
             row = f"| {name} | " + " | ".join(cells) + f" | {sum(qs) / len(qs):.4f} | {held}/{len(grasps)} |"
             if extra:

@@ -50,11 +50,11 @@ pub struct RunArgs {
     /// study's stages run each this way).
     #[arg(long, value_name = "LABEL")]
     pub unit: Option<String>,
-    /// Run only shard K of N (0 ≤ K < N) of a grid or sweep study: the
+    /// Run only shard K of N (0 ≤ K < N) of a grid, sweep or latin_hypercube study: the
     /// designs k with k mod N = K. Merge the shards with --merge.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<Shard>,
-    /// Merge the run directories of a sharded grid or sweep study into --out.
+    /// Merge the run directories of a sharded grid, sweep or latin_hypercube study into --out.
     #[arg(long, num_args = 1.., value_name = "DIR")]
     pub merge: Vec<PathBuf>,
     /// Testing aid: behave as if Ctrl-C came after N evaluations.

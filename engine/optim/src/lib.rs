@@ -11,6 +11,7 @@
 //! | `grid.rs` | exhaustive grid search with a size check |
 //! | `nsga2.rs` | NSGA-II, a Pareto front of several objectives |
 //! | `sample.rs` | uniform random sampling (`random_sample`) |
+//! | `lhs.rs` | Latin hypercube sampling (`latin_hypercube`): one design per stratum of every variable |
 //! | `sweep.rs` | one-at-a-time sweeps around a design (sensitivity) |
 //! | `runner.rs` | the executor: parallel batches, cache, budget, observers, resume by replay |
 //! | `rundir.rs` | the run directory (`handopt-run/1`): manifest, trace, report, lock |
@@ -20,6 +21,7 @@
 
 pub mod argmin_adapter;
 pub mod grid;
+pub mod lhs;
 pub mod nsga2;
 pub mod rng;
 pub mod rundir;
@@ -96,6 +98,13 @@ fn make_sample(v: &Value, _: &DesignSpace) -> Result<Box<dyn Optimiser>, Error> 
     Ok(Box::new(sample::Sample::new(config("random_sample", v)?)?))
 }
 
+fn make_lhs(v: &Value, space: &DesignSpace) -> Result<Box<dyn Optimiser>, Error> {
+    Ok(Box::new(lhs::Lhs::new(
+        config("latin_hypercube", v)?,
+        space,
+    )?))
+}
+
 fn make_grid(v: &Value, space: &DesignSpace) -> Result<Box<dyn Optimiser>, Error> {
     Ok(Box::new(grid::Grid::new(config("grid", v)?, space)?))
 }
@@ -108,6 +117,7 @@ pub fn register(r: &mut Registry) {
         sweep: false,
     };
     r.add_optimiser_with("grid", make_grid, fixed);
+    r.add_optimiser_with("latin_hypercube", make_lhs, fixed);
     r.add_optimiser("nsga2", make_nsga2);
     r.add_optimiser("random_sample", make_sample);
     r.add_optimiser_with(

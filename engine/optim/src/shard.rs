@@ -1,5 +1,6 @@
 //! Shard K of N: the one way a run's work is split between processes. The
-//! grid and the sweep keep the designs numbered i with i mod N = K; a
+//! grid, the sweep and the Latin hypercube keep the designs numbered i
+//! with i mod N = K; a
 //! comparison keeps its units alike. A shard can only be made checked
 //! (0 ≤ K < N), so every holder of one may divide by N.
 
@@ -44,6 +45,11 @@ impl Shard {
     /// The `j`-th item of this shard: K + N j.
     pub fn item(&self, j: usize) -> usize {
         self.k + self.n * j
+    }
+
+    /// How many of `total` items (numbered 0..total) this shard holds.
+    pub fn count(&self, total: usize) -> usize {
+        total.saturating_sub(self.k).div_ceil(self.n)
     }
 }
 

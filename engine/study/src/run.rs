@@ -256,7 +256,7 @@ fn prepare_new(
             return Err(Error::setting(
                 "shard",
                 format!(
-                    "a grid or sweep study (its designs are split between shards); this one uses {} (run seeds in parallel instead, or shard a comparison)",
+                    "a grid, sweep or latin_hypercube study (its designs are split between shards); this one uses {} (run seeds in parallel instead, or shard a comparison)",
                     study.optimiser.name
                 ),
             ));

@@ -535,7 +535,10 @@ study(#{ space: s, objective: "objective", optimiser: grid(#{ points: 4, batch: 
         dir.join("sa").to_str().unwrap(),
     ]);
     assert_eq!(code, 2);
-    assert!(err.contains("a grid or sweep study"), "{err}");
+    assert!(
+        err.contains("a grid, sweep or latin_hypercube study"),
+        "{err}"
+    );
 }
 
 /// The README's headline comparison runs end to end at a

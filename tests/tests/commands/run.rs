@@ -757,3 +757,70 @@ study(#{ space: s, objective: "o", optimiser: random_sample(), budget: 2 });
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("holm: p-values from 0 to 1"), "{err}");
 }
+
+/// A Latin hypercube study: every variable's range holds one design per
+/// stratum, and its shards, merged, are the unsharded run's designs and
+/// best (the plan is drawn whole from the seed).
+#[test]
+fn a_latin_hypercube_study_shards_and_merges_to_the_whole() {
+    let dir = temp_dir("lhs-study");
+    let script = dir.join("s.rhai");
+    std::fs::write(
+        &script,
+        "let s = design_space();\ns.float(\"x\", 0.0, 1.0);\ns.float(\"y\", 0.0, 1.0);\nfn o(d, c) { (d.x - 0.3) * (d.x - 0.3) + d.y }\nstudy(#{ space: s, objective: \"o\", optimiser: latin_hypercube(#{ n: 7, batch: 3 }), budget: 7 });\n",
+    )
+    .unwrap();
+    let run = |extra: &[&str], out: &str| {
+        let out = dir.join(out);
+        let mut args = vec!["run", script.to_str().unwrap()];
+        args.extend(extra);
+        args.extend(["--out", out.to_str().unwrap()]);
+        let (code, _, err) = cli(&args);
+        assert_eq!(code, 0, "{err}");
+        out
+    };
+    let designs = |d: &Path| -> Vec<(f64, f64)> {
+        let mut v: Vec<(f64, f64)> = std::fs::read_to_string(d.join("trace.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let r: Value = serde_json::from_str(l).unwrap();
+                (r["x"][0].as_f64().unwrap(), r["x"][1].as_f64().unwrap())
+            })
+            .collect();
+        v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        v
+    };
+    let whole = run(&[], "whole");
+    let all = designs(&whole);
+    assert_eq!(all.len(), 7);
+    for axis in [0, 1] {
+        let mut strata: Vec<usize> = all
+            .iter()
+            .map(|p| ((if axis == 0 { p.0 } else { p.1 }) * 7.0) as usize)
+            .collect();
+        strata.sort_unstable();
+        assert_eq!(strata, (0..7).collect::<Vec<_>>(), "axis {axis}");
+    }
+    let (s0, s1) = (
+        run(&["--shard", "0/2"], "s0"),
+        run(&["--shard", "1/2"], "s1"),
+    );
+    let merged = dir.join("merged");
+    let (code, _, err) = cli(&[
+        "run",
+        "--merge",
+        s0.to_str().unwrap(),
+        s1.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(designs(&merged), all);
+    let best = |d: &Path| {
+        let r: Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
+        r["best"].clone()
+    };
+    assert_eq!(best(&merged), best(&whole));
+}
