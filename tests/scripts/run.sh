@@ -22,7 +22,9 @@ python3 scripts/sim_tables.py "${one[@]}" model >"$T/model.md"
 expect "$T/model.md" '^| article Table III | pinch | [0-9]' "sim_tables.py model"
 python3 scripts/sim_tables.py "${one[@]}" comparison >"$T/comparison.md"
 expect "$T/comparison.md" '^| article Table III | [0-9.]* ([a-z][^;]*; [0-9.]* → [0-9.]*)' "sim_tables.py comparison"
-[ "$(grep -c '^| article Table III |' "$T/comparison.md")" = 2 ] || { echo "scripts: comparison: expected one row at 10 N and one at 20 N" >&2; exit 1; }
+[ "$(grep -c '^| article Table III |' "$T/comparison.md")" = 3 ] || { echo "scripts: comparison: expected one row at 10 N, one at 20 N and one at the equal stroke" >&2; exit 1; }
+expect "$T/comparison.md" '^At an equal stroke of 6.5 mm per actuator' "sim_tables.py comparison, the stroke"
+expect "$T/comparison.md" '^| article Table III | .* | [0-9.]*/1 | [0-9.]* |$' "sim_tables.py comparison, the stroke's median tension"
 python3 scripts/sim_tables.py "${one[@]}" lowest >"$T/lowest.md"
 expect "$T/lowest.md" '^| article Table III | >\? \?[0-9.]* N |$' "sim_tables.py lowest"
 python3 scripts/sim_convergence.py --handopt "$BIN" --design hands/designs/article_table3.toml --grasp pinch >"$T/conv.md" 2>"$T/conv.err"
