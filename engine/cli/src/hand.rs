@@ -175,10 +175,14 @@ pub fn frames(
     let is_mjcf = file
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("xml"));
+    // What an MJCF import skipped (an exported grasp's object, a weld…).
+    let mut notes = Vec::new();
     let tree = if is_toml {
         handopt_model::TomlHand::load(file)?.body.tree
     } else if is_mjcf {
-        handopt_model::mjcf::load(file)?.tree
+        let m = handopt_model::mjcf::load(file)?;
+        notes = m.notes;
+        m.tree
     } else {
         handopt_model::urdf::load(file)?
     };
@@ -226,7 +230,7 @@ pub fn frames(
                 serde_json::json!({ "name": name, "frame": rows })
             })
             .collect();
-        let doc = serde_json::json!({ "robot": tree.name, "links": links });
+        let doc = serde_json::json!({ "robot": tree.name, "links": links, "notes": notes });
         let _ = writeln!(
             out,
             "{}",
@@ -254,6 +258,9 @@ pub fn frames(
                 m[(1, 3)],
                 m[(2, 3)]
             );
+        }
+        for n in &notes {
+            let _ = writeln!(out, "note: {n}");
         }
     }
     Ok(())

@@ -3,7 +3,7 @@
 //! base. Joint k turns about the z axis of `T_k`; link k (moved by joint k) runs
 //! from the origin of `T_k` to the origin of `T_{k+1}`.
 
-use nalgebra::{Matrix4, Vector3};
+use nalgebra::{Matrix4, Unit, Vector3};
 
 /// One DH row.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -76,6 +76,18 @@ pub fn point_jacobian(frames: &[Matrix4<f64>], link: usize, p: &Vector3<f64>) ->
             }
         })
         .collect()
+}
+
+/// An axis as a unit vector: finite components, not zero; scaled by its
+/// largest component first, so that 1e155 or 1e-200 components normalise
+/// exactly instead of overflowing (URDF and MJCF axes alike).
+pub fn unit_axis(a: [f64; 3]) -> Option<Unit<Vector3<f64>>> {
+    let v = Vector3::from(a);
+    let m = v.amax();
+    if !(m.is_finite() && m > 0.0) {
+        return None;
+    }
+    Unit::try_new(v / m, 1e-12)
 }
 
 #[cfg(test)]

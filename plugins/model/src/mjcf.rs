@@ -57,6 +57,17 @@ pub struct Tendon {
     pub coefs: Vec<(String, f64)>,
 }
 
+/// A position servo on a joint (`<position joint kp>`): a direct drive.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Servo {
+    /// Its name.
+    pub name: String,
+    /// The joint it drives.
+    pub joint: String,
+    /// Its stiffness kp (N·m/rad).
+    pub kp: f64,
+}
+
 /// An MJCF model as handopt reads it.
 #[derive(Clone, Debug)]
 pub struct Mjcf {
@@ -66,6 +77,8 @@ pub struct Mjcf {
     pub passive: BTreeMap<String, Passive>,
     /// Fixed tendons.
     pub tendons: Vec<Tendon>,
+    /// Position servos on joints.
+    pub servos: Vec<Servo>,
     /// What was skipped, and why.
     pub notes: Vec<String>,
 }
@@ -358,10 +371,13 @@ impl<'d, 'i> Model<'d, 'i> {
     fn orientation(&self, e: El, class: &str) -> Result<Matrix3<f64>, Error> {
         if let Some(q) = self.nums(e, class, "quat", 4)? {
             let q = nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]);
-            if q.norm() < 1e-12 {
+            // Scaled by its largest component first (as MuJoCo normalises
+            // any non-zero quaternion): 1e155 components do not overflow.
+            let m = q.coords.amax();
+            if !(m.is_finite() && m > 0.0) {
                 return Err(self.bad(e, "quat: a non-zero quaternion"));
             }
-            return Ok(UnitQuaternion::from_quaternion(q)
+            return Ok(UnitQuaternion::from_quaternion(q / m)
                 .to_rotation_matrix()
                 .into_inner());
         }
@@ -390,8 +406,10 @@ impl<'d, 'i> Model<'d, 'i> {
         }
         if let Some(a) = self.nums(e, class, "xyaxes", 6)? {
             let x = unit(&a[..3]).ok_or_else(|| self.bad(e, "xyaxes: a non-zero x axis"))?;
-            let y0 = Vector3::new(a[3], a[4], a[5]);
-            let y = Unit::try_new(y0 - x.into_inner() * x.dot(&y0), 1e-12)
+            let y0 = unit(&a[3..])
+                .ok_or_else(|| self.bad(e, "xyaxes: a non-zero y axis"))?
+                .into_inner();
+            let y = Unit::try_new(y0 - x.into_inner() * x.dot(&y0), 1e-9)
                 .ok_or_else(|| self.bad(e, "xyaxes: a y axis not along x"))?;
             let z = x.cross(&y);
             return Ok(Matrix3::from_columns(&[x.into_inner(), y.into_inner(), z]));
@@ -410,7 +428,7 @@ impl<'d, 'i> Model<'d, 'i> {
 }
 
 fn unit(a: &[f64]) -> Option<Unit<Vector3<f64>>> {
-    Unit::try_new(Vector3::new(a[0], a[1], a[2]), 1e-12)
+    crate::kinematics::unit_axis([a[0], a[1], a[2]])
 }
 
 fn translation(p: Vector3<f64>) -> Matrix4<f64> {
@@ -487,6 +505,7 @@ pub fn load(path: &Path) -> Result<Mjcf, Error> {
     }
     let mut b = Built::default();
     let world = b.link("world".into());
+    debug_assert_eq!(world, WORLD);
     for e in top.iter().filter(|e| e.node.has_tag_name("worldbody")) {
         body_contents(&m, &mut b, *e, world, "main")?;
     }
@@ -497,11 +516,16 @@ pub fn load(path: &Path) -> Result<Mjcf, Error> {
     for e in top.iter().filter(|e| e.node.has_tag_name("equality")) {
         equality_section(&m, *e, &mut b)?;
     }
+    let mut servos = Vec::new();
+    for e in top.iter().filter(|e| e.node.has_tag_name("actuator")) {
+        actuator_section(&m, *e, &b, &mut servos)?;
+    }
     let tree = Tree::new(&file, &name, b.links, b.joints, b.collisions)?;
     Ok(Mjcf {
         tree,
         passive: b.passive,
         tendons,
+        servos,
         notes: m.notes.into_inner(),
     })
 }
@@ -563,6 +587,17 @@ fn defaults<'d, 'i>(
     Ok(())
 }
 
+/// The world's link (the first built).
+const WORLD: usize = 0;
+
+/// Whether a body moves freely: a `<freejoint>` or a joint of type free.
+fn free_body(e: El) -> bool {
+    e.node.children().any(|k| {
+        k.has_tag_name("freejoint")
+            || (k.has_tag_name("joint") && k.attribute("type") == Some("free"))
+    })
+}
+
 /// The geoms and child bodies of a body (or of the world body) on `link`.
 fn body_contents<'d, 'i>(
     m: &Model<'d, 'i>,
@@ -582,6 +617,14 @@ fn body_contents<'d, 'i>(
                 if let Some(c) = geom(m, k, &class)? {
                     b.collisions[link].push(c);
                 }
+            }
+            // A free body at the top is an object, not the hand (handopt's
+            // own export writes a grasp's object so): skipped, with a note.
+            "body" if link == WORLD && free_body(k) => {
+                let at = m.at(k);
+                m.note(format!(
+                    "{at}: a free body (an object, not the hand), skipped"
+                ));
             }
             "body" => body(m, b, k, link, &class)?,
             "frame" => {
@@ -724,11 +767,19 @@ fn joint(
     // MuJoCo's `ref`: the value at which the body sits as written, so the
     // motion from there is q − ref (about the same axis: a fixed turn or
     // shift before it).
-    let reference = m.nums(e, class, "ref", 1)?.map_or(0.0, |v| v[0]);
+    // Bounded as a frame is: a slide's within ±100 m (1e154 m put links
+    // past every limit unchecked), a hinge's within ±100 rad.
     let reference = if motion == Motion::Rotation {
-        m.angle(reference)
+        let r = m.angle(m.nums(e, class, "ref", 1)?.map_or(0.0, |v| v[0]));
+        if r.abs() > crate::urdf::MAX_RPY_RAD {
+            return Err(m.bad(
+                e,
+                format!("ref: an angle within ±{} rad", crate::urdf::MAX_RPY_RAD),
+            ));
+        }
+        r
     } else {
-        reference
+        m.lengths(e, class, "ref", 1)?.map_or(0.0, |v| v[0])
     };
     let mut origin = compose(&offset, &translation(anchor));
     if reference != 0.0 {
@@ -866,6 +917,9 @@ fn tendon_section<'d, 'i>(
             .attribute("name")
             .map(str::to_string)
             .unwrap_or_else(|| format!("tendon{}", out.len()));
+        if out.iter().any(|o| o.name == name) {
+            return Err(m.bad(t, "a tendon name used once"));
+        }
         let mut coefs = Vec::new();
         for j in m
             .children(t)
@@ -883,6 +937,52 @@ fn tendon_section<'d, 'i>(
             coefs.push((jn.to_string(), c));
         }
         out.push(Tendon { name, coefs });
+    }
+    Ok(())
+}
+
+/// The `<actuator>` section: position servos on joints are read (a hand's
+/// direct drives); a motor on a tendon is the tendon's (read with it);
+/// anything else is skipped with a note.
+fn actuator_section<'d, 'i>(
+    m: &Model<'d, 'i>,
+    e: El<'d, 'i>,
+    b: &Built,
+    out: &mut Vec<Servo>,
+) -> Result<(), Error> {
+    for a in m.children(e) {
+        let tag = a.node.tag_name().name();
+        let joint = a.node.attribute("joint");
+        match (tag, joint) {
+            ("position", Some(jn)) => {
+                if !b.joint_names.contains_key(jn) {
+                    return Err(m.bad(
+                        a,
+                        format!("joint: a hinge or slide joint of the model, got {jn:?}"),
+                    ));
+                }
+                let kp = m.nums(a, "main", "kp", 1)?.map_or(1.0, |v| v[0]);
+                if !(kp.is_finite() && kp > 0.0) {
+                    return Err(m.bad(a, format!("kp: a stiffness > 0, got {kp}")));
+                }
+                let name = a
+                    .node
+                    .attribute("name")
+                    .map_or_else(|| format!("{jn}_servo"), str::to_string);
+                out.push(Servo {
+                    name,
+                    joint: jn.to_string(),
+                    kp,
+                });
+            }
+            ("motor", None) if a.node.attribute("tendon").is_some() => {}
+            _ => {
+                let l = m.at(a);
+                m.note(format!(
+                    "{l}: only position servos on joints and motors on tendons are read, skipped"
+                ));
+            }
+        }
     }
     Ok(())
 }
@@ -994,8 +1094,21 @@ pub fn starter(m: &Mjcf, file: &str) -> String {
             1,
         );
         for tendon in &m.tendons {
-            let radii: Vec<String> = tendon
-                .coefs
+            // handopt's tendons flex their joints (radii > 0): a negative
+            // coefficient (usual in MuJoCo for the other side) is left out,
+            // said in a note.
+            let (flex, other): (Vec<_>, Vec<_>) = tendon.coefs.iter().partition(|(_, c)| *c > 0.0);
+            for (j, c) in &other {
+                let _ = writeln!(
+                    t,
+                    "\n# note: tendon {}: joint {j} coefficient {c} (not a flexing pulley radius), left out",
+                    tendon.name
+                );
+            }
+            if flex.is_empty() {
+                continue;
+            }
+            let radii: Vec<String> = flex
                 .iter()
                 .map(|(j, c)| format!("{} = {c}", toml_key(j)))
                 .collect();
@@ -1006,6 +1119,15 @@ pub fn starter(m: &Mjcf, file: &str) -> String {
                 radii.join(", ")
             );
         }
+    }
+    for sv in &m.servos {
+        let _ = writeln!(
+            t,
+            "\n[[actuators]]\nname = {}\njoint = {}\nstiffness_nm_per_rad = {}",
+            toml_string(&sv.name),
+            toml_string(&sv.joint),
+            sv.kp
+        );
     }
     for n in &m.notes {
         let _ = writeln!(t, "# note: {n}");

@@ -199,7 +199,18 @@ impl Tree {
             parent_joint,
         };
         for i in 0..tree.joints.len() {
-            tree.mimic_root(i)?;
+            let (root, _, _) = tree.mimic_root(i)?;
+            // A mimic of a fixed joint follows nothing (found by the
+            // hostile round: `from-urdf` wrote a file `validate` refused).
+            if tree.joints[i].mimic.is_some() && tree.joints[root].motion == Motion::Fixed {
+                return Err(bad(
+                    format!("joint[name={}].mimic", tree.joints[i].name),
+                    format!(
+                        "a mimic chain ending at a moving joint, got the fixed joint \"{}\"",
+                        tree.joints[root].name
+                    ),
+                ));
+            }
         }
         Ok(tree)
     }

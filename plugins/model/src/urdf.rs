@@ -10,7 +10,7 @@
 
 use crate::tree::{Collision, Motion, Shape, Tree, TreeJoint};
 use handopt_core::Error;
-use nalgebra::{Matrix3, Matrix4, Rotation3, Unit, Vector3};
+use nalgebra::{Matrix3, Matrix4, Rotation3, Vector3};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -254,18 +254,6 @@ pub const MAX_ORIGIN_M: f64 = 100.0;
 /// The largest roll, pitch or yaw accepted (rad).
 pub const MAX_RPY_RAD: f64 = 100.0;
 
-/// An axis as a unit vector: finite components, not zero; scaled by its
-/// largest component first, so that 1e155 or 1e-200 components normalise
-/// exactly instead of overflowing.
-fn unit_axis(a: [f64; 3]) -> Option<Unit<Vector3<f64>>> {
-    let v = Vector3::from(a);
-    let m = v.amax();
-    if !(m.is_finite() && m > 0.0) {
-        return None;
-    }
-    Unit::try_new(v / m, 1e-12)
-}
-
 fn joint(
     file: &str,
     j: &urdf_rs::Joint,
@@ -293,7 +281,7 @@ fn joint(
             ));
         }
     };
-    let axis = unit_axis(j.axis.xyz.0).ok_or_else(|| {
+    let axis = crate::kinematics::unit_axis(j.axis.xyz.0).ok_or_else(|| {
         bad(
             "axis",
             format!(

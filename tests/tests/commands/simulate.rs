@@ -319,6 +319,25 @@ fn a_hard_finger_carries_no_moment_about_its_normal() {
     );
 }
 
+/// The frictionless two-finger box is a symmetric pinch in neutral
+/// equilibrium: released, it stays where it was planned, as in MuJoCo.
+/// Under rapier's own two-point manifolds it turned 0.19 rad and was lost
+/// (found by the hostile round); one point per contact keeps it within
+/// 0.1 mm and 0.01°. Not held: two frictionless contacts are not in force
+/// closure.
+#[test]
+fn the_frictionless_box_stays_in_place_on_release() {
+    let (code, doc, err) = sim(&[&path("tests/fixtures/two_finger_box.toml")]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    let rel = &r["release"];
+    assert_eq!(rel["status"], "settled", "{r}");
+    assert!(num(&rel["object_displacement_m"]) < 1e-4, "{rel}");
+    assert!(num(&rel["object_turn_rad"]) < 0.01f64.to_radians(), "{rel}");
+    assert_eq!(rel["force_closure"], false, "{rel}");
+    assert_eq!(r["held"], false, "{r}");
+}
+
 /// Equal stroke, the article's effort: each actuator pulls its tendon by M
 /// through its series stiffness k_a (10⁴ N/m here), so the tension is what
 /// the fingers' run leaves, f_t = k_a (M − r (q − q_open)), q_open the start

@@ -163,6 +163,25 @@ fn bad_urdf_files_are_refused_naming_the_element() {
             "a URDF is a tree",
         ),
     ];
+    // Found by the hostile round: a mimic of a fixed joint follows nothing,
+    // and `from-urdf` wrote a starter its own `validate` refused.
+    let fixed_mimic = "<robot name=\"r\">\n<link name=\"base\"/><link name=\"a\"/><link name=\"b\"/>\n<joint name=\"jf\" type=\"fixed\"><parent link=\"base\"/><child link=\"a\"/></joint>\n<joint name=\"jm\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/><axis xyz=\"1 0 0\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/><mimic joint=\"jf\"/></joint>\n</robot>\n";
+    let p = dir.join("fixed_mimic.urdf");
+    std::fs::write(&p, fixed_mimic).unwrap();
+    let out = dir.join("fixed_mimic.toml");
+    let (code, _, err) = cli(&[
+        "hand",
+        "from-urdf",
+        p.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("joint[name=jm].mimic") && err.contains("the fixed joint \"jf\""),
+        "{err}"
+    );
+    assert!(!out.exists(), "no starter written");
     for (tag, text, words) in cases {
         assert_ne!(text, good, "{tag}: the edit did not apply");
         let p = dir.join(format!("{tag}.urdf"));

@@ -623,9 +623,14 @@ fn bad_mjcf_is_refused_naming_the_element() {
             "line 4, <joint name=\"j\">",
             "hinge or slide",
         ),
+        // A free joint inside the hand (a free body at the top is an
+        // object, skipped: an_exported_grasp_reads_back_as_its_hand_with_a_note).
         (
-            write("free.xml", &body("<freejoint name=\"f\"/>")),
-            "line 4, <freejoint name=\"f\">",
+            write(
+                "free.xml",
+                "<mujoco model=\"m\">\n<worldbody>\n<body name=\"a\">\n<body name=\"b\">\n<freejoint name=\"f\"/>\n<geom size=\"0.01\"/>\n</body>\n</body>\n</worldbody>\n</mujoco>\n",
+            ),
+            "line 5, <freejoint name=\"f\">",
             "hinge or slide",
         ),
         (
@@ -647,6 +652,21 @@ fn bad_mjcf_is_refused_naming_the_element() {
             write("far.xml", &body("<joint name=\"j\" pos=\"1e300 0 0\"/>")),
             "line 4, <joint name=\"j\">",
             "pos: lengths within ±100 m",
+        ),
+        // Found by the hostile round: a slide's `ref` moved links to
+        // −1e154 m unchecked.
+        (
+            write(
+                "slide_ref.xml",
+                &body("<joint name=\"j\" type=\"slide\" ref=\"1e154\"/>"),
+            ),
+            "line 4, <joint name=\"j\">",
+            "ref: lengths within ±100 m",
+        ),
+        (
+            write("hinge_ref.xml", &body("<joint name=\"j\" ref=\"1e6\"/>")),
+            "line 4, <joint name=\"j\">",
+            "ref: an angle within ±100 rad",
         ),
         (
             write("root.xml", "<robot name=\"r\"/>"),
@@ -740,4 +760,178 @@ fn bad_mjcf_is_refused_naming_the_element() {
     let (code, _, err) = cli(&["hand", "frames", &missing]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("none.xml"), "{err}");
+}
+
+/// Found by the hostile round: quaternions and axes of 1e155–1e200 (and
+/// 1e-200) gave link frames that were not rotations (det 0, 0.87, 0.68).
+/// Scaled by their largest component first, they normalise exactly, as
+/// MuJoCo normalises them.
+#[test]
+fn huge_mjcf_quaternions_and_axes_give_rotations() {
+    let dir = temp_dir("mjcf-huge");
+    let f = dir.join("q.xml");
+    std::fs::write(
+        &f,
+        "<mujoco model=\"m\">\n<worldbody>\n<body name=\"b\" quat=\"1e155 1e155 0 0\">\n<joint name=\"j\" axis=\"1e200 0 0\"/>\n<geom size=\"0.01\"/>\n<body name=\"c\" xyaxes=\"1e200 0 0 0 1e200 0\" pos=\"0.01 0 0\">\n<joint name=\"k\" axis=\"0 1e-200 0\"/>\n<geom size=\"0.01\"/>\n</body>\n<body name=\"d\" axisangle=\"0 0 1e200 90\" pos=\"0 0.01 0\">\n<joint name=\"l\" axis=\"0 0 1\"/>\n<geom size=\"0.01\"/>\n</body>\n</body>\n</worldbody>\n</mujoco>\n",
+    )
+    .unwrap();
+    let (code, out, err) = cli(&["hand", "frames", f.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let frame = |name: &str| -> nalgebra::Matrix3<f64> {
+        let l = doc["links"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|l| l["name"] == name)
+            .unwrap();
+        nalgebra::Matrix3::from_fn(|r, c| l["frame"][r][c].as_f64().unwrap())
+    };
+    for name in ["b", "c", "d"] {
+        let r = frame(name);
+        assert!((r.determinant() - 1.0).abs() < 1e-12, "{name}: {r}");
+        assert!(
+            (r.transpose() * r - nalgebra::Matrix3::identity()).amax() < 1e-12,
+            "{name}"
+        );
+    }
+    // b: (1, 1, 0, 0)/√2, a quarter turn about x.
+    let want = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+    assert!((frame("b") - want).amax() < 1e-12, "{}", frame("b"));
+}
+
+/// Found by the hostile round: `hand frames` refused handopt's own MJCF
+/// export of a grasp (its object's free joint). A free body at the top is
+/// an object: skipped with a note, and the hand's frames are the hand
+/// file's.
+#[test]
+fn an_exported_grasp_reads_back_as_its_hand_with_a_note() {
+    let dir = temp_dir("mjcf-grasp-frames");
+    let xml = dir.join("box.xml");
+    let src = repo().join("tests/fixtures/two_finger_box.toml");
+    let (code, _, err) = cli(&[
+        "hand",
+        "export",
+        src.to_str().unwrap(),
+        "--mjcf",
+        xml.to_str().unwrap(),
+        "--grasp",
+        "pinch",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let frames = |f: &std::path::Path| -> serde_json::Value {
+        let (code, out, err) = cli(&["hand", "frames", f.to_str().unwrap(), "--json"]);
+        assert_eq!(code, 0, "{err}");
+        serde_json::from_str(&out).unwrap()
+    };
+    let (mjcf, toml) = (frames(&xml), frames(&src));
+    let notes = mjcf["notes"].as_array().unwrap();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.as_str().unwrap().contains(
+                "<body name=\"object\">: a free body (an object, not the hand), skipped"
+            )),
+        "{notes:?}"
+    );
+    let of = |doc: &serde_json::Value, name: &str| {
+        doc["links"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|l| l["name"] == name)
+            .map(|l| l["frame"].clone())
+    };
+    let mut compared = 0;
+    for l in toml["links"].as_array().unwrap() {
+        let name = l["name"].as_str().unwrap();
+        if let Some(f) = of(&mjcf, name) {
+            for r in 0..4 {
+                for c in 0..4 {
+                    let (a, b) = (
+                        f[r][c].as_f64().unwrap(),
+                        l["frame"][r][c].as_f64().unwrap(),
+                    );
+                    assert!((a - b).abs() < 1e-9, "{name}[{r}][{c}]: {a} against {b}");
+                }
+            }
+            compared += 1;
+        }
+    }
+    assert!(compared >= 3, "{compared} links compared");
+    assert!(of(&mjcf, "object").is_none());
+}
+
+/// Found by the hostile round: `from-mjcf` wrote starters its own
+/// `validate` refused — the bundled hand's own export (its thumb servo, a
+/// `<position>` actuator, was not read: "thumb_rot has no spring") and a
+/// tendon with a negative coefficient (usual in MuJoCo) — and accepted two
+/// tendons of one name. Now the servo is an `[[actuators]]` entry, a
+/// negative coefficient is left out with a note, and a repeated tendon
+/// name is refused by line.
+#[test]
+fn from_mjcf_writes_starters_that_validate() {
+    let dir = temp_dir("mjcf-starters");
+    let xml = dir.join("a16.xml");
+    let (code, _, err) = cli(&[
+        "hand",
+        "export",
+        repo()
+            .join("hands/anthropomorphic16.toml")
+            .to_str()
+            .unwrap(),
+        "--mjcf",
+        xml.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let starter = |xml: &std::path::Path, name: &str| -> (i32, String, String) {
+        let out = dir.join(name);
+        let (code, _, err) = cli(&[
+            "hand",
+            "from-mjcf",
+            xml.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let text = std::fs::read_to_string(&out).unwrap_or_default();
+        (code, text, err)
+    };
+    let (code, text, err) = starter(&xml, "a16.toml");
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        text.contains("[[actuators]]\nname = \"thumb_rotation\"\njoint = \"thumb_rot\"\nstiffness_nm_per_rad = 2"),
+        "{text}"
+    );
+    let validate = |f: &str| cli(&["hand", "validate", dir.join(f).to_str().unwrap()]);
+    let (code, out, err) = validate("a16.toml");
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("16 joints, tendon form"), "{out}");
+    let finger = "<mujoco model=\"f\">\n<worldbody>\n<body name=\"p1\"><joint name=\"j1\" axis=\"1 0 0\" range=\"-1 1\" stiffness=\"0.1\"/><geom type=\"capsule\" fromto=\"0 0 0 0 0.03 0\" size=\"0.005\"/>\n<body name=\"p2\" pos=\"0 0.03 0\"><joint name=\"j2\" axis=\"1 0 0\" range=\"-1 1\" stiffness=\"0.1\"/><geom type=\"capsule\" fromto=\"0 0 0 0 0.03 0\" size=\"0.005\"/></body>\n</body>\n</worldbody>\n<tendon><fixed name=\"t\"><joint joint=\"j1\" coef=\"0.01\"/><joint joint=\"j2\" coef=\"-0.008\"/></fixed>EXTRA</tendon>\n</mujoco>\n";
+    let neg = dir.join("neg.xml");
+    std::fs::write(&neg, finger.replace("EXTRA", "")).unwrap();
+    let (code, text, err) = starter(&neg, "neg.toml");
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        text.contains(
+            "# note: tendon t: joint j2 coefficient -0.008 (not a flexing pulley radius), left out"
+        ) && text.contains("radii_m = { j1 = 0.01 }"),
+        "{text}"
+    );
+    let (code, out, err) = validate("neg.toml");
+    assert_eq!(code, 0, "{out}{err}");
+    let dup = dir.join("dup.xml");
+    std::fs::write(
+        &dup,
+        finger.replace(
+            "EXTRA",
+            "<fixed name=\"t\"><joint joint=\"j1\" coef=\"0.01\"/></fixed>",
+        ),
+    )
+    .unwrap();
+    let (code, _, err) = starter(&dup, "dup.toml");
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("dup.xml: line 7, <fixed name=\"t\">: a tendon name used once"),
+        "{err}"
+    );
 }
