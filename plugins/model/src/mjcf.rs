@@ -25,7 +25,7 @@ use handopt_core::Error;
 use nalgebra::{Matrix3, Matrix4, Rotation3, Unit, UnitQuaternion, Vector3};
 use roxmltree::{Document, Node};
 use std::cell::RefCell;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The deepest `<include>` nesting read.
@@ -451,9 +451,28 @@ struct Built {
     /// Each tree joint's `ref` (rad or m): where MuJoCo's joint
     /// equalities measure from.
     refs: BTreeMap<usize, f64>,
+    /// The names the model gives its bodies and joints: a name handopt
+    /// makes for an unnamed one avoids them.
+    named: (BTreeSet<String>, BTreeSet<String>),
 }
 
 impl Built {
+    /// `base`, else `base_2`, `base_3`, …: the first no body (`joint` false)
+    /// or joint of the model is named, nor one already made.
+    fn fresh(&self, base: String, joint: bool) -> String {
+        let taken = |n: &String| {
+            if joint {
+                self.named.1.contains(n) || self.joint_names.contains_key(n)
+            } else {
+                self.named.0.contains(n) || self.links.contains(n)
+            }
+        };
+        std::iter::once(base.clone())
+            .chain((2..).map(|k| format!("{base}_{k}")))
+            .find(|n| !taken(n))
+            .expect("an unbounded supply of names")
+    }
+
     fn link(&mut self, name: String) -> usize {
         self.links.push(name);
         self.collisions.push(Vec::new());
@@ -503,7 +522,10 @@ pub fn load(path: &Path) -> Result<Mjcf, Error> {
             defaults(&mut m, *e, None)?;
         }
     }
-    let mut b = Built::default();
+    let mut b = Built {
+        named: named(&m, &top),
+        ..Default::default()
+    };
     let world = b.link("world".into());
     debug_assert_eq!(world, WORLD);
     for e in top.iter().filter(|e| e.node.has_tag_name("worldbody")) {
@@ -587,6 +609,31 @@ fn defaults<'d, 'i>(
     Ok(())
 }
 
+/// The names of the model's bodies and of its joints (a walk without
+/// recursion: bodies nest 10⁵ deep in the tests).
+fn named(m: &Model, top: &[El]) -> (BTreeSet<String>, BTreeSet<String>) {
+    let (mut bodies, mut joints) = (BTreeSet::new(), BTreeSet::new());
+    let mut stack: Vec<El> = top
+        .iter()
+        .filter(|e| e.node.has_tag_name("worldbody"))
+        .copied()
+        .collect();
+    while let Some(e) = stack.pop() {
+        for k in m.children(e) {
+            let name = k.node.attribute("name").map(str::to_string);
+            match k.node.tag_name().name() {
+                "body" => {
+                    bodies.extend(name);
+                    stack.push(k);
+                }
+                "joint" | "freejoint" => joints.extend(name),
+                _ => {}
+            }
+        }
+    }
+    (bodies, joints)
+}
+
 /// The world's link (the first built).
 const WORLD: usize = 0;
 
@@ -647,11 +694,10 @@ fn body<'d, 'i>(
     parent: usize,
     class: &str,
 ) -> Result<(), Error> {
-    let name = e
-        .node
-        .attribute("name")
-        .map(str::to_string)
-        .unwrap_or_else(|| format!("body{}", b.links.len()));
+    let name = match e.node.attribute("name") {
+        Some(n) => n.to_string(),
+        None => b.fresh(format!("body{}", b.links.len()), false),
+    };
     if b.links.contains(&name) {
         return Err(m.bad(e, "a body name used once"));
     }
@@ -666,7 +712,11 @@ fn body<'d, 'i>(
     let mut from = parent;
     let mut offset = origin;
     for (i, j) in joints.iter().enumerate() {
-        let (tj, anchor, reference) = joint(m, *j, &inner, &name, from, offset)?;
+        let jname = match j.node.attribute("name") {
+            Some(n) => n.to_string(),
+            None => b.fresh(format!("{name}_joint"), true),
+        };
+        let (tj, anchor, reference) = joint(m, *j, &inner, jname, from, offset)?;
         let last = i + 1 == joints.len();
         let child = if last && anchor.norm() == 0.0 {
             b.link(name.clone())
@@ -713,7 +763,7 @@ fn joint(
     m: &Model,
     e: El,
     class: &str,
-    body: &str,
+    name: String,
     parent: usize,
     offset: Matrix4<f64>,
 ) -> Result<(TreeJoint, Vector3<f64>, f64), Error> {
@@ -734,11 +784,6 @@ fn joint(
             ));
         }
     };
-    let name = e
-        .node
-        .attribute("name")
-        .map(str::to_string)
-        .unwrap_or_else(|| format!("{body}_joint"));
     let p = m.lengths(e, class, "pos", 3)?.unwrap_or(vec![0.0; 3]);
     let anchor = Vector3::new(p[0], p[1], p[2]);
     let a = m.nums(e, class, "axis", 3)?.unwrap_or(vec![0.0, 0.0, 1.0]);

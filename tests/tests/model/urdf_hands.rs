@@ -935,3 +935,52 @@ fn from_mjcf_writes_starters_that_validate() {
         "{err}"
     );
 }
+
+/// Found by the hostile round: the names handopt makes for unnamed bodies
+/// and joints collided with the model's own ("a body name used once" for a
+/// body used once; two unnamed joints in one body, "a joint name used
+/// once"). A made name now avoids every name the model gives.
+#[test]
+fn names_made_for_unnamed_bodies_and_joints_avoid_the_models_own() {
+    let dir = temp_dir("mjcf-names");
+    let f = dir.join("names.xml");
+    std::fs::write(
+        &f,
+        "<mujoco model=\"n\">\n<worldbody>\n<body><geom size=\"0.01\"/>\n<body name=\"body1\" pos=\"0 0.02 0\"><joint axis=\"1 0 0\"/><joint axis=\"0 1 0\" range=\"-60 60\"/><geom size=\"0.01\"/></body>\n</body>\n</worldbody>\n</mujoco>\n",
+    )
+    .unwrap();
+    let path = f.to_str().unwrap();
+    let (code, out, err) = cli(&["hand", "frames", path, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let names: Vec<&str> = doc["links"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["world", "body1_2", "body1:body1_joint", "body1"]);
+    // Both unnamed joints can be set by the names made for them.
+    let (code, _, err) = cli(&[
+        "hand",
+        "frames",
+        path,
+        "--posture",
+        "body1_joint=0.1",
+        "--posture",
+        "body1_joint_2=0.2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // A name the model repeats is still refused, by line.
+    std::fs::write(
+        &f,
+        "<mujoco model=\"n\">\n<worldbody>\n<body name=\"a\"><geom size=\"0.01\"/></body>\n<body name=\"a\"><geom size=\"0.01\"/></body>\n</worldbody>\n</mujoco>\n",
+    )
+    .unwrap();
+    let (code, _, err) = cli(&["hand", "frames", path]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("line 4, <body name=\"a\">: a body name used once"),
+        "{err}"
+    );
+}
