@@ -47,6 +47,15 @@ impl FileHash {
         })
     }
 
+    /// How the file differs from when it was hashed (None: unchanged).
+    pub fn change(&self) -> Option<String> {
+        match std::fs::read(&self.path).map(|b| fnv1a(&b)) {
+            Ok(h) if h == self.hash => None,
+            Ok(h) => Some(format!("{} (hash {} then, {h} now)", self.path, self.hash)),
+            Err(e) => Some(format!("{} cannot be read any more: {e}", self.path)),
+        }
+    }
+
     /// `Err` naming the file when its content changed (or it is gone).
     pub fn check_unchanged(&self, what: &str) -> Result<(), Error> {
         let now = std::fs::read(&self.path).map(|b| fnv1a(&b));

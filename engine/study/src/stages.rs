@@ -170,6 +170,13 @@ impl Unit<'_> {
                 m.script_hash
             ));
         }
+        // Every file the unit read (hand files, designs, plugins): a unit
+        // scored on another hand is another unit.
+        for f in m.inputs.iter().chain(&m.plugins) {
+            if let Some(c) = f.change() {
+                changed.push(format!("the input {c}"));
+            }
+        }
         if m.unit.as_deref() != Some(self.label) {
             changed.push(format!("objective {:?} then, {:?} now", m.unit, self.label));
         }

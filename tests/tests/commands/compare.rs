@@ -372,6 +372,48 @@ fn compare_refuses_bad_input_by_name() {
     let (code, _, err) = run(sp, "4");
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("the script's contents"), "{err}");
+    // Found by the hostile round: a changed hand file left the units in
+    // place (best values of the old hand beside a panel on the new one).
+    // Every input a unit read is compared, as its script is.
+    let hand = s.with_file_name("hand.toml");
+    std::fs::copy(repo().join("hands/anthropomorphic16.toml"), &hand).unwrap();
+    let own = s.with_file_name("own_hand.rhai");
+    std::fs::write(
+        &own,
+        std::fs::read_to_string(&s).unwrap().replace(
+            &repo()
+                .join("hands/anthropomorphic16.toml")
+                .display()
+                .to_string(),
+            &hand.display().to_string(),
+        ),
+    )
+    .unwrap();
+    let out = s.parent().unwrap().join("stale-hand");
+    let run = || {
+        cli(&[
+            "compare",
+            own.to_str().unwrap(),
+            "--seeds",
+            "1",
+            "--budget",
+            "4",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    assert_eq!(run().0, 0);
+    std::fs::write(
+        &hand,
+        std::fs::read_to_string(&hand).unwrap() + "\n# edited\n",
+    )
+    .unwrap();
+    let (code, _, err) = run();
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("the input") && err.contains("hand.toml (hash"),
+        "{err}"
+    );
     // An objective naming a missing function.
     let s = small_script(
         "compare-missing",
