@@ -44,9 +44,10 @@ mod world;
 
 pub use contacts::SimContact;
 pub use options::{
-    HELD_DISTANCE_M, HELD_TURN_RAD, MAX_READING_IMBALANCE, MAX_RESIST_DIRECTIONS,
-    MAX_REST_PENETRATION_M, MAX_STROKE_M, MAX_TENDON_FORCE_N, MAX_UNBALANCED_FRACTION,
-    MAX_UNBALANCED_N, Protocol, RESIST_CAP_N, RESIST_RATE_N_PER_S, SimOptions,
+    HELD_DISTANCE_M, HELD_TURN_RAD, MAX_LIMIT_VIOLATION, MAX_READING_IMBALANCE,
+    MAX_RESIST_DIRECTIONS, MAX_REST_PENETRATION_M, MAX_STROKE_M, MAX_TENDON_FORCE_N,
+    MAX_UNBALANCED_FRACTION, MAX_UNBALANCED_N, Protocol, RESIST_CAP_N, RESIST_RATE_N_PER_S,
+    SimOptions,
 };
 pub use resist::{
     AXIS_DIRECTIONS, Limit, LimitCounts, RESIST_FLOOR, RESIST_TOLERANCE, RampEnd, ResistDirection,
@@ -451,6 +452,14 @@ fn phase(
     if at_end && reading.max_penetration_m > MAX_REST_PENETRATION_M {
         status = SimStatus::Penetrating;
     }
+    let past = q
+        .iter()
+        .zip(&p.drive.limits)
+        .map(|(x, (lo, hi))| (lo - x).max(x - hi).max(0.0))
+        .fold(0.0, f64::max);
+    if at_end && past > MAX_LIMIT_VIOLATION {
+        status = SimStatus::PastLimits;
+    }
     let (q_eps, q_eps_unweighted) = statics::wrench_quality(&p.gs, &reading.contacts)?;
     let (dx, turn) = planned.offset(w);
     let mut f = reading
@@ -484,6 +493,7 @@ fn phase(
         contacts: reading.contacts,
         contacts_per_link: reading.per_link,
         max_penetration_m: reading.max_penetration_m,
+        max_limit_violation: past,
         q_eps,
         q_eps_unweighted,
         force_closure: q_eps_unweighted > 0.0,
@@ -508,6 +518,7 @@ fn stopped(grasp: &str, q: &[f64], mu: f64, opts: &SimOptions, reason: String) -
         tendon_tension_n: Vec::new(),
         contacts_per_link: Default::default(),
         max_penetration_m: 0.0,
+        max_limit_violation: 0.0,
         q_eps: 0.0,
         q_eps_unweighted: 0.0,
         force_closure: false,

@@ -103,6 +103,12 @@ pub const HELD_TURN_RAD: f64 = 2.0 * std::f64::consts::PI / 180.0;
 /// A closing whose contacts penetrate deeper than this at rest is reported
 /// as `penetrating`, never with its numbers as if valid (m).
 pub const MAX_REST_PENETRATION_M: f64 = 1e-3;
+/// A phase whose joints end more than this past their limits (rad, or m
+/// for a slide) is reported as `past_limits`: the engine's limit gave way
+/// (found by the hostile round: 1 m pulleys, 10 N·m per joint, put the
+/// Table IV thumb_dip 1.3 rad past its limit), its numbers not the hand's.
+/// The limits hold to 1e-4 rad on the bundled hand.
+pub const MAX_LIMIT_VIOLATION: f64 = 0.01;
 /// A free object is at rest only if the forces on it balance: the net force
 /// (its momentum change over a step, over the step) is below this fraction
 /// of its contact forces' sum of magnitudes, or below [`MAX_UNBALANCED_N`].

@@ -34,6 +34,8 @@ pub struct Phase {
     pub contacts_per_link: BTreeMap<String, usize>,
     /// The deepest force-bearing contact point inside the object (m).
     pub max_penetration_m: f64,
+    /// The farthest a joint is past its limit (rad or m; 0 within them).
+    pub max_limit_violation: f64,
     /// Q_eps of the force-weighted grasp wrench space.
     pub q_eps: f64,
     /// Q_eps of the unweighted (unit normal force) grasp wrench space.

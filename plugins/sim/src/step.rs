@@ -30,6 +30,9 @@ pub enum SimStatus {
     /// sum and 1 mN left over. They are not the forces holding it, nor is
     /// the Q_eps made from them (seen with `--multibody`).
     Unbalanced,
+    /// At its end a joint is more than 0.01 rad past its limit
+    /// (`MAX_LIMIT_VIOLATION`): the engine's joint limit gave way.
+    PastLimits,
 }
 
 impl SimStatus {
@@ -43,6 +46,7 @@ impl SimStatus {
             SimStatus::Penetrating => "penetrating",
             SimStatus::Lost => "lost",
             SimStatus::Unbalanced => "unbalanced",
+            SimStatus::PastLimits => "past_limits",
         }
     }
 }

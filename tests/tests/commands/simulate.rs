@@ -338,6 +338,46 @@ fn the_frictionless_box_stays_in_place_on_release() {
     assert_eq!(r["held"], false, "{r}");
 }
 
+/// Found by the hostile round: 1 m pulleys (in range; 10 N·m per joint at
+/// 10 N) drove the Table IV thumb 1.3 rad past its joint limit and the
+/// phase read as a closing. A phase whose joints end more than 0.01 rad
+/// past their limits is `past_limits`, its violation in the JSON; the
+/// bundled closings keep their limits to 1e-4 rad.
+#[test]
+fn a_joint_past_its_limit_flags_the_phase() {
+    let t4 = std::fs::read_to_string(path("hands/designs/article_table4.toml")).unwrap();
+    let big: String = t4
+        .lines()
+        .map(|l| match l.split_once(" = ") {
+            Some((k, _)) if k.starts_with("r_") => format!("{k} = 1.0\n"),
+            _ => format!("{l}\n"),
+        })
+        .collect();
+    let dir = temp_dir("sim-past-limits");
+    let design = dir.join("big_radii.toml");
+    std::fs::write(&design, big).unwrap();
+    let hand = path("hands/anthropomorphic16.toml");
+    let (code, doc, err) = sim(&[
+        &hand,
+        "--design",
+        design.to_str().unwrap(),
+        "--grasp",
+        "power",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r = &doc["results"][0];
+    assert_eq!(r["release"]["status"], "past_limits", "{r}");
+    assert!(num(&r["release"]["max_limit_violation"]) > 1.0, "{r}");
+    assert_eq!(r["held"], false);
+    let (code, doc, err) = sim(&[&hand, "--grasp", "power", "--grasp", "pinch"]);
+    assert_eq!(code, 0, "{err}");
+    for r in doc["results"].as_array().unwrap() {
+        for ph in ["closing", "release"] {
+            assert!(num(&r[ph]["max_limit_violation"]) < 1e-4, "{ph}: {r}");
+        }
+    }
+}
+
 /// Equal stroke, the article's effort: each actuator pulls its tendon by M
 /// through its series stiffness k_a (10⁴ N/m here), so the tension is what
 /// the fingers' run leaves, f_t = k_a (M − r (q − q_open)), q_open the start
