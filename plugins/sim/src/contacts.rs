@@ -67,6 +67,11 @@ pub(crate) struct ContactReading {
     pub per_link: BTreeMap<String, usize>,
     /// The deepest force-bearing point inside the object (m, ≥ 0).
     pub max_penetration_m: f64,
+    /// The widest gap a contact carries force across (m, ≥ 0): the
+    /// engine's speculative contacts push before the surfaces touch; a
+    /// contact whose nearest force-bearing point is this far out does not
+    /// touch the object.
+    pub max_gap_m: f64,
 }
 
 impl ContactReading {
@@ -85,6 +90,7 @@ pub(crate) fn read(w: &World, dt: f64, mu: f64) -> ContactReading {
         contacts: Vec::new(),
         per_link: BTreeMap::new(),
         max_penetration_m: 0.0,
+        max_gap_m: 0.0,
     };
     for (name, col, _) in &w.links {
         let Some(pair) = w.world.contact_pair(*col, w.object_collider) else {
@@ -93,11 +99,12 @@ pub(crate) fn read(w: &World, dt: f64, mu: f64) -> ContactReading {
         if !pair.has_any_active_contact() {
             continue;
         }
-        if let Some((mut c, points, depth)) = merge(w, pair, *col, name, dt) {
+        if let Some((mut c, points, nearest)) = merge(w, pair, *col, name, dt) {
             c.at_friction_limit = mu > 0.0 && c.tangential_force >= 0.98 * mu * c.normal_force;
             out.contacts.push(c);
             out.per_link.insert(name.clone(), points);
-            out.max_penetration_m = out.max_penetration_m.max(depth);
+            out.max_penetration_m = out.max_penetration_m.max(-nearest);
+            out.max_gap_m = out.max_gap_m.max(nearest);
         }
     }
     out
@@ -203,7 +210,8 @@ fn patch_point(m: &ContactManifold, obj: &Collider, obj_first: bool) -> Option<V
 }
 
 /// One pair's solved points merged: the contact, its count of
-/// force-bearing points and their deepest penetration.
+/// force-bearing points and the separation of the nearest (m; negative
+/// inside the object).
 fn merge(
     w: &World,
     pair: &ContactPair,
@@ -223,7 +231,7 @@ fn merge(
     // engine's twist about the normal on the object, its normal force.
     let mut parts: Vec<(Vector3<f64>, Vector3<f64>, f64, f64)> = Vec::new();
     let (mut fn_sum, mut nsum) = (0.0, Vector3::zeros());
-    let (mut count, mut depth) = (0, 0.0f64);
+    let (mut count, mut nearest) = (0, f64::INFINITY);
     for m in pair.solver_manifolds() {
         let n_in = if link_first {
             n3(m.data.normal)
@@ -236,7 +244,7 @@ fn merge(
             let fnorm = pt.data.impulse / dt;
             if fnorm > 0.0 {
                 count += 1;
-                depth = depth.max(-pt.dist);
+                nearest = nearest.min(pt.dist);
             }
             normal += fnorm;
         }
@@ -276,7 +284,7 @@ fn merge(
         at_friction_limit: false,
         force: fsum,
     };
-    Some((c, count, depth))
+    Some((c, count, nearest))
 }
 
 /// The points of a manifold the solver used this step (those its solver
@@ -335,6 +343,7 @@ mod tests {
             contacts,
             per_link: BTreeMap::new(),
             max_penetration_m: 0.0,
+            max_gap_m: 0.0,
         }
     }
 

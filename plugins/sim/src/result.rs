@@ -36,6 +36,9 @@ pub struct Phase {
     pub max_penetration_m: f64,
     /// The farthest a joint is past its limit (rad or m; 0 within them).
     pub max_limit_violation: f64,
+    /// The widest gap a contact carries force across (m; 0 when every
+    /// contact touches).
+    pub max_gap_m: f64,
     /// Q_eps of the force-weighted grasp wrench space.
     pub q_eps: f64,
     /// Q_eps of the unweighted (unit normal force) grasp wrench space.

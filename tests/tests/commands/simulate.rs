@@ -378,6 +378,37 @@ fn a_joint_past_its_limit_flags_the_phase() {
     }
 }
 
+/// Found by the hostile round: settings each in range (100 kHz contacts,
+/// 10 ms steps, 8 iterations, 200 N) settled the held box with the
+/// fingertips 1.19 mm short of its faces, pushing across the gap, and read
+/// as a closing. Under the hard finger the fingers now reach the faces and
+/// go on, past their joint limits: the phase says so. Every phase reports
+/// the widest gap a contact pushes across (`max_gap_m`), 0 here.
+#[test]
+fn a_closing_the_engine_cannot_resolve_is_flagged_not_settled() {
+    let (code, doc, err) = sim(&[
+        &path("tests/fixtures/two_finger_box.toml"),
+        "--protocol",
+        "fixed",
+        "--contact-hz",
+        "1e5",
+        "--dt",
+        "0.01",
+        "--iterations",
+        "8",
+        "--tendon-force",
+        "200",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let c = &doc["results"][0]["closing"];
+    assert!(
+        c["status"] == "past_limits" || c["status"] == "penetrating",
+        "{c}"
+    );
+    assert!(num(&c["max_gap_m"]) <= 1e-4, "{c}");
+    assert_eq!(doc["results"][0]["held"], false);
+}
+
 /// Equal stroke, the article's effort: each actuator pulls its tendon by M
 /// through its series stiffness k_a (10⁴ N/m here), so the tension is what
 /// the fingers' run leaves, f_t = k_a (M − r (q − q_open)), q_open the start
