@@ -523,22 +523,22 @@ impl TomlHand {
             let Some(inv) = to_world.try_inverse() else {
                 continue;
             };
-            let mut x = to_world.fixed_view::<3, 1>(0, 3).into_owned();
-            for _ in 0..200 {
-                let Some((y, ..)) = object.closest(&x) else {
-                    break;
-                };
-                let local = (inv * y.push(1.0)).xyz();
-                let Some(on) = col.shape.closest(&local) else {
-                    break;
-                };
-                let next = (to_world * on.push(1.0)).xyz();
-                let moved = (next - x).norm();
-                x = next;
-                if moved < 1e-12 {
-                    break;
+            let x = match &col.shape {
+                crate::tree::Shape::Sphere { radius } => round_nearest(&to_world, 0.0, *radius, object),
+                crate::tree::Shape::Capsule { radius, length } => {
+                    round_nearest(&to_world, *length, *radius, object)
                 }
-            }
+                _ => projected_nearest(&to_world, &inv, &col.shape, object).ok_or_else(|| {
+                    Error::input(
+                        &self.file,
+                        format!("{key}.point_m"),
+                        format!(
+                            "a point on link {lname}: the nearest point of its {} primitive to the object did not converge to 1e-9 m (they touch along a face or edge); give point_m",
+                            col.shape.kind()
+                        ),
+                    )
+                })?,
+            };
             let d = object.closest(&x).map_or(f64::INFINITY, |(.., d)| d.abs());
             if best.is_none_or(|(bd, _)| d < bd) {
                 best = Some((d, x));
@@ -966,4 +966,60 @@ impl HandModel for TomlHand {
         // gives a torque scale of inf): the file's problem, exit 2.
         .map_err(|e| Error::input(&self.file, format!("grasps.{grasp}"), e))
     }
+}
+/// The point of a sphere (`length` 0) or capsule primitive nearest to a
+/// convex object, exactly: the object's signed distance is convex along the
+/// primitive's core segment, so a golden-section search finds its nearest
+/// core point (to 1e-15 of the segment), and the surface point lies one
+/// radius from it toward the object. (Alternating projections, used before,
+/// converge sublinearly where link and object touch: a tripod's contacts
+/// landed 1.02 mm from the touching point.)
+fn round_nearest(
+    to_world: &Matrix4<f64>,
+    length: f64,
+    radius: f64,
+    object: &Object,
+) -> Vector3<f64> {
+    let end = |z: f64| (to_world * nalgebra::Vector4::new(0.0, 0.0, z, 1.0)).xyz();
+    let (a, b) = (end(-length / 2.0), end(length / 2.0));
+    let at = |t: f64| a + (b - a) * t;
+    let dist = |t: f64| object.closest(&at(t)).map_or(f64::INFINITY, |(.., d)| d);
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..80 {
+        let (l, r) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        if dist(l) <= dist(r) {
+            hi = r;
+        } else {
+            lo = l;
+        }
+    }
+    let c = at(0.5 * (lo + hi));
+    match object.closest(&c) {
+        Some((_, n, _)) => c - n * radius,
+        None => c,
+    }
+}
+
+/// The point of a box or cylinder primitive nearest to the object, by
+/// alternating projections to 1e-9 m (None when they do not get there in
+/// 10⁵ steps: the shapes touch along a face or an edge).
+fn projected_nearest(
+    to_world: &Matrix4<f64>,
+    inv: &Matrix4<f64>,
+    shape: &crate::tree::Shape,
+    object: &Object,
+) -> Option<Vector3<f64>> {
+    let mut x = to_world.fixed_view::<3, 1>(0, 3).into_owned();
+    for _ in 0..100_000 {
+        let (y, ..) = object.closest(&x)?;
+        let on = shape.closest(&(inv * y.push(1.0)).xyz())?;
+        let next = (to_world * on.push(1.0)).xyz();
+        let moved = (next - x).norm();
+        x = next;
+        if moved < 1e-12 {
+            return Some(x);
+        }
+    }
+    None
 }

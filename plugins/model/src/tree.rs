@@ -517,6 +517,17 @@ impl Tree {
 }
 
 impl Shape {
+    /// `sphere`, `box`, `cylinder`, `capsule` or `mesh`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Shape::Sphere { .. } => "sphere",
+            Shape::Box { .. } => "box",
+            Shape::Cylinder { .. } => "cylinder",
+            Shape::Capsule { .. } => "capsule",
+            Shape::Mesh { .. } => "mesh",
+        }
+    }
+
     /// The point of the solid shape (in its own frame) closest to `p`; `p`
     /// itself when inside. `None` for a mesh.
     pub fn closest(&self, p: &Vector3<f64>) -> Option<Vector3<f64>> {

@@ -984,3 +984,40 @@ fn names_made_for_unnamed_bodies_and_joints_avoid_the_models_own() {
         "{err}"
     );
 }
+
+/// Found by the hostile round: a contact given as `{ link = … }` (the
+/// nearest point of the link's collision primitives) stopped after 200
+/// alternating projections, which converge sublinearly where link and
+/// object touch (a tripod's contacts landed 1.02 mm from the touching
+/// point). For sphere and capsule primitives the nearest point is now
+/// found on the core segment exactly: two capsules tangent to a ball touch
+/// it where the geometry says, to 1e-9 m.
+#[test]
+fn a_link_contact_lands_on_the_touching_point() {
+    let dir = temp_dir("link-contact");
+    std::fs::write(
+        dir.join("f.xml"),
+        "<mujoco model=\"f\">\n<worldbody>\n<body name=\"a\"><joint name=\"ja\" axis=\"0 0 1\" range=\"-30 30\"/><geom type=\"capsule\" fromto=\"0 0 0 0 0.05 0\" size=\"0.005\"/></body>\n<body name=\"b\" pos=\"0.03 0 0\"><joint name=\"jb\" axis=\"0 0 1\" range=\"-30 30\"/><geom type=\"capsule\" fromto=\"0 0 0 0 0.05 0\" size=\"0.005\"/></body>\n</worldbody>\n</mujoco>\n",
+    )
+    .unwrap();
+    let hand = dir.join("f.toml");
+    std::fs::write(
+        &hand,
+        "schema = \"handopt-hand/1\"\nname = \"f\"\nmjcf = \"f.xml\"\ndrive_stiffness_nm_per_rad = 1.0\n[joints.ja]\nstiffness_nm_per_rad = 1.0\n[joints.jb]\nstiffness_nm_per_rad = 1.0\n[[grasps]]\nname = \"g\"\nposture_rad = { ja = 0.0, jb = 0.0 }\nobject = { kind = \"sphere\", center_m = [0.015, 0.03, 0.0], radius_m = 0.01 }\ncontacts = [{ link = \"a\" }, { link = \"b\" }]\n",
+    )
+    .unwrap();
+    let hand = TomlHand::load(&hand).unwrap();
+    let gs = hand.grasp_system("g", &Design::new()).unwrap();
+    let want = [
+        Vector3::new(0.005, 0.03, 0.0),
+        Vector3::new(0.025, 0.03, 0.0),
+    ];
+    for (c, w) in gs.contacts.iter().zip(want) {
+        assert!(
+            (c.point - w).norm() < 1e-9,
+            "{}: {} against {w}",
+            c.label,
+            c.point
+        );
+    }
+}
