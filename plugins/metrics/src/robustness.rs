@@ -900,7 +900,11 @@ impl QualityMetric for Pcr {
                 } else if !all {
                     // No internal force keeps every constraint: the value
                     // (often ~1e-12) measures the violation, not robustness.
+                    // The grasp is not robust at all: 0, so that a study
+                    // ranks it below every feasible one rather than by the
+                    // digits of its violation (1/V stays in `v`).
                     mv.status = MetricStatus::Infeasible;
+                    mv.value = 0.0;
                 }
                 Ok(mv)
             }

@@ -274,7 +274,12 @@ fn a_tiny_pcr_of_an_infeasible_grasp_is_not_labelled_ok() {
     let v: Value = serde_json::from_str(&out).unwrap();
     let r = v["results"].as_array().unwrap();
     assert_eq!(r[1]["details"]["status"], "infeasible");
-    assert!(r[0]["value"].as_f64().unwrap() < 1e-3);
+    // Not robust at all: 0, never the 1e-12 of its violation, so that a
+    // study ranks it below every feasible grasp (found by the hostile
+    // round: Spearman ranked such values by their last digits); 1/V is
+    // kept in the details.
+    assert_eq!(r[0]["value"].as_f64(), Some(0.0), "{}", r[0]);
+    assert!(r[0]["details"]["v"].as_f64().unwrap() > 1e3, "{}", r[0]);
     assert_eq!(r[0]["details"]["status"], "infeasible", "{}", r[0]);
     assert_eq!(r[0]["details"]["all_constraints_hold"], false);
 }
