@@ -25,6 +25,8 @@ use handopt_core::Error;
 use nalgebra::{Matrix3, Matrix4, Rotation3, Unit, UnitQuaternion, Vector3};
 use roxmltree::{Document, Node};
 use std::cell::RefCell;
+mod vocabulary;
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
@@ -304,6 +306,40 @@ impl<'d, 'i> Model<'d, 'i> {
     }
 
     /// The element's `class` (or `childclass`) is a default class of the model.
+    /// `Err` for a name MuJoCo's grammar does not have: an attribute of an
+    /// element the import reads, or an element where only `allowed` may
+    /// be (`&[]`: any).
+    fn known_names(&self, e: El, parent: &str) -> Result<(), Error> {
+        let tag = e.node.tag_name().name();
+        if let Some(attrs) = vocabulary::attributes(tag, parent) {
+            if let Some(a) = e.node.attributes().find(|a| !attrs.contains(&a.name())) {
+                return Err(self.bad(
+                    e,
+                    format!(
+                        "an attribute MuJoCo knows for <{tag}>, got {:?} (MuJoCo refuses the file too)",
+                        a.name()
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// `Err` when `e`'s tag is not among `allowed` in its place.
+    fn known_element(&self, e: El, place: &str, allowed: &[&str]) -> Result<(), Error> {
+        let tag = e.node.tag_name().name();
+        if allowed.contains(&tag) {
+            return Ok(());
+        }
+        Err(self.bad(
+            e,
+            format!(
+                "an element MuJoCo knows in {place} ({}), got <{tag}>",
+                allowed.join(", ")
+            ),
+        ))
+    }
+
     fn known_class(&self, e: El) -> Result<(), Error> {
         for key in ["class", "childclass"] {
             if let Some(c) = e.node.attribute(key) {
@@ -513,6 +549,8 @@ pub fn load(path: &Path) -> Result<Mjcf, Error> {
     let name = root.node.attribute("model").unwrap_or("mjcf").to_string();
     let top = m.children(root);
     for e in &top {
+        m.known_element(*e, "<mujoco>", vocabulary::SECTIONS)?;
+        m.known_names(*e, "mujoco")?;
         if e.node.has_tag_name("compiler") {
             compiler(&mut m, *e)?;
         }
@@ -589,6 +627,7 @@ fn defaults<'d, 'i>(
         if k.node.has_tag_name("default") {
             continue;
         }
+        m.known_names(*k, "default")?;
         let a = attrs
             .entry(k.node.tag_name().name().to_string())
             .or_default();
@@ -656,6 +695,8 @@ fn body_contents<'d, 'i>(
     m.known_class(e)?;
     let class = e.node.attribute("childclass").unwrap_or(class).to_string();
     for k in m.children(e) {
+        m.known_element(k, "a body", vocabulary::BODY_CHILDREN)?;
+        m.known_names(k, "body")?;
         if matches!(k.node.tag_name().name(), "geom" | "joint" | "body") {
             m.known_class(k)?;
         }
@@ -965,12 +1006,14 @@ fn tendon_section<'d, 'i>(
         if out.iter().any(|o| o.name == name) {
             return Err(m.bad(t, "a tendon name used once"));
         }
+        m.known_names(t, "tendon")?;
         let mut coefs = Vec::new();
         for j in m
             .children(t)
             .into_iter()
             .filter(|j| j.node.has_tag_name("joint"))
         {
+            m.known_names(j, "fixed")?;
             let jn = j.node.attribute("joint").unwrap_or("");
             if !b.joint_names.contains_key(jn) {
                 return Err(m.bad(
@@ -998,6 +1041,7 @@ fn actuator_section<'d, 'i>(
     for a in m.children(e) {
         let tag = a.node.tag_name().name();
         let joint = a.node.attribute("joint");
+        m.known_names(a, "actuator")?;
         match (tag, joint) {
             ("position", Some(jn)) => {
                 if !b.joint_names.contains_key(jn) {
@@ -1039,6 +1083,7 @@ fn equality_section<'d, 'i>(m: &Model<'d, 'i>, e: El<'d, 'i>, b: &mut Built) -> 
             m.note(format!("{l}: only joint couplings are read, skipped"));
             continue;
         }
+        m.known_names(q, "equality")?;
         let find = |k: &str| -> Result<usize, Error> {
             let n = q.node.attribute(k).unwrap_or("");
             b.joint_names.get(n).copied().ok_or_else(|| {

@@ -653,6 +653,38 @@ fn bad_mjcf_is_refused_naming_the_element() {
             "line 4, <joint name=\"j\">",
             "pos: lengths within ±100 m",
         ),
+        // Found by the hostile round: misspelt names were ignored — `<bdoy>`
+        // dropped a whole finger, `stiffnes=` fell back to the class's
+        // spring, `axsi=` to the default axis. MuJoCo refuses both files.
+        (
+            write(
+                "bdoy.xml",
+                &body("<bdoy name=\"f\"><geom size=\"0.01\"/></bdoy>"),
+            ),
+            "line 4, <bdoy name=\"f\">",
+            "an element MuJoCo knows in a body",
+        ),
+        (
+            write(
+                "stiffnes.xml",
+                &body("<joint name=\"j\" stiffnes=\"0.1\"/>"),
+            ),
+            "line 4, <joint name=\"j\">",
+            "an attribute MuJoCo knows for <joint>, got \"stiffnes\"",
+        ),
+        (
+            write("axsi.xml", &body("<joint name=\"j\" axsi=\"0 1 0\"/>")),
+            "line 4, <joint name=\"j\">",
+            "an attribute MuJoCo knows for <joint>, got \"axsi\"",
+        ),
+        (
+            write(
+                "section.xml",
+                "<mujoco model=\"m\">\n<wrldbody/>\n</mujoco>\n",
+            ),
+            "line 2, <wrldbody>",
+            "an element MuJoCo knows in <mujoco>",
+        ),
         // Found by the hostile round: a slide's `ref` moved links to
         // −1e154 m unchecked.
         (
