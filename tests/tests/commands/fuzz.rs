@@ -1,6 +1,7 @@
 //! Fuzzing the inputs (proptest, on stable, inside `cargo test`): random
-//! mutations and truncations of valid hand, URDF, linear-grasp, contact-set
-//! and design files, random `--set` values and study maps. Every answer is
+//! mutations and truncations of valid hand, URDF, MJCF (main file and
+//! include), linear-grasp, contact-set and design files, random `--set`
+//! values, study maps and a script's `simulate` options. Every answer is
 //! either an error that names the input (the file, the flag or the script
 //! position) or a valid result: finite values, statuses consistent with
 //! them (0 under a structural status such as `gkg_singular`) and across the
@@ -286,6 +287,73 @@ proptest! {
         answered(&["hand", "frames", u], &[u])?;
         answered(&["hand", "validate", h], &[u, h])?;
         answered(&["eval", h, "--metric", "pcr", "--metric", "pgr", "--metric", "q_eps", "--metric", "manip_volume", "--json"], &[u, h])?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// MJCF files and their includes, mutated: an error naming the main
+    /// file or the include (or a valid answer), from `hand frames` and from
+    /// a hand file built on the model.
+    #[test]
+    fn mutated_mjcf_files_and_includes_are_answered_not_crashed(
+        ms in prop::collection::vec(mutation(), 1..4),
+        into_include in any::<bool>(),
+    ) {
+        let dir = temp_dir("fuzz-mjcf");
+        let (mut main, mut inc) = (
+            read("tests/fixtures/mjcf/two_finger.xml"),
+            read("tests/fixtures/mjcf/two_finger_defaults.xml"),
+        );
+        for m in &ms {
+            if into_include { inc = apply(&inc, m) } else { main = apply(&main, m) }
+        }
+        let (x, d) = (dir.join("two_finger.xml"), dir.join("two_finger_defaults.xml"));
+        std::fs::write(&x, &main).unwrap();
+        std::fs::write(&d, &inc).unwrap();
+        let h = dir.join("h.toml");
+        std::fs::write(&h, "schema = \"handopt-hand/1\"\nname = \"f\"\nmjcf = \"two_finger.xml\"\ndrive_stiffness_nm_per_rad = 1.0\n").unwrap();
+        let (x, d, h) = (x.to_str().unwrap(), d.to_str().unwrap(), h.to_str().unwrap());
+        answered(&["hand", "frames", x], &[x, d])?;
+        answered(&["hand", "validate", h], &[x, d, h])?;
+    }
+
+    /// A script's `simulate` options, each key with each nasty value: an
+    /// error naming the key (or `simulate`), or a valid closing.
+    #[test]
+    fn random_script_simulate_options_are_answered_not_crashed(
+        key in prop::sample::select(vec![
+            "tendon_force_n", "stroke_m", "dt_s", "iterations", "contact_hz", "open_rad",
+            "max_time_s", "protocol", "gravity", "resist", "resist_rate_n_per_s",
+            "resist_cap_n", "resist_directions", "damping", "multibody", "tendon_forse_n",
+        ]),
+        k in 0..NASTY.len(),
+    ) {
+        let hand = repo().join("tests/fixtures/two_finger_box.toml");
+        let value = match NASTY[k] {
+            "nan" => "0.0 / 0.0".to_string(),
+            "inf" => "1.0 / 0.0".to_string(),
+            "" => "()".to_string(),
+            "{}" => "#{}".to_string(),
+            v => v.to_string(),
+        };
+        let body = format!(
+            "let h = load_hand({:?});\nsimulate(h, \"pinch\", #{{}}, #{{ {key}: {value} }});\nlet s = design_space();\ns.float(\"x\", 0.0, 1.0);\nfn o(d, c) {{ d.x }}\nstudy(#{{ space: s, objective: \"o\", optimiser: random_sample(), budget: 1 }});\n",
+            hand.display()
+        );
+        let dir = temp_dir("fuzz-sim-options");
+        let script = dir.join("s.rhai");
+        std::fs::write(&script, &body).unwrap();
+        let out = dir.join("run");
+        let (code, _, err) = cli(&["run", script.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        prop_assert!(code == 0 || code == 2, "{key} = {value}: exit {code}: {err}");
+        if code == 2 {
+            prop_assert!(
+                err.contains(key) || err.contains("simulate") || err.contains("s.rhai"),
+                "{key} = {value}: {err}"
+            );
+        }
     }
 }
 
