@@ -110,7 +110,7 @@ fn validation(ctx, t3, t4) {
         means.push(mean(qs));
         md += row + fixed(mean(qs), 4) + " |\n";
     }
-    md += "\nTwo-phase closing (the object held while the hand closes, then released), no gravity, 10 s at most per phase; Q_eps of the released grasp; `held`: at rest within 2 mm and 2° of its planned pose after the release (docs/physics.md, \"Closing simulations\").\n";
+    md += "\nTwo-phase closing (the object held while the hand closes, then released), equal tendon force, hard-finger contacts (the metrics' model), no gravity, 10 s at most per phase; Q_eps of the released grasp; `held`: at rest within 2 mm and 2° of its planned pose after the release, its contacts in force closure (docs/physics.md, \"Closing simulations\"; the comparison at equal stroke is there too).\n";
     #{ markdown: md + "\n", mean_q_eps: means }
 }
 
