@@ -334,20 +334,18 @@ impl ContactModel {
         }
     }
 
-    /// `Err` naming `metric` if `p` asks for another model than the hard
-    /// finger: for measures defined for hard-finger contacts only (PCR, PGR).
-    pub fn require_hard(p: &MetricParams, metric: &str) -> Result<(), Error> {
-        match Self::of(p)?.0 {
-            ContactModel::HardFinger => Ok(()),
-            other => Err(Error::input(
-                "parameters",
-                CONTACT_MODEL.name,
-                format!(
-                    "hard_finger for {metric} (it is defined for hard-finger contacts only), got {}",
-                    other.name()
-                ),
+    /// Why `metric`, defined for hard-finger contacts only (PCR, PGR), does
+    /// not score `p`: `Some` when `p` asks for another model (the metric is
+    /// then `refused` with this reason, never scored as hard); `Err` for a
+    /// contact model that does not parse.
+    pub fn hard_only(p: &MetricParams, metric: &str) -> Result<Option<String>, Error> {
+        Ok(match Self::of(p)?.0 {
+            ContactModel::HardFinger => None,
+            other => Some(format!(
+                "{metric} is defined for hard-finger contacts only; this grasp's contact_model is {}",
+                other.name()
             )),
-        }
+        })
     }
 }
 

@@ -83,7 +83,9 @@ impl QualityMetric for Classic {
 
     fn evaluate(&self, g: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
         // G and J here are the hard-finger model's (three rows per contact).
-        ContactModel::require_hard(p, self.id())?;
+        if let Some(why) = ContactModel::hard_only(p, self.id())? {
+            return Ok(MetricValue::refused(why));
+        }
         let rho = g.torque_scale;
         let v = match self {
             Classic::MinSvG | Classic::Isotropy => {

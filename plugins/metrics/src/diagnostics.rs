@@ -30,7 +30,9 @@ impl QualityMetric for Diagnostic {
     }
 
     fn evaluate(&self, g: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
-        ContactModel::require_hard(p, self.id())?;
+        if let Some(why) = ContactModel::hard_only(p, self.id())? {
+            return Ok(MetricValue::refused(why));
+        }
         let n = 3 * g.n_contacts();
         let rank_g = rank(&g.g);
         let rank_j = rank(&g.j);

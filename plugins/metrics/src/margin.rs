@@ -209,7 +209,9 @@ impl QualityMetric for PcrMargin {
         &PCR_MARGIN_KEYS
     }
     fn evaluate(&self, grasp: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
-        ContactModel::require_hard(p, self.id())?;
+        if let Some(why) = ContactModel::hard_only(p, self.id())? {
+            return Ok(MetricValue::refused(why));
+        }
         let mode = MODE.get(p)?;
         let c = match grasp.analyse() {
             Ok(c) => c,
@@ -522,7 +524,9 @@ impl QualityMetric for PgrMargin {
     }
     fn evaluate(&self, grasp: &GraspSystem, p: &MetricParams) -> Result<MetricValue, Error> {
         use crate::robustness::{Definition, Prepared, combination_of, too_large};
-        ContactModel::require_hard(p, self.id())?;
+        if let Some(why) = ContactModel::hard_only(p, self.id())? {
+            return Ok(MetricValue::refused(why));
+        }
         let nc = grasp.n_contacts();
         let search = PGR_SEARCH.get(p)?;
         let mode = MODE.get(p)?;

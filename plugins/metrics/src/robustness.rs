@@ -879,7 +879,9 @@ impl QualityMetric for Pcr {
         &PCR_KEYS
     }
     fn evaluate(&self, grasp: &GraspSystem, params: &MetricParams) -> Result<MetricValue, Error> {
-        ContactModel::require_hard(params, self.id())?;
+        if let Some(why) = ContactModel::hard_only(params, self.id())? {
+            return Ok(MetricValue::refused(why));
+        }
         let mode = MODE.get(params)?;
         match pcr_with(grasp, params, mode, &self.newton) {
             Err(s) => Ok(MetricValue::singular(&s)),
@@ -937,7 +939,9 @@ impl QualityMetric for Pgr {
         &PGR_KEYS
     }
     fn evaluate(&self, grasp: &GraspSystem, params: &MetricParams) -> Result<MetricValue, Error> {
-        ContactModel::require_hard(params, self.id())?;
+        if let Some(why) = ContactModel::hard_only(params, self.id())? {
+            return Ok(MetricValue::refused(why));
+        }
         let nc = grasp.n_contacts();
         let search = PGR_SEARCH.get(params)?;
         let mode = MODE.get(params)?;

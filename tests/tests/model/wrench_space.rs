@@ -375,19 +375,22 @@ fn soft_fingers_add_the_moment_about_the_normal() {
 }
 
 /// PCR and PGR (and the measures of the hard-finger compliant model) are
-/// defined for hard fingers only: a soft-finger grasp is refused by name,
-/// never scored as hard; a torsional friction given to hard fingers is
-/// refused (it would be ignored).
+/// defined for hard fingers only: a soft-finger grasp is `refused` with the
+/// reason, never scored as hard (the other metrics of the same evaluation
+/// still run); a torsional friction given to hard fingers is refused (it
+/// would be ignored).
 #[test]
 fn hard_finger_measures_refuse_a_soft_finger_by_name() {
     use handopt_metrics::robustness::{Pcr, Pgr};
     let g = contact_set(&case("sphere_4_tetra")).grasp().clone();
     let p = soft(&g.params, 0.005);
     for m in [&Pcr::default() as &dyn QualityMetric, &Pgr] {
-        let e = m.evaluate(&g, &p).unwrap_err().to_string();
+        let v = m.evaluate(&g, &p).unwrap();
+        let why = v.reason().unwrap_or_default();
+        assert_eq!((v.value, v.status), (0.0, MetricStatus::Refused), "{why}");
         assert!(
-            e.contains("contact_model") && e.contains(m.id()) && e.contains("soft_finger"),
-            "{e}"
+            why.contains(m.id()) && why.contains("hard-finger") && why.contains("soft_finger"),
+            "{why}"
         );
     }
     let mut bad = g.params.clone();
