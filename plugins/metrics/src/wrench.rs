@@ -45,26 +45,28 @@ pub fn weighted_wrenches(
         &g.name,
         &g.contacts,
         &g.object_center,
-        g.torque_scale,
+        (g.torque_scale, g.length_unit),
         p,
         normal_forces,
     )
 }
 
 /// [`weighted_wrenches`] of any contacts about `center` with torque scale
-/// ρ (e.g. the contacts an engine reports, about the grasp's reference
-/// point): no grasp system of mismatched parts is built for them.
+/// ρ, both in the grasp's length unit (e.g. the contacts an engine
+/// reports, about the grasp's reference point): no grasp system of
+/// mismatched parts is built for them. A soft finger's γ is given in
+/// metres and taken into that unit.
 pub fn contact_wrenches(
     name: &str,
     contacts: &[handopt_core::Contact],
     center: &Vector3<f64>,
-    torque_scale: f64,
+    (torque_scale, unit): (f64, handopt_core::LengthUnit),
     p: &MetricParams,
     normal_forces: Option<&[f64]>,
 ) -> Result<DMatrix<f64>, Error> {
     let m = NUM_EDGES.get(p)?;
     let edge_unit = EDGE_UNIT.get(p)?;
-    let (_, gamma) = ContactModel::of(p)?;
+    let gamma = ContactModel::of(p)?.1 / unit.metres();
     // ±γ about the normal (soft finger), or none.
     let twists: &[f64] = if gamma > 0.0 { &[1.0, -1.0] } else { &[0.0] };
     let per = m * twists.len();

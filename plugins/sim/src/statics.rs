@@ -179,7 +179,7 @@ pub(crate) fn wrench_points(
         &gs.name,
         &simulated,
         &gs.object_center,
-        gs.torque_scale,
+        (gs.torque_scale, gs.length_unit),
         &gs.params,
         weighted.then_some(&forces[..]),
     )?;

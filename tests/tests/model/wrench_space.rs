@@ -420,3 +420,31 @@ fn hard_finger_measures_refuse_a_soft_finger_by_name() {
         .to_string();
     assert!(e.contains("hard_finger or soft_finger"), "{e}");
 }
+
+/// A soft finger's γ is in metres whatever the grasp's length unit: the
+/// same grasp given in millimetres has the same Q_eps and wrench-space
+/// volume (torques over the torque scale are unit-free).
+#[test]
+fn soft_finger_wrench_spaces_do_not_depend_on_the_length_unit() {
+    let g = contact_set(&case("sphere_4_tetra")).grasp().clone();
+    let p = soft(&g.params, 0.005);
+    let mut parts = g.clone().into_parts();
+    for c in &mut parts.contacts {
+        c.point *= 1000.0;
+    }
+    parts.object_center *= 1000.0;
+    parts.torque_scale *= 1000.0;
+    parts.g.rows_mut(3, 3).scale_mut(1000.0);
+    parts.length_unit = handopt_core::LengthUnit::Mm;
+    let mm = handopt_core::GraspSystem::new(parts).unwrap();
+    let (a, b) = (
+        gws::evaluate(&g, &p, true).unwrap(),
+        gws::evaluate(&mm, &p, true).unwrap(),
+    );
+    assert!(
+        a.q_eps > 0.0 && (a.q_eps - b.q_eps).abs() < 1e-12,
+        "{a:?} {b:?}"
+    );
+    let (va, vb) = (a.volume.unwrap(), b.volume.unwrap());
+    assert!((va - vb).abs() < 1e-9 * va, "{va} {vb}");
+}
