@@ -934,11 +934,17 @@ impl HandModel for TomlHand {
         if let Some(t) = ps.torsional_friction_m {
             params = params.with_setting(TORSIONAL_FRICTION.name, t);
         }
-        if ps.torsional_friction_m.is_some() && ps.contact_model != Some(ContactModel::SoftFinger) {
+        // The one check of the pair (core's), named at the file's key.
+        if let Err(Error::Input(ps)) = ContactModel::of(&params) {
+            let why = ps
+                .into_iter()
+                .map(|p| p.message)
+                .collect::<Vec<_>>()
+                .join("; ");
             return Err(Error::input(
                 &self.file,
                 format!("{grasp}.params.torsional_friction_m"),
-                "a torsional friction only with contact_model = \"soft_finger\" (hard fingers carry no moment about the normal)",
+                why,
             ));
         }
         let torque_scale = object.max_radius().unwrap_or_else(|| {

@@ -413,6 +413,27 @@ fn hard_finger_measures_refuse_a_soft_finger_by_name() {
             "{bad}"
         );
     }
+    // The same refusal from a hand file, at its key.
+    let dir = temp_dir("hard-torsion");
+    let hand = dir.join("box.toml");
+    std::fs::write(
+        &hand,
+        std::fs::read_to_string(repo().join("tests/fixtures/two_finger_box.toml"))
+            .unwrap()
+            .replace(
+                "params = { mu = 0.0 }",
+                "params = { mu = 0.5, torsional_friction_m = 0.004 }",
+            ),
+    )
+    .unwrap();
+    let (code, _, err) = cli(&["eval", hand.to_str().unwrap(), "--metric", "q_eps"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(
+            "pinch.params.torsional_friction_m: no torsional friction for hard-finger contacts"
+        ),
+        "{err}"
+    );
     let mut p = g.params.clone();
     let e = p
         .set("contact_model", "soft", &handopt_metrics::keys::GWS_KEYS)

@@ -57,6 +57,62 @@ pub(super) fn module() -> Module {
             }))
         },
     );
+    confounded(&mut t);
+    t.func("std", |a: Array| std(&numbers(&a, "std")?));
+    t.func("cv", |a: Array| -> Rhai<f64> {
+        let x = numbers(&a, "cv")?;
+        let m = mean(&x)?;
+        if m == 0.0 {
+            return err("cv: the mean is 0");
+        }
+        Ok(std(&x)? / m)
+    });
+    t.func("min_of", |a: Array| -> Rhai<f64> {
+        let x = numbers(&a, "min_of")?;
+        x.iter()
+            .copied()
+            .reduce(f64::min)
+            .ok_or_else(|| "min_of an empty array".into())
+    });
+    t.func("max_of", |a: Array| -> Rhai<f64> {
+        let x = numbers(&a, "max_of")?;
+        x.iter()
+            .copied()
+            .reduce(f64::max)
+            .ok_or_else(|| "max_of an empty array".into())
+    });
+    t.func("sum_of", |a: Array| -> Rhai<f64> {
+        Ok(numbers(&a, "sum_of")?.iter().sum())
+    });
+    t.func("weighted_sum", |a: Array, w: Array| -> Rhai<f64> {
+        let (x, w) = (numbers(&a, "weighted_sum")?, numbers(&w, "weighted_sum")?);
+        if x.len() != w.len() {
+            return err(format!(
+                "weighted_sum: {} values but {} weights",
+                x.len(),
+                w.len()
+            ));
+        }
+        Ok(x.iter().zip(&w).map(|(a, b)| a * b).sum())
+    });
+    t.func(
+        "normalise",
+        |x: Dynamic, lo: Dynamic, hi: Dynamic| -> Rhai<f64> {
+            let (Some(x), Some(lo), Some(hi)) = (number(&x), number(&lo), number(&hi)) else {
+                return err("normalise(x, lo, hi): expected numbers");
+            };
+            if hi == lo {
+                return err("normalise: hi equals lo");
+            }
+            Ok((x - lo) / (hi - lo))
+        },
+    );
+    t.into_module()
+}
+
+/// The partial Spearman ρ given a confounder, its cluster interval and
+/// permutation p-value, Holm's adjustment and the constant test.
+fn confounded(t: &mut Topic) {
     t.func(
         "partial_spearman",
         |a: Array, b: Array, c: Array| -> Rhai<Dynamic> {
@@ -134,54 +190,4 @@ pub(super) fn module() -> Module {
             "is_constant",
         )?))
     });
-    t.func("std", |a: Array| std(&numbers(&a, "std")?));
-    t.func("cv", |a: Array| -> Rhai<f64> {
-        let x = numbers(&a, "cv")?;
-        let m = mean(&x)?;
-        if m == 0.0 {
-            return err("cv: the mean is 0");
-        }
-        Ok(std(&x)? / m)
-    });
-    t.func("min_of", |a: Array| -> Rhai<f64> {
-        let x = numbers(&a, "min_of")?;
-        x.iter()
-            .copied()
-            .reduce(f64::min)
-            .ok_or_else(|| "min_of an empty array".into())
-    });
-    t.func("max_of", |a: Array| -> Rhai<f64> {
-        let x = numbers(&a, "max_of")?;
-        x.iter()
-            .copied()
-            .reduce(f64::max)
-            .ok_or_else(|| "max_of an empty array".into())
-    });
-    t.func("sum_of", |a: Array| -> Rhai<f64> {
-        Ok(numbers(&a, "sum_of")?.iter().sum())
-    });
-    t.func("weighted_sum", |a: Array, w: Array| -> Rhai<f64> {
-        let (x, w) = (numbers(&a, "weighted_sum")?, numbers(&w, "weighted_sum")?);
-        if x.len() != w.len() {
-            return err(format!(
-                "weighted_sum: {} values but {} weights",
-                x.len(),
-                w.len()
-            ));
-        }
-        Ok(x.iter().zip(&w).map(|(a, b)| a * b).sum())
-    });
-    t.func(
-        "normalise",
-        |x: Dynamic, lo: Dynamic, hi: Dynamic| -> Rhai<f64> {
-            let (Some(x), Some(lo), Some(hi)) = (number(&x), number(&lo), number(&hi)) else {
-                return err("normalise(x, lo, hi): expected numbers");
-            };
-            if hi == lo {
-                return err("normalise: hi equals lo");
-            }
-            Ok((x - lo) / (hi - lo))
-        },
-    );
-    t.into_module()
 }
