@@ -17,8 +17,10 @@
 //! | module | what |
 //! |---|---|
 //! | `options.rs` | settings, protocol, ranges |
-//! | `world.rs` | the engine's world: palm, links, joints, object; engine settings and why |
-//! | `step.rs` | stepping until rest, statuses |
+//! | `engine.rs` | what the protocol asks of an engine (the `Engine` trait): the protocol is written once against it |
+//! | `world.rs` | rapier's world: palm, links, joints, object; engine settings and why |
+//! | `rapier.rs` | rapier as an `Engine`: its step, joint angles, forks |
+//! | `step.rs` | stepping until rest (the rest and force-balance tests), statuses |
 //! | `contacts.rs` | the engine's contacts merged per link, friction, penetration |
 //! | `result.rs` | what a closing reports: `SimResult`, its phases, shake steps, settings |
 //! | `resist.rs` | the disturbance resistance after the release (`--resist`) |
@@ -34,8 +36,10 @@
 mod contacts;
 pub mod crosscheck;
 mod effort;
+mod engine;
 pub mod mjcf;
 mod options;
+mod rapier;
 mod resist;
 mod result;
 mod statics;
@@ -58,13 +62,13 @@ pub use step::SimStatus;
 pub use world::PGS_ITERATIONS;
 
 use effort::{Effort, Tendons};
+use engine::{Engine, ObjectState};
 use handopt_core::{Actuation, ContactModel, Design, Error, GraspSystem, HandModel};
 use handopt_model::TomlHand;
 use handopt_model::object::Object;
 use nalgebra::Vector3;
-use rapier3d_f64::prelude::*;
 use statics::Drive;
-use world::{Setup, World, n3};
+use world::{Setup, World};
 
 /// Register the `simulate` hand tool (scripts: `simulate(hand, grasp,
 /// design, opts)`).
@@ -120,13 +124,25 @@ pub fn simulate(
         ));
     }
     let fixed = opts.protocol != Protocol::Free;
-    let mut w = build_at(hand, &p, &p.start, fixed, opts)?;
+    let w = build_at(hand, &p, &p.start, fixed, opts)?;
+    close(hand, grasp, &p, w, opts)
+}
+
+/// The protocol in any engine, from its world built at the start posture.
+fn close<E: Engine>(
+    hand: &TomlHand,
+    grasp: &str,
+    p: &Prepared,
+    mut w: E,
+    opts: &SimOptions,
+) -> Result<SimResult, Error> {
+    let fixed = opts.protocol != Protocol::Free;
     let planned = Planned::of(&w);
     if opts.protocol == Protocol::Free && opts.gravity {
-        world::set_gravity(&mut w, Some(-Vector3::z()));
+        w.set_gravity(Some(-Vector3::z()))?;
     }
-    let (status, time) = step::run(&mut w, opts, planned.x);
-    let closing = phase(hand, &p, &w, &planned, status, time, fixed, opts)?;
+    let (status, time) = step::run(&mut w, opts, planned.x)?;
+    let closing = phase(hand, p, &w, &planned, status, time, fixed)?;
     let mut result = SimResult {
         grasp: grasp.into(),
         protocol: opts.protocol,
@@ -159,24 +175,24 @@ pub fn simulate(
                 result.resist_reason = result.reason.clone();
             }
         }
-        Protocol::TwoPhase => release(hand, &p, &mut w, &planned, opts, &mut result)?,
+        Protocol::TwoPhase => release(hand, p, &mut w, &planned, opts, &mut result)?,
     }
     Ok(result)
 }
 
 /// Phase 2 (and the shake): the object freed, run until rest.
-fn release(
+fn release<E: Engine>(
     hand: &TomlHand,
     p: &Prepared,
-    w: &mut World,
+    w: &mut E,
     planned: &Planned,
     opts: &SimOptions,
     result: &mut SimResult,
 ) -> Result<(), Error> {
-    world::release(w);
-    world::set_gravity(w, opts.gravity.then(|| -Vector3::z()));
-    let (status, time) = step::run(w, opts, planned.x);
-    let r = phase(hand, p, w, planned, status, time, false, opts)?;
+    w.release()?;
+    w.set_gravity(opts.gravity.then(|| -Vector3::z()))?;
+    let (status, time) = step::run(w, opts, planned.x)?;
+    let r = phase(hand, p, w, planned, status, time, false)?;
     result.status = r.status;
     result.held = planned.holds(&r);
     result.q_eps = r.q_eps;
@@ -185,7 +201,7 @@ fn release(
         match resist::why_not(result.status) {
             None => {
                 let dirs = resist::directions(opts.resist_directions, opts.resist_seed);
-                match resist::measure(w, p.gs.torque_scale, p.gs.params.mu, opts, &dirs) {
+                match resist::measure(w, p.gs.torque_scale, p.gs.params.mu, opts, &dirs)? {
                     Ok(m) => result.resist = Some(Some(m)),
                     Err(why) => {
                         result.resist = Some(None);
@@ -202,8 +218,8 @@ fn release(
     if opts.shake && result.status == SimStatus::Settled {
         let mut steps = Vec::new();
         for (name, d) in SHAKE {
-            world::set_gravity(w, Some(Vector3::from(d)));
-            let (status, _) = step::run(w, opts, planned.x);
+            w.set_gravity(Some(Vector3::from(d)))?;
+            let (status, _) = step::run(w, opts, planned.x)?;
             let (dx, turn) = planned.offset(w);
             let held = status == SimStatus::Settled && planned.within(dx, turn);
             steps.push(ShakeStep {
@@ -243,26 +259,20 @@ fn settings(opts: &SimOptions) -> Settings {
 
 /// The object's planned pose (its pose when the world is built).
 struct Planned {
-    x: Vector,
-    r: Rotation,
+    x: Vector3<f64>,
+    r: [f64; 4],
 }
 
 impl Planned {
-    fn of(w: &World) -> Self {
-        let b = &w.world.bodies[w.object];
-        Planned {
-            x: b.translation(),
-            r: *b.rotation(),
-        }
+    fn of<E: Engine>(w: &E) -> Self {
+        let o = w.object();
+        Planned { x: o.x, r: o.r }
     }
 
     /// Distance and turn of the object from here (m, rad).
-    fn offset(&self, w: &World) -> (f64, f64) {
-        let b = &w.world.bodies[w.object];
-        (
-            (b.translation() - self.x).length(),
-            b.rotation().angle_between(self.r),
-        )
+    fn offset<E: Engine>(&self, w: &E) -> (f64, f64) {
+        let o = w.object();
+        ((o.x - self.x).norm(), engine::turn(&o.r, &self.r))
     }
 
     fn within(&self, dx: f64, turn: f64) -> bool {
@@ -429,25 +439,24 @@ pub(crate) fn rested(file: &str, grasp: &str, opts: &SimOptions) -> (World, f64,
     };
     let mut w = build_at(&hand, &p, &p.start, true, opts).expect("the world builds");
     let x = Planned::of(&w).x;
-    assert_eq!(step::run(&mut w, opts, x).0, SimStatus::Settled);
-    world::release(&mut w);
-    assert_eq!(step::run(&mut w, opts, x).0, SimStatus::Settled);
+    assert_eq!(step::run(&mut w, opts, x).unwrap().0, SimStatus::Settled);
+    w.release().unwrap();
+    assert_eq!(step::run(&mut w, opts, x).unwrap().0, SimStatus::Settled);
     (w, p.gs.torque_scale, p.gs.params.mu)
 }
 
 /// A phase's numbers at its end.
-fn phase(
+fn phase<E: Engine>(
     hand: &TomlHand,
     p: &Prepared,
-    w: &World,
+    w: &E,
     planned: &Planned,
     mut status: SimStatus,
     time: f64,
     fixed: bool,
-    opts: &SimOptions,
 ) -> Result<Phase, Error> {
-    let q = step::angles(w);
-    let reading = contacts::read(w, opts.dt_s, p.gs.params.mu);
+    let q = w.angles();
+    let reading = w.read(p.gs.params.mu)?;
     let at_end = matches!(status, SimStatus::Settled | SimStatus::NotSettled);
     if at_end && reading.max_penetration_m > MAX_REST_PENETRATION_M {
         status = SimStatus::Penetrating;
@@ -466,15 +475,14 @@ fn phase(
         .contacts
         .iter()
         .fold(Vector3::zeros(), |a, c| a + c.force);
-    let b = &w.world.bodies[w.object];
-    if !fixed && w.world.gravity.length() > 0.0 {
-        f += n3(w.world.gravity) * b.mass();
+    if !fixed && w.gravity().norm() > 0.0 {
+        f += w.gravity() * w.mass();
     }
     let unbalanced = reading.unbalanced(f.norm(), MAX_READING_IMBALANCE);
     if !fixed && status == SimStatus::Settled && unbalanced {
         status = SimStatus::Unbalanced;
     }
-    let center = n3(b.translation());
+    let center = w.object().x;
     let fixture = fixed.then(|| statics::fixture_wrench(&reading.contacts, &center));
     let model = if fixed {
         statics::model_forces(hand, &p.gs, &reading.contacts, &q, &p.drive)
@@ -503,7 +511,7 @@ fn phase(
         fixture_moment_nm: fixture.map(|x| [x[3], x[4], x[5]]),
         model_normal_forces: split(|f| f.0),
         model_tangential_forces: split(|f| f.1),
-        object_motion: object_motion(w, &p.object),
+        object_motion: object_motion(w, planned),
         posture_rad: q,
     })
 }
@@ -564,13 +572,11 @@ fn effort_name(opts: &SimOptions) -> &'static str {
 }
 
 /// The object's rotation since the start and its final centre.
-fn object_motion(w: &World, start: &Object) -> (nalgebra::Matrix3<f64>, Vector3<f64>) {
-    let b = &w.world.bodies[w.object];
-    let r0 = world::object_rotation(start);
-    let d = *b.rotation() * r0.inverse();
-    let m = glamx::DMat3::from_quat(d);
-    let r = nalgebra::Matrix3::from_fn(|i, j| m.col(j)[i]);
-    (r, n3(b.translation()))
+fn object_motion<E: Engine>(w: &E, planned: &Planned) -> (nalgebra::Matrix3<f64>, Vector3<f64>) {
+    let o = w.object();
+    let start = ObjectState { r: planned.r, ..o }.rotation();
+    let d = o.rotation() * start.inverse();
+    (d.to_rotation_matrix().into_inner(), o.x)
 }
 
 /// The scene of a simulation's end for pictures: the links at the final

@@ -31,11 +31,11 @@
 //! threads.
 
 use crate::contacts;
+use crate::engine::{Ended, Engine, Leave, LoadRamp, ObjectState, Watch};
 use crate::options::{HELD_DISTANCE_M, HELD_TURN_RAD, SimOptions};
 use crate::step::{self, Rest, SimStatus};
-use crate::world::{World, v};
+use handopt_core::Error;
 use nalgebra::Vector3;
-use rapier3d_f64::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -214,45 +214,18 @@ pub fn directions(extra: usize, seed: u64) -> Vec<[f64; 6]> {
     out
 }
 
-/// A copy of a world to step on its own (the pipelines are workspaces and
-/// start empty; bodies, colliders, joints, contacts and their warm starts
-/// are copied).
-fn fork(w: &World) -> World {
-    let p = &w.world;
-    World {
-        world: PhysicsWorld {
-            gravity: p.gravity,
-            integration_parameters: p.integration_parameters,
-            physics_pipeline: PhysicsPipeline::new(),
-            collision_pipeline: CollisionPipeline::new(),
-            islands: p.islands.clone(),
-            broad_phase: p.broad_phase.clone(),
-            narrow_phase: p.narrow_phase.clone(),
-            bodies: p.bodies.clone(),
-            colliders: p.colliders.clone(),
-            impulse_joints: p.impulse_joints.clone(),
-            multibody_joints: p.multibody_joints.clone(),
-            soft_bodies: p.soft_bodies.clone(),
-            ccd_solver: p.ccd_solver.clone(),
-        },
-        joints: w.joints.clone(),
-        links: w.links.clone(),
-        object: w.object,
-        object_collider: w.object_collider,
-        tendons: w.tendons.clone(),
-    }
-}
-
 /// Measure every direction from the rested world `w`.
-pub(crate) fn measure(
-    w: &World,
+/// `Ok(Err(why))` when nothing could be measured; `Err` when the engine
+/// failed (a MuJoCo worker gone).
+pub(crate) fn measure<E: Engine>(
+    w: &E,
     rho: f64,
     mu: f64,
     opts: &SimOptions,
     dirs: &[[f64; 6]],
-) -> Result<Resistance, String> {
-    let at_rest = at_limit(&contacts::read(w, opts.dt_s, mu));
-    let directions: Vec<ResistDirection> = dirs
+) -> Result<Result<Resistance, String>, Error> {
+    let at_rest = at_limit(&w.read(mu)?);
+    let directions = dirs
         .par_iter()
         .map(|d| {
             let load = Load {
@@ -261,7 +234,7 @@ pub(crate) fn measure(
             };
             search(w, d, &load, mu, opts, &at_rest)
         })
-        .collect();
+        .collect::<Result<Vec<ResistDirection>, Error>>()?;
     // A direction whose engine state diverged measured nothing: it is
     // reported, counted, and kept out of the min and mean.
     let measured: Vec<f64> = directions
@@ -270,17 +243,17 @@ pub(crate) fn measure(
         .map(|d| d.resisted)
         .collect();
     if measured.is_empty() {
-        return Err(format!(
+        return Ok(Err(format!(
             "the engine diverged in every one of the {} directions",
             directions.len()
-        ));
+        )));
     }
     let slips: Vec<f64> = directions
         .iter()
         .filter(|d| d.limit == Limit::Slip)
         .map(|d| d.resisted)
         .collect();
-    Ok(Resistance {
+    Ok(Ok(Resistance {
         min: measured.iter().copied().fold(f64::INFINITY, f64::min),
         mean: measured.iter().sum::<f64>() / measured.len() as f64,
         diverged: directions.len() - measured.len(),
@@ -293,7 +266,7 @@ pub(crate) fn measure(
         tolerance: RESIST_TOLERANCE,
         floor_n: RESIST_FLOOR * opts.resist_cap_n,
         torque_scale_m: rho,
-    })
+    }))
 }
 
 /// The wrench of unit load along one direction: force (N) and torque (N·m).
@@ -348,33 +321,32 @@ fn snapshot_every(steps: f64) -> usize {
 /// trial at a load below where the object left starts from the ramp's
 /// state at that load instead of ramping again from zero: the same
 /// loading path, and only the hold is simulated anew.
-struct Ramp<'a> {
+struct Ramp<'a, E> {
     load: &'a Load,
     /// The object's rested pose, that 2 mm and 2° are measured from.
-    rested: (Vector, Rotation),
+    rested: ObjectState,
     /// The ramp's state after `i · every` steps.
-    states: Vec<World>,
+    states: Vec<E>,
     /// Steps between kept states.
     every: usize,
     /// The load added per step (N).
     per_step: f64,
 }
 
-impl<'a> Ramp<'a> {
+impl<'a, E: Engine> Ramp<'a, E> {
     /// Run the ramp to the cap (and hold it there): the cap's trial.
-    fn run(base: &World, load: &'a Load, mu: f64, opts: &SimOptions) -> (Ramp<'a>, Trial) {
-        let mut w = fork(base);
-        // No CCD: a trial stops once the object has moved 2 mm, and nothing
-        // moves fast (it is for the closing's links at the largest tendon
-        // force). Measured: the same results to the bit on the pinch grasp, ~8 % less time.
-        for (_, b) in w.world.bodies.iter_mut() {
-            b.enable_ccd(false);
-        }
-        let b = &w.world.bodies[w.object];
+    fn run(
+        base: &E,
+        load: &'a Load,
+        mu: f64,
+        opts: &SimOptions,
+    ) -> Result<(Ramp<'a, E>, Trial), Error> {
+        let mut w = base.fork()?;
+        w.for_loading();
         let mut ramp = Ramp {
             load,
-            rested: (b.translation(), *b.rotation()),
-            states: vec![fork(&w)],
+            rested: w.object(),
+            states: vec![w.fork()?],
             per_step: opts.resist_rate_n_per_s * opts.dt_s,
             every: snapshot_every(opts.resist_cap_n / (opts.resist_rate_n_per_s * opts.dt_s)),
         };
@@ -382,45 +354,50 @@ impl<'a> Ramp<'a> {
         let every = ramp.every;
         let t = ramp.ramp_and_hold(w, 0, opts.resist_cap_n, mu, opts, |k, w| {
             if k % every == 0 {
-                states.push(fork(w));
+                states.push(w.fork()?);
             }
-        });
+            Ok(())
+        })?;
         ramp.states.append(&mut states);
-        (ramp, t)
+        Ok((ramp, t))
     }
 
     /// The trial at load `s`: from the latest kept state whose loads were
     /// all below `s` (the test the ramp from rest makes, in the same
     /// arithmetic), ramp on to `s` and hold it.
-    fn trial(&self, s: f64, mu: f64, opts: &SimOptions) -> Trial {
+    fn trial(&self, s: f64, mu: f64, opts: &SimOptions) -> Result<Trial, Error> {
         let under = |i: usize| ((i * self.every) as f64 * self.per_step) < s;
         let steps = (s / self.per_step).floor() as usize;
         let mut below = (steps / self.every).min(self.states.len() - 1);
         while below > 0 && !under(below) {
             below -= 1;
         }
-        let w = fork(&self.states[below]);
-        self.ramp_and_hold(w, below * self.every, s, mu, opts, |_, _| {})
+        let w = self.states[below].fork()?;
+        self.ramp_and_hold(w, below * self.every, s, mu, opts, |_, _| Ok(()))
     }
 
     /// From the ramp's state after `k0` steps, raise the load a ramp step
     /// at a time to `s` (the last step short), then hold it until the hand
     /// and object rest, or the object leaves 2 mm / 2°. `keep` sees the
-    /// world after each ramp step.
+    /// world after each run of `every` ramp steps.
     fn ramp_and_hold(
         &self,
-        mut w: World,
+        mut w: E,
         k0: usize,
         s: f64,
         mu: f64,
         opts: &SimOptions,
-        mut keep: impl FnMut(usize, &World),
-    ) -> Trial {
-        let (x0, r0) = self.rested;
-        let gone = |w: &World| {
-            let b = &w.world.bodies[w.object];
-            (b.translation() - x0).length() > HELD_DISTANCE_M
-                || b.rotation().angle_between(r0) > HELD_TURN_RAD
+        mut keep: impl FnMut(usize, &E) -> Result<(), Error>,
+    ) -> Result<Trial, Error> {
+        let r = self.rested;
+        let watch = Watch {
+            leave: Some(Leave {
+                x0: r.x,
+                r0: r.r,
+                distance: HELD_DISTANCE_M,
+                turn: HELD_TURN_RAD,
+            }),
+            ..Watch::lost_from(r.x)
         };
         let dt = opts.dt_s;
         let mut out = Trial {
@@ -433,32 +410,37 @@ impl<'a> Ramp<'a> {
         };
         let mut k = k0;
         loop {
-            k += 1;
-            let sk = (k as f64 * self.per_step).min(s);
-            let b = &mut w.world.bodies[w.object];
-            b.reset_forces(true);
-            b.reset_torques(true);
-            b.add_force(v(&(self.load.force * sk)), true);
-            b.add_torque(v(&(self.load.torque * sk)), true);
-            step::advance(&mut w);
-            out.time += dt;
-            let b = &w.world.bodies[w.object];
-            if !(b.translation().is_finite() && b.linvel().is_finite()) {
-                out.diverged = true;
-                return out;
+            let ramp = LoadRamp {
+                force: self.load.force,
+                torque: self.load.torque,
+                k0: k,
+                per_step: self.per_step,
+                until: s,
+            };
+            let a = w.advance(self.every - k % self.every, Some(&ramp), &watch)?;
+            k += a.steps;
+            for _ in 0..a.steps {
+                out.time += dt;
             }
-            if gone(&w) {
-                out.gone_at = Some(sk);
-                out.at_limit = at_limit(&contacts::read(&w, dt, mu));
-                return out;
+            match a.ended {
+                Ended::Diverged => {
+                    out.diverged = true;
+                    return Ok(out);
+                }
+                Ended::Lost | Ended::Left => {
+                    out.gone_at = Some(a.load);
+                    out.at_limit = at_limit(&w.read(mu)?);
+                    return Ok(out);
+                }
+                Ended::Ran => {}
             }
-            keep(k, &w);
-            if sk >= s {
+            keep(k, &w)?;
+            if a.load >= s {
                 break;
             }
         }
-        // The load stays applied (the engine keeps user forces) while it rests.
-        let (status, t) = step::run_until(&mut w, opts, x0, RESIST_REST, gone);
+        // The load stays applied while it rests.
+        let (status, t) = step::run_until(&mut w, opts, watch, RESIST_REST)?;
         out.time += t;
         out.diverged = status == SimStatus::Diverged;
         out.held = status == SimStatus::Settled;
@@ -466,13 +448,13 @@ impl<'a> Ramp<'a> {
             out.gone_at = Some(s);
         }
         if !out.diverged {
-            let r = contacts::read(&w, dt, mu);
+            let r = w.read(mu)?;
             out.at_limit = at_limit(&r);
             if out.held {
                 out.penetration = r.max_penetration_m;
             }
         }
-        out
+        Ok(out)
     }
 }
 
@@ -481,14 +463,14 @@ impl<'a> Ramp<'a> {
 /// a load not held is at most where its ramp lost the object (the hand
 /// lags the ramp, so the load that moves it there is lower still); halve
 /// down from there until one is held — then bisected to 1 %.
-fn search(
-    base: &World,
+fn search<E: Engine>(
+    base: &E,
     d: &[f64; 6],
     load: &Load,
     mu: f64,
     opts: &SimOptions,
     at_rest: &[String],
-) -> ResistDirection {
+) -> Result<ResistDirection, Error> {
     let cap = opts.resist_cap_n;
     let mut out = ResistDirection {
         wrench: *d,
@@ -502,30 +484,30 @@ fn search(
         trials: 0,
         time_s: 0.0,
     };
-    let (ramp, first) = Ramp::run(base, load, mu, opts);
+    let (ramp, first) = Ramp::run(base, load, mu, opts)?;
     let mut first = Some(first);
-    let mut run = |s: f64, out: &mut ResistDirection| {
+    let mut run = |s: f64, out: &mut ResistDirection| -> Result<Trial, Error> {
         // The cap's trial is the ramp itself.
         let t = match first.take() {
             Some(t) => t,
-            None => ramp.trial(s, mu, opts),
+            None => ramp.trial(s, mu, opts)?,
         };
         out.trials += 1;
         out.time_s += t.time;
         if t.held {
             out.max_penetration_m = out.max_penetration_m.max(t.penetration);
         }
-        t
+        Ok(t)
     };
     let mut held: Option<(f64, Trial)> = None;
     let mut slipped_leaving = false;
     let mut s = cap;
     while s >= cap * RESIST_FLOOR {
-        let t = run(s, &mut out);
+        let t = run(s, &mut out)?;
         if t.diverged {
             out.end = RampEnd::Diverged;
             out.limit = Limit::Diverged;
-            return out;
+            return Ok(out);
         }
         if t.held {
             held = Some((s, t));
@@ -543,7 +525,7 @@ fn search(
         } else {
             Limit::Compliance
         };
-        return out;
+        return Ok(out);
     };
     if lo == cap {
         out.capped = true;
@@ -553,7 +535,7 @@ fn search(
         let resolution = |hi: f64| (RESIST_TOLERANCE * hi).max(RESIST_FLOOR * cap);
         while out.failed_at - lo > resolution(out.failed_at) {
             let mid = 0.5 * (lo + out.failed_at);
-            let t = run(mid, &mut out);
+            let t = run(mid, &mut out)?;
             if t.diverged {
                 out.end = RampEnd::Diverged;
                 break;
@@ -585,7 +567,7 @@ fn search(
         _ if out.first_slip.is_empty() => Limit::Compliance,
         _ => Limit::Slip,
     };
-    out
+    Ok(out)
 }
 
 /// Why a released grasp cannot be loaded, if it cannot: a lost, diverged
@@ -620,7 +602,7 @@ mod tests {
             force: Vector3::z(),
             torque: Vector3::zeros(),
         };
-        let (ramp, cap) = Ramp::run(&w, &load, mu, &opts);
+        let (ramp, cap) = Ramp::run(&w, &load, mu, &opts).unwrap();
         let gone = cap.gone_at.expect("the ramp to 20 N loses the ball");
         assert!(ramp.states.len() > 10, "{} states kept", ramp.states.len());
         assert_eq!(
@@ -630,7 +612,7 @@ mod tests {
         let from_rest = Ramp {
             load: &load,
             rested: ramp.rested,
-            states: vec![fork(&ramp.states[0])],
+            states: vec![ramp.states[0].fork().unwrap()],
             per_step: ramp.per_step,
             every: ramp.every,
         };
@@ -642,7 +624,10 @@ mod tests {
             (0.999 * gone, false),
             (on_kept, true),
         ] {
-            let (a, b) = (ramp.trial(s, mu, &opts), from_rest.trial(s, mu, &opts));
+            let (a, b) = (
+                ramp.trial(s, mu, &opts).unwrap(),
+                from_rest.trial(s, mu, &opts).unwrap(),
+            );
             assert_eq!(a.held, held, "at {s} N");
             assert_eq!((a.held, a.gone_at), (b.held, b.gone_at), "at {s} N");
             // The kept state's trial did not simulate the ramp below it:

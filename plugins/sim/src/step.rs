@@ -1,10 +1,10 @@
-//! Stepping a world until rest: the tendon torques each step, the rest
-//! test, divergence and a lost object.
+//! Stepping a world until rest, in any engine: the rest test, the force
+//! balance, divergence and a lost object.
 
-use crate::contacts;
+use crate::engine::{Ended, Engine, Watch, turn};
 use crate::options::{MAX_UNBALANCED_FRACTION, MAX_UNBALANCED_N, SimOptions};
-use crate::world::World;
-use rapier3d_f64::prelude::*;
+use handopt_core::Error;
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// How a phase ended.
@@ -73,55 +73,56 @@ pub(crate) const CLOSING_REST: Rest = Rest {
 /// Step until rest, divergence or the time limit; returns the status and
 /// the simulated time, with the closing's rest test. `origin`: where a
 /// lost object (more than 0.5 m away) is measured from.
-pub(crate) fn run(w: &mut World, opts: &SimOptions, origin: Vector) -> (SimStatus, f64) {
-    run_until(w, opts, origin, CLOSING_REST, |_| false)
+pub(crate) fn run<E: Engine>(
+    w: &mut E,
+    opts: &SimOptions,
+    origin: Vector3<f64>,
+) -> Result<(SimStatus, f64), Error> {
+    run_until(w, opts, Watch::lost_from(origin), CLOSING_REST)
 }
 
 /// [`run`] with the rest test `rest`, stopping early (status `lost`, at
-/// the time it happened) as soon as `gone` says the object has left where
-/// it was to be measured (the resistance's 2 mm or 2°), checked every step.
-pub(crate) fn run_until(
-    w: &mut World,
+/// the time it happened) as soon as the object is lost or has left what
+/// `watch` watches (the resistance's 2 mm or 2°), checked every step.
+pub(crate) fn run_until<E: Engine>(
+    w: &mut E,
     opts: &SimOptions,
-    origin: Vector,
+    watch: Watch,
     rest: Rest,
-    mut gone: impl FnMut(&World) -> bool,
-) -> (SimStatus, f64) {
+) -> Result<(SimStatus, f64), Error> {
     let steps = (opts.max_time_s / opts.dt_s).ceil() as usize;
     let every = (rest.every_s / opts.dt_s).round().max(1.0) as usize;
     let window = (rest.window_s / opts.dt_s / every as f64).round().max(1.0) as usize * every;
     let scale = window as f64 * opts.dt_s / CLOSING_REST.window_s;
     // The states every `every` steps over the last window, oldest first.
     let mut kept = std::collections::VecDeque::from([Snapshot::of(w, 0)]);
-    for step in 1..=steps {
-        let check = step % every == 0;
-        let v0 = w.world.bodies[w.object].linvel();
-        advance(w);
+    let mut step = 0;
+    while step < steps {
+        // Runs end on the checks (multiples of `every`) and the last step.
+        let a = w.advance((every - step % every).min(steps - step), None, &watch)?;
+        step += a.steps;
         let t = step as f64 * opts.dt_s;
-        let o = &w.world.bodies[w.object];
-        let x = o.translation();
-        if !(x.is_finite() && o.linvel().is_finite() && o.angvel().is_finite()) {
-            return (SimStatus::Diverged, t);
+        match a.ended {
+            Ended::Diverged => return Ok((SimStatus::Diverged, t)),
+            Ended::Lost | Ended::Left => return Ok((SimStatus::Lost, t)),
+            Ended::Ran => {}
         }
-        if (x - origin).length() > 0.5 || gone(w) {
-            return (SimStatus::Lost, t);
-        }
-        if !check {
+        if step % every != 0 {
             continue;
         }
         let now = Snapshot::of(w, step);
         if now.q.iter().any(|a| !a.is_finite()) {
-            return (SimStatus::Diverged, t);
+            return Ok((SimStatus::Diverged, t));
         }
         if kept[0].step + window == step {
-            if now.rests_since(&kept[0], scale) && balanced(w, v0, opts.dt_s) {
-                return (SimStatus::Settled, t);
+            if now.rests_since(&kept[0], scale) && balanced(w, a.v_before, opts.dt_s)? {
+                return Ok((SimStatus::Settled, t));
             }
             kept.pop_front();
         }
         kept.push_back(now);
     }
-    (SimStatus::NotSettled, steps as f64 * opts.dt_s)
+    Ok((SimStatus::NotSettled, steps as f64 * opts.dt_s))
 }
 
 /// The forces on the object balance: the net force over the last step
@@ -130,30 +131,29 @@ pub(crate) fn run_until(
 /// pose can stay put over a window while the object turns back or starts
 /// to slip; a fixed object always balances (the fixture carries it). The
 /// force only: an object turning is left to the pose test's turn.
-fn balanced(w: &World, v0: Vector, dt: f64) -> bool {
-    let b = &w.world.bodies[w.object];
-    let net = (b.linvel() - v0).length() * b.mass() / dt;
+fn balanced<E: Engine>(w: &E, v0: Vector3<f64>, dt: f64) -> Result<bool, Error> {
+    let net = (w.object().v - v0).norm() * w.mass() / dt;
     if net <= MAX_UNBALANCED_N {
-        return true;
+        return Ok(true);
     }
-    !contacts::read(w, dt, 0.0).unbalanced(net, MAX_UNBALANCED_FRACTION)
+    Ok(!w.read(0.0)?.unbalanced(net, MAX_UNBALANCED_FRACTION))
 }
 
 /// The joint angles and the object's pose at one step (for the rest test).
 struct Snapshot {
     q: Vec<f64>,
-    x: Vector,
-    r: Rotation,
+    x: Vector3<f64>,
+    r: [f64; 4],
     step: usize,
 }
 
 impl Snapshot {
-    fn of(w: &World, step: usize) -> Self {
-        let b = &w.world.bodies[w.object];
+    fn of<E: Engine>(w: &E, step: usize) -> Self {
+        let o = w.object();
         Snapshot {
-            q: angles(w),
-            x: b.translation(),
-            r: *b.rotation(),
+            q: w.angles(),
+            x: o.x,
+            r: o.r,
             step,
         }
     }
@@ -166,45 +166,8 @@ impl Snapshot {
             .zip(&before.q)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        let dx = (self.x - before.x).length();
-        let turn = self.r.angle_between(before.r);
+        let dx = (self.x - before.x).norm();
+        let turn = turn(&self.r, &before.r);
         dq < 2e-3 * scale && dx < 1e-4 * scale && turn < 2e-3 * scale
     }
-}
-
-/// One time step: the tendon torques on the two bodies of each joint, then
-/// the engine.
-pub(crate) fn advance(w: &mut World) {
-    // Under a stroke the tensions follow the posture: this step's torques
-    // from this step's angles.
-    if let Some(t) = &w.tendons {
-        let tau = t.torques(&angles(w));
-        for (j, x) in w.joints.iter_mut().zip(tau) {
-            j.torque = x;
-        }
-    }
-    for j in &w.joints {
-        w.world.bodies[j.child].reset_torques(true);
-        w.world.bodies[j.parent].reset_torques(true);
-    }
-    for j in &w.joints {
-        let axis_w = *w.world.bodies[j.child].rotation() * j.axis;
-        w.world.bodies[j.child].add_torque(axis_w * j.torque, true);
-        w.world.bodies[j.parent].add_torque(-axis_w * j.torque, true);
-    }
-    w.world.step_with_events(&crate::contacts::HardFinger, &());
-}
-
-/// Joint angles from the bodies' rotations (the engine's revolute angle).
-pub(crate) fn angles(w: &World) -> Vec<f64> {
-    w.joints
-        .iter()
-        .map(|j| {
-            let r1 = *w.world.bodies[j.parent].rotation() * j.frame1;
-            let r2 = *w.world.bodies[j.child].rotation() * j.frame2;
-            let e = r1.inverse() * r2;
-            let a = e.x.clamp(-1.0, 1.0).asin() * 2.0;
-            if r1.dot(r2) < 0.0 { -a } else { a }
-        })
-        .collect()
 }
