@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The MuJoCo tests: the exported models against MuJoCo itself.
+# The MuJoCo tests: the exported models against MuJoCo itself, and the
+# closing simulations in MuJoCo as an engine.
 # Makes the Python with MuJoCo (scripts/mujoco/setup.sh), builds handopt if
 # it is not built, and runs tests/mujoco/test_mujoco.py.
 set -euo pipefail
@@ -9,3 +10,6 @@ export HANDOPT="${HANDOPT:-$PWD/target/debug/handopt}"
 [ -x "$HANDOPT" ] || cargo build -q -p handopt-cli
 export HANDOPT_MUJOCO_PYTHON="$py"
 "$py" tests/mujoco/test_mujoco.py -v
+# The engine tests in MuJoCo (`simulate --engine mujoco`): the same statics
+# tests as rapier's, ignored in the README's test command (no MuJoCo there).
+cargo test -q -p handopt-tests --test commands -- --ignored mujoco_

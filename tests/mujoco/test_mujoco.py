@@ -248,7 +248,9 @@ class Closing(unittest.TestCase):
         )
         self.assertEqual(code, 0, err)
         row = json.loads(out)[0]
-        closing = row["mujoco"]["phases"]["closing"]
+        self.assertTrue(row["mujoco"]["settings"]["engine"].startswith("mujoco "), row["mujoco"]["settings"])
+        self.assertEqual(row["mujoco"]["settings"]["mujoco"]["version"], mujoco.__version__)
+        closing = row["mujoco"]["closing"]
         self.assertEqual(closing["status"], "settled")
         forces = {c["link"]: c["normal_force"] for c in closing["contacts"]}
         self.assertEqual(sorted(forces), ["ja", "jb"])
@@ -282,21 +284,22 @@ class Closing(unittest.TestCase):
         self.assertLess(abs(soft / (gamma * fn) - 1), 0.10, f"{soft} N·m against 2γf_n = {gamma * fn}")
         self.assertLess(limits["hard"][1], 0.1 * soft, limits)
 
-    def test_a_model_mujoco_refuses_exits_refused_with_the_reason(self):
-        # crosscheck tells this (status 3) from a Python that cannot run MuJoCo.
-        bad = TMP / "repeated.xml"
-        bad.write_text(
+    def test_a_model_mujoco_refuses_is_the_workers_reply_with_the_reason(self):
+        # simulate --engine mujoco and crosscheck tell this (an `error` reply
+        # to `load`) from a Python that cannot run MuJoCo (no reply).
+        bad = (
             "<mujoco><worldbody><body name='b'><geom size='0.01'/></body>"
             "<body name='b'><geom size='0.01'/></body></worldbody></mujoco>"
         )
         p = subprocess.run(
-            [sys.executable, str(ROOT / "scripts" / "mujoco" / "close.py"), str(bad)],
+            [sys.executable, str(ROOT / "scripts" / "mujoco" / "worker.py")],
+            input=json.dumps({"op": "load", "xml": bad, "joints": []}) + "\n",
             capture_output=True,
             text=True,
         )
-        self.assertEqual(p.returncode, 3, p.stderr)
-        self.assertIn("MuJoCo refused the model", p.stderr)
-        self.assertIn("repeated name", p.stderr)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        reply = json.loads(p.stdout)
+        self.assertIn("repeated name", reply["error"])
 
 
 if __name__ == "__main__":

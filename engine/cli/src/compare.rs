@@ -40,6 +40,28 @@ pub struct CompareArgs {
     /// hand; minutes per design on the bundled hand).
     #[arg(long)]
     pub simulate: bool,
+    /// With --simulate: the physics engine.
+    #[arg(long, value_enum, default_value = "rapier", requires = "simulate")]
+    pub engine: crate::simulate::EngineArg,
+    /// With --simulate: equal effort as equal stroke (m) instead of 10 N per tendon.
+    #[arg(long, value_name = "M", requires = "simulate")]
+    pub stroke: Option<f64>,
+}
+
+impl CompareArgs {
+    /// The simulation options of --simulate, checked as `simulate` checks them.
+    fn sim(&self) -> Result<Option<serde_json::Value>, Error> {
+        if !self.simulate {
+            return Ok(None);
+        }
+        let engine = handopt_sim::EngineKind::from(self.engine);
+        let mut o = serde_json::json!({ "engine": engine.name(), "resist": true });
+        if let Some(m) = self.stroke {
+            o["stroke_m"] = serde_json::json!(m);
+        }
+        handopt_sim::SimOptions::from_json(&o)?;
+        Ok(Some(o))
+    }
 }
 
 fn bad(key: &str, message: impl Into<String>) -> Error {
@@ -81,7 +103,7 @@ pub fn run(
             &a.merge,
             a.out.as_deref(),
             &a.plugins,
-            a.simulate,
+            a.sim()?.as_ref(),
             err,
         )?
     } else {
@@ -99,7 +121,7 @@ pub fn run(
             },
             out: a.out.clone(),
             shard: a.shard,
-            simulate: a.simulate,
+            simulate: a.sim()?,
         };
         compare::run(registry, script, &config, err)?
     };

@@ -1,31 +1,35 @@
-//! `handopt crosscheck FILE [--grasp G]... [--design D] [--python PY]
-//! [--json]`: each grasp closed in rapier (`handopt simulate`) and in
-//! MuJoCo (the exported MJCF run by `scripts/mujoco/close.py` in a Python
-//! that has the `mujoco` package), both scored by handopt, side by side.
+//! `handopt crosscheck FILE [--grasp G]... [--design D] [--tendon-force N |
+//! --stroke M] [--resist] [--python PY] [--json]`: each grasp simulated in
+//! rapier and in MuJoCo (`simulate --engine rapier|mujoco`: one protocol,
+//! one scoring), side by side; with `--resist`, the resistance per
+//! direction in both.
 
 use crate::args::ClosingArgs;
 use clap::Args;
-use handopt_core::{Design, Error};
+use handopt_core::Error;
 use handopt_model::TomlHand;
-use handopt_sim::crosscheck::{ForeignClosing, ForeignScore, score};
-use handopt_sim::{SimOptions, SimResult, simulate};
+use handopt_sim::{EngineKind, SimOptions, SimResult, simulate};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::io::Write;
-use std::path::{Path, PathBuf};
-
-/// The MuJoCo closing, carried in the binary (written next to each model).
-const CLOSE_PY: &str = include_str!("../../../scripts/mujoco/close.py");
+use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct CrosscheckArgs {
     #[command(flatten)]
     pub on: ClosingArgs,
-    /// A Python with the `mujoco` and `numpy` packages (`bash
-    /// scripts/mujoco/setup.sh` makes one: target/mujoco-venv/bin/python).
-    #[arg(long, env = "HANDOPT_MUJOCO_PYTHON", default_value = "python3")]
-    pub python: PathBuf,
-    /// Print JSON: per grasp both closings and their scores.
+    /// Equal effort as equal stroke (m) instead of equal force.
+    #[arg(long, value_name = "M", conflicts_with = "tendon_force")]
+    pub stroke: Option<f64>,
+    /// The disturbance resistance too (`simulate --resist`), in both engines.
+    #[arg(long)]
+    pub resist: bool,
+    /// A Python with the `mujoco` and `numpy` packages (default:
+    /// $HANDOPT_MUJOCO_PYTHON, else target/mujoco-venv made by `bash
+    /// scripts/mujoco/setup.sh`, else python3).
+    #[arg(long, value_name = "PY")]
+    pub python: Option<PathBuf>,
+    /// Print JSON: per grasp both results and their differences.
     #[arg(long)]
     pub json: bool,
 }
@@ -35,193 +39,195 @@ pub struct CrosscheckArgs {
 struct Row {
     grasp: String,
     rapier: SimResult,
-    mujoco: ForeignClosing,
-    mujoco_scored: Option<ForeignScore>,
-    /// Σ of rapier's normal forces in its last phase (N).
+    mujoco: SimResult,
+    /// Σ normal force of the last phases (N).
     rapier_normal_force_n: f64,
-    /// Σ normal force, MuJoCo relative to rapier, of the last phases.
+    mujoco_normal_force_n: f64,
+    /// Σ normal force, MuJoCo relative to rapier.
     normal_force_difference: Option<f64>,
     /// The largest joint difference at the end of the last phases (rad).
-    posture_difference_rad: Option<f64>,
+    posture_difference_rad: f64,
 }
 
 pub fn run(a: &CrosscheckArgs, out: &mut dyn Write) -> Result<(), Error> {
     let (hand, arg, grasps) = a.on.load()?;
     let opts = SimOptions {
         tendon_force_n: a.on.tendon_force,
+        stroke_m: a.stroke,
+        resist: a.resist,
+        python: a.python.clone(),
         ..Default::default()
     };
-    opts.check()?;
-    let dir = scratch()?;
-    let rows: Result<Vec<Row>, Error> = grasps
+    let mujoco = SimOptions {
+        engine: EngineKind::Mujoco,
+        ..opts.clone()
+    };
+    mujoco.check()?;
+    let rows = grasps
         .par_iter()
-        .map(|g| one(&hand, g, &arg.design, &opts, &a.python, &dir).map_err(|e| arg.blame(e)))
-        .collect();
-    let _ = std::fs::remove_dir_all(&dir);
-    let rows = rows?;
+        .map(|g| {
+            let both = (
+                simulate(&hand, g, &arg.design, &opts),
+                simulate(&hand, g, &arg.design, &mujoco),
+            );
+            match both {
+                (Ok(r), Ok(m)) => Ok(row(g, r, m)),
+                (Err(e), _) | (_, Err(e)) => Err(arg.blame(e)),
+            }
+        })
+        .collect::<Result<Vec<Row>, Error>>()?;
     if a.json {
         let text = serde_json::to_string_pretty(&rows)
             .map_err(|e| Error::input("crosscheck", "", e.to_string()))?;
         let _ = writeln!(out, "{text}");
     } else {
-        table(out, &hand, &opts, &rows);
+        table(out, &hand, &rows);
+        if a.resist {
+            resist_table(out, &rows);
+        }
     }
     Ok(())
 }
 
-/// A private folder for the models and the script.
-fn scratch() -> Result<PathBuf, Error> {
-    let dir = std::env::temp_dir().join(format!("handopt-crosscheck-{}", std::process::id()));
-    let io = |e| Error::Io {
-        path: dir.display().to_string(),
-        source: e,
-    };
-    std::fs::create_dir_all(&dir).map_err(io)?;
-    std::fs::write(dir.join("close.py"), CLOSE_PY).map_err(io)?;
-    Ok(dir)
-}
-
-fn one(
-    hand: &TomlHand,
-    grasp: &str,
-    design: &Design,
-    opts: &SimOptions,
-    python: &Path,
-    dir: &Path,
-) -> Result<Row, Error> {
-    let rapier = simulate(hand, grasp, design, opts)?;
-    let xml = handopt_sim::mjcf::export(hand, design, Some(grasp), opts)?;
-    let model = dir.join(format!("{grasp}.xml"));
-    std::fs::write(&model, xml).map_err(|e| Error::Io {
-        path: model.display().to_string(),
-        source: e,
-    })?;
-    let mujoco = run_mujoco(python, &dir.join("close.py"), &model, opts)?;
-    let mujoco_scored = mujoco
-        .last()
-        .map(|p| score(hand, grasp, design, p))
-        .transpose()?;
-    let last = rapier.last();
+fn row(grasp: &str, rapier: SimResult, mujoco: SimResult) -> Row {
     // + 0.0: an empty sum is −0.
-    let rapier_sum = last.contacts.iter().map(|c| c.normal_force).sum::<f64>() + 0.0;
-    let normal_force_difference = mujoco_scored
-        .as_ref()
-        .filter(|_| rapier_sum > 0.0)
-        .map(|s| s.summed_normal_force_n / rapier_sum - 1.0);
-    let names = hand.body.names();
-    let posture_difference_rad = mujoco.last().map(|p| {
-        names
+    let sum = |r: &SimResult| {
+        r.last()
+            .contacts
             .iter()
-            .zip(&last.posture_rad)
-            .filter_map(|(n, q)| p.posture_rad.get(n).map(|m| (m - q).abs()))
-            .fold(0.0, f64::max)
-    });
-    Ok(Row {
+            .map(|c| c.normal_force)
+            .sum::<f64>()
+            + 0.0
+    };
+    let (rs, ms) = (sum(&rapier), sum(&mujoco));
+    let posture_difference_rad = rapier
+        .last()
+        .posture_rad
+        .iter()
+        .zip(&mujoco.last().posture_rad)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    Row {
         grasp: grasp.into(),
+        normal_force_difference: (rs > 0.0).then(|| ms / rs - 1.0),
+        rapier_normal_force_n: rs,
+        mujoco_normal_force_n: ms,
+        posture_difference_rad,
         rapier,
         mujoco,
-        mujoco_scored,
-        rapier_normal_force_n: rapier_sum,
-        normal_force_difference,
-        posture_difference_rad,
-    })
-}
-
-/// The exit status of `close.py` when MuJoCo refused the model.
-const MUJOCO_REFUSED: i32 = 3;
-
-/// Run `close.py` on one model; its JSON, or an error that says how to get
-/// a Python with MuJoCo.
-fn run_mujoco(
-    python: &Path,
-    script: &Path,
-    model: &Path,
-    opts: &SimOptions,
-) -> Result<ForeignClosing, Error> {
-    let fail = |why: String| {
-        Error::input(
-            "--python",
-            python.display().to_string(),
-            format!(
-                "a Python with the mujoco and numpy packages (`bash scripts/mujoco/setup.sh` makes target/mujoco-venv/bin/python): {why}"
-            ),
-        )
-    };
-    let output = std::process::Command::new(python)
-        .arg(script)
-        .arg(model)
-        .arg("--max-time")
-        .arg(opts.max_time_s.to_string())
-        .output()
-        .map_err(|e| fail(e.to_string()))?;
-    if !output.status.success() {
-        let err = String::from_utf8_lossy(&output.stderr);
-        let last = err
-            .lines()
-            .rev()
-            .map(str::trim)
-            .find(|l| !l.is_empty())
-            .unwrap_or("")
-            .to_string();
-        // close.py's REFUSED: the Python and MuJoCo work; the exported model
-        // is what MuJoCo would not compile.
-        if output.status.code() == Some(MUJOCO_REFUSED) {
-            return Err(Error::Failed(format!(
-                "MuJoCo refused the exported model {} (a defect of the export; {last})",
-                model.display()
-            )));
-        }
-        let why = if last.is_empty() {
-            format!("it exited with {} and printed nothing", output.status)
-        } else {
-            last
-        };
-        return Err(fail(why));
     }
-    serde_json::from_slice(&output.stdout).map_err(|e| {
-        Error::Failed(format!(
-            "{}: MuJoCo's closing printed what handopt cannot read: {e}",
-            script.display()
-        ))
-    })
 }
 
-fn table(out: &mut dyn Write, hand: &TomlHand, opts: &SimOptions, rows: &[Row]) {
+fn verdict(r: &SimResult) -> String {
+    format!(
+        "{}{}",
+        r.last().status.name(),
+        if r.held { ", held" } else { "" }
+    )
+}
+
+fn table(out: &mut dyn Write, hand: &TomlHand, rows: &[Row]) {
+    let Some(first) = rows.first() else {
+        return;
+    };
+    let effort = match first.rapier.stroke_m {
+        Some(m) => format!("a {} mm stroke", m * 1e3),
+        None => format!(
+            "{} N per tendon",
+            first.rapier.tendon_force_n.unwrap_or(0.0)
+        ),
+    };
     let _ = writeln!(
         out,
-        "{} at {} N per tendon: rapier against MuJoCo, the last phase of each closing",
-        hand.spec.name, opts.tendon_force_n
+        "{} at {effort}: {} against {}, the last phase of each closing",
+        hand.spec.name, first.rapier.settings.engine, first.mujoco.settings.engine
     );
     let _ = writeln!(
         out,
-        "{:<12} {:>14} {:>14} {:>11} {:>11} {:>8} {:>9} {:>9} {:>9}",
+        "{:<12} {:>16} {:>16} {:>11} {:>11} {:>8} {:>9} {:>9} {:>9}",
         "grasp", "rapier", "mujoco", "ΣFn rap N", "ΣFn mj N", "ΔΣFn", "max Δq", "Qε rap", "Qε mj"
     );
     for r in rows {
-        let last = r.rapier.last();
-        let verdict =
-            |status: &str, held: bool| format!("{status}{}", if held { ", held" } else { "" });
-        let mj_status = r.mujoco.last().map_or("—", |p| p.status.name());
-        let (mj_held, mj_sum, mj_q) = r
-            .mujoco_scored
-            .as_ref()
-            .map_or((false, f64::NAN, f64::NAN), |s| {
-                (s.held, s.summed_normal_force_n, s.q_eps)
-            });
-        let pct = |x: Option<f64>| x.map_or("—".into(), |d| format!("{:+.1} %", 100.0 * d));
+        let pct = r
+            .normal_force_difference
+            .map_or("—".into(), |d| format!("{:+.1} %", 100.0 * d));
         let _ = writeln!(
             out,
-            "{:<12} {:>14} {:>14} {:>11.3} {:>11.3} {:>8} {:>9} {:>9.4} {:>9.4}",
+            "{:<12} {:>16} {:>16} {:>11.3} {:>11.3} {:>8} {:>9.3} {:>9.4} {:>9.4}",
             r.grasp,
-            verdict(last.status.name(), r.rapier.held),
-            verdict(mj_status, mj_held),
+            verdict(&r.rapier),
+            verdict(&r.mujoco),
             r.rapier_normal_force_n,
-            mj_sum,
-            pct(r.normal_force_difference),
-            r.posture_difference_rad
-                .map_or("—".into(), |d| format!("{d:.3}")),
+            r.mujoco_normal_force_n,
+            pct,
+            r.posture_difference_rad,
             r.rapier.q_eps,
-            mj_q
+            r.mujoco.q_eps
+        );
+    }
+}
+
+/// Per grasp, each engine's minimum and mean, then per direction the load
+/// resisted in rapier / MuJoCo and what ended each (s slip, c compliance,
+/// x cap, d diverged).
+fn resist_table(out: &mut dyn Write, rows: &[Row]) {
+    use crate::simulate::AXES as NAMES;
+    let _ = writeln!(
+        out,
+        "\nresistance, rapier / MuJoCo (N; s slip, c compliance, x cap, d diverged)"
+    );
+    let _ = writeln!(
+        out,
+        "{:<12} {:>15} {:>15}  {}",
+        "grasp",
+        "min",
+        "mean",
+        NAMES.map(|n| format!("{n:>13}")).join("")
+    );
+    for r in rows {
+        let (Some(Some(a)), Some(Some(b))) = (&r.rapier.resist, &r.mujoco.resist) else {
+            let why = |s: &SimResult| match (&s.resist, &s.resist_reason) {
+                (Some(Some(m)), _) => format!("min {:.3} N, mean {:.3} N", m.min, m.mean),
+                (_, Some(why)) => why.clone(),
+                _ => "not measured".into(),
+            };
+            let _ = writeln!(
+                out,
+                "{:<12} rapier: {}; mujoco: {}",
+                r.grasp,
+                why(&r.rapier),
+                why(&r.mujoco)
+            );
+            continue;
+        };
+        let mark = |l: handopt_sim::Limit| match l {
+            handopt_sim::Limit::Slip => 's',
+            handopt_sim::Limit::Compliance => 'c',
+            handopt_sim::Limit::Cap => 'x',
+            handopt_sim::Limit::Diverged => 'd',
+        };
+        let cells: String = a
+            .directions
+            .iter()
+            .zip(&b.directions)
+            .take(NAMES.len())
+            .map(|(x, y)| {
+                let cell = format!(
+                    "{:.2}{}/{:.2}{}",
+                    x.resisted,
+                    mark(x.limit),
+                    y.resisted,
+                    mark(y.limit)
+                );
+                format!("{cell:>13}")
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "{:<12} {:>15} {:>15}  {cells}",
+            r.grasp,
+            format!("{:.3}/{:.3}", a.min, b.min),
+            format!("{:.3}/{:.3}", a.mean, b.mean)
         );
     }
 }

@@ -33,6 +33,8 @@ const FLAGS: &[(&str, &str, &str)] = &[
     (OPTIONS, "resist_seed", "--resist-seed"),
     (OPTIONS, "resist_rate_n_per_s", "--resist-rate"),
     (OPTIONS, "resist_cap_n", "--resist-cap"),
+    (OPTIONS, "engine", "--engine"),
+    (OPTIONS, "python", "--python"),
     // handopt run, compare (handopt_study, handopt_optim::rundir).
     (OPTIONS, "out", "--out"),
     (OPTIONS, "shard", "--shard"),

@@ -98,11 +98,12 @@ enum Command {
     Eval(eval::EvalArgs),
     /// The spring pre-loads that minimise the unbalanced joint torque (step 2).
     Preload(preload::PreloadArgs),
-    /// Close the hand on each grasp's object in a physics engine (rapier3d):
-    /// contact forces, held or not, the force-weighted Q_eps.
+    /// Close the hand on each grasp's object in a physics engine (rapier3d,
+    /// or MuJoCo with --engine mujoco): contact forces, held or not, the
+    /// force-weighted Q_eps, the resistance.
     Simulate(simulate::SimulateArgs),
-    /// Close each grasp in rapier and in MuJoCo (the exported MJCF, run by
-    /// scripts/mujoco/close.py) and tabulate both, scored alike.
+    /// Simulate each grasp in rapier and in MuJoCo (one protocol, one
+    /// scoring) and tabulate both; --resist compares the resistance.
     Crosscheck(crosscheck::CrosscheckArgs),
     /// Check or draw hand files.
     Hand {

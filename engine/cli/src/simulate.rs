@@ -7,10 +7,29 @@ use crate::args::ClosingArgs;
 use clap::Args;
 use handopt_core::{Design, Error};
 use handopt_model::TomlHand;
-use handopt_sim::{Protocol, SimOptions, SimResult, simulate};
+use handopt_sim::{EngineKind, Protocol, SimOptions, SimResult, simulate};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::PathBuf;
+
+/// `--engine`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum EngineArg {
+    /// rapier3d (f64), in process (default).
+    Rapier,
+    /// MuJoCo (the PyPI wheel) in a worker process: `--python`, or the venv
+    /// `bash scripts/mujoco/setup.sh` makes.
+    Mujoco,
+}
+
+impl From<EngineArg> for EngineKind {
+    fn from(e: EngineArg) -> Self {
+        match e {
+            EngineArg::Rapier => EngineKind::Rapier,
+            EngineArg::Mujoco => EngineKind::Mujoco,
+        }
+    }
+}
 
 /// `--protocol`.
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -90,6 +109,14 @@ pub struct SimulateArgs {
     /// Cap of the load, N.
     #[arg(long, default_value_t = SimOptions::default().resist_cap_n)]
     pub resist_cap: f64,
+    /// The physics engine.
+    #[arg(long, value_enum, default_value = "rapier")]
+    pub engine: EngineArg,
+    /// With --engine mujoco: a Python with the `mujoco` and `numpy`
+    /// packages (default: $HANDOPT_MUJOCO_PYTHON, else target/mujoco-venv
+    /// made by `bash scripts/mujoco/setup.sh`, else python3).
+    #[arg(long, value_name = "PY")]
+    pub python: Option<PathBuf>,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -127,6 +154,8 @@ impl SimulateArgs {
             resist_seed: self.resist_seed,
             resist_rate_n_per_s: self.resist_rate,
             resist_cap_n: self.resist_cap,
+            engine: self.engine.into(),
+            python: self.python.clone(),
         })
     }
 }
@@ -224,18 +253,39 @@ fn effort(opts: &SimOptions) -> String {
     }
 }
 
+/// The engine and its settings, as the results report them.
+fn engine_line(opts: &SimOptions, results: &[SimResult]) -> String {
+    let Some(s) = results.first().map(|r| &r.settings) else {
+        return opts.engine.name().to_string();
+    };
+    match (&s.mujoco, s.contact_hz, s.iterations) {
+        (Some(m), ..) => format!(
+            "{}: step {} ms, {} solver and {} no-slip iterations, solref {:?}",
+            s.engine,
+            s.dt_s * 1e3,
+            m.iterations,
+            m.noslip_iterations,
+            m.solref
+        ),
+        (None, Some(hz), Some(it)) => format!(
+            "{}: contacts {hz} Hz, step {} ms, {it} iterations",
+            s.engine,
+            s.dt_s * 1e3
+        ),
+        _ => s.engine.clone(),
+    }
+}
+
 /// One line per grasp and phase.
 fn table(out: &mut dyn Write, hand: &TomlHand, opts: &SimOptions, results: &[SimResult]) {
     let _ = writeln!(
         out,
-        "{} — {}, {} protocol{} (contacts {} Hz, step {} ms, {} iterations)",
+        "{} — {}, {} protocol{} ({})",
         hand.spec.name,
         effort(opts),
         opts.protocol.name(),
         if opts.gravity { ", gravity on" } else { "" },
-        opts.contact_hz,
-        opts.dt_s * 1e3,
-        opts.iterations
+        engine_line(opts, results)
     );
     let _ = writeln!(
         out,
@@ -287,7 +337,7 @@ fn table(out: &mut dyn Write, hand: &TomlHand, opts: &SimOptions, results: &[Sim
 }
 
 /// The axis directions' names, in `resist::directions` order.
-const AXES: [&str; 12] = [
+pub(crate) const AXES: [&str; 12] = [
     "+fx", "-fx", "+fy", "-fy", "+fz", "-fz", "+mx", "-mx", "+my", "-my", "+mz", "-mz",
 ];
 

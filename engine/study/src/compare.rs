@@ -41,8 +41,10 @@ pub struct CompareConfig {
     /// Run only this shard of the units.
     pub shard: Option<Shard>,
     /// Add each best design's closing simulations to the panel: the
-    /// released grasp's Q_eps and the disturbance resistance per grasp.
-    pub simulate: bool,
+    /// released grasp's Q_eps and the disturbance resistance per grasp,
+    /// simulated with these options (the `simulate` tool's: `engine`,
+    /// `stroke_m`, `tendon_force_n`, …; `resist` is always on).
+    pub simulate: Option<serde_json::Value>,
 }
 
 /// What a comparison (or one shard of it) produced.
@@ -194,7 +196,15 @@ pub fn run(
         .iter()
         .map(|(l, s)| (unit_name(l, *s), dir.join("units").join(unit_name(l, *s))))
         .collect();
-    tables(&script, &study, &reg, &plan, &sources, &dir, a.simulate)
+    tables(
+        &script,
+        &study,
+        &reg,
+        &plan,
+        &sources,
+        &dir,
+        a.simulate.as_ref(),
+    )
 }
 /// `runs/<stem>-compare`, each shard its own (shards never share shard.json).
 fn default_dir(script: &Path, shard: Option<Shard>) -> PathBuf {
@@ -276,7 +286,7 @@ pub fn merge(
     shard_dirs: &[PathBuf],
     out: Option<&Path>,
     plugins: &[PathBuf],
-    simulate: bool,
+    simulate: Option<&serde_json::Value>,
     log: &mut dyn Write,
 ) -> Result<CompareOutcome, Error> {
     let shards = read_shards(shard_dirs)?;
@@ -409,7 +419,7 @@ fn tables(
     plan: &Plan,
     sources: &BTreeMap<String, PathBuf>,
     dir: &Path,
-    simulate: bool,
+    simulate: Option<&serde_json::Value>,
 ) -> Result<CompareOutcome, Error> {
     std::fs::create_dir_all(dir).map_err(|e| Error::Io {
         path: dir.display().to_string(),
@@ -435,7 +445,7 @@ fn tables(
     let doc = serde_json::to_value(document(plan, &results)).expect("serialisable");
     write_json(&dir.join("compare.json"), &doc)?;
     write_atomic(&dir.join("compare.csv"), csv(&results).as_bytes())?;
-    let md = markdown(plan, &results);
+    let md = markdown(plan, &results, simulate);
     write_atomic(&dir.join("report.md"), md.as_bytes())?;
     write_plots(dir, plan, study, &results)?;
     Ok(CompareOutcome::Tables {
@@ -453,7 +463,7 @@ fn unit_result(
     registry: &Registry,
     udir: &Path,
     (label, seed): (String, u64),
-    simulate: bool,
+    simulate: Option<&serde_json::Value>,
 ) -> Result<UnitResult, Error> {
     let report = rundir::read_report(udir)?.ok_or_else(|| {
         Error::input(
@@ -485,7 +495,7 @@ fn panel(
     study: &Study,
     registry: &Registry,
     design: &Design,
-    simulate: bool,
+    simulate: Option<&serde_json::Value>,
 ) -> Result<Panel, Error> {
     let c = comparison(study)?;
     let hd = script.hand_design(study, design).map_err(Error::Script)?;
@@ -495,8 +505,8 @@ fn panel(
         .map(|g| c.hand.grasp_system(g, &hd))
         .collect::<Result<_, _>>()?;
     let mut p = Panel::score(registry, &c.grasps, &systems)?;
-    if simulate {
-        p.simulate(registry, &c.hand_file, &hd)?;
+    if let Some(opts) = simulate {
+        p.simulate(registry, &c.hand_file, &hd, opts)?;
     }
     Ok(p)
 }
@@ -691,7 +701,7 @@ fn cell(s: Option<(f64, f64, f64)>) -> String {
     }
 }
 
-fn markdown(plan: &Plan, results: &[UnitResult]) -> String {
+fn markdown(plan: &Plan, results: &[UnitResult], sim: Option<&serde_json::Value>) -> String {
     let simulated = results
         .iter()
         .any(|r| r.panel.metric(crate::panel::SIM_Q_EPS).is_some());
@@ -734,7 +744,10 @@ fn markdown(plan: &Plan, results: &[UnitResult]) -> String {
     }
     s += "\nCV, mean and min of PGR over the grasps (pgr_margin: N, the article's Appendix B form); Q_eps of the L1 grasp wrench space (dimensionless); unbalanced torque in N·m with the pre-loads optimised (QP). Lower CV and torque, higher PGR and Q_eps are better. Plots: convergence.svg, panel.svg.\n";
     if simulated {
-        s += "\nWith the closing simulations (`simulate`): each best design closed in the physics engine (two-phase, 10 N per tendon): mean_sim_q_eps the released grasps' force-weighted Q_eps; min_resistance and mean_resistance (N) the disturbance resistance (the largest load held along 12 directions; min over grasps of the weakest direction, mean over grasps of the mean), a grasp whose release did not rest counted as 0 (it holds nothing); failed_releases how many grasps that is.\n";
+        let opts = sim.map_or("{}".into(), |o| o.to_string());
+        s += &format!(
+            "\nWith the closing simulations (`simulate`, options {opts}: the defaults are rapier, two-phase, 10 N per tendon): each best design closed in the physics engine: mean_sim_q_eps the released grasps' force-weighted Q_eps; min_resistance and mean_resistance (N) the disturbance resistance (the largest load held along 12 directions; min over grasps of the weakest direction, mean over grasps of the mean), a grasp whose release did not rest counted as 0 (it holds nothing); failed_releases how many grasps that is.\n"
+        );
     }
     s
 }

@@ -187,6 +187,7 @@ impl Panel {
         registry: &Registry,
         hand_file: &std::path::Path,
         design: &handopt_core::Design,
+        opts: &serde_json::Value,
     ) -> Result<(), Error> {
         let Some((_, tool)) = registry
             .hand_tools()
@@ -196,7 +197,8 @@ impl Panel {
                 "the comparison's closing simulations: no simulate tool is registered".into(),
             ));
         };
-        let opts = json!({ "resist": true });
+        let mut opts = opts.clone();
+        opts["resist"] = json!(true);
         let (mut q, mut lo, mut mean, mut rested) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for g in &self.grasps {

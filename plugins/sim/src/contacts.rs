@@ -75,6 +75,26 @@ pub(crate) struct ContactReading {
 }
 
 impl ContactReading {
+    pub fn empty() -> Self {
+        ContactReading {
+            contacts: Vec::new(),
+            per_link: BTreeMap::new(),
+            max_penetration_m: 0.0,
+            max_gap_m: 0.0,
+        }
+    }
+
+    /// Add one link's merged contact of `points` force-bearing engine
+    /// points, the nearest `nearest` from the object (m; negative inside),
+    /// marked at its friction limit (tangential ≥ 0.98 μ × normal, μ > 0).
+    pub fn push(&mut self, mut c: SimContact, points: usize, nearest: f64, mu: f64) {
+        c.at_friction_limit = mu > 0.0 && c.tangential_force >= 0.98 * mu * c.normal_force;
+        self.per_link.insert(c.link.clone(), points);
+        self.contacts.push(c);
+        self.max_penetration_m = self.max_penetration_m.max(-nearest);
+        self.max_gap_m = self.max_gap_m.max(nearest);
+    }
+
     /// Whether a net force `net` (N) on the object is out of balance: past
     /// `fraction` of the contact forces' summed magnitudes and past 1 mN
     /// ([`MAX_UNBALANCED_N`]).
@@ -86,12 +106,7 @@ impl ContactReading {
 
 /// The link–object contacts, merged per link.
 pub(crate) fn read(w: &World, dt: f64, mu: f64) -> ContactReading {
-    let mut out = ContactReading {
-        contacts: Vec::new(),
-        per_link: BTreeMap::new(),
-        max_penetration_m: 0.0,
-        max_gap_m: 0.0,
-    };
+    let mut out = ContactReading::empty();
     for (name, col, _) in &w.links {
         let Some(pair) = w.world.contact_pair(*col, w.object_collider) else {
             continue;
@@ -99,12 +114,8 @@ pub(crate) fn read(w: &World, dt: f64, mu: f64) -> ContactReading {
         if !pair.has_any_active_contact() {
             continue;
         }
-        if let Some((mut c, points, nearest)) = merge(w, pair, *col, name, dt) {
-            c.at_friction_limit = mu > 0.0 && c.tangential_force >= 0.98 * mu * c.normal_force;
-            out.contacts.push(c);
-            out.per_link.insert(name.clone(), points);
-            out.max_penetration_m = out.max_penetration_m.max(-nearest);
-            out.max_gap_m = out.max_gap_m.max(nearest);
+        if let Some((c, points, nearest)) = merge(w, pair, *col, name, dt) {
+            out.push(c, points, nearest, mu);
         }
     }
     out

@@ -24,7 +24,7 @@
 //! | `contacts.rs` | the engine's contacts merged per link, friction, penetration |
 //! | `result.rs` | what a closing reports: `SimResult`, its phases, shake steps, settings |
 //! | `resist.rs` | the disturbance resistance after the release (`--resist`) |
-//! | `crosscheck.rs` | another engine's closing (MuJoCo's, `handopt crosscheck`) scored as rapier's is |
+//! | `mujoco.rs` | MuJoCo as an `Engine`: the exported model stepped by `scripts/mujoco/worker.py` over a pipe |
 //! | `mjcf.rs` | the MJCF export: the same model for MuJoCo (`handopt hand export --mjcf`) |
 //! | `statics.rs` | torque balance, fixture wrench, the compliant model's forces, wrench spaces |
 //!
@@ -34,10 +34,10 @@
 #![forbid(unsafe_code)]
 
 mod contacts;
-pub mod crosscheck;
 mod effort;
 mod engine;
 pub mod mjcf;
+pub mod mujoco;
 mod options;
 mod rapier;
 mod resist;
@@ -47,6 +47,7 @@ mod step;
 mod world;
 
 pub use contacts::SimContact;
+pub use options::EngineKind;
 pub use options::{
     HELD_DISTANCE_M, HELD_TURN_RAD, MAX_LIMIT_VIOLATION, MAX_READING_IMBALANCE,
     MAX_RESIST_DIRECTIONS, MAX_REST_PENETRATION_M, MAX_STROKE_M, MAX_TENDON_FORCE_N,
@@ -116,16 +117,55 @@ pub fn simulate(
         Ok(p) => p,
         Err(stop) => return Ok(stop),
     };
-    if ContactModel::of(&p.gs.params)?.0 != ContactModel::HardFinger {
-        return Err(Error::input(
-            &hand.file,
-            format!("{grasp}.params.contact_model"),
-            "hard_finger for simulate (rapier realises the hard finger only; a soft finger's moment about its normal is MuJoCo's condim 4: hand export --mjcf)",
-        ));
-    }
+    let model = ContactModel::of(&p.gs.params)?.0;
     let fixed = opts.protocol != Protocol::Free;
-    let w = build_at(hand, &p, &p.start, fixed, opts)?;
-    close(hand, grasp, &p, w, opts)
+    match opts.engine {
+        EngineKind::Rapier => {
+            if model != ContactModel::HardFinger {
+                return Err(Error::input(
+                    &hand.file,
+                    format!("{grasp}.params.contact_model"),
+                    "hard_finger for simulate in rapier (it realises the hard finger only; a soft finger's moment about its normal is MuJoCo's condim 4: --engine mujoco)",
+                ));
+            }
+            let w = build_at(hand, &p, &p.start, fixed, opts)?;
+            close(hand, grasp, &p, w, opts, settings(opts, model, None))
+        }
+        EngineKind::Mujoco => {
+            let xml = mjcf::export(hand, design, Some(grasp), opts)?;
+            let mut w = mujoco::MjWorld::load(&xml, &hand.body.names(), opts)?;
+            if !fixed {
+                w.release()?;
+            }
+            let settings = settings(opts, model, Some(w.settings.clone()));
+            close(hand, grasp, &p, w, opts, settings)
+        }
+    }
+}
+
+/// The rapier3d-f64 release the workspace builds (Cargo.lock's: tested).
+pub const RAPIER_VERSION: &str = "0.36.1";
+
+/// The engine settings a result reports: rapier's from the options,
+/// MuJoCo's as its model compiled them (`mj`; none before it ran).
+fn settings(
+    opts: &SimOptions,
+    model: ContactModel,
+    mj: Option<mujoco::MujocoSettings>,
+) -> Settings {
+    let rapier = opts.engine == EngineKind::Rapier;
+    Settings {
+        engine: match (&mj, rapier) {
+            (Some(m), _) => format!("mujoco {}", m.version),
+            (None, true) => format!("rapier3d-f64 {RAPIER_VERSION}"),
+            (None, false) => "mujoco".into(),
+        },
+        dt_s: opts.dt_s,
+        contact_model: model.name(),
+        contact_hz: rapier.then_some(opts.contact_hz),
+        iterations: rapier.then_some(opts.iterations),
+        mujoco: mj,
+    }
 }
 
 /// The protocol in any engine, from its world built at the start posture.
@@ -135,6 +175,7 @@ fn close<E: Engine>(
     p: &Prepared,
     mut w: E,
     opts: &SimOptions,
+    settings: Settings,
 ) -> Result<SimResult, Error> {
     let fixed = opts.protocol != Protocol::Free;
     let planned = Planned::of(&w);
@@ -159,7 +200,7 @@ fn close<E: Engine>(
         stroke_m: opts.stroke_m,
         mu: p.gs.params.mu,
         open_rad: p.open_used,
-        settings: settings(opts),
+        settings,
         reason: None,
     };
     match opts.protocol {
@@ -247,15 +288,6 @@ const SHAKE: [(&str, [f64; 3]); 6] = [
     ("+z", [0.0, 0.0, 1.0]),
     ("-z", [0.0, 0.0, -1.0]),
 ];
-
-fn settings(opts: &SimOptions) -> Settings {
-    Settings {
-        contact_hz: opts.contact_hz,
-        dt_s: opts.dt_s,
-        iterations: opts.iterations,
-        contact_model: ContactModel::HardFinger.name(),
-    }
-}
 
 /// The object's planned pose (its pose when the world is built).
 struct Planned {
@@ -373,13 +405,7 @@ fn prepare(
         },
         inside.1 * 1e3
     );
-    Ok(Err(stopped(
-        grasp,
-        &p.drive.target,
-        p.gs.params.mu,
-        opts,
-        why,
-    )))
+    Ok(Err(stopped(grasp, &p.drive.target, &p.gs, opts, why)))
 }
 
 /// The grasp posture opened by `open` on each tendon-driven joint (against
@@ -516,7 +542,15 @@ fn phase<E: Engine>(
     })
 }
 
-fn stopped(grasp: &str, q: &[f64], mu: f64, opts: &SimOptions, reason: String) -> SimResult {
+fn stopped(
+    grasp: &str,
+    q: &[f64],
+    gs: &GraspSystem,
+    opts: &SimOptions,
+    reason: String,
+) -> SimResult {
+    let mu = gs.params.mu;
+    let model = ContactModel::of(&gs.params).map_or(ContactModel::HardFinger, |m| m.0);
     let closing = Phase {
         status: SimStatus::StartPenetration,
         time_s: 0.0,
@@ -557,7 +591,7 @@ fn stopped(grasp: &str, q: &[f64], mu: f64, opts: &SimOptions, reason: String) -
         stroke_m: opts.stroke_m,
         mu,
         open_rad: 0.0,
-        settings: settings(opts),
+        settings: settings(opts, model, None),
         reason: Some(reason),
     }
 }

@@ -117,12 +117,6 @@ pub fn export(
     opts: &SimOptions,
 ) -> Result<String, Error> {
     opts.check()?;
-    if opts.stroke_m.is_some() {
-        return Err(Error::setting(
-            "stroke_m",
-            "a tendon force: the MJCF export drives its tendons by force (a stroke is not exported yet)",
-        ));
-    }
     let drive = drive(hand, design)?;
     let nq = hand.body.joints.len();
     // The start posture, each servo's target (the grasp's angle), the
@@ -219,7 +213,7 @@ pub fn export(
         model = model.child(asset);
     }
     model = model.child(world);
-    let (tendons, actuators, ctrl) = actuation(hand, &drive, &target, opts);
+    let (tendons, actuators, ctrl) = actuation(hand, &drive, &start, &target, opts);
     if !tendons.children.is_empty() {
         model = model.child(tendons);
     }
@@ -253,17 +247,21 @@ pub fn export(
 }
 
 /// Contacts and the hold as stiff as MuJoCo allows at the time step
-/// (`solref` time constant 2 dt, the `refsafe` floor; `solimp` 0.99–0.999):
-/// with MuJoCo's defaults (20 ms, 0.9–0.95) the power grasp's contacts sank
-/// 0.7 mm and the weld let the held cylinder move 6.3 mm in phase 1, where
-/// the rapier closing's object is fixed and its contacts sink < 0.1 mm.
+/// (`solref` time constant 2 dt, the `refsafe` floor; `solimp` 0.9999, the
+/// largest impedance MuJoCo accepts): with MuJoCo's defaults (20 ms,
+/// 0.9–0.95) the power grasp's contacts sank 0.7 mm and the weld let the
+/// held cylinder move 6.3 mm in phase 1; at 0.99–0.999 the two-finger
+/// ball's contacts still sank 124 µm (its fingers 3.3 mrad past the
+/// statics), at 0.9999 1.3 µm (0.1 mrad), where rapier's sink < 5 µm. The
+/// joint limits as stiff: at MuJoCo's defaults the Table IV design's
+/// closings ended `past_limits` on all five grasps.
 ///
 /// The contact model is the grasp's: a hard finger is `condim` 3 (no
 /// moment about the normal), a soft finger `condim` 4 with its torsional
 /// friction γ (MuJoCo's second friction coefficient, in m as here).
 fn stiff_defaults(params: &handopt_core::MetricParams, dt: f64) -> Result<El, Error> {
     let solref = nums(&[2.0 * dt, 1.0]);
-    let solimp = "0.99 0.999 0.001";
+    let solimp = "0.9999 0.9999 0.001";
     let (model, gamma) = ContactModel::of(params)?;
     let condim = match model {
         ContactModel::HardFinger => "3",
@@ -276,6 +274,11 @@ fn stiff_defaults(params: &handopt_core::MetricParams, dt: f64) -> Result<El, Er
                 .a("friction", nums(&[params.mu, gamma, 0.0]))
                 .a("solref", solref.clone())
                 .a("solimp", solimp),
+        )
+        .child(
+            El::new("joint")
+                .a("solreflimit", solref.clone())
+                .a("solimplimit", solimp),
         )
         .child(El::new("equality").a("solref", solref).a("solimp", solimp)))
 }
@@ -477,10 +480,23 @@ fn object_body(o: &Object, file: &str) -> Result<El, Error> {
         ))
 }
 
-/// Tendons with the pulley radii as coefficients and a motor each; direct
-/// drives as position servos. Also the keyframe's controls: each tendon
-/// at the closing's force, each servo at its target.
-fn actuation(hand: &TomlHand, d: &Drive, target: &[f64], opts: &SimOptions) -> (El, El, Vec<f64>) {
+/// Tendons with the pulley radii as coefficients and an actuator each;
+/// direct drives as position servos. Also the keyframe's controls: each
+/// tendon at the closing's force, each servo at its target.
+///
+/// Equal force: a `motor` whose control is the tendon force (N). Equal
+/// stroke M: a `position` actuator of gain k_a (the tendon's series
+/// stiffness) whose target is the tendon's length at the start posture
+/// plus M, its force limited to ≥ 0: f_t = k_a · max(0, M − Σ_j r_j (q_j −
+/// q_j^open)), the tension `simulate` applies (`effort.rs`), since the
+/// fixed tendon's length is Σ_j r_j q_j.
+fn actuation(
+    hand: &TomlHand,
+    d: &Drive,
+    start: &[f64],
+    target: &[f64],
+    opts: &SimOptions,
+) -> (El, El, Vec<f64>) {
     let names = hand.body.names();
     let mut tendons = El::new("tendon");
     let mut actuators = El::new("actuator");
@@ -497,13 +513,24 @@ fn actuation(hand: &TomlHand, d: &Drive, target: &[f64], opts: &SimOptions) -> (
             }
         }
         tendons = tendons.child(f);
-        actuators = actuators.child(
-            El::new("motor")
-                .a("name", t.name.clone())
-                .a("tendon", t.name.clone())
-                .a("ctrlrange", nums(&[0.0, MAX_TENDON_FORCE_N])),
-        );
-        ctrl.push(opts.tendon_force_n);
+        let named = |e: El| e.a("name", t.name.clone()).a("tendon", t.name.clone());
+        match opts.stroke_m {
+            None => {
+                actuators = actuators.child(
+                    named(El::new("motor")).a("ctrlrange", nums(&[0.0, MAX_TENDON_FORCE_N])),
+                );
+                ctrl.push(opts.tendon_force_n);
+            }
+            Some(m) => {
+                let open: f64 = (0..names.len()).map(|k| d.r[(k, ti)] * start[k]).sum();
+                actuators = actuators.child(
+                    named(El::new("position"))
+                        .a("kp", format!("{}", d.kt[ti]))
+                        .a("forcerange", nums(&[0.0, 1e9])),
+                );
+                ctrl.push(open + m);
+            }
+        }
     }
     let nt = hand.spec.tendons.len();
     for (ai, a) in hand.spec.actuators.iter().enumerate() {

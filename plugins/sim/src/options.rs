@@ -32,6 +32,27 @@ impl Protocol {
     }
 }
 
+/// The physics engine a closing runs in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum EngineKind {
+    /// rapier3d (f64), in process: the default.
+    #[default]
+    Rapier,
+    /// MuJoCo, from the PyPI wheel, in a worker process (`mujoco.rs`).
+    Mujoco,
+}
+
+impl EngineKind {
+    /// The name on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            EngineKind::Rapier => "rapier",
+            EngineKind::Mujoco => "mujoco",
+        }
+    }
+}
+
 /// Simulation settings (a script's options map uses these names; unknown
 /// keys are refused).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -78,6 +99,11 @@ pub struct SimOptions {
     pub resist_rate_n_per_s: f64,
     /// The load's cap (N).
     pub resist_cap_n: f64,
+    /// The physics engine.
+    pub engine: EngineKind,
+    /// The Python that runs MuJoCo (`engine = mujoco`); unset: see
+    /// `mujoco::python`.
+    pub python: Option<std::path::PathBuf>,
 }
 
 /// The most extra resistance directions accepted.
@@ -158,6 +184,8 @@ impl Default for SimOptions {
             resist_seed: 1,
             resist_rate_n_per_s: RESIST_RATE_N_PER_S,
             resist_cap_n: RESIST_CAP_N,
+            engine: EngineKind::Rapier,
+            python: None,
         }
     }
 }
@@ -294,6 +322,40 @@ impl SimOptions {
         }
         if self.shake && self.protocol != Protocol::TwoPhase {
             return Err(bad("shake", two_phase("shake")));
+        }
+        if self.engine == EngineKind::Mujoco {
+            self.rapier_only()?;
+        }
+        Ok(())
+    }
+
+    /// MuJoCo has none of rapier's own settings: a value other than the
+    /// default is refused, never ignored (MuJoCo's contacts are the
+    /// export's: `solref` 2 dt, docs/physics.md, "MuJoCo").
+    fn rapier_only(&self) -> Result<(), Error> {
+        let d = SimOptions::default();
+        let what = |key: &str, default: String, got: String| {
+            Error::setting(
+                key,
+                format!(
+                    "{default} with engine mujoco (rapier's own setting; MuJoCo's contacts and solver are the exported model's), got {got}"
+                ),
+            )
+        };
+        if self.multibody {
+            return Err(what("multibody", "off".into(), "on".into()));
+        }
+        if self.contact_hz != d.contact_hz {
+            let (default, got) = (d.contact_hz, self.contact_hz);
+            return Err(what(
+                "contact_hz",
+                format!("{default}"),
+                handopt_core::short(got),
+            ));
+        }
+        if self.iterations != d.iterations {
+            let (default, got) = (d.iterations, self.iterations);
+            return Err(what("iterations", format!("{default}"), got.to_string()));
         }
         Ok(())
     }

@@ -94,15 +94,22 @@ pub struct ShakeStep {
 /// The engine settings a result was computed with.
 #[derive(Clone, Debug, Serialize)]
 pub struct Settings {
-    /// Contact natural frequency (Hz).
-    pub contact_hz: f64,
+    /// The engine and its version (`rapier3d-f64 0.36.1`, `mujoco 3.3.7`).
+    pub engine: String,
     /// Time step (s).
     pub dt_s: f64,
-    /// Solver iterations per step.
-    pub iterations: usize,
     /// The contact model the engine realised (docs/physics.md, "The
     /// contact model").
     pub contact_model: &'static str,
+    /// rapier: contact natural frequency (Hz).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_hz: Option<f64>,
+    /// rapier: solver iterations (substeps) per step.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<usize>,
+    /// MuJoCo: the model's solver settings, as MuJoCo compiled them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mujoco: Option<crate::mujoco::MujocoSettings>,
 }
 
 /// The result of one closing simulation.

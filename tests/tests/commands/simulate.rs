@@ -7,7 +7,12 @@ use handopt_tests::*;
 use serde_json::Value;
 
 fn sim(args: &[&str]) -> (i32, Value, String) {
-    let mut a = vec!["simulate"];
+    sim_in("rapier", args)
+}
+
+/// `simulate … --json` in an engine (`rapier`, `mujoco`).
+fn sim_in(engine: &str, args: &[&str]) -> (i32, Value, String) {
+    let mut a = vec!["simulate", "--engine", engine];
     a.extend_from_slice(args);
     a.push("--json");
     let (code, out, err) = cli(&a);
@@ -159,6 +164,17 @@ fn with_mu(fixture: &str, tag: &str) -> String {
 /// solution of its own joint balance).
 #[test]
 fn closings_reproduce_the_statics_of_the_planned_geometry() {
+    statics_in("rapier");
+}
+
+#[test]
+#[ignore = "needs MuJoCo: tests/mujoco/run.sh runs it (CI)"]
+fn mujoco_closings_reproduce_the_statics_of_the_planned_geometry() {
+    statics_in("mujoco");
+}
+
+fn statics_in(engine: &str) {
+    let sim = |args: &[&str]| sim_in(engine, args);
     let box_file = path("tests/fixtures/two_finger_box.toml");
     let ball_file = path("tests/fixtures/two_finger_pinch.toml");
     let box_mu = with_mu("tests/fixtures/two_finger_box.toml", "sim-box-mu");
@@ -418,6 +434,17 @@ fn a_closing_the_engine_cannot_resolve_is_flagged_not_settled() {
 /// a stroke and a tendon force together are refused.
 #[test]
 fn a_stroke_closes_with_the_tension_its_run_leaves() {
+    stroke_in("rapier");
+}
+
+#[test]
+#[ignore = "needs MuJoCo: tests/mujoco/run.sh runs it (CI)"]
+fn mujoco_a_stroke_closes_with_the_tension_its_run_leaves() {
+    stroke_in("mujoco");
+}
+
+fn stroke_in(engine: &str) {
+    let sim = |args: &[&str]| sim_in(engine, args);
     let f = path("tests/fixtures/two_finger_box.toml");
     let stroke = 0.004;
     let (code, doc, err) = sim(&[&f, "--protocol", "fixed", "--stroke", "0.004"]);
@@ -1076,6 +1103,17 @@ fn the_design_files_evaluate() {
 /// the planned geometry. A lost release gets `resist` null with the reason.
 #[test]
 fn the_resistance_equals_the_slip_force_of_the_statics() {
+    resistance_in("rapier");
+}
+
+#[test]
+#[ignore = "needs MuJoCo: tests/mujoco/run.sh runs it (CI)"]
+fn mujoco_the_resistance_equals_the_slip_force_of_the_statics() {
+    resistance_in("mujoco");
+}
+
+fn resistance_in(engine: &str) {
+    let sim = |args: &[&str]| sim_in(engine, args);
     let f = path("tests/fixtures/three_finger_resist.toml");
     let (code, doc, err) = sim(&[&f, "--resist"]);
     assert_eq!(code, 0, "{err}");
@@ -1334,10 +1372,11 @@ fn hand_export_writes_the_closing_as_mjcf() {
     assert_eq!(code, 0, "{err}");
 }
 
-/// `crosscheck` tells a MuJoCo that refused the exported model from a
-/// Python that cannot run MuJoCo (found by the hostile round: it blamed
-/// `--python` with an empty reason). Two stand-ins for the Python: one that
-/// exits as close.py does when MuJoCo refuses a model, one that prints nothing.
+/// `crosscheck` (and `simulate --engine mujoco`) tell a MuJoCo that refused
+/// the exported model from a Python that cannot run MuJoCo (found by the
+/// hostile round: it blamed `--python` with an empty reason). Two stand-ins
+/// for the Python: one that answers the worker's `load` as MuJoCo's refusal
+/// does, one that exits printing nothing.
 #[test]
 fn crosscheck_names_a_refused_model_apart_from_a_broken_python() {
     use std::os::unix::fs::PermissionsExt;
@@ -1350,14 +1389,14 @@ fn crosscheck_names_a_refused_model_apart_from_a_broken_python() {
     };
     let refused = fake(
         "refusing",
-        "echo \"MuJoCo refused the model x.xml: XML Error: repeated name 'world' in body\" >&2\nexit 3",
+        "read line\necho '{\"error\": \"ValueError: XML Error: repeated name world in body\"}'",
     );
     let silent = fake("silent", "exit 1");
     let f = path("tests/fixtures/two_finger_box.toml");
     let (code, _, err) = cli(&["crosscheck", &f, "--python", &refused]);
     assert_eq!(code, 1, "{err}");
     assert!(
-        err.contains("MuJoCo refused the exported model") && err.contains("repeated name 'world'"),
+        err.contains("MuJoCo refused the exported model") && err.contains("repeated name world"),
         "{err}"
     );
     assert!(!err.contains("--python"), "{err}");
