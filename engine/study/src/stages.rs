@@ -51,11 +51,15 @@ impl Optimised {
             first_error,
             evaluated,
         } = self;
+        // A shard is a part of a run: its stages and `finish` are the
+        // merged run's (they would see a shard's evaluations only).
+        let shard = run.manifest().optimiser.config.get("shard").is_some();
         let stages = match summary.termination {
             Termination::Interrupted => None,
+            _ if shard => Some(Vec::new()),
             _ => run_stages(&run, threads, log)?,
         };
-        if let (Some(best), Some(stages)) = (&summary.best, &stages) {
+        if let (Some(best), Some(stages), false) = (&summary.best, &stages, shard) {
             let bests: Vec<(String, Design)> = stages
                 .iter()
                 .map(|s| (s.label.clone(), Design(s.best.design.clone())))

@@ -759,15 +759,16 @@ study(#{ space: s, objective: "o", optimiser: random_sample(), budget: 2 });
 }
 
 /// A Latin hypercube study: every variable's range holds one design per
-/// stratum, and its shards, merged, are the unsharded run's designs and
-/// best (the plan is drawn whole from the seed).
+/// stratum, and its shards, merged, are the unsharded run's designs, best
+/// and `finish` (the plan is drawn whole from the seed); a shard runs no
+/// `finish` of its own (it would see its part only).
 #[test]
 fn a_latin_hypercube_study_shards_and_merges_to_the_whole() {
     let dir = temp_dir("lhs-study");
     let script = dir.join("s.rhai");
     std::fs::write(
         &script,
-        "let s = design_space();\ns.float(\"x\", 0.0, 1.0);\ns.float(\"y\", 0.0, 1.0);\nfn o(d, c) { (d.x - 0.3) * (d.x - 0.3) + d.y }\nstudy(#{ space: s, objective: \"o\", optimiser: latin_hypercube(#{ n: 7, batch: 3 }), budget: 7 });\n",
+        "let s = design_space();\ns.float(\"x\", 0.0, 1.0);\ns.float(\"y\", 0.0, 1.0);\nfn o(d, c) { (d.x - 0.3) * (d.x - 0.3) + d.y }\nfn f(b, c) { #{ markdown: \"evaluations \" + c.evaluations.len() } }\nstudy(#{ space: s, objective: \"o\", optimiser: latin_hypercube(#{ n: 7, batch: 3 }), budget: 7, finish: \"f\" });\n",
     )
     .unwrap();
     let run = |extra: &[&str], out: &str| {
@@ -823,4 +824,9 @@ fn a_latin_hypercube_study_shards_and_merges_to_the_whole() {
         r["best"].clone()
     };
     assert_eq!(best(&merged), best(&whole));
+    let md = |d: &Path| std::fs::read_to_string(d.join("report.md")).ok();
+    assert_eq!(md(&whole).as_deref(), Some("evaluations 7"));
+    assert_eq!(md(&merged), md(&whole));
+    assert_eq!(md(&s0), None);
+    assert_eq!(md(&s1), None);
 }
