@@ -41,6 +41,10 @@ const FLAGS: &[(&str, &str, &str)] = &[
     (OPTIONS, "unit", "--unit"),
     (OPTIONS, "merge", "--merge"),
     (OPTIONS, "budget", "--budget"),
+    // handopt physics-stats (handopt_study::physics_stats::Settings).
+    (OPTIONS, "primary", "--primary"),
+    (OPTIONS, "resamples", "--resamples"),
+    (OPTIONS, "permutations", "--permutations"),
     // Every command that loads plugins.
     (OPTIONS, "plugins", "--plugin"),
     // handopt preload (handopt_metrics::preload::PreloadOptions).

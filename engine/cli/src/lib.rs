@@ -20,6 +20,7 @@
 //! | `crosscheck.rs` | `handopt crosscheck` (rapier against MuJoCo) |
 //! | `run.rs` | `handopt run` (new, resumed, sharded, merged; Ctrl-C) |
 //! | `compare.rs` | `handopt compare` |
+//! | `physics_stats.rs` | `handopt physics-stats` |
 //! | `progress.rs` | a run's progress bar or lines |
 //! | `plugins.rs` | `handopt plugins check` (the conformance checks) |
 
@@ -32,6 +33,7 @@ mod crosscheck;
 mod eval;
 pub mod flags;
 mod hand;
+mod physics_stats;
 mod picture;
 mod plugins;
 mod preload;
@@ -117,6 +119,10 @@ enum Command {
     /// Compare objectives of a comparison script: same optimiser, budget and
     /// seeds for each, best designs cross-scored on one panel (shardable).
     Compare(compare::CompareArgs),
+    /// The decisive study's analysis: each measure against the resistance
+    /// given the spring stiffness, on discovery and confirmation samples,
+    /// with the verdicts of the rule written before the run.
+    PhysicsStats(physics_stats::PhysicsStatsArgs),
     /// Time metrics on a hand's grasps (built-in and plugin metrics alike).
     Bench(bench::BenchArgs),
     /// List the functions study scripts can call (signatures).
@@ -298,6 +304,7 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Metrics => list_metrics(&registry, out),
         Command::Run(a) => run::run(&registry, &a, out, err),
         Command::Compare(a) => compare::run(&registry, &a, out, err),
+        Command::PhysicsStats(a) => physics_stats::run(&a, out),
         Command::ScriptFunctions => {
             let mut sigs = handopt_script::signatures(std::sync::Arc::new(registry.clone()));
             sigs.sort();

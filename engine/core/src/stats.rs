@@ -79,6 +79,26 @@ fn residuals(a: &[f64], z: &[f64]) -> Option<Vec<f64>> {
     )
 }
 
+/// The residuals of `x`'s ranks after their least-squares line on `z`'s
+/// ranks: what the partial Spearman ρ correlates (and a residual plot
+/// draws). None for unequal lengths or a constant `z`.
+pub fn rank_residuals(x: &[f64], z: &[f64]) -> Option<Vec<f64>> {
+    if x.len() != z.len() || x.is_empty() {
+        return None;
+    }
+    residuals(&ranks(x), &ranks(z))
+}
+
+/// The coefficient of variation: the population standard deviation over
+/// the mean (the article's objective over the grasps' PGRs). None when
+/// empty, non-finite or the mean is 0.
+pub fn cv(x: &[f64]) -> Option<f64> {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let s = (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n).sqrt();
+    (!x.is_empty() && m != 0.0 && (s / m).is_finite()).then_some(s / m)
+}
+
 /// The partial Spearman ρ of `x` and `y` given `z`: the ranks of `x` and
 /// of `y` each regressed on the ranks of `z`, the Pearson correlation of
 /// the residuals (equal to (ρxy − ρxz ρyz)/√((1 − ρxz²)(1 − ρyz²)),
@@ -250,6 +270,34 @@ pub fn spearman_ci(x: &[f64], y: &[f64], resamples: usize, seed: u64) -> Option<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rank_residuals_are_what_the_partial_rho_correlates_and_cv_is_the_population_one() {
+        let x = [1.0, 4.0, 2.0, 8.0, 5.0, 7.0];
+        let y = [2.0, 3.0, 1.0, 9.0, 4.0, 5.0];
+        let z = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let (ex, ey) = (
+            rank_residuals(&x, &z).unwrap(),
+            rank_residuals(&y, &z).unwrap(),
+        );
+        assert!((pearson(&ex, &ey).unwrap() - partial_spearman(&x, &y, &z).unwrap()).abs() < 1e-12);
+        // The residuals sum to 0 and are orthogonal to z's ranks.
+        assert!(ex.iter().sum::<f64>().abs() < 1e-12);
+        assert!(
+            ex.iter()
+                .zip(&z)
+                .map(|(e, r)| e * (r - 3.5))
+                .sum::<f64>()
+                .abs()
+                < 1e-12
+        );
+        assert_eq!(rank_residuals(&x, &[1.0; 6]), None);
+        assert_eq!(rank_residuals(&x, &z[..3]), None);
+        // std of [2, 4] is 1 (population), mean 3.
+        assert_eq!(cv(&[2.0, 4.0]), Some(1.0 / 3.0));
+        assert_eq!(cv(&[-1.0, 1.0]), None);
+        assert_eq!(cv(&[]), None);
+    }
 
     #[test]
     fn ties_share_their_average_rank() {

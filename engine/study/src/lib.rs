@@ -16,6 +16,7 @@
 //! | [`stages`] | [`Unit`]: one run of a comparison's objective or a study's stage, kept, resumed or new |
 //! | [`merge`] | the shards of a grid or sweep study merged into one run |
 //! | [`compare`] | [`compare::run`], [`compare::merge`]: the units of a comparison script, the panel, its tables and plots |
+//! | [`physics_stats`] | the decisive study's analysis: correlations given k, cluster intervals, Holm, the verdicts, its report |
 //! | [`panel`] | [`Panel`]: one design scored on every metric and grasp, its summaries by [`panel::Column`] |
 //! | [`outputs`] | the files and scatter plots a study's `finish` asks for |
 //! | [`plot`] | the SVG plots (plotters) |
@@ -27,6 +28,7 @@ pub mod compare;
 pub mod merge;
 pub mod outputs;
 pub mod panel;
+pub mod physics_stats;
 pub mod plot;
 pub mod plugins;
 pub mod run;

@@ -279,35 +279,63 @@ pub fn pareto(names: (&str, &str), all: &[(f64, f64)], front: &[(f64, f64)]) -> 
 
 /// A scatter plot: one colour per named group of (x, y) points.
 pub fn scatter(title: &str, labels: (&str, &str), groups: &[(String, Vec<(f64, f64)>)]) -> String {
+    render(760, 460, |root| scatter_panel(root, title, labels, groups))
+}
+
+/// Scatter panels on a grid (two columns), each with its own axes and one
+/// colour per named group, the same group the same colour in every panel;
+/// a panel without points says so.
+pub fn scatter_panels(title: &str, labels: (&str, &str), panels: &[(String, Series)]) -> String {
+    let cols = 2usize;
+    let rows = panels.len().div_ceil(cols).max(1);
+    render(1000, 40 + 300 * rows as u32, |root| {
+        let body = root.titled(title, ("sans-serif", 16)).map_err(err)?;
+        for (cell, (name, groups)) in body.split_evenly((rows, cols)).iter().zip(panels) {
+            scatter_panel(cell, name, labels, groups)?;
+        }
+        Ok(())
+    })
+}
+
+fn scatter_panel(
+    area: &Area,
+    name: &str,
+    labels: (&str, &str),
+    groups: &[(String, Vec<(f64, f64)>)],
+) -> Result<(), String> {
     let pts = || groups.iter().flat_map(|g| g.1.iter());
+    let empty = pts().next().is_none();
     let (x0, x1) = range(pts().map(|p| p.0));
     let (y0, y1) = range(pts().map(|p| p.1));
-    render(760, 460, |root| {
-        let mut c = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 16))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(err)?;
-        c.configure_mesh()
-            .x_desc(labels.0)
-            .y_desc(labels.1)
-            .draw()
-            .map_err(err)?;
-        for (k, (name, points)) in groups.iter().enumerate() {
-            let col = colour(k);
-            c.draw_series(points.iter().map(|p| Circle::new(*p, 3, col.filled())))
-                .map_err(err)?
-                .label(name.as_str())
-                .legend(move |(x, y)| Circle::new((x + 10, y), 3, col.filled()));
-        }
-        c.configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)
-    })
+    let caption = if empty {
+        format!("{name}: no points")
+    } else {
+        name.to_string()
+    };
+    let mut c = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 14))
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    c.configure_mesh()
+        .x_desc(labels.0)
+        .y_desc(labels.1)
+        .label_style(("sans-serif", 11))
+        .draw()
+        .map_err(err)?;
+    for (k, (label, points)) in groups.iter().enumerate() {
+        let col = colour(k);
+        c.draw_series(points.iter().map(|p| Circle::new(*p, 3, col.filled())))
+            .map_err(err)?
+            .label(label.as_str())
+            .legend(move |(x, y)| Circle::new((x + 10, y), 3, col.filled()));
+    }
+    if !empty {
+        legend(&mut c, 10)?;
+    }
+    Ok(())
 }
 
 /// One panel per design variable: every series of the report against that

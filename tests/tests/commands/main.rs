@@ -9,6 +9,7 @@ mod cli;
 mod compare;
 mod fuzz;
 mod hostile;
+mod physics_stats;
 mod plugins;
 mod run;
 mod simulate;

@@ -61,11 +61,8 @@ pub(super) fn module() -> Module {
     t.func("std", |a: Array| std(&numbers(&a, "std")?));
     t.func("cv", |a: Array| -> Rhai<f64> {
         let x = numbers(&a, "cv")?;
-        let m = mean(&x)?;
-        if m == 0.0 {
-            return err("cv: the mean is 0");
-        }
-        Ok(std(&x)? / m)
+        mean(&x)?;
+        handopt_core::stats::cv(&x).ok_or_else(|| "cv: the mean is 0".into())
     });
     t.func("min_of", |a: Array| -> Rhai<f64> {
         let x = numbers(&a, "min_of")?;
