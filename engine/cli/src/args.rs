@@ -105,7 +105,7 @@ pub fn chosen_grasps(asked: &[String], all: impl FnOnce() -> Vec<String>) -> Vec
 /// What a closing simulation runs on (`simulate`, `crosscheck`).
 #[derive(clap::Args, Debug)]
 pub struct ClosingArgs {
-    /// A tendon-form hand file.
+    /// A hand file (tendon form, or coupled by mimic joints with --engine mujoco).
     pub file: PathBuf,
     /// Grasp(s) (default: all).
     #[arg(long)]
@@ -116,6 +116,10 @@ pub struct ClosingArgs {
     /// Force of every tendon, N (the equal effort).
     #[arg(long, default_value_t = SimOptions::default().tendon_force_n)]
     pub tendon_force: f64,
+    /// A hand coupled by mimic joints (no tendons): each driver's servo
+    /// torque at the grasp posture, N·m (its equal effort).
+    #[arg(long, default_value_t = SimOptions::default().drive_torque_nm)]
+    pub drive_torque: f64,
 }
 
 impl ClosingArgs {

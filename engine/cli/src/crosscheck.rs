@@ -54,6 +54,7 @@ pub fn run(a: &CrosscheckArgs, out: &mut dyn Write) -> Result<(), Error> {
     let opts = SimOptions {
         tendon_force_n: a.on.tendon_force,
         stroke_m: a.stroke,
+        drive_torque_nm: a.on.drive_torque,
         resist: a.resist,
         python: a.python.clone(),
         ..Default::default()
@@ -130,13 +131,7 @@ fn table(out: &mut dyn Write, hand: &TomlHand, rows: &[Row]) {
     let Some(first) = rows.first() else {
         return;
     };
-    let effort = match first.rapier.stroke_m {
-        Some(m) => format!("a {} mm stroke", m * 1e3),
-        None => format!(
-            "{} N per tendon",
-            first.rapier.tendon_force_n.unwrap_or(0.0)
-        ),
-    };
+    let effort = first.rapier.effort.describe();
     let _ = writeln!(
         out,
         "{} at {effort}: {} against {}, the last phase of each closing",

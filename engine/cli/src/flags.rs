@@ -18,6 +18,7 @@ const FLAGS: &[(&str, &str, &str)] = &[
     // handopt simulate, crosscheck (handopt_sim::SimOptions).
     (OPTIONS, "tendon_force_n", "--tendon-force"),
     (OPTIONS, "stroke_m", "--stroke"),
+    (OPTIONS, "drive_torque_nm", "--drive-torque"),
     (OPTIONS, "open_rad", "--open"),
     (OPTIONS, "max_time_s", "--max-time"),
     (OPTIONS, "dt_s", "--dt"),

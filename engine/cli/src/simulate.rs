@@ -139,6 +139,7 @@ impl SimulateArgs {
         Ok(SimOptions {
             tendon_force_n: self.on.tendon_force,
             stroke_m: self.stroke,
+            drive_torque_nm: self.on.drive_torque,
             gravity: self.gravity,
             shake: self.shake,
             open_rad: self.open,
@@ -190,7 +191,14 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
     let text = serde_json::to_string_pretty(&doc)
         .map_err(|e| Error::input("simulate", "", e.to_string()))?;
     if let Some(dir) = &a.out {
-        write_out(dir, &text, &hand, design, &results, &effort(&opts))?;
+        write_out(
+            dir,
+            &text,
+            &hand,
+            design,
+            &results,
+            &effort(&opts, &results),
+        )?;
     }
     if a.json {
         let _ = writeln!(out, "{text}");
@@ -245,11 +253,15 @@ fn write_out(
     Ok(())
 }
 
-/// The effort, as a reader says it: "10 N per tendon" or "a 5 mm stroke".
-fn effort(opts: &SimOptions) -> String {
-    match opts.stroke_m {
-        Some(m) => format!("a {} mm stroke", m * 1e3),
-        None => format!("{} N per tendon", opts.tendon_force_n),
+/// The effort, as a reader says it (the results' own: a coupled hand's
+/// is its drive torque).
+fn effort(opts: &SimOptions, results: &[SimResult]) -> String {
+    match results.first() {
+        Some(r) => r.effort.describe(),
+        None => match opts.stroke_m {
+            Some(m) => format!("a {} mm stroke", m * 1e3),
+            None => format!("{} N per tendon", opts.tendon_force_n),
+        },
     }
 }
 
@@ -282,7 +294,7 @@ fn table(out: &mut dyn Write, hand: &TomlHand, opts: &SimOptions, results: &[Sim
         out,
         "{} — {}, {} protocol{} ({})",
         hand.spec.name,
-        effort(opts),
+        effort(opts, results),
         opts.protocol.name(),
         if opts.gravity { ", gravity on" } else { "" },
         engine_line(opts, results)
@@ -372,9 +384,10 @@ fn resist_table(out: &mut dyn Write, opts: &SimOptions, results: &[SimResult]) {
             .enumerate()
             .min_by(|a, b| a.1.resisted.total_cmp(&b.1.resisted))
             .map_or("—".to_string(), |(k, d)| {
-                let name = AXES
-                    .get(k)
-                    .map_or(format!("extra {}", k - 11), |a| a.to_string());
+                let name = AXES.get(k).map_or_else(
+                    || format!("extra {}", k + 1 - AXES.len()),
+                    |a| a.to_string(),
+                );
                 match d.first_slip.is_empty() {
                     true => name,
                     false => format!("{name} ({})", d.first_slip.join(", ")),

@@ -660,6 +660,46 @@ impl TomlHand {
         Ok(act)
     }
 
+    /// Each joint's coupling for a design: None for a joint that moves on
+    /// its own (a driver), (driver, multiplier) for a mimic joint — the
+    /// file's `coupling` where it sets one, else the URDF's multiplier.
+    pub fn couplings(&self, design: &Design) -> Result<Vec<Option<(usize, f64)>>, Error> {
+        let mut out = Vec::with_capacity(self.body.joints.len());
+        for j in &self.body.joints {
+            let Some((d, mul, _)) = j.mimic else {
+                out.push(None);
+                continue;
+            };
+            let Some(n) = &j.coupling else {
+                out.push(Some((d, mul)));
+                continue;
+            };
+            let key = format!("{}.coupling", j.key);
+            let v = self.finite(n, &key, design)?;
+            if v.abs() > MAX_COUPLING {
+                let key = match n {
+                    Num::Param(p) => p.clone(),
+                    Num::Value(_) => key,
+                };
+                return Err(Error::input(
+                    &self.file,
+                    key,
+                    format!("a coupling factor within ±{MAX_COUPLING}, got {}", short(v)),
+                ));
+            }
+            out.push(Some((d, v)));
+        }
+        Ok(out)
+    }
+
+    /// A number of the file for a design, finite.
+    fn finite(&self, n: &Num, key: &str, design: &Design) -> Result<f64, Error> {
+        self.spec
+            .resolve(n, design)
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| Error::input(&self.file, key, "a finite number or a known parameter"))
+    }
+
     /// A URDF hand's default actuation: its mimic structure as rigid
     /// synergies. One column per driven (non-mimic) joint: 1 at the joint,
     /// the composed multiplier (or the file's `coupling`) at each joint that
@@ -669,46 +709,14 @@ impl TomlHand {
         let drivers: Vec<usize> = (0..joints.len())
             .filter(|&k| joints[k].mimic.is_none())
             .collect();
-        let value = |n: &Num, key: &str| {
-            self.spec
-                .resolve(n, design)
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    Error::input(&self.file, key, "a finite number or a known parameter")
-                })
-        };
         let mut s = DMatrix::zeros(joints.len(), drivers.len());
-        for (k, j) in joints.iter().enumerate() {
-            let (d, mul) = match j.mimic {
-                None => (k, 1.0),
-                Some((d, mul, _)) => match &j.coupling {
-                    Some(n) => {
-                        let key = format!("{}.coupling", j.key);
-                        let v = value(n, &key)?;
-                        if v.abs() > MAX_COUPLING {
-                            let key = match n {
-                                Num::Param(p) => p.clone(),
-                                Num::Value(_) => key,
-                            };
-                            return Err(Error::input(
-                                &self.file,
-                                key,
-                                format!(
-                                    "a coupling factor within ±{MAX_COUPLING}, got {}",
-                                    short(v)
-                                ),
-                            ));
-                        }
-                        (d, v)
-                    }
-                    None => (d, mul),
-                },
-            };
+        for (k, c) in self.couplings(design)?.into_iter().enumerate() {
+            let (d, mul) = c.unwrap_or((k, 1.0));
             let col = drivers.iter().position(|&x| x == d).unwrap_or_default();
             s[(k, col)] = mul;
         }
         let kd = match &self.spec.drive_stiffness_nm_per_rad {
-            Some(n) => value(n, "drive_stiffness_nm_per_rad")?,
+            Some(n) => self.finite(n, "drive_stiffness_nm_per_rad", design)?,
             None => 1.0,
         };
         if !(MIN_STIFFNESS..=MAX_STIFFNESS).contains(&kd) {

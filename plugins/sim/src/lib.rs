@@ -34,6 +34,7 @@
 #![forbid(unsafe_code)]
 
 mod contacts;
+mod drive;
 mod effort;
 mod engine;
 pub mod mjcf;
@@ -58,17 +59,16 @@ pub use resist::{
     AXIS_DIRECTIONS, Limit, LimitCounts, RESIST_FLOOR, RESIST_TOLERANCE, RampEnd, ResistDirection,
     Resistance,
 };
-pub use result::{Phase, Settings, ShakeStep, SimResult};
+pub use result::{EffortUsed, Phase, Settings, ShakeStep, SimResult};
 pub use step::SimStatus;
 pub use world::PGS_ITERATIONS;
 
-use effort::{Effort, Tendons};
+use drive::Drive;
 use engine::{Engine, ObjectState};
-use handopt_core::{Actuation, ContactModel, Design, Error, GraspSystem, HandModel};
+use handopt_core::{ContactModel, Design, Error, GraspSystem, HandModel};
 use handopt_model::TomlHand;
 use handopt_model::object::Object;
 use nalgebra::Vector3;
-use statics::Drive;
 use world::{Setup, World};
 
 /// Register the `simulate` hand tool (scripts: `simulate(hand, grasp,
@@ -121,6 +121,7 @@ pub fn simulate(
     let fixed = opts.protocol != Protocol::Free;
     match opts.engine {
         EngineKind::Rapier => {
+            refuse_coupling(hand, &p.drive)?;
             if model != ContactModel::HardFinger {
                 return Err(Error::input(
                     &hand.file,
@@ -141,6 +142,27 @@ pub fn simulate(
             close(hand, grasp, &p, w, opts, settings)
         }
     }
+}
+
+/// rapier has no joint coupling: a mimic joint is refused by name, pointing
+/// to the engine that keeps it.
+fn refuse_coupling(hand: &TomlHand, d: &Drive) -> Result<(), Error> {
+    let Some(c) = &d.coupling else {
+        return Ok(());
+    };
+    let Some((k, (driver, _))) = c.of.iter().enumerate().find_map(|(k, x)| x.map(|x| (k, x)))
+    else {
+        return Ok(());
+    };
+    let (j, names) = (&hand.body.joints[k], hand.body.names());
+    Err(Error::input(
+        &hand.file,
+        &j.key,
+        format!(
+            "a joint rapier can move on its own; {} mimics {} (rapier has no joint coupling: --engine mujoco keeps it, as a joint equality)",
+            j.name, names[driver]
+        ),
+    ))
 }
 
 /// The rapier3d-f64 release the workspace builds (Cargo.lock's: tested).
@@ -195,9 +217,8 @@ fn close<E: Engine>(
         shake: None,
         resist: None,
         resist_reason: None,
-        effort: effort_name(opts),
-        tendon_force_n: opts.stroke_m.is_none().then_some(opts.tendon_force_n),
-        stroke_m: opts.stroke_m,
+        effort: effort_used(opts, &p.drive),
+        joints: hand.body.names(),
         mu: p.gs.params.mu,
         open_rad: p.open_used,
         settings,
@@ -331,48 +352,7 @@ fn prepare(
 ) -> Result<Result<Prepared, SimResult>, Error> {
     let gs = hand.grasp_system(grasp, design)?;
     let scene = hand.scene(grasp)?;
-    let Actuation::Tendon { r, kt, ks } = &gs.actuation else {
-        return Err(Error::input(
-            &hand.file,
-            "tendons",
-            "a tendon-form hand ([[tendons]]): the closing simulation pulls tendons",
-        ));
-    };
-    let Some(js) = gs.joints.as_ref() else {
-        return Err(Error::input(&hand.file, "grasps", "joint-level state"));
-    };
-    let nq = js.posture.len();
-    let nt = js.n_tendons;
-    let drive = Drive {
-        // Equal effort: every tendon at the same force, or every actuator
-        // pulled by the same stroke (docs/physics.md, "Effort").
-        tendons: Tendons {
-            r: r.columns(0, nt).into_owned(),
-            kt: kt[..nt].to_vec(),
-            effort: match opts.stroke_m {
-                Some(m) => Effort::Stroke(m),
-                None => Effort::Force(opts.tendon_force_n),
-            },
-            // Set to the start posture once it is found.
-            open: js.posture.clone(),
-        },
-        ks: ks.clone(),
-        preload: js.preload.clone(),
-        // Direct drives (servos) hold their joints at the grasp's angle.
-        servo: (0..nq)
-            .map(|k| (nt..r.ncols()).find(|&a| r[(k, a)] != 0.0).map(|a| kt[a]))
-            .collect(),
-        target: js.posture.clone(),
-        limits: hand
-            .body
-            .joints
-            .iter()
-            .map(|j| {
-                j.limits
-                    .unwrap_or((-std::f64::consts::PI, std::f64::consts::PI))
-            })
-            .collect(),
-    };
+    let drive = drive::of(hand, &gs, design, opts)?;
     let mut p = Prepared {
         gs,
         object: scene.object.clone(),
@@ -384,7 +364,7 @@ fn prepare(
     // around a cylinder), by less: 3/4, 1/2, 1/4, then not at all.
     let mut inside = (String::new(), 0.0);
     for f in [1.0, 0.75, 0.5, 0.25, 0.0] {
-        let q = opened(&p.drive, opts.open_rad * f);
+        let q = p.drive.opened(opts.open_rad * f);
         let w = build_at(hand, &p, &q, true, opts)?;
         match world::start_penetration(&w) {
             None => {
@@ -405,23 +385,14 @@ fn prepare(
         },
         inside.1 * 1e3
     );
-    Ok(Err(stopped(grasp, &p.drive.target, &p.gs, opts, why)))
-}
-
-/// The grasp posture opened by `open` on each tendon-driven joint (against
-/// its tendon torque), within the limits.
-fn opened(d: &Drive, open: f64) -> Vec<f64> {
-    (0..d.target.len())
-        .map(|k| {
-            let side = d.tendons.closing_sign(k);
-            let o = if side != 0.0 && d.servo[k].is_none() {
-                open * side
-            } else {
-                0.0
-            };
-            (d.target[k] - o).clamp(d.limits[k].0, d.limits[k].1)
-        })
-        .collect()
+    Ok(Err(stopped(
+        grasp,
+        hand.body.names(),
+        &p.drive,
+        &p.gs,
+        opts,
+        why,
+    )))
 }
 
 fn build_at(
@@ -544,7 +515,8 @@ fn phase<E: Engine>(
 
 fn stopped(
     grasp: &str,
-    q: &[f64],
+    names: Vec<String>,
+    d: &Drive,
     gs: &GraspSystem,
     opts: &SimOptions,
     reason: String,
@@ -572,7 +544,7 @@ fn stopped(
         fixture_moment_nm: None,
         model_normal_forces: None,
         model_tangential_forces: None,
-        posture_rad: q.to_vec(),
+        posture_rad: d.posture.clone(),
         object_motion: (nalgebra::Matrix3::identity(), Vector3::zeros()),
     };
     SimResult {
@@ -586,9 +558,8 @@ fn stopped(
         shake: None,
         resist: opts.resist.then_some(None),
         resist_reason: opts.resist.then(|| reason.clone()),
-        effort: effort_name(opts),
-        tendon_force_n: opts.stroke_m.is_none().then_some(opts.tendon_force_n),
-        stroke_m: opts.stroke_m,
+        effort: effort_used(opts, d),
+        joints: names,
         mu,
         open_rad: 0.0,
         settings: settings(opts, model, None),
@@ -596,12 +567,18 @@ fn stopped(
     }
 }
 
-/// The effort's name in the JSON.
-fn effort_name(opts: &SimOptions) -> &'static str {
-    if opts.stroke_m.is_some() {
-        "stroke"
-    } else {
-        "tendon_force"
+/// The effort a closing was driven with.
+fn effort_used(opts: &SimOptions, d: &Drive) -> EffortUsed {
+    let (effort, tendon_force_n, stroke_m) = match (d.drive_torque_nm, opts.stroke_m) {
+        (Some(_), _) => ("drive_torque", None, None),
+        (None, Some(m)) => ("stroke", None, Some(m)),
+        (None, None) => ("tendon_force", Some(opts.tendon_force_n), None),
+    };
+    EffortUsed {
+        effort,
+        tendon_force_n,
+        stroke_m,
+        drive_torque_nm: d.drive_torque_nm,
     }
 }
 

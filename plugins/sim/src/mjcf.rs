@@ -9,7 +9,8 @@
 //!   spring is −k(q − springref)), `damping` = the simulation's τ_d;
 //! - one capsule per link along its segment with the phalanx radius, and
 //!   the palm as the 4 mm slab `simulate` builds (a convex mesh), the same
-//!   shapes the closing uses; links touch only the object (contype 1,
+//!   shapes the closing uses (a link under 5 mm thick given the mass of an
+//!   8 mm one: [`THIN_LINK_M`]); links touch only the object (contype 1,
 //!   conaffinity 0 on the hand; 0 and 1 on the object), the grasp's
 //!   contact model (hard finger: `condim` 3, Coulomb friction μ; soft
 //!   finger: `condim` 4 with its torsional friction), as stiff as MuJoCo allows at the
@@ -18,15 +19,19 @@
 //! - one fixed tendon per handopt tendon, its coefficients the design's
 //!   pulley radii (so its moment arms are R), and a `motor` on it whose
 //!   control is the tendon force in N; a direct drive is a `position`
-//!   actuator of its servo stiffness; a mimic joint is a joint `equality`;
+//!   actuator of its servo stiffness; a mimic joint is a joint `equality`
+//!   (the design's multiplier: a `coupling` parameter where the file sets one);
 //! - with a grasp: the object as a free body at its planned pose, held by
 //!   the weld `hold` (phase 1; deactivate it to release, phase 2), and the
 //!   keyframe `open`: the opened start posture of the closing, each tendon
 //!   at the closing's force.
 //!
-//! A synergy-form hand (or one coupled by its URDF's mimic joints) is
-//! written without tendons or springs: its kinematics, shapes and mimic
-//! equalities (a synergy subspace is no MuJoCo joint coupling).
+//! A hand coupled by its URDF's mimic joints alone (the default synergy
+//! form) is written without tendons or springs: its kinematics, shapes,
+//! mimic equalities and a `position` servo per driver joint of the file's
+//! drive stiffness (`simulate`'s coupled drive, `drive.rs`). A synergy
+//! matrix of the file's own is no MuJoCo joint coupling: written without
+//! actuators.
 //!
 //! Names are handopt's: bodies are links, joints and their capsules are
 //! the hand's joints (a capsule is named by the joint that moves it, as
@@ -106,6 +111,10 @@ struct Drive {
     preload: Vec<f64>,
     /// The direct drive (actuator index) of each joint, if any.
     servo: Vec<Option<usize>>,
+    /// A hand coupled by mimic joints: each driver's servo stiffness.
+    drivers: Vec<Option<f64>>,
+    /// Each joint's (driver, multiplier) for the design; None on drivers.
+    couplings: Vec<Option<(usize, f64)>>,
 }
 
 /// The MJCF of a hand and design, with a grasp's object and start posture
@@ -119,39 +128,13 @@ pub fn export(
     opts.check()?;
     let drive = drive(hand, design)?;
     let nq = hand.body.joints.len();
-    // The start posture, each servo's target (the grasp's angle), the
-    // object, the grasp's parameters (μ and the contact model).
-    let (start, target, object, params) = match grasp {
-        Some(g) => {
-            let p = match crate::prepare(hand, g, design, opts)? {
-                Ok(p) => p,
-                Err(stop) => {
-                    return Err(Error::input(
-                        &hand.file,
-                        format!("grasps.{g}"),
-                        format!(
-                            "a grasp the closing can start: {}",
-                            stop.reason.unwrap_or_default()
-                        ),
-                    ));
-                }
-            };
-            (p.start, p.drive.target, Some(p.object), p.gs.params.clone())
-        }
-        None => {
-            let q: Vec<f64> = hand
-                .body
-                .joints
-                .iter()
-                .map(|j| j.limits.map_or(0.0, |(lo, hi)| 0.0_f64.clamp(lo, hi)))
-                .collect();
-            let params = hand
-                .grasp_system(&first_grasp(hand)?, design)?
-                .params
-                .clone();
-            (q.clone(), q, None, params)
-        }
-    };
+    let Start {
+        start,
+        target,
+        posture,
+        object,
+        params,
+    } = start(hand, design, grasp, opts)?;
     debug_assert_eq!(start.len(), nq);
     let mut order = Vec::new();
     let center = object.as_ref().map(|o| o.center());
@@ -220,7 +203,7 @@ pub fn export(
     if !actuators.children.is_empty() {
         model = model.child(actuators);
     }
-    let equality = equalities(hand, object.is_some());
+    let equality = equalities(hand, &drive, &posture, object.is_some());
     if !equality.children.is_empty() {
         model = model.child(equality);
     }
@@ -244,6 +227,78 @@ pub fn export(
     let mut text = String::from_utf8(w.into_inner()).expect("UTF-8 names");
     text.push('\n');
     Ok(text)
+}
+
+/// Where an export starts: the start posture, each servo's target, the
+/// grasp posture (the mimic equalities' offsets), the object, the grasp's
+/// parameters (μ and the contact model). Without a grasp: the hand at 0
+/// (within its limits), the first grasp's parameters.
+struct Start {
+    start: Vec<f64>,
+    target: Vec<f64>,
+    posture: Vec<f64>,
+    object: Option<Object>,
+    params: handopt_core::MetricParams,
+}
+
+fn start(
+    hand: &TomlHand,
+    design: &Design,
+    grasp: Option<&str>,
+    opts: &SimOptions,
+) -> Result<Start, Error> {
+    let (start, target, posture, object, params) = match grasp {
+        Some(g) => {
+            let p = match crate::prepare(hand, g, design, opts)? {
+                Ok(p) => p,
+                Err(stop) => {
+                    return Err(Error::input(
+                        &hand.file,
+                        format!("grasps.{g}"),
+                        format!(
+                            "a grasp the closing can start: {}",
+                            stop.reason.unwrap_or_default()
+                        ),
+                    ));
+                }
+            };
+            let posture = p.drive.posture.clone();
+            (
+                p.start,
+                p.drive.target,
+                posture,
+                Some(p.object),
+                p.gs.params.clone(),
+            )
+        }
+        None => {
+            let q: Vec<f64> = hand
+                .body
+                .joints
+                .iter()
+                .map(|j| j.limits.map_or(0.0, |(lo, hi)| 0.0_f64.clamp(lo, hi)))
+                .collect();
+            let params = hand
+                .grasp_system(&first_grasp(hand)?, design)?
+                .params
+                .clone();
+            let posture = hand
+                .body
+                .joints
+                .iter()
+                .zip(&q)
+                .map(|(j, x)| j.mimic.map_or(*x, |(d, m, o)| m * q[d] + o))
+                .collect();
+            (q.clone(), q, posture, None, params)
+        }
+    };
+    Ok(Start {
+        start,
+        target,
+        posture,
+        object,
+        params,
+    })
 }
 
 /// Contacts and the hold as stiff as MuJoCo allows at the time step
@@ -296,13 +351,31 @@ fn first_grasp(hand: &TomlHand) -> Result<String, Error> {
 fn drive(hand: &TomlHand, design: &Design) -> Result<Drive, Error> {
     let nq = hand.body.joints.len();
     let preload = hand.preloads(design);
-    let Actuation::Tendon { r, kt, ks } = hand.actuation(design)? else {
+    let couplings = hand.couplings(design)?;
+    let actuation = hand.actuation(design)?;
+    let Actuation::Tendon { r, kt, ks } = actuation else {
+        // A hand coupled by mimic joints: a servo per driver, of the drive
+        // stiffness (a synergy matrix S has no MuJoCo form: none).
+        let Actuation::Synergy { kz, .. } = &actuation else {
+            unreachable!()
+        };
+        let mut z = 0;
+        let drivers = couplings
+            .iter()
+            .map(|c| {
+                let kd = (c.is_none() && hand.spec.synergies.is_none()).then(|| kz[(z, z)]);
+                z += usize::from(c.is_none());
+                kd
+            })
+            .collect();
         return Ok(Drive {
             r: nalgebra::DMatrix::zeros(nq, 0),
             kt: Vec::new(),
             ks: vec![0.0; nq],
             preload,
             servo: vec![None; nq],
+            drivers,
+            couplings,
         });
     };
     let nt = hand.spec.tendons.len();
@@ -315,6 +388,8 @@ fn drive(hand: &TomlHand, design: &Design) -> Result<Drive, Error> {
         ks,
         preload,
         servo,
+        drivers: vec![None; nq],
+        couplings,
     })
 }
 
@@ -360,6 +435,27 @@ fn reserved_names(hand: &TomlHand) -> Result<(), Error> {
         }
     }
     Ok(())
+}
+
+/// A link thinner than this (m; no phalanx radius given: a URDF or MJCF
+/// hand's) carries, for its mass, a non-colliding capsule of
+/// [`MASS_RADIUS_M`] along it. MuJoCo's constraints are stiff relative to
+/// the bodies they hold: on the Inspire RH56's 1 mm wire links (0.06–0.2
+/// g) the couplings slipped 26–34 mrad and the contacts sank 7–10 mm at
+/// 0.2 N·m per driver; with 8 mm phalanges' mass (3.6–12 g) 0.03–0.04
+/// mrad and 0.05 µm. The bundled hands' phalanges are 7–10.5 mm: unchanged.
+pub const THIN_LINK_M: f64 = 0.005;
+/// See [`THIN_LINK_M`] (m).
+pub const MASS_RADIUS_M: f64 = 0.008;
+
+/// A geom that gives its body mass and touches nothing (group 3: hidden).
+fn mass_geom(joint: &str) -> El {
+    El::new("geom")
+        .a("name", format!("{joint}_mass"))
+        .a("density", "1000")
+        .a("contype", "0")
+        .a("conaffinity", "0")
+        .a("group", "3")
 }
 
 /// The body of tree joint `tj`'s child link, with its joint and capsule,
@@ -408,24 +504,24 @@ fn body(hand: &TomlHand, d: &Drive, opts: &SimOptions, tj: usize, order: &mut Ve
             });
         let r = hj.link_radius.max(1e-3);
         let g = El::new("geom").a("name", hj.name.clone());
+        let fromto = nums(&[0.0, 0.0, 0.0, end.x, end.y, end.z]);
         b = b.child(hand_geom(if end.norm() > 1e-9 {
             g.a("type", "capsule")
-                .a("fromto", nums(&[0.0, 0.0, 0.0, end.x, end.y, end.z]))
+                .a("fromto", fromto.clone())
                 .a("size", format!("{r}"))
         } else {
             g.a("type", "sphere").a("size", format!("{r}"))
         }));
-        if end.norm() < 0.01 {
+        if r < THIN_LINK_M && end.norm() >= 0.01 {
             b = b.child(
-                El::new("geom")
-                    .a("name", format!("{}_mass", hj.name))
-                    .a("type", "sphere")
-                    .a("size", "0.01")
-                    .a("density", "1000")
-                    .a("contype", "0")
-                    .a("conaffinity", "0")
-                    .a("group", "3"),
+                mass_geom(&hj.name)
+                    .a("type", "capsule")
+                    .a("fromto", fromto)
+                    .a("size", format!("{MASS_RADIUS_M}")),
             );
+        }
+        if end.norm() < 0.01 {
+            b = b.child(mass_geom(&hj.name).a("type", "sphere").a("size", "0.01"));
         }
     }
     for c in children(hand, link) {
@@ -544,15 +640,29 @@ fn actuation(
         );
         ctrl.push(target[k]);
     }
+    // A coupled hand's drivers: position servos (named by their joints).
+    for (k, kp) in d.drivers.iter().enumerate() {
+        if let Some(kp) = kp {
+            actuators = actuators.child(
+                El::new("position")
+                    .a("name", names[k].clone())
+                    .a("joint", names[k].clone())
+                    .a("kp", format!("{kp}")),
+            );
+            ctrl.push(target[k]);
+        }
+    }
     (tendons, actuators, ctrl)
 }
 
-/// Mimic joints as joint equalities (q_mimic = offset + multiplier q_driver)
-/// and, with an object, the weld that holds it at its planned pose.
-fn equalities(hand: &TomlHand, object: bool) -> El {
+/// Mimic joints as joint equalities (q_mimic = offset + multiplier
+/// q_driver, the design's multiplier, the offset the one the grasp posture
+/// has) and, with an object, the weld that holds it at its planned pose.
+fn equalities(hand: &TomlHand, d: &Drive, posture: &[f64], object: bool) -> El {
     let mut e = El::new("equality");
-    for j in &hand.body.joints {
-        if let Some((driver, mult, offset)) = j.mimic {
+    for (k, j) in hand.body.joints.iter().enumerate() {
+        if let Some((driver, mult)) = d.couplings[k] {
+            let offset = posture[k] - mult * posture[driver];
             e = e.child(
                 El::new("joint")
                     .a("joint1", j.name.clone())

@@ -64,6 +64,9 @@ pub struct SimOptions {
     /// by this much (m), through the tendon's series stiffness (the article's
     /// actuator displacement; `effort.rs`). Exclusive with `tendon_force_n`.
     pub stroke_m: Option<f64>,
+    /// A hand coupled by mimic joints (no tendons): the torque each driver's
+    /// servo pushes with at the grasp posture (N·m), its equal effort.
+    pub drive_torque_nm: f64,
     /// Gravity (−9.81 m/s² along world −z, the palm's normal) on the object
     /// once it is free.
     pub gravity: bool,
@@ -169,6 +172,7 @@ impl Default for SimOptions {
         SimOptions {
             tendon_force_n: 10.0,
             stroke_m: None,
+            drive_torque_nm: DRIVE_TORQUE_NM,
             gravity: false,
             shake: false,
             open_rad: 0.3,
@@ -194,13 +198,25 @@ impl Default for SimOptions {
 /// (excluded), upper bound (included), what is expected).
 type Range = (&'static str, fn(&SimOptions) -> f64, f64, f64, &'static str);
 
-const RANGES: [Range; 8] = [
+/// The default drive torque of a coupled hand (N·m): at the Inspire RH56's
+/// fingertips (≈ 6 cm from the driver joints) ≈ 3 N, the contact forces
+/// the bundled hand closes with at 10 N per tendon.
+pub const DRIVE_TORQUE_NM: f64 = 0.2;
+
+const RANGES: [Range; 9] = [
     (
         "tendon_force_n",
         |o| o.tendon_force_n,
         0.0,
         MAX_TENDON_FORCE_N,
         "a tendon force in N, > 0 and ≤ 200",
+    ),
+    (
+        "drive_torque_nm",
+        |o| o.drive_torque_nm,
+        0.0,
+        10.0,
+        "a drive torque in N·m, > 0 and ≤ 10",
     ),
     (
         "open_rad",

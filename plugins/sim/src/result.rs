@@ -112,6 +112,34 @@ pub struct Settings {
     pub mujoco: Option<crate::mujoco::MujocoSettings>,
 }
 
+/// What "equal effort" was for a closing, and its value.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EffortUsed {
+    /// `tendon_force`, `stroke`, or `drive_torque` (a hand coupled by
+    /// mimic joints, driven by servos at its driver joints).
+    pub effort: &'static str,
+    /// The tendon force used (N), under equal force.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tendon_force_n: Option<f64>,
+    /// The stroke used (m), under equal stroke.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stroke_m: Option<f64>,
+    /// Each driver's torque at the grasp posture (N·m), under equal drive torque.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub drive_torque_nm: Option<f64>,
+}
+
+impl EffortUsed {
+    /// As a reader says it: "10 N per tendon", "a 6.5 mm stroke", "0.2 N·m per driver".
+    pub fn describe(&self) -> String {
+        match (self.tendon_force_n, self.stroke_m, self.drive_torque_nm) {
+            (_, _, Some(t)) => format!("{t} N·m per driver"),
+            (_, Some(m), _) => format!("a {} mm stroke", m * 1e3),
+            (f, ..) => format!("{} N per tendon", f.unwrap_or(0.0)),
+        }
+    }
+}
+
 /// The result of one closing simulation.
 #[derive(Clone, Debug, Serialize)]
 pub struct SimResult {
@@ -144,14 +172,11 @@ pub struct SimResult {
     /// Why `resist` is null.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub resist_reason: Option<String>,
-    /// What "equal effort" was: `tendon_force` or `stroke`.
-    pub effort: &'static str,
-    /// The tendon force used (N), under equal force.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub tendon_force_n: Option<f64>,
-    /// The stroke used (m), under equal stroke.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub stroke_m: Option<f64>,
+    /// What "equal effort" was, and its value.
+    #[serde(flatten)]
+    pub effort: EffortUsed,
+    /// The hand's joints: the order of every phase's `posture_rad`.
+    pub joints: Vec<String>,
     /// The grasp's friction coefficient μ (the engine's and the metrics').
     pub mu: f64,
     /// The opening the start posture used (rad; less than asked where a

@@ -3,48 +3,10 @@
 //! the quasi-static compliant model predicts for the same closing.
 
 use crate::contacts::SimContact;
-use crate::effort::Tendons;
+use crate::drive::Drive;
 use handopt_core::{Error, GraspSystem};
 use handopt_model::TomlHand;
 use nalgebra::{DMatrix, DVector, Vector3};
-
-/// The joint actuation of a closing: tendon torques at equal effort,
-/// springs, servos, limits.
-pub(crate) struct Drive {
-    /// The tendons and their effort: R f_t per joint at a posture.
-    pub tendons: Tendons,
-    /// Spring stiffness per joint (N·m/rad).
-    pub ks: Vec<f64>,
-    /// Spring pre-load θ0 per joint (rad).
-    pub preload: Vec<f64>,
-    /// Servo stiffness of directly driven joints (held at `target`).
-    pub servo: Vec<Option<f64>>,
-    /// The grasp posture (servo targets).
-    pub target: Vec<f64>,
-    pub limits: Vec<(f64, f64)>,
-}
-
-impl Drive {
-    /// The actuation torque of joint k at posture q: R f_t(q) − K(q + θ0),
-    /// or the servo's k(q* − q).
-    pub fn torque(&self, k: usize, q: &[f64]) -> f64 {
-        match self.servo[k] {
-            Some(kk) => kk * (self.target[k] - q[k]),
-            None => self.tendons.torques(q)[k] - self.ks[k] * (q[k] + self.preload[k]),
-        }
-    }
-
-    /// Whether joint k is off its limits at q (a joint at a limit carries
-    /// a torque the balance does not see).
-    pub fn free(&self, k: usize, q: f64) -> bool {
-        q > self.limits[k].0 + 1e-3 && q < self.limits[k].1 - 1e-3
-    }
-
-    /// The stiffness holding joint k near q (spring, or servo).
-    fn stiffness(&self, k: usize) -> f64 {
-        self.servo[k].unwrap_or(self.ks[k])
-    }
-}
 
 /// The contact Jacobian rows (3 per contact) of the links' contacts at
 /// posture q; the palm's rows are zero.
@@ -64,7 +26,8 @@ fn contact_jacobian(hand: &TomlHand, contacts: &[SimContact], q: &[f64]) -> DMat
 
 /// The joint torque balance at rest: J_cᵀ f_c (the torques the contact
 /// forces on the links exert: −force on the object) against the actuation;
-/// joints at a limit are left out. Max over joints (N·m).
+/// joints at a limit are left out. Max over joints, or over the drivers of
+/// a coupled hand (N·m).
 pub(crate) fn torque_residual(
     hand: &TomlHand,
     contacts: &[SimContact],
@@ -78,11 +41,21 @@ pub(crate) fn torque_residual(
             .iter()
             .flat_map(|c| (-c.force).iter().copied().collect::<Vec<_>>()),
     );
-    let jt_f = jac.transpose() * f;
-    (0..q.len())
-        .filter(|&k| d.free(k, q[k]))
-        .map(|k| (d.torque(k, q) + jt_f[k]).abs())
-        .fold(0.0, f64::max)
+    let net =
+        DVector::from_iterator(q.len(), (0..q.len()).map(|k| d.torque(k, q))) + jac.transpose() * f;
+    match &d.coupling {
+        // Per joint, the joints at a limit left out.
+        None => (0..q.len())
+            .filter(|&k| d.free(k, q[k]))
+            .map(|k| net[k].abs())
+            .fold(0.0, f64::max),
+        // A coupled hand: per driver, through S (the equalities' torques
+        // do no work along it), the drivers with a joint at a limit left out.
+        Some(c) => (0..c.s.ncols())
+            .filter(|&z| (0..q.len()).all(|k| c.s[(k, z)] == 0.0 || d.free(k, q[k])))
+            .map(|z| c.s.column(z).dot(&net).abs())
+            .fold(0.0, f64::max),
+    }
 }
 
 /// The wrench the fixture carries in phase 1: minus the contact forces'
@@ -104,7 +77,7 @@ pub(crate) fn fixture_wrench(contacts: &[SimContact], center: &Vector3<f64>) -> 
 /// equation's rows with the tendon forces held). Joints at a limit are held
 /// there (a stiff spring). Negative values are pulls the model allows and
 /// a contact cannot give. (normal, tangential) per contact; `None` without
-/// contacts.
+/// contacts, and for a coupled hand (not yet).
 pub(crate) fn model_forces(
     hand: &TomlHand,
     gs: &GraspSystem,
@@ -112,7 +85,8 @@ pub(crate) fn model_forces(
     q: &[f64],
     d: &Drive,
 ) -> Option<Vec<(f64, f64)>> {
-    if contacts.is_empty() {
+    // A coupled hand's model is its synergies', not this joint-space one.
+    if contacts.is_empty() || d.coupling.is_some() {
         return None;
     }
     let nq = q.len();

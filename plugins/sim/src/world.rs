@@ -220,18 +220,9 @@ fn insert_joints(
                 "a revolute joint: the closing simulation has no prismatic joints",
             ));
         }
-        if let Some((d, ..)) = j.mimic {
-            // A rigid coupling of two joints is no constraint the engine
-            // has; simulating the mimic joint free would be another hand.
-            return Err(Error::input(
-                &hand.file,
-                &j.key,
-                format!(
-                    "a joint the closing simulation can move on its own; it mimics {} (the engine has no joint coupling: give the hand a tendon per joint instead of the URDF's mimic)",
-                    hand.body.joints[d].name
-                ),
-            ));
-        }
+        // A mimic joint moves free here: rapier has no joint coupling, and
+        // `simulate` refuses a coupled hand in rapier before it runs (its
+        // world is built for the start's penetration test alone).
         // The joint's frame in its parent body's frame: through fixed
         // joints (a URDF's rotated root joint) to the body that carries it.
         let (parent_link, parent) = match carrier(hand, tj.parent, body_of_link) {

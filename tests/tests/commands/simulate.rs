@@ -1407,3 +1407,143 @@ fn crosscheck_names_a_refused_model_apart_from_a_broken_python() {
         "{err}"
     );
 }
+
+/// rapier has no joint coupling: a hand with mimic joints (the Inspire
+/// RH56) is refused at its first mimic joint, naming the engine that keeps
+/// the coupling.
+#[test]
+fn rapier_refuses_a_coupled_hand_naming_the_engine_that_keeps_it() {
+    let (code, _, err) = sim_in(
+        "rapier",
+        &[&path("hands/inspire_rh56.toml"), "--grasp", "pinch"],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("joints.thumb_intermediate_joint: a joint rapier can move on its own; thumb_intermediate_joint mimics thumb_proximal_pitch_joint")
+            && err.contains("--engine mujoco"),
+        "{err}"
+    );
+}
+
+/// The mimic joints of `hands/inspire_rh56.toml` (the URDF's multipliers
+/// and offsets): (joint, driver, multiplier, offset).
+const INSPIRE_MIMIC: [(&str, &str, f64, f64); 6] = [
+    (
+        "thumb_intermediate_joint",
+        "thumb_proximal_pitch_joint",
+        1.334,
+        0.0,
+    ),
+    (
+        "thumb_distal_joint",
+        "thumb_proximal_pitch_joint",
+        0.667,
+        0.0,
+    ),
+    (
+        "index_intermediate_joint",
+        "index_proximal_joint",
+        1.06399,
+        -0.04545,
+    ),
+    (
+        "middle_intermediate_joint",
+        "middle_proximal_joint",
+        1.06399,
+        -0.04545,
+    ),
+    (
+        "ring_intermediate_joint",
+        "ring_proximal_joint",
+        1.06399,
+        -0.04545,
+    ),
+    (
+        "pinky_intermediate_joint",
+        "pinky_proximal_joint",
+        1.06399,
+        -0.04545,
+    ),
+];
+
+/// The Inspire RH56 (coupled by mimic joints, driven by a servo per driver
+/// of the file's drive stiffness) closes in MuJoCo on both its grasps with
+/// every mimic joint within 1 mrad of its coupling in every phase, its
+/// torque balance read through the coupling, its effort the drive torque;
+/// a stroke is refused by name (it has no tendons). A tendon-form variant
+/// keeps its couplings too.
+#[test]
+#[ignore = "needs MuJoCo: tests/mujoco/run.sh runs it (CI)"]
+fn mujoco_the_inspire_closes_with_its_couplings_kept() {
+    let file = path("hands/inspire_rh56.toml");
+    let (code, doc, err) = sim_in("mujoco", &[&file, "--drive-torque", "0.2"]);
+    assert_eq!(code, 0, "{err}");
+    for r in doc["results"].as_array().unwrap() {
+        let g = r["grasp"].as_str().unwrap();
+        assert_eq!(r["effort"], "drive_torque", "{g}");
+        assert_eq!(num(&r["drive_torque_nm"]), 0.2);
+        assert!(r.get("tendon_force_n").is_none());
+        assert_eq!(r["closing"]["status"], "settled", "{g}: {r}");
+        // At rest on the held object the drivers' torques balance the
+        // contacts' through the coupling (5 % of the drive torque).
+        let residual = num(&r["closing"]["torque_balance_residual"]);
+        assert!(residual < 0.01, "{g}: {residual}");
+        assert_couplings_kept(r);
+    }
+    let (code, _, err) = sim_in("mujoco", &[&file, "--grasp", "pinch", "--stroke", "0.005"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--stroke: a tendon-form hand") && err.contains("drive_torque_nm"),
+        "{err}"
+    );
+    // The same hand driven by tendons on its drivers (a spring on every
+    // joint): the mimic joints follow through the equalities as well.
+    let tendons = path("tests/fixtures/inspire_tendons.toml");
+    let (code, doc, err) = sim_in("mujoco", &[&tendons, "--tendon-force", "20"]);
+    assert_eq!(code, 0, "{err}");
+    for r in doc["results"].as_array().unwrap() {
+        assert_eq!(r["effort"], "tendon_force");
+        assert_eq!(r["closing"]["status"], "settled", "{r}");
+        assert!(
+            normal_sum(&r["closing"]) > 1.0,
+            "the fingers reach the object: {r}"
+        );
+        assert_couplings_kept(r);
+    }
+    let (code, _, err) = sim_in("rapier", &[&tendons, "--grasp", "pinch"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("mimics") && err.contains("--engine mujoco"),
+        "{err}"
+    );
+}
+
+/// Every mimic joint of an Inspire result within 1 mrad of its coupling
+/// at the end of every phase; the joints named, twelve.
+fn assert_couplings_kept(r: &Value) {
+    let g = r["grasp"].as_str().unwrap();
+    let names: Vec<&str> = r["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j.as_str().unwrap())
+        .collect();
+    assert_eq!(names.len(), 12);
+    for phase in ["closing", "release"] {
+        let q: Vec<f64> = r[phase]["posture_rad"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(num)
+            .collect();
+        let at = |n: &str| q[names.iter().position(|x| *x == n).unwrap()];
+        for (m, d, mul, off) in INSPIRE_MIMIC {
+            let dev = (at(m) - (mul * at(d) + off)).abs();
+            assert!(
+                dev < 1e-3,
+                "{g} {phase}: {m} {:.3} mrad off its coupling",
+                dev * 1e3
+            );
+        }
+    }
+}
