@@ -62,10 +62,26 @@ impl Design {
                 Error::input(&file, "", format!("expected a table of name = number, {e}"))
             })?
         };
-        for (k, v) in &map {
+        Self::from_pairs(&file, map)
+    }
+
+    /// A design from name–value pairs read from `source` (a file, a
+    /// script's map, a Python dict), every value finite: the one check
+    /// however a design enters.
+    pub fn from_pairs(
+        source: &str,
+        pairs: impl IntoIterator<Item = (String, f64)>,
+    ) -> Result<Self, Error> {
+        let mut map = BTreeMap::new();
+        for (k, v) in pairs {
             if !v.is_finite() {
-                return Err(Error::input(&file, k, "a finite number"));
+                return Err(Error::input(
+                    source,
+                    &k,
+                    format!("a finite number, got {v}"),
+                ));
             }
+            map.insert(k, v);
         }
         Ok(Design(map))
     }
