@@ -265,6 +265,46 @@ fn without_a_confirmation_sample_nothing_is_confirmed_and_the_same_input_gives_t
     assert_eq!(verdict(&v, "good")["verdict"], "unconfirmed");
     // Holm's smallest p over the 11 members with 1000 permutations: 11/1001.
     assert_eq!(verdict(&v, "good")["discovery"]["verdict"], "predicts");
+    // Every release of grasp b failed: its measures have nothing to
+    // correlate with, and say so.
+    let text = std::fs::read_to_string(&d).unwrap();
+    let failed: String = text
+        .lines()
+        .map(|l| {
+            let mut f: Vec<String> = l.split(',').map(String::from).collect();
+            if f[5] == "b" && f[1] == "step2" {
+                f[8] = "false".into();
+                (10..14).for_each(|c| f[c] = if c < 12 { "0".into() } else { String::new() });
+                (14..18).for_each(|c| f[c] = String::new());
+            }
+            f.join(",") + "\n"
+        })
+        .collect();
+    let all_failed = dir.join("failed.csv");
+    std::fs::write(&all_failed, failed).unwrap();
+    let out = dir.join("failed");
+    let (code, _, stderr) = cli(&[
+        "physics-stats",
+        "--discovery",
+        all_failed.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--resamples",
+        "200",
+        "--permutations",
+        "200",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v = json(&out.join("metrics_vs_physics.json"));
+    let a = &v["analyses"][0];
+    assert_eq!(cell(a, "b", "good")["spread"], "outcome_constant");
+    assert!(cell(a, "b", "good")["partial"].is_null());
+    assert_eq!(cell(a, "a", "good")["spread"], "varies");
+    assert!(
+        std::fs::read_to_string(out.join("report.md"))
+            .unwrap()
+            .contains("resistance constant")
+    );
 }
 
 #[test]

@@ -68,6 +68,9 @@ pub enum Spread {
     RoundOff,
     /// Defined for fewer than 4 designs.
     TooFew,
+    /// The measure varies but the resistance does not (every release
+    /// failed, say): nothing to correlate it with.
+    OutcomeConstant,
 }
 
 /// ρ and the partial ρ given k, with 95 % cluster-bootstrap intervals and
@@ -221,10 +224,10 @@ fn spread(v: &[f64], largest_over_grasps: f64) -> Spread {
     let largest = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     if v.len() < 4 {
         Spread::TooFew
-    } else if largest <= ROUND_OFF * largest_over_grasps {
-        Spread::RoundOff
     } else if stats::is_constant(v) {
         Spread::Constant
+    } else if largest <= ROUND_OFF * largest_over_grasps {
+        Spread::RoundOff
     } else {
         Spread::Varies
     }
@@ -296,10 +299,13 @@ fn cell(
         .iter()
         .filter_map(|r| r.measures[m])
         .fold(0.0f64, |a, v| a.max(v.abs()));
-    let spread = spread(&x, largest);
+    let y: Vec<f64> = defined.iter().map(|r| r.resist_mean).collect();
+    let spread = match spread(&x, largest) {
+        Spread::Varies if stats::is_constant(&y) => Spread::OutcomeConstant,
+        s => s,
+    };
     let sign = expected_sign(name);
     let correlation = if spread == Spread::Varies {
-        let y: Vec<f64> = defined.iter().map(|r| r.resist_mean).collect();
         let k: Vec<f64> = defined.iter().map(|r| r.k).collect();
         correlate(
             &x,

@@ -31,7 +31,9 @@ fn p(x: Option<f64>) -> String {
 /// A table cell: partial ρ, its interval and Holm p; or why there is none.
 fn cell_text(spread: Spread, c: &Correlation) -> String {
     match spread {
+        Spread::Varies if c.partial.is_none() => "undefined given k".into(),
         Spread::Varies => format!("{} {} p={}", f3(c.partial), ci(c.partial_ci), p(c.p_holm)),
+        Spread::OutcomeConstant => "resistance constant".into(),
         Spread::Constant => "constant".into(),
         Spread::RoundOff => "round-off (≈ 0)".into(),
         Spread::TooFew => "too few".into(),
@@ -160,16 +162,10 @@ pub fn markdown(s: &PhysicsStats) -> String {
     md += "\n";
     verdict_table(&mut md, "objective", &s.objective_verdicts);
     md += "\n## Per condition and sample\n";
-    let primary_first = s
-        .analyses
-        .iter()
-        .filter(|a| a.condition == s.settings.primary)
-        .chain(
-            s.analyses
-                .iter()
-                .filter(|a| a.condition != s.settings.primary),
-        );
-    for a in primary_first {
+    // The primary condition first, the step-2 arm before the others.
+    let mut order: Vec<&Analysis> = s.analyses.iter().collect();
+    order.sort_by_key(|a| (a.condition != s.settings.primary, a.arm != "step2"));
+    for a in order {
         analysis_tables(&mut md, a, &s.grasps);
     }
     md += "\nResidual plots (the primary condition, rank residuals on k of the measure and of the resistance, per grasp, coloured by sample): `residuals_<measure>.svg`.\n";
