@@ -99,7 +99,7 @@ typedef void (*HandoptDestroyFn)(void *handle);
 
 /* One metric of a plugin. */
 typedef struct HandoptMetricEntry {
-    const char *id;          /* metric id (NUL-terminated, static) */
+    const char *id;          /* metric id (NUL-terminated, static; letters, digits, _ - ., 1 to 100) */
     const char *description; /* one line (NUL-terminated, static) */
     uint8_t thread_safe;     /* 1 when an instance may be evaluated from several threads at once */
     HandoptCreateFn create;
@@ -113,7 +113,7 @@ typedef struct HandoptDescriptor {
     size_t size;           /* sizeof(HandoptDescriptor) of the library */
     const char *sdk_version; /* the SDK / header version (NUL-terminated) */
     const char *name;      /* plugin name (NUL-terminated) */
-    size_t n_metrics;
+    size_t n_metrics;      /* at most 1024 */
     const HandoptMetricEntry *metrics;
 } HandoptDescriptor;
 

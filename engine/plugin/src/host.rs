@@ -144,13 +144,16 @@ fn cstr(p: *const std::ffi::c_char, what: &str, path: &str) -> Result<String, Lo
         });
     }
     // SAFETY: the descriptor's strings are NUL-terminated statics.
-    Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+    let bytes = unsafe { CStr::from_ptr(p) }.to_bytes();
+    Ok(printable(bytes))
 }
 
-/// A plugin's error text as it may reach a terminal: control characters
-/// (newlines, ANSI colour codes) escaped, never passed on raw.
-fn call_error(buf: &[u8], len: usize) -> String {
-    String::from_utf8_lossy(&buf[..len.min(buf.len())])
+/// A plugin's text as it may reach a terminal: invalid UTF-8 replaced,
+/// control characters (newlines, ANSI colour codes) escaped, never passed
+/// on raw (found by the descriptor fuzz: a description's colour codes
+/// reached `plugins check`'s output).
+fn printable(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes)
         .chars()
         .flat_map(|c| {
             if c.is_control() {
@@ -160,6 +163,28 @@ fn call_error(buf: &[u8], len: usize) -> String {
             }
         })
         .collect()
+}
+
+/// A plugin's error text (the first `len` bytes of its buffer, to a NUL:
+/// a length claimed past what it wrote is not 4 KB of zeros), printable.
+fn call_error(buf: &[u8], len: usize) -> String {
+    let text = &buf[..len.min(buf.len())];
+    printable(text.split(|b| *b == 0).next().unwrap_or_default())
+}
+
+/// The most metrics a descriptor may declare: a count past it is a
+/// corrupt descriptor (read as such, its entries would be read past their
+/// array).
+pub const MAX_METRICS: usize = 1024;
+
+/// A metric id is a `--metric` argument and a key of every report: letters,
+/// digits, `_`, `-`, `.`, at most 100 of them.
+fn plain_id(id: &str) -> bool {
+    !id.is_empty()
+        && id.len() <= 100
+        && id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c))
 }
 
 /// Load a plugin library and create each of its metrics with `config`
@@ -236,6 +261,12 @@ pub fn from_entry(entry: EntryFn, shown: &str, config: &str) -> Result<Plugin, L
     }
     let name = cstr(d.name, "the plugin name", &shown)?;
     let sdk_version = cstr(d.sdk_version, "the SDK version", &shown)?;
+    if d.n_metrics > MAX_METRICS {
+        return Err(LoadError::BadDescriptor {
+            path: shown,
+            reason: format!("{} metrics declared, at most {MAX_METRICS}", d.n_metrics),
+        });
+    }
     if d.n_metrics > 0 && d.metrics.is_null() {
         return Err(LoadError::BadDescriptor {
             path: shown,
@@ -248,6 +279,12 @@ pub fn from_entry(entry: EntryFn, shown: &str, config: &str) -> Result<Plugin, L
         let e: MetricEntry = unsafe { *d.metrics.add(k) };
         let id = cstr(e.id, "a metric id", &shown)?;
         let description = cstr(e.description, "a metric description", &shown)?;
+        if !plain_id(&id) {
+            metrics.push(Err(format!(
+                "{shown}: metric {id:?}: an id of letters, digits, _ - . (1 to 100; it is a --metric argument)"
+            )));
+            continue;
+        }
         // A NULL function would be called (SIGSEGV, or at exit for
         // `destroy`): refused here, by name, the plugin's other metrics kept.
         let (Some(create), Some(evaluate), Some(destroy)) = (e.create, e.evaluate, e.destroy)

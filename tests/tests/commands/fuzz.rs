@@ -1,7 +1,8 @@
 //! Fuzzing the inputs (proptest, on stable, inside `cargo test`): random
 //! mutations and truncations of valid hand, URDF, MJCF (main file and
 //! include), linear-grasp, contact-set and design files, random `--set`
-//! values, study maps and a script's `simulate` options. Every answer is
+//! values, study maps and a script's `simulate` options; C plugin
+//! descriptors broken every way C can break them (each in a child process). Every answer is
 //! either an error that names the input (the file, the flag or the script
 //! position) or a valid result: finite values, statuses consistent with
 //! them (0 under a structural status such as `gkg_singular`) and across the
@@ -400,4 +401,146 @@ proptest! {
             c => prop_assert!(false, "exit {c}: {err}\n{body}"),
         }
     }
+}
+
+/// One choice of a list, the first (a valid value) half of the time.
+fn pick<'a>(rng: &mut Lcg, valid: &'a str, others: &[&'a str]) -> &'a str {
+    if rng.unit() < 0.5 {
+        valid
+    } else {
+        others[rng.below(others.len())]
+    }
+}
+
+/// A random descriptor for `tests/plugin-fixtures/c/fuzz.c` (its format):
+/// every field valid or broken as C code can break it, the metric count
+/// within the fixture's 8 entries or past any bound.
+fn descriptor(rng: &mut Lcg) -> String {
+    let strings = ["NULL", "", "CTRL", "BAD"];
+    let n = if rng.unit() < 0.1 {
+        ["1000000", "1099511627776", "18446744073709551615"][rng.below(3)].to_string()
+    } else {
+        rng.below(9).to_string()
+    };
+    let mut s = format!(
+        "abi={};size={};sdk={};name={};n={n};metrics={}",
+        pick(rng, "1", &["0", "2", "4294967295"]),
+        pick(rng, "48", &["0", "8", "47", "4096"]),
+        pick(rng, "0.1.0", &strings),
+        pick(rng, "fuzz", &strings),
+        pick(rng, "1", &["0"]),
+    );
+    for k in 0..rng.below(9) {
+        let id = format!("m{k}");
+        s += &format!(
+            ";id={};desc={};ts={};create={};evaluate={};destroy={}",
+            pick(
+                rng,
+                &id,
+                &["NULL", "", "CTRL", "BAD", "pgr", "m0", "with space"]
+            ),
+            pick(rng, "a metric", &strings),
+            pick(rng, "1", &["0", "255"]),
+            pick(rng, "ok", &["nullhandle", "error", "overlong", "null"]),
+            pick(
+                rng,
+                "ok",
+                &[
+                    "nan", "inf", "error", "status42", "overlong", "panic", "null"
+                ]
+            ),
+            pick(rng, "ok", &["null"]),
+        );
+    }
+    s
+}
+
+/// C plugin descriptors broken every way the fixture can break them: the
+/// host answers each `plugins check` and `eval --plugin` with an exit
+/// status (0, 1 or 2) and text without raw control characters — never a
+/// crash (each case runs in a child process, so a crash is seen as one).
+#[test]
+fn c_plugin_descriptors_never_crash_the_host() {
+    let lib =
+        crate::plugins::compile_c("tests/plugin-fixtures/c/fuzz.c", "libhandopt_fuzz.so", true);
+    let mut rng = Lcg(36);
+    for case in 0..120 {
+        let spec = descriptor(&mut rng);
+        let out = std::process::Command::new(std::env::current_exe().unwrap())
+            .args([
+                "--exact",
+                "fuzz::plugin_child",
+                "--ignored",
+                "--nocapture",
+                "--test-threads",
+                "1",
+            ])
+            .env("HANDOPT_FUZZ", &spec)
+            .env("HANDOPT_FUZZ_LIB", &lib)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "case {case} {spec}: the child ended {:?}\n{stdout}\n{}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let line = stdout
+            .lines()
+            .find_map(|l| l.split_once("FUZZ-RESULT ").map(|(_, r)| r))
+            .unwrap_or_else(|| panic!("case {case} {spec}: no result\n{stdout}"));
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        for (k, r) in v.as_array().unwrap().iter().enumerate() {
+            let code = r[0].as_i64().unwrap();
+            assert!(
+                (0..=2).contains(&code),
+                "case {case} {spec}: command {k} exit {code}"
+            );
+            let text = format!("{}{}", r[1].as_str().unwrap(), r[2].as_str().unwrap());
+            assert!(
+                !text.chars().any(|c| c.is_control() && c != '\n'),
+                "case {case} {spec}: raw control characters: {text:?}"
+            );
+            // A refusal says why: `plugins check` names the library.
+            if code != 0 {
+                let named = text.contains("libhandopt_fuzz");
+                assert!(
+                    text.contains("error") && (k != 0 || named),
+                    "case {case} {spec}: command {k}: {text}"
+                );
+            }
+        }
+    }
+}
+
+/// The child of [`c_plugin_descriptors_never_crash_the_host`]: the library
+/// checked and its first metric evaluated, the answers printed as JSON.
+#[test]
+#[ignore = "a child process of c_plugin_descriptors_never_crash_the_host"]
+fn plugin_child() {
+    let Ok(lib) = std::env::var("HANDOPT_FUZZ_LIB") else {
+        return;
+    };
+    let spec = std::env::var("HANDOPT_FUZZ").unwrap_or_default();
+    let id = spec
+        .split(';')
+        .find_map(|f| f.strip_prefix("id="))
+        .unwrap_or("m0")
+        .to_string();
+    let hand = repo()
+        .join("hands/paradigmatic20.toml")
+        .display()
+        .to_string();
+    let check = cli(&["plugins", "check", &lib]);
+    let list = cli(&["plugins", "list", "--plugin", &lib]);
+    let eval = cli(&[
+        "eval", &hand, "--grasp", "tips3", "--plugin", &lib, "--metric", &id, "--json",
+    ]);
+    let r = serde_json::json!([
+        [check.0, check.1, check.2],
+        [list.0, list.1, list.2],
+        [eval.0, eval.1, eval.2]
+    ]);
+    println!("FUZZ-RESULT {r}");
 }

@@ -327,7 +327,7 @@ fn a_plugin_metric_works_in_a_script_and_in_bench() {
 /// A C source of the repository compiled with the system C compiler (`cc`,
 /// or `$CC`) into a shared library or a program in a temporary directory,
 /// with the plugin header on the include path.
-fn compile_c(source: &str, out_name: &str, shared: bool) -> PathBuf {
+pub(crate) fn compile_c(source: &str, out_name: &str, shared: bool) -> PathBuf {
     let dir = temp_dir("c-plugin");
     let out = dir.join(out_name);
     let cc = if source.ends_with(".cpp") {
