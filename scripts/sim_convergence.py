@@ -9,6 +9,7 @@ relative change against the chosen settings.
 
     python3 scripts/sim_convergence.py [--handopt target/release/handopt]
         [--force 10] [--design hands/designs/article_table3.toml ...] [--grasp G ...]
+        [--engine mujoco]   # MuJoCo's settings: step /2, iterations x2, no-slip x2
 
 Standard library only; docs/physics.md, "Closing simulations", shows its output.
 """
@@ -23,9 +24,22 @@ DESIGNS = ["hands/designs/article_table3.toml", "hands/designs/article_table4.to
 
 
 def variants(hz, dt, it):
-    """The chosen settings and each changed alone."""
+    """The chosen settings and each changed alone (rapier)."""
     base = {"--contact-hz": hz, "--dt": dt, "--iterations": it}
     changes = [("chosen", {}), ("contacts x3", {"--contact-hz": 3 * hz}), ("step /2", {"--dt": dt / 2}), ("iterations x2", {"--iterations": 2 * it})]
+    return settings(base, changes)
+
+
+def mujoco_variants(dt, it, noslip):
+    """MuJoCo's chosen settings and each changed alone: the time step (its
+    contacts' solref follows it, 2 dt), the solver iterations, the no-slip
+    iterations."""
+    base = {"--engine": "mujoco", "--dt": dt, "--mujoco-iterations": it, "--mujoco-noslip": noslip}
+    changes = [("chosen", {}), ("step /2", {"--dt": dt / 2}), ("iterations x2", {"--mujoco-iterations": 2 * it}), ("no-slip x2", {"--mujoco-noslip": 2 * noslip})]
+    return settings(base, changes)
+
+
+def settings(base, changes):
     out = []
     for name, c in changes:
         s = {**base, **c}
@@ -65,8 +79,14 @@ def main():
     ap.add_argument("--iterations", type=int, default=32)
     ap.add_argument("--protocol", default="two-phase")
     ap.add_argument("--grasp", action="append", help="only this grasp (repeatable; default all)")
+    ap.add_argument("--engine", default="rapier", choices=["rapier", "mujoco"])
+    ap.add_argument("--mujoco-iterations", type=int, default=100)
+    ap.add_argument("--mujoco-noslip", type=int, default=10)
     a = ap.parse_args()
-    VARIANTS = variants(a.contact_hz, a.dt, a.iterations)
+    if a.engine == "mujoco":
+        VARIANTS = mujoco_variants(a.dt, a.mujoco_iterations, a.mujoco_noslip)
+    else:
+        VARIANTS = variants(a.contact_hz, a.dt, a.iterations)
     designs = a.design or DESIGNS
     print("| design | grasp | phase | Σ fn N (chosen) | max change | Q_eps fw (chosen) | max change | statuses |")
     print("|---|---|---|---:|---:|---:|---:|---|")

@@ -35,6 +35,8 @@ const FLAGS: &[(&str, &str, &str)] = &[
     (OPTIONS, "resist_rate_n_per_s", "--resist-rate"),
     (OPTIONS, "resist_cap_n", "--resist-cap"),
     (OPTIONS, "engine", "--engine"),
+    (OPTIONS, "mujoco_iterations", "--mujoco-iterations"),
+    (OPTIONS, "mujoco_noslip_iterations", "--mujoco-noslip"),
     (OPTIONS, "python", "--python"),
     // handopt run, compare (handopt_study, handopt_optim::rundir).
     (OPTIONS, "out", "--out"),

@@ -112,6 +112,12 @@ pub struct SimulateArgs {
     /// The physics engine.
     #[arg(long, value_enum, default_value = "rapier")]
     pub engine: EngineArg,
+    /// With --engine mujoco: MuJoCo's solver iterations per step.
+    #[arg(long, default_value_t = SimOptions::default().mujoco_iterations)]
+    pub mujoco_iterations: usize,
+    /// With --engine mujoco: MuJoCo's no-slip iterations per step.
+    #[arg(long, default_value_t = SimOptions::default().mujoco_noslip_iterations)]
+    pub mujoco_noslip: usize,
     /// With --engine mujoco: a Python with the `mujoco` and `numpy`
     /// packages (default: $HANDOPT_MUJOCO_PYTHON, else target/mujoco-venv
     /// made by `bash scripts/mujoco/setup.sh`, else python3).
@@ -156,6 +162,8 @@ impl SimulateArgs {
             resist_rate_n_per_s: self.resist_rate,
             resist_cap_n: self.resist_cap,
             engine: self.engine.into(),
+            mujoco_iterations: self.mujoco_iterations,
+            mujoco_noslip_iterations: self.mujoco_noslip,
             python: self.python.clone(),
         })
     }

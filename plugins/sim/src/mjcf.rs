@@ -189,7 +189,11 @@ pub fn export(
                 // grasp creeps (the Table IV power grasp 6 mm in 10 s,
                 // never at rest) unless the no-slip pass removes it
                 // (0.6 mm, at rest in 1 s).
-                .a("noslip_iterations", "10"),
+                .a("iterations", opts.mujoco_iterations.to_string())
+                .a(
+                    "noslip_iterations",
+                    opts.mujoco_noslip_iterations.to_string(),
+                ),
         )
         .child(stiff_defaults(&params, opts.dt_s)?);
     if !asset.children.is_empty() {

@@ -104,6 +104,12 @@ pub struct SimOptions {
     pub resist_cap_n: f64,
     /// The physics engine.
     pub engine: EngineKind,
+    /// MuJoCo's solver iterations per step (its `<option iterations>`;
+    /// its Newton solver stops earlier at its tolerance).
+    pub mujoco_iterations: usize,
+    /// MuJoCo's no-slip iterations per step (its `<option
+    /// noslip_iterations>`): without them its friction creeps.
+    pub mujoco_noslip_iterations: usize,
     /// The Python that runs MuJoCo (`engine = mujoco`); unset: see
     /// `mujoco::python`.
     pub python: Option<std::path::PathBuf>,
@@ -189,6 +195,8 @@ impl Default for SimOptions {
             resist_rate_n_per_s: RESIST_RATE_N_PER_S,
             resist_cap_n: RESIST_CAP_N,
             engine: EngineKind::Rapier,
+            mujoco_iterations: 100,
+            mujoco_noslip_iterations: 10,
             python: None,
         }
     }
@@ -341,6 +349,50 @@ impl SimOptions {
         }
         if self.engine == EngineKind::Mujoco {
             self.rapier_only()?;
+        } else {
+            self.mujoco_only()?;
+        }
+        if !(1..=1000).contains(&self.mujoco_iterations) {
+            let message = format!(
+                "MuJoCo solver iterations, 1 to 1000, got {}",
+                self.mujoco_iterations
+            );
+            return Err(bad("mujoco_iterations", message));
+        }
+        if self.mujoco_noslip_iterations > 1000 {
+            let message = format!(
+                "MuJoCo no-slip iterations, 0 to 1000, got {}",
+                self.mujoco_noslip_iterations
+            );
+            return Err(bad("mujoco_noslip_iterations", message));
+        }
+        Ok(())
+    }
+
+    /// rapier has none of MuJoCo's solver settings: a value other than the
+    /// default is refused, never ignored.
+    fn mujoco_only(&self) -> Result<(), Error> {
+        let d = SimOptions::default();
+        for (key, got, default) in [
+            (
+                "mujoco_iterations",
+                self.mujoco_iterations,
+                d.mujoco_iterations,
+            ),
+            (
+                "mujoco_noslip_iterations",
+                self.mujoco_noslip_iterations,
+                d.mujoco_noslip_iterations,
+            ),
+        ] {
+            if got != default {
+                return Err(Error::setting(
+                    key,
+                    format!(
+                        "{default} with engine rapier (MuJoCo's own setting: --engine mujoco), got {got}"
+                    ),
+                ));
+            }
         }
         Ok(())
     }

@@ -776,6 +776,26 @@ fn bad_simulation_input_is_refused_by_name() {
             assert!(err.contains(flag) && err.contains(what), "{arg}: {err}");
         }
     }
+    // MuJoCo's solver settings: refused in rapier (never ignored), in range in MuJoCo.
+    let (code, _, err) = sim(&[&f, "--mujoco-noslip", "20"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--mujoco-noslip: 10 with engine rapier"),
+        "{err}"
+    );
+    let (code, _, err) = cli(&[
+        "simulate",
+        &f,
+        "--engine",
+        "mujoco",
+        "--mujoco-iterations",
+        "0",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--mujoco-iterations: MuJoCo solver iterations, 1 to 1000, got 0"),
+        "{err}"
+    );
     let (code, _, err) = sim(&[&f, "--protocol", "wobbly"]);
     assert_eq!(code, 2, "{err}");
     assert!(
