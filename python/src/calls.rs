@@ -3,14 +3,14 @@
 //! command line makes, with its checks.
 
 use crate::convert::{self, to_py};
-use crate::guard::{STOP, bad, blocking, guarded, py_err};
+use crate::guard::{bad, blocking, guarded, py_err};
 use crate::hand::{Grasp, Hand, blame};
 use crate::registry;
 use handopt_core::{Budget, Error, GraspSystem, MetricParams, ParamKey};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat};
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::AtomicBool;
 
 /// One metric's answer, as a row of `handopt eval --json`.
 #[pyclass(module = "handopt", frozen, get_all)]
@@ -242,7 +242,7 @@ fn preload(
     let (d, from) = convert::design(call, design)?;
     let h = hand.get();
     let (model, names) = (h.model.clone(), grasp_names(h, names));
-    let report = blocking(py, call, move || {
+    let report = blocking(py, call, None, move || {
         let gs = names
             .iter()
             .map(|g| model.grasp_system(g, &d))
@@ -274,7 +274,7 @@ fn simulate(
     let h = hand.get();
     let file = h.file(call)?;
     let names = grasp_names(h, grasps);
-    let results = blocking(py, call, move || {
+    let results = blocking(py, call, None, move || {
         use rayon::prelude::*;
         let r: Vec<handopt_sim::SimResult> = names
             .par_iter()
@@ -309,13 +309,15 @@ fn run(
         .map(|b| Budget::new(b).map_err(|e| bad(call, "budget", e)))
         .transpose()?;
     let reg = registry().read().unwrap_or_else(|e| e.into_inner()).clone();
-    STOP.store(false, Ordering::SeqCst);
-    let outcome = blocking(py, call, move || {
+    // The run's own stop flag (Ctrl-C sets it): a run interrupted before
+    // keeps its flag and stops, whatever a later run does. One byte a run.
+    let stop: &'static AtomicBool = Box::leak(Box::new(AtomicBool::new(false)));
+    let outcome = blocking(py, call, Some(stop), move || {
         let config = handopt_study::RunConfig {
             seed,
             budget,
             settings: handopt_study::Settings {
-                interrupt: Some(&STOP),
+                interrupt: Some(stop),
                 ..Default::default()
             },
             out,

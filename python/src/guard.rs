@@ -39,18 +39,15 @@ pub(crate) fn guarded<T>(call: &str, f: impl FnOnce() -> Result<T, Error>) -> Py
     }
 }
 
-/// Set by Ctrl-C during a long call: a study run stops at its next batch
-/// (its directory resumable); reset when a run starts.
-pub(crate) static STOP: AtomicBool = AtomicBool::new(false);
-
 /// A long call: `f` on its own thread, the GIL released (other Python
 /// threads run meanwhile); the caller wakes every 0.1 s to check Python's
 /// signals, so Ctrl-C raises `KeyboardInterrupt` within that and sets
-/// [`STOP`]. An interrupted call's thread is left to finish (a run stops
-/// at its next batch).
+/// `stop` (a run stops at its next batch, resumable). An interrupted
+/// call's thread is left to finish.
 pub(crate) fn blocking<T: Send + 'static>(
     py: Python<'_>,
     call: &'static str,
+    stop: Option<&'static AtomicBool>,
     f: impl FnOnce() -> Result<T, Error> + Send + 'static,
 ) -> PyResult<T> {
     let (tx, rx) = std::sync::mpsc::channel();
@@ -70,7 +67,9 @@ pub(crate) fn blocking<T: Send + 'static>(
             Ok(r) => return r,
             Err(RecvTimeoutError::Timeout) => {
                 if let Err(e) = py.check_signals() {
-                    STOP.store(true, Ordering::SeqCst);
+                    if let Some(s) = stop {
+                        s.store(true, Ordering::SeqCst);
+                    }
                     return Err(e);
                 }
             }
