@@ -202,11 +202,18 @@ fn coupled_drive(
     let Actuation::Synergy { kz, .. } = &gs.actuation else {
         unreachable!("synergy form")
     };
-    let Some(coupling) = coupling(hand, design)?.filter(|_| hand.spec.synergies.is_none()) else {
+    if hand.spec.synergies.is_some() {
         return Err(Error::input(
             &hand.file,
             "synergies",
             "a tendon-form hand ([[tendons]]) or one coupled by mimic joints: a synergy matrix S couples joints in no way an engine can simulate",
+        ));
+    }
+    let Some(coupling) = coupling(hand, design)? else {
+        return Err(Error::input(
+            &hand.file,
+            "tendons",
+            "a tendon-form hand ([[tendons]]) or one coupled by mimic joints: this hand has neither (each joint its own synergy, nothing to pull or drive)",
         ));
     };
     if opts.stroke_m.is_some() {

@@ -1443,6 +1443,15 @@ fn rapier_refuses_a_coupled_hand_naming_the_engine_that_keeps_it() {
             && err.contains("--engine mujoco"),
         "{err}"
     );
+    // A synergy matrix of the file's own couples joints no engine can.
+    for engine in ["rapier", "mujoco"] {
+        let (code, _, err) = sim_in(
+            engine,
+            &[&path("hands/paradigmatic20.toml"), "--grasp", "tips3"],
+        );
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("paradigmatic20.toml: synergies: a tendon-form hand ([[tendons]]) or one coupled by mimic joints"), "{engine}: {err}");
+    }
 }
 
 /// The mimic joints of `hands/inspire_rh56.toml` (the URDF's multipliers
