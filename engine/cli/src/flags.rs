@@ -48,6 +48,7 @@ const FLAGS: &[(&str, &str, &str)] = &[
     (OPTIONS, "primary", "--primary"),
     (OPTIONS, "resamples", "--resamples"),
     (OPTIONS, "permutations", "--permutations"),
+    (OPTIONS, "judged", "--judge"),
     // Every command that loads plugins.
     (OPTIONS, "plugins", "--plugin"),
     // handopt preload (handopt_metrics::preload::PreloadOptions).

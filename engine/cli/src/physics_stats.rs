@@ -29,6 +29,10 @@ pub struct PhysicsStatsArgs {
     /// Shuffles per permutation p-value.
     #[arg(long, default_value_t = 2000)]
     pub permutations: usize,
+    /// Judge only these conditions (repeatable; default every one); the
+    /// others are reported without a verdict.
+    #[arg(long = "judge", value_name = "CONDITION")]
+    pub judged: Vec<String>,
 }
 
 pub fn run(a: &PhysicsStatsArgs, out: &mut dyn Write) -> Result<(), Error> {
@@ -36,6 +40,7 @@ pub fn run(a: &PhysicsStatsArgs, out: &mut dyn Write) -> Result<(), Error> {
         primary: a.primary.clone(),
         resamples: a.resamples,
         permutations: a.permutations,
+        judged: a.judged.clone(),
         ..Settings::default()
     };
     settings.check()?;

@@ -265,6 +265,29 @@ fn without_a_confirmation_sample_nothing_is_confirmed_and_the_same_input_gives_t
     assert_eq!(verdict(&v, "good")["verdict"], "unconfirmed");
     // Holm's smallest p over the 11 members with 1000 permutations: 11/1001.
     assert_eq!(verdict(&v, "good")["discovery"]["verdict"], "predicts");
+    // Judging one named condition: the same verdicts, the report says so.
+    let judged = dir.join("judged");
+    let (code, _, stderr) = cli(&[
+        "physics-stats",
+        "--discovery",
+        d.to_str().unwrap(),
+        "--out",
+        judged.to_str().unwrap(),
+        "--resamples",
+        "200",
+        "--permutations",
+        "1000",
+        "--judge",
+        "rapier_force",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let j = json(&judged.join("metrics_vs_physics.json"));
+    assert_eq!(j["verdicts"], v["verdicts"]);
+    assert!(
+        std::fs::read_to_string(judged.join("report.md"))
+            .unwrap()
+            .contains("- judged: rapier_force; reported without a verdict: none")
+    );
     // Every release of grasp b failed: its measures have nothing to
     // correlate with, and say so.
     let text = std::fs::read_to_string(&d).unwrap();
@@ -370,6 +393,20 @@ fn bad_rows_and_settings_are_refused_by_file_line_and_column() {
     let err = bad("empty.csv", String::new());
     assert!(err.contains("empty.csv: line 1: a header line"), "{err}");
     let d = good.to_str().unwrap();
+    let (code, _, err) = cli(&[
+        "physics-stats",
+        "--discovery",
+        d,
+        "--judge",
+        "mujoco_force",
+        "--out",
+        dir.join("j").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--judge: a condition of the rows (rapier_force), got \"mujoco_force\""),
+        "{err}"
+    );
     let (code, _, err) = cli(&["physics-stats", "--discovery", d, "--resamples", "5"]);
     assert_eq!(code, 2);
     assert!(err.contains("--resamples: 100 to 1000000, got 5"), "{err}");

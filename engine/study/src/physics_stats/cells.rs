@@ -20,6 +20,9 @@ pub struct Settings {
     pub permutations: usize,
     /// The family-wise error rate of the Holm-adjusted p-values.
     pub alpha: f64,
+    /// The conditions the rule judges (empty: every one); the others are
+    /// reported without a verdict (a condition with a known defect).
+    pub judged: Vec<String>,
 }
 
 impl Default for Settings {
@@ -29,6 +32,7 @@ impl Default for Settings {
             resamples: 2000,
             permutations: 2000,
             alpha: 0.05,
+            judged: Vec::new(),
         }
     }
 }

@@ -195,7 +195,18 @@ pub fn analyse(samples: &[Rows], settings: &Settings) -> Result<PhysicsStats, Er
             ),
         ));
     }
-    let (verdicts, objective_verdicts) = verdicts(&analyses, settings.alpha);
+    if let Some(c) = settings
+        .judged
+        .iter()
+        .find(|c| !analyses.iter().any(|a| &a.condition == *c))
+    {
+        let known: Vec<&str> = analyses.iter().map(|a| a.condition.as_str()).collect();
+        return Err(Error::setting(
+            "judged",
+            format!("a condition of the rows ({}), got {c:?}", known.join(", ")),
+        ));
+    }
+    let (verdicts, objective_verdicts) = verdicts(&analyses, settings);
     Ok(PhysicsStats {
         schema: "handopt-physics-stats/1",
         outcome: "resist_mean",
@@ -258,14 +269,16 @@ fn verdict_row(
 }
 
 /// The step-2 arm's verdicts per condition: measures, then objectives.
-fn verdicts(analyses: &[Analysis], alpha: f64) -> (Vec<VerdictRow>, Vec<VerdictRow>) {
+fn verdicts(analyses: &[Analysis], settings: &Settings) -> (Vec<VerdictRow>, Vec<VerdictRow>) {
+    let alpha = settings.alpha;
+    let judged = |c: &str| settings.judged.is_empty() || settings.judged.iter().any(|j| j == c);
     let (mut measures, mut objectives) = (Vec::new(), Vec::new());
     let step2 = |sample: Sample| {
         analyses
             .iter()
             .filter(move |a| a.arm == "step2" && a.sample == sample)
     };
-    for d in step2(Sample::Discovery) {
+    for d in step2(Sample::Discovery).filter(|a| judged(&a.condition)) {
         let conf = step2(Sample::Confirmation).find(|a| a.condition == d.condition);
         let mut names: Vec<&str> = Vec::new();
         for c in &d.cells {

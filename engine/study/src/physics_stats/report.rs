@@ -157,6 +157,25 @@ pub fn markdown(s: &PhysicsStats) -> String {
          - a measure whose relative spread within a grasp is below 1e-9 is `constant`, one below 1e-9 of its largest magnitude over the grasps `round-off`: never correlated\n",
         s.settings.primary, s.settings.resamples, s.settings.permutations, s.settings.alpha
     );
+    if !s.settings.judged.is_empty() {
+        let mut reported: Vec<&str> = s
+            .analyses
+            .iter()
+            .map(|a| a.condition.as_str())
+            .filter(|c| !s.settings.judged.iter().any(|j| j == c))
+            .collect();
+        reported.dedup();
+        let _ = writeln!(
+            md,
+            "- judged: {}; reported without a verdict: {}\n",
+            s.settings.judged.join(", "),
+            if reported.is_empty() {
+                "none".into()
+            } else {
+                reported.join(", ")
+            }
+        );
+    }
     md += "## Verdicts (step-2 pre-loads)\n\n";
     verdict_table(&mut md, "measure", &s.verdicts);
     md += "\n";
