@@ -121,11 +121,11 @@ class Model:
         m.opt.gravity[:] = g
         ramp, watch = req.get("ramp"), req["watch"]
         a, b = self.qadr, self.vadr
-        origin = np.array(watch["origin"])
+        origin = tuple(watch["origin"])
         lost = watch["lost_m"]
         leave = watch.get("leave")
         if leave is not None:
-            x0, r0 = np.array(leave["x0"]), np.array(leave["r0"])
+            x0, r0 = tuple(leave["x0"]), np.array(leave["r0"])
             dist, turn = leave["distance"], leave["turn"]
         if ramp is not None:
             f, t = np.array(ramp["force"]), np.array(ramp["torque"])
@@ -136,13 +136,15 @@ class Model:
         for i in range(1, req["steps"] + 1):
             if ramp is not None:
                 load = min((k0 + i) * per, until)
-                body[:3] = f * load
-                body[3:] = t * load
+                np.multiply(f, load, out=body[:3])
+                np.multiply(t, load, out=body[3:])
             v_before[:] = d.qvel[b : b + 3]
             mujoco.mj_step(m, d)
             run = i
-            x = d.qpos[a : a + 3]
-            if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            x = d.qpos[a : a + 3].tolist()
+            # One sum each: a NaN or an infinity anywhere makes it so (a
+            # state past 1e308 overflows it: diverged as well).
+            if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):
                 ended = "diverged"
                 break
             if math.dist(x, origin) > lost:
