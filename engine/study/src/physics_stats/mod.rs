@@ -1,5 +1,6 @@
-//! `handopt physics-stats`: the decisive study's analysis (issue 36,
-//! docs/physics.md "Do the measures predict the physics?"). The rows of
+//! `handopt physics-stats`: the decisive study's analysis — does a grasp
+//! measure predict the simulated resistance beyond the spring stiffness? —
+//! (docs/physics.md "Do the measures predict the physics?"). The rows of
 //! the discovery and confirmation samples (`rows.csv` of
 //! `scripts/decisive_study.rhai`'s merged runs) in; per sample, condition
 //! and arm the per-grasp correlations of every measure with the resistance
