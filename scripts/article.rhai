@@ -92,26 +92,33 @@ fn design_table(ctx, title, best) {
 // Validation (the article's closing simulation): each design with its
 // pre-loads closes on each grasp's object with equal effort (10 N per
 // tendon) in the physics engine; the force-weighted Q_eps at the end, with
-// how the simulation ended.
+// how the simulation ended; a 3-D view of each design's closings
+// (view_table3.html, view_table4.html: `handopt view`'s page, played back
+// from the trajectories).
 fn validation(ctx, t3, t4) {
     let md = "## Validation: closing simulations at 10 N per tendon (force-weighted Q_eps)\n\n";
     md += "| design | " + grasps().reduce(|s, g| s + g + " | ", "") + "mean |\n";
     md += "|---|" + grasps().reduce(|s, g| s + "---|", "") + "---|\n";
     let means = [];
-    for pair in [["PGR design (Table III)", t3], ["unbalanced torque (Table IV)", t4]] {
+    let views = #{};
+    let opts = #{ tendon_force_n: 10.0, trajectory: true };
+    for pair in [["PGR design (Table III)", t3, "view_table3.html"], ["unbalanced torque (Table IV)", t4, "view_table4.html"]] {
         let d = pair[1];
-        let row = "| " + pair[0] + " | ";
+        let row = "| [" + pair[0] + "](" + pair[2] + ") | ";
         let qs = [];
         // The five grasps in parallel.
-        for r in simulate(ctx.hand, grasps(), d, #{ tendon_force_n: 10.0 }) {
+        let rs = simulate(ctx.hand, grasps(), d, opts);
+        for r in rs {
             qs.push(r.q_eps);
             row += fixed(r.q_eps, 4) + " (" + r.status + (if r.held { ", held" } else { "" }) + ") | ";
         }
         means.push(mean(qs));
         md += row + fixed(mean(qs), 4) + " |\n";
+        views[pair[2]] = view(ctx.hand, "", d, #{ results: rs, options: opts, title: pair[0] + " closing on the five grasps" }).html;
     }
     md += "\nTwo-phase closing (the object held while the hand closes, then released), equal tendon force, hard-finger contacts (the metrics' model), no gravity, 10 s at most per phase; Q_eps of the released grasp; `held`: at rest within 2 mm and 2° of its planned pose after the release, its contacts in force closure (docs/physics.md, \"Closing simulations\"; the comparison at equal stroke is there too).\n";
-    #{ markdown: md + "\n", mean_q_eps: means }
+    md += "Each design's name links its 3-D view: the hand closing on each object and releasing it, the engine's contact forces, the planned contacts and the grasp wrench space (`handopt view`; opens from disk in a browser).\n";
+    #{ markdown: md + "\n", mean_q_eps: means, views: views }
 }
 
 fn with_preloads(ctx, best, pre) {
@@ -129,7 +136,7 @@ fn finish(best, ctx) {
     md += "The PGR design's CV is " + fixed(t3.cv_pgr, 4) + " against " + fixed(t4.cv_pgr, 4);
     md += " for the unbalanced-torque design; its unbalanced torque " + fixed(t3.preload.objective, 5);
     md += " N·m against " + fixed(t4.preload.objective, 5) + " N·m.\n\n";
-    #{ step2: t3.preload, pgr: t3.pgr, validation: v.mean_q_eps, table4: #{ design: ctx.stages.table4, preload: t4.preload, pgr: t4.pgr }, markdown: md }
+    #{ step2: t3.preload, pgr: t3.pgr, validation: v.mean_q_eps, table4: #{ design: ctx.stages.table4, preload: t4.preload, pgr: t4.pgr }, markdown: md, files: v.views }
 }
 
 study(#{

@@ -38,12 +38,19 @@ fn preload(hand: Hand, design: Map, opts: Map) -> Map;
 /// (10, per phase), `dt_s`, `iterations`, `contact_hz`,
 /// `damping_nms_per_rad`, `multibody`, `resist` (the disturbance
 /// resistance after the release) with `resist_directions`, `resist_seed`,
-/// `resist_rate_n_per_s`, `resist_cap_n`; other keys are refused. Returns the
+/// `resist_rate_n_per_s`, `resist_cap_n`, `trajectory` (each phase's frames,
+/// for `view`); other keys are refused. Returns the
 /// map of one result of `handopt simulate --json`: `status`, `held`,
 /// `q_eps`, `closing`, `release`, ….
 fn simulate(hand: Hand, grasp: String, design: Map, opts: Map) -> Map;
 /// `simulate` of several grasps at once, in parallel: one map per grasp, in order.
 fn simulate(hand: Hand, grasps: Array, design: Map, opts: Map) -> Array;
+/// A 3-D view (the page of `handopt view`): `grasp` "" for every grasp of
+/// the hand; `opts` `results` (the maps `simulate` returned, recorded with
+/// `trajectory: true` to play back), `options` (the `simulate` options
+/// they were run with: the model's forces at the same effort), `title`.
+/// Returns `#{ html }`: write it with `finish`'s `files`.
+fn view(hand: Hand, grasp: String, design: Map, opts: Map) -> Map;
 
 // ---- statistics -------------------------------------------------------
 fn mean(xs: Array) -> f64;

@@ -30,6 +30,7 @@ const FLAGS: &[(&str, &str, &str)] = &[
     (OPTIONS, "shake", "--shake"),
     (OPTIONS, "multibody", "--multibody"),
     (OPTIONS, "resist", "--resist"),
+    (OPTIONS, "trajectory", "--trajectory"),
     (OPTIONS, "resist_directions", "--directions"),
     (OPTIONS, "resist_seed", "--resist-seed"),
     (OPTIONS, "resist_rate_n_per_s", "--resist-rate"),

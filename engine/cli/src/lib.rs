@@ -17,6 +17,7 @@
 //! | `picture.rs` | SVG drawing of a grasp (orthographic views) |
 //! | `preload.rs` | `handopt preload` (grid progress) |
 //! | `simulate.rs` | `handopt simulate` |
+//! | `view.rs` | `handopt view` (a 3-D view in one HTML file) |
 //! | `crosscheck.rs` | `handopt crosscheck` (rapier against MuJoCo) |
 //! | `run.rs` | `handopt run` (new, resumed, sharded, merged; Ctrl-C) |
 //! | `compare.rs` | `handopt compare` |
@@ -40,6 +41,7 @@ mod preload;
 mod progress;
 mod run;
 mod simulate;
+mod view;
 
 use clap::{Parser, Subcommand};
 use handopt_core::{Error, Registry};
@@ -53,6 +55,7 @@ pub fn builtin_registry() -> Registry {
     handopt_metrics::register(&mut r);
     handopt_optim::register(&mut r);
     handopt_sim::register(&mut r);
+    handopt_view::register(&mut r);
     r
 }
 
@@ -104,6 +107,9 @@ enum Command {
     /// or MuJoCo with --engine mujoco): contact forces, held or not, the
     /// force-weighted Q_eps, the resistance.
     Simulate(simulate::SimulateArgs),
+    /// A 3-D view of a hand's grasps (and a simulation of them, played
+    /// back) in one self-contained HTML file.
+    View(view::ViewArgs),
     /// Simulate each grasp in rapier and in MuJoCo (one protocol, one
     /// scoring) and tabulate both; --resist compares the resistance.
     Crosscheck(crosscheck::CrosscheckArgs),
@@ -301,6 +307,7 @@ pub fn run(args: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         } => hand::from_mjcf(&file, to.as_deref(), out),
         Command::Simulate(a) => simulate::run(&a, out),
         Command::Crosscheck(a) => crosscheck::run(&a, out),
+        Command::View(a) => view::run(&a, out),
         Command::Metrics => list_metrics(&registry, out),
         Command::Run(a) => run::run(&registry, &a, out, err),
         Command::Compare(a) => compare::run(&registry, &a, out, err),

@@ -123,12 +123,17 @@ pub struct SimulateArgs {
     /// made by `bash scripts/mujoco/setup.sh`, else python3).
     #[arg(long, value_name = "PY")]
     pub python: Option<PathBuf>,
+    /// Record each phase's frames in the JSON (`trajectory`: at most 200 per
+    /// phase), for playback by `handopt view --sim`.
+    #[arg(long)]
+    pub trajectory: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
     /// Write `simulate.json`, a picture of each grasp's final pose
-    /// (`<grasp>.svg`: three views, the simulated contacts and normals) and
-    /// its force-weighted wrench space (`<grasp>_gws.svg`) here.
+    /// (`<grasp>.svg`: three views, the simulated contacts and normals),
+    /// its force-weighted wrench space (`<grasp>_gws.svg`) and the 3-D view
+    /// of them all (`view.html`, as `handopt view --sim`) here.
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -165,6 +170,7 @@ impl SimulateArgs {
             mujoco_iterations: self.mujoco_iterations,
             mujoco_noslip_iterations: self.mujoco_noslip,
             python: self.python.clone(),
+            trajectory: self.trajectory,
         })
     }
 }
@@ -199,14 +205,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write) -> Result<(), Error> {
     let text = serde_json::to_string_pretty(&doc)
         .map_err(|e| Error::input("simulate", "", e.to_string()))?;
     if let Some(dir) = &a.out {
-        write_out(
-            dir,
-            &text,
-            &hand,
-            design,
-            &results,
-            &effort(&opts, &results),
-        )?;
+        write_out(dir, &text, &hand, design, &results, &opts)?;
     }
     if a.json {
         let _ = writeln!(out, "{text}");
@@ -225,8 +224,9 @@ fn write_out(
     hand: &TomlHand,
     design: &Design,
     results: &[SimResult],
-    effort: &str,
+    opts: &SimOptions,
 ) -> Result<(), Error> {
+    let effort = &effort(opts, results);
     std::fs::create_dir_all(dir)
         .map_err(|e| Error::input(dir.display().to_string(), "", e.to_string()))?;
     crate::write_atomic(&dir.join("simulate.json"), text.as_bytes())?;
@@ -258,6 +258,16 @@ fn write_out(
         );
         crate::write_atomic(&dir.join(format!("{}_gws.svg", r.grasp)), gws.as_bytes())?;
     }
+    // The 3-D view of the same results (played back with --trajectory).
+    let doc: serde_json::Value = serde_json::from_str(text).expect("the JSON just written");
+    let sims = handopt_view::sim::from_value(&doc, hand, "simulate.json")?;
+    let grasps: Vec<String> = results.iter().map(|r| r.grasp.clone()).collect();
+    let view = handopt_view::build(hand, design, &grasps, &sims, opts)?;
+    let title = format!("{} — simulate at {effort}", hand.spec.name);
+    crate::write_atomic(
+        &dir.join("view.html"),
+        handopt_view::html(&view, &title).as_bytes(),
+    )?;
     Ok(())
 }
 

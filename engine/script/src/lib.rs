@@ -26,8 +26,9 @@ pub mod limits {
     pub const MAX_CALL_LEVELS: usize = 64;
     /// Maximum expression nesting depth (global, in functions).
     pub const MAX_EXPR_DEPTH: (usize, usize) = (128, 64);
-    /// Maximum string length.
-    pub const MAX_STRING: usize = 1 << 20;
+    /// Maximum string length (bytes): a 3-D view's page (`view(…).html`,
+    /// at most 5 MB for the bundled hand's five grasps) is one.
+    pub const MAX_STRING: usize = 8 << 20;
     /// Maximum array length. Rhai re-checks the size of the data on every
     /// change, so filling an array to its limit costs the square of it:
     /// 2^20 took 450 s for `loop { a.push(1) }`, 2^16 stops it in seconds.

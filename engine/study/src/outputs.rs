@@ -2,7 +2,8 @@
 //! `files: #{ "<name>": text }` and `scatter: [#{ file, title, x_label,
 //! y_label, groups: #{ "<group>": [[x, y], …] } }]` (an SVG per plot, one
 //! colour per group). Names are plain file names in the run directory and
-//! may not replace the run's own files.
+//! may not replace the run's own files. `report.json` keeps each file's
+//! name and size, not its text ([`summarised`]): the files are beside it.
 
 use crate::plot;
 use handopt_core::Error;
@@ -51,6 +52,20 @@ fn checked<'a>(script: &str, key: &str, name: &'a str) -> Result<&'a str, Error>
         ));
     }
     Ok(name)
+}
+
+/// `finish` as `report.json` keeps it: each of its `files` as
+/// `{ "bytes": n }` (the text is in the file of that name beside it).
+pub fn summarised(finish: &Value) -> Value {
+    let mut f = finish.clone();
+    if let Some(files) = f.get_mut("files").and_then(Value::as_object_mut) {
+        for text in files.values_mut() {
+            if let Some(t) = text.as_str() {
+                *text = serde_json::json!({ "bytes": t.len() });
+            }
+        }
+    }
+    f
 }
 
 /// Write what `finish` returned under `files` and `scatter`.

@@ -73,12 +73,13 @@ impl Optimised {
                     &evaluated,
                 )
                 .map_err(Error::Script)?;
-            if let Some(f) = &report.finish {
-                run.rundir().write_report(&report)?;
+            if let Some(f) = report.finish.take() {
                 if let Some(md) = f.get("markdown").and_then(|m| m.as_str()) {
                     run.rundir().write_file("report.md", md.as_bytes())?;
                 }
-                crate::outputs::write(run.rundir(), &run.manifest().script, f)?;
+                crate::outputs::write(run.rundir(), &run.manifest().script, &f)?;
+                report.finish = Some(crate::outputs::summarised(&f));
+                run.rundir().write_report(&report)?;
             }
         }
         let variables = run

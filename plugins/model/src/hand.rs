@@ -300,6 +300,11 @@ impl TomlHand {
             })
     }
 
+    /// A grasp's posture (rad, the hand's joint order), by its name.
+    pub fn grasp_posture(&self, grasp: &str) -> Result<Vec<f64>, Error> {
+        Ok(self.posture(self.grasp_index(grasp)?))
+    }
+
     fn posture(&self, gi: usize) -> Vec<f64> {
         self.body.posture(&self.spec.grasps[gi].posture_rad)
     }

@@ -44,9 +44,23 @@ pub struct SimContact {
     /// the contact slips, or is about to; its share of the grip is set by
     /// the path the closing took, not by the statics alone.
     pub at_friction_limit: bool,
-    /// The force the link applies to the object (N, world; not in JSON).
-    #[serde(skip)]
+    /// The force the link applies to the object (N, world).
+    #[serde(rename = "force_n", default, with = "vec3")]
     pub force: Vector3<f64>,
+}
+
+/// A vector as a JSON array of three numbers.
+mod vec3 {
+    use nalgebra::Vector3;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &Vector3<f64>, s: S) -> Result<S::Ok, S::Error> {
+        [v.x, v.y, v.z].serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vector3<f64>, D::Error> {
+        <[f64; 3]>::deserialize(d).map(Vector3::from)
+    }
 }
 
 impl SimContact {

@@ -52,6 +52,14 @@ pub(crate) fn turn(a: &[f64; 4], b: &[f64; 4]) -> f64 {
     2.0 * d.abs().min(1.0).acos()
 }
 
+/// The rotation from orientation `r0` (the same engine's) to `o`'s, a
+/// unit quaternion [w, i, j, k] in the world frame.
+pub(crate) fn rotation_since(o: &ObjectState, r0: [f64; 4]) -> [f64; 4] {
+    let start = ObjectState { r: r0, ..*o }.rotation();
+    let q = (o.rotation() * start.inverse()).into_inner();
+    [q.w, q.i, q.j, q.k]
+}
+
 /// A load on the object rising along a ramp: at ramp step k the object
 /// carries `min(k · per_step, until)` times the unit wrench (`force` at its
 /// centre, N; `torque`, N·m). A run under a ramp stops after the step whose

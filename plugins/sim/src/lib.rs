@@ -26,6 +26,8 @@
 //! | `resist.rs` | the disturbance resistance after the release (`--resist`) |
 //! | `mujoco.rs` | MuJoCo as an `Engine`: the exported model stepped by `scripts/mujoco/worker.py` over a pipe |
 //! | `mjcf.rs` | the MJCF export: the same model for MuJoCo (`handopt hand export --mjcf`) |
+//! | `shapes.rs` | the colliding shapes and the planned contacts' model forces, for views |
+//! | `trajectory.rs` | a phase's frames for playback (`trajectory`) |
 //! | `statics.rs` | torque balance, fixture wrench, the compliant model's forces, wrench spaces |
 //!
 //! One thread, fixed order: the same inputs give bit-identical results on
@@ -43,8 +45,10 @@ mod options;
 mod rapier;
 mod resist;
 mod result;
+pub mod shapes;
 mod statics;
 mod step;
+mod trajectory;
 mod world;
 
 pub use contacts::SimContact;
@@ -61,10 +65,11 @@ pub use resist::{
 };
 pub use result::{EffortUsed, Phase, Settings, ShakeStep, SimResult};
 pub use step::SimStatus;
+pub use trajectory::{Frame, FrameContact, MAX_FRAMES};
 pub use world::PGS_ITERATIONS;
 
 use drive::Drive;
-use engine::{Engine, ObjectState};
+use engine::Engine;
 use handopt_core::{ContactModel, Design, Error, GraspSystem, HandModel};
 use handopt_model::TomlHand;
 use handopt_model::object::Object;
@@ -204,8 +209,10 @@ fn close<E: Engine>(
     if opts.protocol == Protocol::Free && opts.gravity {
         w.set_gravity(Some(-Vector3::z()))?;
     }
-    let (status, time) = step::run(&mut w, opts, planned.x)?;
-    let closing = phase(hand, p, &w, &planned, status, time, fixed)?;
+    let mut rec = opts.trajectory.then(|| planned.recorder(opts, fixed));
+    let (status, time) = step::run_recorded(&mut w, opts, planned.x, rec.as_mut())?;
+    let mut closing = phase(hand, p, &w, &planned, status, time, fixed)?;
+    closing.trajectory = finish(rec, &w, opts, time)?;
     let mut result = SimResult {
         grasp: grasp.into(),
         protocol: opts.protocol,
@@ -253,8 +260,10 @@ fn release<E: Engine>(
 ) -> Result<(), Error> {
     w.release()?;
     w.set_gravity(opts.gravity.then(|| -Vector3::z()))?;
-    let (status, time) = step::run(w, opts, planned.x)?;
-    let r = phase(hand, p, w, planned, status, time, false)?;
+    let mut rec = opts.trajectory.then(|| planned.recorder(opts, false));
+    let (status, time) = step::run_recorded(w, opts, planned.x, rec.as_mut())?;
+    let mut r = phase(hand, p, w, planned, status, time, false)?;
+    r.trajectory = finish(rec, w, opts, time)?;
     result.status = r.status;
     result.held = planned.holds(&r);
     result.q_eps = r.q_eps;
@@ -301,6 +310,17 @@ fn release<E: Engine>(
     Ok(())
 }
 
+/// A phase's frames, its state at `time` (its end) the last.
+fn finish<E: Engine>(
+    rec: Option<trajectory::Recorder>,
+    w: &E,
+    opts: &SimOptions,
+    time: f64,
+) -> Result<Option<Vec<Frame>>, Error> {
+    rec.map(|r| r.finish(w, (time / opts.dt_s).round() as usize))
+        .transpose()
+}
+
 const SHAKE: [(&str, [f64; 3]); 6] = [
     ("+x", [1.0, 0.0, 0.0]),
     ("-x", [-1.0, 0.0, 0.0]),
@@ -326,6 +346,11 @@ impl Planned {
     fn offset<E: Engine>(&self, w: &E) -> (f64, f64) {
         let o = w.object();
         ((o.x - self.x).norm(), engine::turn(&o.r, &self.r))
+    }
+
+    /// A recorder of a phase's frames from this pose.
+    fn recorder(&self, opts: &SimOptions, fixed: bool) -> trajectory::Recorder {
+        trajectory::Recorder::new(opts.dt_s, self.x, self.r, fixed)
     }
 
     fn within(&self, dx: f64, turn: f64) -> bool {
@@ -391,7 +416,7 @@ fn prepare(
         &p.drive,
         &p.gs,
         opts,
-        why,
+        (p.object.center(), why),
     )))
 }
 
@@ -508,8 +533,10 @@ fn phase<E: Engine>(
         fixture_moment_nm: fixture.map(|x| [x[3], x[4], x[5]]),
         model_normal_forces: split(|f| f.0),
         model_tangential_forces: split(|f| f.1),
-        object_motion: object_motion(w, planned),
+        object_center_m: center.into(),
+        object_rotation: rotation_since(w, planned),
         posture_rad: q,
+        trajectory: None,
     })
 }
 
@@ -519,7 +546,7 @@ fn stopped(
     d: &Drive,
     gs: &GraspSystem,
     opts: &SimOptions,
-    reason: String,
+    (center, reason): (Vector3<f64>, String),
 ) -> SimResult {
     let mu = gs.params.mu;
     let model = ContactModel::of(&gs.params).map_or(ContactModel::HardFinger, |m| m.0);
@@ -545,7 +572,9 @@ fn stopped(
         model_normal_forces: None,
         model_tangential_forces: None,
         posture_rad: d.posture.clone(),
-        object_motion: (nalgebra::Matrix3::identity(), Vector3::zeros()),
+        object_center_m: center.into(),
+        object_rotation: [1.0, 0.0, 0.0, 0.0],
+        trajectory: None,
     };
     SimResult {
         grasp: grasp.into(),
@@ -582,12 +611,9 @@ fn effort_used(opts: &SimOptions, d: &Drive) -> EffortUsed {
     }
 }
 
-/// The object's rotation since the start and its final centre.
-fn object_motion<E: Engine>(w: &E, planned: &Planned) -> (nalgebra::Matrix3<f64>, Vector3<f64>) {
-    let o = w.object();
-    let start = ObjectState { r: planned.r, ..o }.rotation();
-    let d = o.rotation() * start.inverse();
-    (d.to_rotation_matrix().into_inner(), o.x)
+/// The object's rotation since the start, [w, i, j, k] (world).
+fn rotation_since<E: Engine>(w: &E, planned: &Planned) -> [f64; 4] {
+    engine::rotation_since(&w.object(), planned.r)
 }
 
 /// The scene of a simulation's end for pictures: the links at the final
@@ -600,7 +626,7 @@ pub fn final_scene(hand: &TomlHand, result: &SimResult) -> Result<handopt_model:
     scene.chains = chains;
     scene.radii = radii;
     if result.status != SimStatus::StartPenetration {
-        let (r, c) = last.object_motion;
+        let (r, c) = last.object_motion();
         scene.object = match scene.object {
             Object::Sphere { radius, .. } => Object::Sphere { center: c, radius },
             Object::Cylinder {

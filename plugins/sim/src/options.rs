@@ -113,6 +113,9 @@ pub struct SimOptions {
     /// The Python that runs MuJoCo (`engine = mujoco`); unset: see
     /// `mujoco::python`.
     pub python: Option<std::path::PathBuf>,
+    /// Record each phase's frames (closing, release; at most
+    /// `MAX_FRAMES` each) for playback (`handopt view --sim`).
+    pub trajectory: bool,
 }
 
 /// The most extra resistance directions accepted.
@@ -198,6 +201,7 @@ impl Default for SimOptions {
             mujoco_iterations: 100,
             mujoco_noslip_iterations: 10,
             python: None,
+            trajectory: false,
         }
     }
 }

@@ -440,7 +440,7 @@ impl<'a, E: Engine> Ramp<'a, E> {
             }
         }
         // The load stays applied while it rests.
-        let (status, t) = step::run_until(&mut w, opts, watch, RESIST_REST)?;
+        let (status, t) = step::run_until(&mut w, opts, watch, RESIST_REST, None)?;
         out.time += t;
         out.diverged = status == SimStatus::Diverged;
         out.held = status == SimStatus::Settled;

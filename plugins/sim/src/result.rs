@@ -71,9 +71,14 @@ pub struct Phase {
     pub model_tangential_forces: Option<Vec<f64>>,
     /// Joint angles at the end (rad), in the hand's joint order.
     pub posture_rad: Vec<f64>,
-    /// The object's final pose: rotation since the start and centre (m).
-    #[serde(skip)]
-    pub object_motion: (nalgebra::Matrix3<f64>, Vector3<f64>),
+    /// With `trajectory`: the phase's frames, its end the last.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<Vec<crate::trajectory::Frame>>,
+    /// The object's centre at the end (m, world).
+    pub object_center_m: [f64; 3],
+    /// Its rotation since the start of the closing at the end, a unit
+    /// quaternion [w, i, j, k] in the world frame.
+    pub object_rotation: [f64; 4],
 }
 
 /// One direction of the shake: gravity along it until rest.
@@ -187,6 +192,18 @@ pub struct SimResult {
     /// Why it stopped early, when it did (e.g. the link starting inside the object).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+}
+
+impl Phase {
+    /// The object's rotation since the start and its centre at the end.
+    pub fn object_motion(&self) -> (nalgebra::Matrix3<f64>, Vector3<f64>) {
+        let [w, i, j, k] = self.object_rotation;
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, j, k));
+        (
+            q.to_rotation_matrix().into_inner(),
+            Vector3::from(self.object_center_m),
+        )
+    }
 }
 
 impl SimResult {

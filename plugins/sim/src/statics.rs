@@ -85,22 +85,42 @@ pub(crate) fn model_forces(
     q: &[f64],
     d: &Drive,
 ) -> Option<Vec<(f64, f64)>> {
+    let jac = contact_jacobian(hand, contacts, q);
+    let model: Vec<_> = contacts.iter().map(SimContact::contact).collect();
+    let forces = compliant_forces(gs, &model, &jac, q, d)?;
+    Some(
+        forces
+            .iter()
+            .zip(contacts)
+            .map(|(f, c)| {
+                let n = Vector3::from(c.n);
+                let normal = f.dot(&n);
+                (normal, (f - n * normal).norm())
+            })
+            .collect(),
+    )
+}
+
+/// The forces (N, world, on the object) of [`model_forces`] at contacts
+/// with Jacobian rows `jac` (3 per contact, m): `None` without contacts,
+/// for a coupled hand, or where the model's matrices are singular.
+pub(crate) fn compliant_forces(
+    gs: &GraspSystem,
+    contacts: &[handopt_core::Contact],
+    jac: &DMatrix<f64>,
+    q: &[f64],
+    d: &Drive,
+) -> Option<Vec<Vector3<f64>>> {
     // A coupled hand's model is its synergies', not this joint-space one.
     if contacts.is_empty() || d.coupling.is_some() {
         return None;
     }
     let nq = q.len();
-    let nl = 3 * contacts.len();
-    let jac = contact_jacobian(hand, contacts, q);
     let (kn, kt) = contact_stiffness(gs)?;
-    let model = GraspSystem::contact_stiffness(
-        &contacts.iter().map(SimContact::contact).collect::<Vec<_>>(),
-        kn,
-        kt,
-    );
+    let model = GraspSystem::contact_stiffness(contacts, kn, kt);
     let kc_inv = handopt_core::linalg::spd_inverse(&model)?;
-    let k_eff = handopt_core::linalg::spd_inverse(&(kc_inv + &jac * &gs.cq * jac.transpose()))?;
-    let mut k = jac.transpose() * &k_eff * &jac;
+    let k_eff = handopt_core::linalg::spd_inverse(&(kc_inv + jac * &gs.cq * jac.transpose()))?;
+    let mut k = jac.transpose() * &k_eff * jac;
     let mut tau = DVector::zeros(nq);
     for j in 0..nq {
         if d.free(j, q[j]) {
@@ -111,18 +131,11 @@ pub(crate) fn model_forces(
         }
     }
     let dq = k.lu().solve(&tau)?;
-    let lambda = k_eff * (&jac * dq);
-    debug_assert_eq!(lambda.len(), nl);
+    let lambda = k_eff * (jac * dq);
+    debug_assert_eq!(lambda.len(), 3 * contacts.len());
     Some(
-        contacts
-            .iter()
-            .enumerate()
-            .map(|(i, c)| {
-                let f = Vector3::new(lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]);
-                let n = Vector3::from(c.n);
-                let normal = f.dot(&n);
-                (normal, (f - n * normal).norm())
-            })
+        (0..contacts.len())
+            .map(|i| Vector3::new(lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]))
             .collect(),
     )
 }

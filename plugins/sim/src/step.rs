@@ -3,6 +3,7 @@
 
 use crate::engine::{Ended, Engine, Watch, turn};
 use crate::options::{MAX_UNBALANCED_FRACTION, MAX_UNBALANCED_N, SimOptions};
+use crate::trajectory::Recorder;
 use handopt_core::Error;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -78,17 +79,30 @@ pub(crate) fn run<E: Engine>(
     opts: &SimOptions,
     origin: Vector3<f64>,
 ) -> Result<(SimStatus, f64), Error> {
-    run_until(w, opts, Watch::lost_from(origin), CLOSING_REST)
+    run_until(w, opts, Watch::lost_from(origin), CLOSING_REST, None)
+}
+
+/// [`run`], recording the phase's frames (the `trajectory` setting).
+pub(crate) fn run_recorded<E: Engine>(
+    w: &mut E,
+    opts: &SimOptions,
+    origin: Vector3<f64>,
+    rec: Option<&mut Recorder>,
+) -> Result<(SimStatus, f64), Error> {
+    run_until(w, opts, Watch::lost_from(origin), CLOSING_REST, rec)
 }
 
 /// [`run`] with the rest test `rest`, stopping early (status `lost`, at
 /// the time it happened) as soon as the object is lost or has left what
-/// `watch` watches (the resistance's 2 mm or 2°), checked every step.
+/// `watch` watches (the resistance's 2 mm or 2°), checked every step;
+/// with `rec`, a frame every so many steps (the runs of steps end on them
+/// too, which changes nothing the engine computes).
 pub(crate) fn run_until<E: Engine>(
     w: &mut E,
     opts: &SimOptions,
     watch: Watch,
     rest: Rest,
+    mut rec: Option<&mut Recorder>,
 ) -> Result<(SimStatus, f64), Error> {
     let steps = (opts.max_time_s / opts.dt_s).ceil() as usize;
     let every = (rest.every_s / opts.dt_s).round().max(1.0) as usize;
@@ -97,10 +111,18 @@ pub(crate) fn run_until<E: Engine>(
     // The states every `every` steps over the last window, oldest first.
     let mut kept = std::collections::VecDeque::from([Snapshot::of(w, 0)]);
     let mut step = 0;
+    if let Some(r) = rec.as_deref_mut() {
+        r.at(w, 0)?;
+    }
     while step < steps {
-        // Runs end on the checks (multiples of `every`) and the last step.
-        let a = w.advance((every - step % every).min(steps - step), None, &watch)?;
+        // Runs end on the checks (multiples of `every`), the frames and the last step.
+        let to_frame = rec.as_deref().map_or(usize::MAX, |r| r.steps_to_next(step));
+        let run = (every - step % every).min(steps - step).min(to_frame);
+        let a = w.advance(run, None, &watch)?;
         step += a.steps;
+        if let Some(r) = rec.as_deref_mut() {
+            r.at(w, step)?;
+        }
         let t = step as f64 * opts.dt_s;
         match a.ended {
             Ended::Diverged => return Ok((SimStatus::Diverged, t)),

@@ -13,3 +13,4 @@ mod physics_stats;
 mod plugins;
 mod run;
 mod simulate;
+mod view;

@@ -585,6 +585,31 @@ fn the_article_pipeline_runs_steps_1_and_2_and_the_table_iv_design() {
         v.iter()
             .all(|x| x.as_f64().is_some_and(|x| x.is_finite() && x >= 0.0))
     );
+    // A 3-D view of each design's closings beside the report, linked
+    // from it; report.json names them with their sizes (the text is beside).
+    for (name, label) in [
+        (
+            "view_table3.html",
+            "[PGR design (Table III)](view_table3.html)",
+        ),
+        (
+            "view_table4.html",
+            "[unbalanced torque (Table IV)](view_table4.html)",
+        ),
+    ] {
+        let page = std::fs::read_to_string(o.join(name)).unwrap();
+        assert!(md.contains(label), "{md}");
+        assert!(page.contains(r#""schema":"handopt-view/1""#), "{name}");
+        assert_eq!(
+            r["finish"]["files"][name]["bytes"].as_u64(),
+            Some(page.len() as u64)
+        );
+        let frames = page.matches(r#"{"t":"#).count();
+        assert!(
+            frames > 5 * 2,
+            "{name}: {frames} frames: the closings play back"
+        );
+    }
     // The same pre-loads as `handopt preload` on the best design.
     let best = &r["best"]["design"];
     let mut design = String::new();

@@ -995,6 +995,10 @@ fn released_objects_balance_and_the_pictures_are_written() {
                 .contains("settled")
         );
     }
+    // The 3-D view of the same two grasps, each closing at its end.
+    let page = std::fs::read_to_string(dir.join("view.html")).unwrap();
+    assert!(page.contains(r#""schema":"handopt-view/1""#));
+    assert_eq!(page.matches(r#"{"name":"closing""#).count(), 2);
 }
 
 /// A pose can stay put over a rest window while the object accelerates:
