@@ -359,6 +359,19 @@ fn table(out: &mut dyn Write, hand: &TomlHand, opts: &SimOptions, results: &[Sim
                 p.q_eps,
                 p.q_eps_unweighted
             );
+            for l in &p.locked_links {
+                let f: f64 = p
+                    .contacts
+                    .iter()
+                    .filter(|c| &c.link == l)
+                    .map(|c| c.normal_force)
+                    .sum();
+                let _ = writeln!(
+                    out,
+                    "{:<12} {name}: {l}'s contact is locked ({f:.3} N through its joints' axes: no actuation sets it; docs/physics.md, \"Locked contacts\")",
+                    ""
+                );
+            }
         }
         if let Some(why) = &r.reason {
             let _ = writeln!(out, "{:<12} {why}", "");

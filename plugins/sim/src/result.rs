@@ -30,6 +30,11 @@ pub struct Phase {
     /// Each tendon's tension at the end (N): the force under equal force,
     /// k_a times the stroke left under a stroke.
     pub tendon_tension_n: Vec<f64>,
+    /// The links whose contact force is locked: its line through the axes
+    /// of every joint moving the link (lever < 5 %), so no actuation sets it
+    /// — a phalanx's side wedged against the object, its force whatever
+    /// the contact's compliance left (docs/physics.md, "Locked contacts").
+    pub locked_links: Vec<String>,
     /// Contacts per link (joint name → count of force-bearing engine points).
     pub contacts_per_link: BTreeMap<String, usize>,
     /// The deepest force-bearing contact point inside the object (m).

@@ -24,6 +24,44 @@ fn contact_jacobian(hand: &TomlHand, contacts: &[SimContact], q: &[f64]) -> DMat
     jac
 }
 
+/// Below this, a contact's force is locked (see [`locked`]): its lever
+/// about each joint of its chain under 5 % of the contact's distance from
+/// that joint's axis.
+pub const LOCKED_LEVER: f64 = 0.05;
+
+/// The links whose contacts are locked: a contact's force whose line
+/// passes (within [`LOCKED_LEVER`] of the distance) through the axis of
+/// every joint that moves it, so that it exerts almost no torque on any of
+/// them (|J_jᵀ f| < 0.05 |f| |J_j| for every joint j of its chain). No
+/// actuation sets such a force: the hinges carry it, friction holds the
+/// link where it is (a side of a phalanx wedged against the object), and
+/// its size is whatever the contact's compliance and the closing's
+/// history left — an indeterminate force, different in each engine (seen
+/// as 8030 N in MuJoCo and 1.3 N in rapier on one closing,
+/// docs/physics.md). The palm (no joint) is not counted.
+pub(crate) fn locked(hand: &TomlHand, contacts: &[SimContact], q: &[f64]) -> Vec<String> {
+    let jac = contact_jacobian(hand, contacts, q);
+    let mut out = Vec::new();
+    for (i, c) in contacts.iter().enumerate() {
+        let f = c.force.norm();
+        let rows = jac.fixed_rows::<3>(3 * i);
+        let mut moved = false;
+        let mut lever = 0.0_f64;
+        for j in 0..q.len() {
+            let col = rows.column(j);
+            let reach = col.norm();
+            if reach > 1e-12 {
+                moved = true;
+                lever = lever.max(col.dot(&c.force).abs() / (f * reach));
+            }
+        }
+        if moved && f > 0.0 && lever < LOCKED_LEVER {
+            out.push(c.link.clone());
+        }
+    }
+    out
+}
+
 /// The joint torque balance at rest: J_cᵀ f_c (the torques the contact
 /// forces on the links exert: −force on the object) against the actuation;
 /// joints at a limit are left out. Max over joints, or over the drivers of
@@ -189,4 +227,48 @@ pub(crate) fn wrench_quality(
         Ok(handopt_metrics::gws::evaluate_points(&pts, false).q_eps)
     };
     Ok((q(true)?, q(false)?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn contact(link: &str, p: [f64; 3], force: [f64; 3]) -> SimContact {
+        SimContact {
+            link: link.into(),
+            p,
+            n: [1.0, 0.0, 0.0],
+            normal_force: 0.0,
+            tangential_force: 0.0,
+            normal_moment_nm: 0.0,
+            at_friction_limit: false,
+            force: Vector3::from(force),
+        }
+    }
+
+    /// Finger `a` of the two-finger fixture hinges about world −z: a force
+    /// along z on its link has no lever about its joint (locked), one
+    /// across the link has (not locked); a 4 % lever is locked, 6 % not;
+    /// the palm has no joint and is never counted.
+    #[test]
+    fn a_force_through_its_joints_axes_is_locked() {
+        let file = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/fixtures/two_finger_box.toml"
+        );
+        let hand = TomlHand::load(std::path::Path::new(file)).unwrap();
+        let q = hand.grasp_posture("pinch").unwrap();
+        let p = [-0.012, 0.05, 0.0];
+        let cases = [
+            (contact("ja", p, [0.0, 0.0, 5.0]), true),
+            (contact("ja", p, [1.0, 0.0, 0.0]), false),
+            (contact("ja", p, [0.04, 0.0, 1.0]), true),
+            (contact("ja", p, [0.06, 0.0, 1.0]), false),
+            (contact("palm", p, [0.0, 0.0, 5.0]), false),
+        ];
+        for (c, want) in cases {
+            let got = locked(&hand, std::slice::from_ref(&c), &q);
+            assert_eq!(!got.is_empty(), want, "{} {:?}", c.link, c.force);
+        }
+    }
 }

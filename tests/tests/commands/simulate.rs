@@ -1580,3 +1580,36 @@ fn assert_couplings_kept(r: &Value) {
         }
     }
 }
+
+/// The Table III design's pinch closing in MuJoCo wedges the side of the
+/// ring finger's middle phalanx against the held sphere: a contact force
+/// of thousands of newtons whose line passes through the ring joints' axes
+/// (no tendon sets it), reported as locked; rapier's closing of the same
+/// grasp has no locked contact, and no other closing of either design in
+/// either engine has one.
+#[test]
+#[ignore = "needs MuJoCo: tests/mujoco/run.sh runs it (CI)"]
+fn mujoco_a_phalanx_wedged_against_the_held_object_is_reported_locked() {
+    let hand = path("hands/anthropomorphic16.toml");
+    for (engine, table) in [("rapier", 3), ("mujoco", 3), ("rapier", 4), ("mujoco", 4)] {
+        let d = path(&format!("hands/designs/article_table{table}.toml"));
+        let (code, doc, err) = sim_in(engine, &[&hand, "--design", &d]);
+        assert_eq!(code, 0, "{err}");
+        for r in doc["results"].as_array().unwrap() {
+            let g = r["grasp"].as_str().unwrap();
+            let locked = r["closing"]["locked_links"].as_array().unwrap();
+            if (engine, table, g) == ("mujoco", 3, "pinch") {
+                assert_eq!(locked, &vec![Value::from("ring_pip")], "{g}");
+                let ring = r["closing"]["contacts"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|c| c["link"] == "ring_pip")
+                    .unwrap();
+                assert!(num(&ring["normal_force"]) > 100.0, "{ring}");
+            } else {
+                assert!(locked.is_empty(), "{engine} {g}: {locked:?}");
+            }
+        }
+    }
+}
