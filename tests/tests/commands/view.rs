@@ -56,12 +56,14 @@ fn simulated(tag: &str, args: &[&str]) -> (String, Value) {
 /// posture of the hand's joints.
 fn frames_at(file: &str, q: &[f64]) -> Vec<(String, Vec<f64>)> {
     let hand = TomlHand::load(Path::new(file)).unwrap();
+    // Drivers only: `hand frames` moves each mimic joint with its driver.
     let posture: Vec<String> = hand
         .body
-        .names()
+        .joints
         .iter()
         .zip(q)
-        .map(|(n, v)| format!("{n}={v:e}"))
+        .filter(|(j, _)| j.mimic.is_none())
+        .map(|(j, v)| format!("{}={v:e}", j.name))
         .collect();
     let mut args = vec!["hand", "frames", file, "--json"];
     for p in &posture {
@@ -88,16 +90,27 @@ fn frames_at(file: &str, q: &[f64]) -> Vec<(String, Vec<f64>)> {
 
 #[test]
 fn every_link_is_where_hand_frames_puts_it_and_q_eps_is_the_metrics() {
-    let file = path(HAND);
-    let (code, out, err, page) = view("view-plain", &[&file]);
-    assert_eq!(code, 0, "{err}");
-    assert!(out.contains("5 grasps, 0 simulated"), "{out}");
-    let d = data_of(&page);
-    assert_eq!(d["schema"], "handopt-view/1");
+    // The bundled DH hand, and the Inspire RH56 (URDF, coupled by mimic
+    // joints: no model forces, its closing's drive is not the compliant
+    // model's).
+    for (rel, n) in [(HAND, 5), ("hands/inspire_rh56.toml", 2)] {
+        let file = path(rel);
+        let (code, out, err, page) = view("view-plain", &[&file]);
+        assert_eq!(code, 0, "{err}");
+        assert!(out.contains(&format!("{n} grasps, 0 simulated")), "{out}");
+        let d = data_of(&page);
+        assert_eq!(d["schema"], "handopt-view/1");
+        assert_eq!(d["grasps"].as_array().unwrap().len(), n);
+        check_grasps(&file, &d, rel == HAND);
+    }
+}
+
+/// Each grasp of a view against `hand frames`, the `q_eps` metric and
+/// (with `forces`) the compliant model's forces.
+fn check_grasps(file: &str, d: &Value, forces: bool) {
+    let file = file.to_string();
     let hand = TomlHand::load(Path::new(&file)).unwrap();
-    let grasps = d["grasps"].as_array().unwrap();
-    assert_eq!(grasps.len(), 5);
-    for g in grasps {
+    for g in d["grasps"].as_array().unwrap() {
         let name = g["name"].as_str().unwrap();
         let q = hand.grasp_posture(name).unwrap();
         let want = frames_at(&file, &q);
@@ -139,6 +152,11 @@ fn every_link_is_where_hand_frames_puts_it_and_q_eps_is_the_metrics() {
         // the closing's model: handopt-sim's shapes tests): none at the
         // palm (no joint behind it), some at every finger contact.
         for c in g["contacts"].as_array().unwrap() {
+            if !forces {
+                assert!(c["force"].is_null(), "{name}: {c}");
+                assert!(g["model_forces"].as_str().unwrap().starts_with("none"));
+                continue;
+            }
             let f: f64 = (0..3)
                 .map(|k| num(&c["force"][k]).powi(2))
                 .sum::<f64>()
