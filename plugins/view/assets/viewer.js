@@ -392,6 +392,19 @@
         p.appendChild(b);
       });
     }
+    const r = current.g.sim && current.g.sim.resist;
+    if (r) {
+      // The 12 axis directions first (resist::directions' order), then any more.
+      const axes = ["+fx", "−fx", "+fy", "−fy", "+fz", "−fz", "+mx", "−mx", "+my", "−my", "+mz", "−mz"];
+      head("Resistance (N)");
+      r.forEach((d, i) => {
+        const e = document.createElement("div");
+        e.className = "resist";
+        const sw = `<i style="display:inline-block;width:9px;height:9px;margin-right:5px;background:#${(COLORS[d.limit] || COLORS.diverged).toString(16).padStart(6, "0")}"></i>`;
+        e.innerHTML = `${sw}${axes[i] || "dir " + (i + 1)} ${d.resisted.toFixed(3)} <span style="color:#777">${d.limit}</span>`;
+        p.appendChild(e);
+      });
+    }
     head("Show");
     const toggles = [["cones", "friction cones"], ["model", "model forces"], ["engine", "engine forces"], ["resist", "resistance"], ["frames", "link frames"], ["axes", "joint axes"]];
     for (const [k, t] of toggles) {
