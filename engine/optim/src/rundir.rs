@@ -225,10 +225,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
         path.extension().and_then(|e| e.to_str()).unwrap_or(""),
         std::process::id()
     ));
-    let mut f = File::create(&tmp).map_err(Error::io_at(&tmp))?;
+    // Errors name the file asked for, not its temporary twin (a missing
+    // directory read "view.html.tmp27287: No such file or directory").
+    let mut f = File::create(&tmp).map_err(Error::io_at(path))?;
     f.write_all(bytes)
         .and_then(|_| f.sync_all())
-        .map_err(Error::io_at(&tmp))?;
+        .map_err(Error::io_at(path))?;
     std::fs::rename(&tmp, path).map_err(Error::io_at(path))
 }
 

@@ -335,6 +335,13 @@ fn a_simulation_of_another_hand_grasp_or_joints_is_refused_by_name() {
         assert_eq!(code, 2, "{args:?}");
         assert!(err.contains(want), "{args:?}: {err}");
     }
+    let nowhere = dir.join("no/such/dir/view.html").display().to_string();
+    let (code, _, err) = cli(&["view", &box_file, "--out", &nowhere]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains(&format!("{nowhere}: ")) && !err.contains(".tmp"),
+        "{err}"
+    );
     let (code, _, err) = cli(&["view", &box_file, "--out", "view.svg"]);
     assert_eq!(code, 2);
     assert!(
