@@ -24,7 +24,8 @@ request. Requests (`op`):
 - `contacts` {data}: every object contact that bears force: the link (the
   hand geom's name), the point, the inward normal, the force and torque
   on the object (world), the signed distance.
-- `release` {data}: deactivate the weld `hold`, the object at rest.
+- `release` {data}: deactivate the weld `hold`, the object at rest, its
+  own mass and the palm colliding again (both differ while it is held).
 - `gravity` {data, g}: gravity of that data (m/s^2).
 - `fork` {data} -> {data}: a copy; `free` {data}.
 
@@ -86,8 +87,15 @@ class Model:
         # made HELD_MASS times heavier until it is released.
         self.mass = float(m.body_mass[self.obj])
         self.inertia = m.body_inertia[self.obj].copy()
+        # Held, the object does not touch the palm: both are fixed, so any
+        # force between them is their overlap times a stiffness, set by
+        # nothing the hand does (rapier pairs no two fixed bodies; here the
+        # palm's collision bits are off until the release).
+        self.palm = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "palm")
+        self.palm_bits = (int(m.geom_contype[self.palm]), int(m.geom_conaffinity[self.palm])) if self.palm >= 0 else None
         if self.hold >= 0:
             self.weigh(HELD_MASS)
+            self.touch_palm(False)
         mujoco.mj_forward(m, d)
         self.add(d, np.zeros(3))
 
@@ -98,6 +106,12 @@ class Model:
         m.body_mass[self.obj] = self.mass * factor
         m.body_inertia[self.obj] = self.inertia * factor
         mujoco.mj_setConst(m, mujoco.MjData(m))
+
+    def touch_palm(self, on):
+        """The palm collides (its collision bits as exported) or not."""
+        if self.palm_bits is not None:
+            bits = self.palm_bits if on else (0, 0)
+            self.m.geom_contype[self.palm], self.m.geom_conaffinity[self.palm] = bits
 
     def add(self, d, g):
         i = self.next
@@ -203,6 +217,7 @@ class Model:
         if self.hold >= 0 and d.eq_active[self.hold]:
             d.eq_active[self.hold] = 0
             self.weigh(1.0)
+            self.touch_palm(True)
         d.qvel[self.vadr : self.vadr + 6] = 0.0
         return {"state": self.state(d)}
 
