@@ -288,6 +288,51 @@ fn without_a_confirmation_sample_nothing_is_confirmed_and_the_same_input_gives_t
             .unwrap()
             .contains("- judged: rapier_force; reported without a verdict: none")
     );
+    // Two more conditions, on both samples: each named once among those reported.
+    let text = std::fs::read_to_string(&d).unwrap();
+    let twin: String = text
+        .lines()
+        .skip(1)
+        .filter(|l| l.contains(",step2,"))
+        .flat_map(|l| {
+            [
+                ("tendon_force", "mujoco_force"),
+                ("stroke", "mujoco_stroke"),
+            ]
+            .map(|(e, c)| {
+                l.replace(
+                    ",rapier,tendon_force,rapier_force,",
+                    &format!(",mujoco,{e},{c},"),
+                ) + "\n"
+            })
+        })
+        .collect();
+    let both = dir.join("both.csv");
+    std::fs::write(&both, text + twin.as_str()).unwrap();
+    let out = dir.join("both");
+    let (code, _, stderr) = cli(&[
+        "physics-stats",
+        "--discovery",
+        both.to_str().unwrap(),
+        "--confirmation",
+        both.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--resamples",
+        "100",
+        "--permutations",
+        "100",
+        "--judge",
+        "rapier_force",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains(
+            "- judged: rapier_force; reported without a verdict: mujoco_force, mujoco_stroke\n"
+        ),
+        "{md}"
+    );
     // Every release of grasp b failed: its measures have nothing to
     // correlate with, and say so.
     let text = std::fs::read_to_string(&d).unwrap();

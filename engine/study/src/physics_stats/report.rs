@@ -164,7 +164,9 @@ pub fn markdown(s: &PhysicsStats) -> String {
             .map(|a| a.condition.as_str())
             .filter(|c| !s.settings.judged.iter().any(|j| j == c))
             .collect();
-        reported.dedup();
+        // Each condition once, in order (the analyses run per sample).
+        let mut seen = std::collections::BTreeSet::new();
+        reported.retain(|c| seen.insert(*c));
         let _ = writeln!(
             md,
             "- judged: {}; reported without a verdict: {}\n",
