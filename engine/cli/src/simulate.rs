@@ -276,10 +276,7 @@ fn write_out(
 fn effort(opts: &SimOptions, results: &[SimResult]) -> String {
     match results.first() {
         Some(r) => r.effort.describe(),
-        None => match opts.stroke_m {
-            Some(m) => format!("a {} mm stroke", m * 1e3),
-            None => format!("{} N per tendon", opts.tendon_force_n),
-        },
+        None => handopt_sim::EffortUsed::phrase(Some(opts.tendon_force_n), opts.stroke_m, None),
     }
 }
 

@@ -74,12 +74,14 @@ impl Optimised {
                 )
                 .map_err(Error::Script)?;
             if let Some(f) = report.finish.take() {
+                // The report first (what finish returned, its files by
+                // size): a file finish names badly must not lose it.
+                report.finish = Some(crate::outputs::summarised(&f));
+                run.rundir().write_report(&report)?;
                 if let Some(md) = f.get("markdown").and_then(|m| m.as_str()) {
                     run.rundir().write_file("report.md", md.as_bytes())?;
                 }
                 crate::outputs::write(run.rundir(), &run.manifest().script, &f)?;
-                report.finish = Some(crate::outputs::summarised(&f));
-                run.rundir().write_report(&report)?;
             }
         }
         let variables = run

@@ -142,7 +142,18 @@ pub struct EffortUsed {
 impl EffortUsed {
     /// As a reader says it: "10 N per tendon", "a 6.5 mm stroke", "0.2 N·m per driver".
     pub fn describe(&self) -> String {
-        match (self.tendon_force_n, self.stroke_m, self.drive_torque_nm) {
+        Self::phrase(self.tendon_force_n, self.stroke_m, self.drive_torque_nm)
+    }
+
+    /// [`describe`](Self::describe) from the parts (a result read back from
+    /// its JSON, or the options before a run): a drive torque first, then
+    /// a stroke, else the tendon force.
+    pub fn phrase(
+        tendon_force_n: Option<f64>,
+        stroke_m: Option<f64>,
+        drive_torque_nm: Option<f64>,
+    ) -> String {
+        match (tendon_force_n, stroke_m, drive_torque_nm) {
             (_, _, Some(t)) => format!("{t} N·m per driver"),
             (_, Some(m), _) => format!("a {} mm stroke", m * 1e3),
             (f, ..) => format!("{} N per tendon", f.unwrap_or(0.0)),

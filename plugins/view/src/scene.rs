@@ -251,10 +251,7 @@ fn f4(v: &Vector3<f64>) -> [f64; 3] {
 }
 
 fn effort(opts: &SimOptions) -> String {
-    match opts.stroke_m {
-        Some(m) => format!("a {} mm stroke", m * 1e3),
-        None => format!("{} N per tendon", opts.tendon_force_n),
-    }
+    handopt_sim::EffortUsed::phrase(Some(opts.tendon_force_n), opts.stroke_m, None)
 }
 
 fn link_view(c: &Capsule) -> LinkView {

@@ -33,7 +33,6 @@ pub struct SimRun {
     pub resist: Option<Option<ResistDoc>>,
     pub resist_reason: Option<String>,
     pub settings: SettingsDoc,
-    pub effort: String,
     pub tendon_force_n: Option<f64>,
     pub stroke_m: Option<f64>,
     pub drive_torque_nm: Option<f64>,
@@ -42,12 +41,7 @@ pub struct SimRun {
 impl SimRun {
     /// Its effort, as a reader says it.
     pub fn effort(&self) -> String {
-        match (self.tendon_force_n, self.stroke_m, self.drive_torque_nm) {
-            (_, _, Some(t)) => format!("{t} N·m per driver"),
-            (_, Some(m), _) => format!("a {} mm stroke", m * 1e3),
-            (Some(f), ..) => format!("{f} N per tendon"),
-            _ => self.effort.clone(),
-        }
+        handopt_sim::EffortUsed::phrase(self.tendon_force_n, self.stroke_m, self.drive_torque_nm)
     }
 }
 
