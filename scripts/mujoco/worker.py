@@ -24,8 +24,9 @@ request. Requests (`op`):
 - `contacts` {data}: every object contact that bears force: the link (the
   hand geom's name), the point, the inward normal, the force and torque
   on the object (world), the signed distance.
-- `release` {data}: deactivate the weld `hold`, the object at rest, its
-  own mass and the palm colliding again (both differ while it is held).
+- `release` {data}: deactivate the weld `hold`; the object, at rest at
+  its fixed twin's pose, collides in its place (while held the links touch
+  the twin `object_fixture`, a mocap body: fixed, as rapier's held object).
 - `gravity` {data, g}: gravity of that data (m/s^2).
 - `fork` {data} -> {data}: a copy; `free` {data}.
 
@@ -52,10 +53,6 @@ except ImportError as e:
     sys.exit(4)
 
 
-# How much heavier a held object is made (see Model.__init__).
-HELD_MASS = 1e4
-
-
 class Model:
     def __init__(self, xml, joints):
         self.m = mujoco.MjModel.from_xml_string(xml)
@@ -80,38 +77,14 @@ class Model:
         if key < 0:
             raise ValueError("the model has no keyframe 'open' (export it with --grasp)")
         mujoco.mj_resetDataKeyframe(m, d, key)
-        # Held, the object is as if fixed: MuJoCo's weld is a soft
-        # constraint whose stiffness follows the mass it holds (the
-        # three-finger fixture's 0.8 g ball, under 1 N of net contact force,
-        # moved 0.11 mm; 10 nm at 10^4 times the mass), so the object is
-        # made HELD_MASS times heavier until it is released.
         self.mass = float(m.body_mass[self.obj])
-        self.inertia = m.body_inertia[self.obj].copy()
-        # Held, the object does not touch the palm: both are fixed, so any
-        # force between them is their overlap times a stiffness, set by
-        # nothing the hand does (rapier pairs no two fixed bodies; here the
-        # palm's collision bits are off until the release).
-        self.palm = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "palm")
-        self.palm_bits = (int(m.geom_contype[self.palm]), int(m.geom_conaffinity[self.palm])) if self.palm >= 0 else None
-        if self.hold >= 0:
-            self.weigh(HELD_MASS)
-            self.touch_palm(False)
+        # Held, the links touch the object's fixed (mocap) twin, as rapier's
+        # held object is a fixed body; the free object, held by the weld,
+        # touches nothing until the release swaps their collision bits.
+        self.fixture = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "object_fixture")
+        self.touched = self.fixture if self.hold >= 0 and self.fixture >= 0 else self.obj_geom
         mujoco.mj_forward(m, d)
         self.add(d, np.zeros(3))
-
-    def weigh(self, factor):
-        """The object `factor` times its mass; the constraints' impedances
-        follow (mj_setConst, on scratch data: they are compiled constants)."""
-        m = self.m
-        m.body_mass[self.obj] = self.mass * factor
-        m.body_inertia[self.obj] = self.inertia * factor
-        mujoco.mj_setConst(m, mujoco.MjData(m))
-
-    def touch_palm(self, on):
-        """The palm collides (its collision bits as exported) or not."""
-        if self.palm_bits is not None:
-            bits = self.palm_bits if on else (0, 0)
-            self.m.geom_contype[self.palm], self.m.geom_conaffinity[self.palm] = bits
 
     def add(self, d, g):
         i = self.next
@@ -187,7 +160,7 @@ class Model:
         f6 = np.zeros(6)
         for i in range(d.ncon):
             c = d.contact[i]
-            if self.obj_geom not in (c.geom1, c.geom2):
+            if self.touched not in (c.geom1, c.geom2):
                 continue
             mujoco.mj_contactForce(m, d, i, f6)
             if f6[0] <= 0.0:
@@ -196,7 +169,7 @@ class Model:
             # The frame's normal points from geom1 to geom2; the wrench in
             # the frame acts on geom2 from geom1.
             force, torque = frame.T @ f6[:3], frame.T @ f6[3:]
-            if c.geom2 == self.obj_geom:
+            if c.geom2 == self.touched:
                 link, n = c.geom1, frame[0]
             else:
                 link, n, force, torque = c.geom2, -frame[0], -force, -torque
@@ -216,10 +189,24 @@ class Model:
         d, _ = self.data[req["data"]]
         if self.hold >= 0 and d.eq_active[self.hold]:
             d.eq_active[self.hold] = 0
-            self.weigh(1.0)
-            self.touch_palm(True)
+            if self.touched == self.fixture:
+                self.take_fixtures_place(d)
         d.qvel[self.vadr : self.vadr + 6] = 0.0
+        # The contacts of the released state (the object's, not the twin's).
+        mujoco.mj_forward(self.m, d)
         return {"state": self.state(d)}
+
+    def take_fixtures_place(self, d):
+        """The free object at its fixed twin's pose, colliding as the twin
+        did (the geoms' bits, and their bodies', which the broad phase
+        reads); the twin colliding with nothing."""
+        m, f, o = self.m, self.fixture, self.obj_geom
+        fb, ob = m.geom_bodyid[f], m.geom_bodyid[o]
+        for bits, twin, obj in ((m.geom_contype, f, o), (m.geom_conaffinity, f, o), (m.body_contype, fb, ob), (m.body_conaffinity, fb, ob)):
+            bits[obj], bits[twin] = bits[twin], 0
+        self.touched = o
+        d.qpos[self.qadr : self.qadr + 3] = m.body_pos[fb]
+        d.qpos[self.qadr + 3 : self.qadr + 7] = m.body_quat[fb]
 
     def gravity(self, req):
         d, _ = self.data[req["data"]]

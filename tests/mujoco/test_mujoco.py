@@ -89,6 +89,16 @@ def frame_errors(m, d, frames_json):
     return worst, compared
 
 
+def release(m, d):
+    """The release as the export documents it: the weld off, the object
+    colliding in its fixed twin's place (geoms' and bodies' bits)."""
+    d.eq_active[m.equality("hold").id] = 0
+    o, f = m.geom("object").id, m.geom("object_fixture").id
+    ob, fb = m.geom_bodyid[o], m.geom_bodyid[f]
+    for arr, a, b in ((m.geom_contype, f, o), (m.geom_conaffinity, f, o), (m.body_contype, fb, ob), (m.body_conaffinity, fb, ob)):
+        arr[b], arr[a] = arr[a], 0
+
+
 def twist_limit(m, rate=0.005, turn=np.radians(2)):
     """The moment about x (N·m, ramped at `rate` N·m/s after the closing and
     the release) at which the object has turned `turn`; with the summed
@@ -97,7 +107,7 @@ def twist_limit(m, rate=0.005, turn=np.radians(2)):
     mujoco.mj_resetDataKeyframe(m, d, m.key("open").id)
     for _ in range(1000):
         mujoco.mj_step(m, d)
-    d.eq_active[m.equality("hold").id] = 0
+    release(m, d)
     for _ in range(500):
         mujoco.mj_step(m, d)
     f6 = np.zeros(6)

@@ -714,6 +714,14 @@ fn body_contents<'d, 'i>(
                     "{at}: a free body (an object, not the hand), skipped"
                 ));
             }
+            // A mocap body is moved by its user, not by the hand (handopt's
+            // export writes a held object's fixed twin so): skipped too.
+            "body" if link == WORLD && k.node.attribute("mocap") == Some("true") => {
+                let at = m.at(k);
+                m.note(format!(
+                    "{at}: a mocap body (moved by its user, not the hand), skipped"
+                ));
+            }
             "body" => body(m, b, k, link, &class)?,
             "frame" => {
                 return Err(m.bad(

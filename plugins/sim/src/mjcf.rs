@@ -11,7 +11,7 @@
 //!   the palm as the 4 mm slab `simulate` builds (a convex mesh), the same
 //!   shapes the closing uses (a link under 5 mm thick given the mass of an
 //!   8 mm one: [`THIN_LINK_M`]); links touch only the object (contype 1,
-//!   conaffinity 0 on the hand; 0 and 1 on the object), the grasp's
+//!   conaffinity 0 on the hand; 0 and 1 on the object that is touched), the grasp's
 //!   contact model (hard finger: `condim` 3, Coulomb friction μ; soft
 //!   finger: `condim` 4 with its torsional friction), as stiff as MuJoCo allows at the
 //!   time step (see [`stiff_defaults`]), and MuJoCo's no-slip pass (10
@@ -22,9 +22,12 @@
 //!   actuator of its servo stiffness; a mimic joint is a joint `equality`
 //!   (the design's multiplier: a `coupling` parameter where the file sets one);
 //! - with a grasp: the object as a free body at its planned pose, held by
-//!   the weld `hold` (phase 1; deactivate it to release, phase 2), and the
-//!   keyframe `open`: the opened start posture of the closing, each tendon
-//!   at the closing's force.
+//!   the weld `hold`, and its fixed (mocap) twin `object_fixture`, which the
+//!   links touch while the object is held (phase 1): to release (phase 2),
+//!   deactivate the weld and give the object the twin's collision bits
+//!   (contype 0, conaffinity 1) and the twin none; and the keyframe `open`:
+//!   the opened start posture of the closing, each tendon at the closing's
+//!   force.
 //!
 //! A hand coupled by its URDF's mimic joints alone (the default synergy
 //! form) is written without tendons or springs: its kinematics, shapes,
@@ -171,7 +174,9 @@ pub fn export(
         El::new("worldbody").child(palm)
     };
     if let Some(o) = &object {
-        world = world.child(object_body(o, &hand.file)?);
+        for b in object_body(o, &hand.file)? {
+            world = world.child(b);
+        }
     }
     let mut model = El::new("mujoco")
         .a("model", hand.spec.name.clone())
@@ -413,26 +418,26 @@ fn hand_geom(g: El) -> El {
 }
 
 /// Names the export gives its own elements, refused on the hand's: a body
-/// `world` (other than the root) or `object`, a joint (and so its geom)
-/// `object` or `palm`. MuJoCo refuses a repeated name of one kind.
+/// `world` (other than the root), `object` or `object_fixture`, a joint
+/// (and so its geom) `object`, `palm` or `object_fixture`. MuJoCo refuses a repeated name of one kind.
 fn reserved_names(hand: &TomlHand) -> Result<(), Error> {
     let t = &hand.body.tree;
     for (k, l) in t.links.iter().enumerate() {
-        if k != t.root && (l == "world" || l == "object") {
+        if k != t.root && (l == "world" || l == "object" || l == FIXTURE) {
             return Err(Error::input(
                 &hand.file,
                 format!("link {l}"),
-                "a link name other than world and object: the MJCF export names its world and its object so",
+                "a link name other than world, object and object_fixture: the MJCF export names its world, its object and the object's fixed twin so",
             ));
         }
     }
     for j in &hand.body.joints {
-        if j.name == "object" || j.name == "palm" {
+        if j.name == "object" || j.name == "palm" || j.name == FIXTURE {
             return Err(Error::input(
                 &hand.file,
                 &j.key,
                 format!(
-                    "a joint name other than object and palm: the MJCF export names the object's joint and the palm's geom so (got {})",
+                    "a joint name other than object, palm and object_fixture: the MJCF export names the object's joint, the palm's geom and the object's fixed twin so (got {})",
                     j.name
                 ),
             ));
@@ -551,34 +556,48 @@ fn object_axes(o: &Object) -> Matrix3<f64> {
     }
 }
 
-fn object_body(o: &Object, file: &str) -> Result<El, Error> {
-    let g = El::new("geom").a("name", "object");
-    let g = match o {
-        Object::Sphere { radius, .. } => g.a("type", "sphere").a("size", format!("{radius}")),
-        Object::Cylinder { radius, length, .. } => g
-            .a("type", "cylinder")
-            .a("size", nums(&[*radius, length / 2.0])),
-        Object::Box { half, .. } => g.a("type", "box").a("size", nums(half.as_slice())),
-        Object::Auto { .. } => {
-            return Err(Error::input(
-                file,
-                "grasps.object",
-                "an object MuJoCo can build (sphere, cylinder or box); the auto object has no shape",
-            ));
+/// The object's bodies: `object`, free, at its planned pose, and
+/// `object_fixture`, a mocap copy of it there. Held (phase 1) the fixture
+/// collides in the object's place: a mocap body is fixed, so a link's
+/// contact with it is a contact with a fixed body, as rapier's held object
+/// is (and, fixed like the palm, it never touches it: MuJoCo pairs no two
+/// bodies welded to the world), while the free object, held by the weld
+/// `hold`, touches nothing. The release swaps their collision bits.
+fn object_body(o: &Object, file: &str) -> Result<[El; 2], Error> {
+    let shape = |name: &'static str| -> Result<El, Error> {
+        let g = El::new("geom").a("name", name);
+        Ok(match o {
+            Object::Sphere { radius, .. } => g.a("type", "sphere").a("size", nums(&[*radius])),
+            Object::Cylinder { radius, length, .. } => g
+                .a("type", "cylinder")
+                .a("size", nums(&[*radius, length / 2.0])),
+            Object::Box { half, .. } => g.a("type", "box").a("size", nums(half.as_slice())),
+            Object::Auto { .. } => {
+                return Err(Error::input(
+                    file,
+                    "grasps.object",
+                    "an object MuJoCo can build (sphere, cylinder or box); the auto object has no shape",
+                ));
+            }
         }
+        .a("density", "500")
+        .a("contype", "0"))
     };
     let c = o.center();
-    Ok(El::new("body")
-        .a("name", "object")
-        .a("pos", nums(&[c.x, c.y, c.z]))
-        .a("quat", quat_of(&object_axes(o)))
+    let at = |e: El| {
+        e.a("pos", nums(&[c.x, c.y, c.z]))
+            .a("quat", quat_of(&object_axes(o)))
+    };
+    let free = at(El::new("body").a("name", "object"))
         .child(El::new("freejoint").a("name", "object"))
-        .child(
-            g.a("density", "500")
-                .a("contype", "0")
-                .a("conaffinity", "1"),
-        ))
+        .child(shape("object")?.a("conaffinity", "0"));
+    let fixture = at(El::new("body").a("name", FIXTURE).a("mocap", "true"))
+        .child(shape(FIXTURE)?.a("conaffinity", "1"));
+    Ok([free, fixture])
 }
+
+/// The name of the held object's fixed twin (body and geom).
+pub const FIXTURE: &str = "object_fixture";
 
 /// Tendons with the pulley radii as coefficients and an actuator each;
 /// direct drives as position servos. Also the keyframe's controls: each

@@ -1351,6 +1351,17 @@ fn hand_export_writes_the_closing_as_mjcf() {
     assert_eq!(count("type=\"hinge\""), 16);
     assert_eq!(count("<freejoint name=\"object\"/>"), 1);
     assert_eq!(count("<weld name=\"hold\" body1=\"object\"/>"), 1);
+    // Held, the links touch the object's fixed (mocap) twin; the free
+    // object collides once released (its bits then the twin's).
+    assert_eq!(count("<body name=\"object_fixture\""), 1);
+    assert_eq!(count("mocap=\"true\""), 1);
+    assert_eq!(count("name=\"object_fixture\" type=\"cylinder\""), 1);
+    assert!(text.contains("name=\"object\" type=\"cylinder\""), "{text}");
+    assert_eq!(
+        count("contype=\"0\" conaffinity=\"1\""),
+        1,
+        "only the twin is touched"
+    );
     assert_eq!(count("<key name=\"open\""), 1);
     // Table IV's index MCP pulley is 9 mm, its spring 0.05 N·m/rad.
     assert!(
@@ -1384,6 +1395,29 @@ fn hand_export_writes_the_closing_as_mjcf() {
     bad(
         &["hand", "export", &hand, "--mjcf", out, "--tendon-force=-1"],
         "tendon",
+    );
+    // A link (a TOML hand names it by its joint) named like the object's twin would clash with its body.
+    let clash = dir.join("clash.toml");
+    let box_hand = std::fs::read_to_string(path("tests/fixtures/two_finger_box.toml")).unwrap();
+    std::fs::write(
+        &clash,
+        box_hand
+            .replace("\"ja\"", "\"object_fixture\"")
+            .replace("ja =", "object_fixture ="),
+    )
+    .unwrap();
+    let clash_out = dir.join("clash.xml");
+    bad(
+        &[
+            "hand",
+            "export",
+            clash.to_str().unwrap(),
+            "--mjcf",
+            clash_out.to_str().unwrap(),
+            "--grasp",
+            "pinch",
+        ],
+        "link object_fixture: a link name other than world, object and object_fixture",
     );
     // An existing file is replaced only with --force (found by the hostile
     // round: an export onto the hand's own MJCF overwrote it), and never

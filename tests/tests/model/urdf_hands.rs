@@ -892,6 +892,14 @@ fn an_exported_grasp_reads_back_as_its_hand_with_a_note() {
     }
     assert!(compared >= 3, "{compared} links compared");
     assert!(of(&mjcf, "object").is_none());
+    assert!(of(&mjcf, "object_fixture").is_none());
+    assert!(
+        notes.iter().any(|n| n
+            .as_str()
+            .unwrap()
+            .contains("<body name=\"object_fixture\">: a mocap body (moved by its user, not the hand), skipped")),
+        "{notes:?}"
+    );
 }
 
 /// Found by the hostile round: `from-mjcf` wrote starters its own
