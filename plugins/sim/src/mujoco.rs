@@ -60,6 +60,8 @@ struct Worker {
     python: PathBuf,
     /// It has replied once: a death from now on is MuJoCo's, not the Python's.
     answered: bool,
+    /// Every request so far had its reply (so it may serve another model).
+    healthy: bool,
 }
 
 impl Worker {
@@ -103,6 +105,7 @@ impl Worker {
             said,
             python,
             answered: false,
+            healthy: true,
         })
     }
 
@@ -118,10 +121,12 @@ impl Worker {
             .and_then(|_| self.to.flush());
         let got = sent.and_then(|_| self.from.read_line(&mut reply));
         if !matches!(got, Ok(n) if n > 0) {
+            self.healthy = false;
             return Err(self.died());
         }
         self.answered = true;
         let v: Value = serde_json::from_str(&reply).map_err(|e| {
+            self.healthy = false;
             Error::Failed(format!(
                 "the MuJoCo worker replied what handopt cannot read: {e}"
             ))
@@ -166,6 +171,51 @@ impl Drop for Worker {
     }
 }
 
+/// Idle healthy workers: a worker's start (the Python, MuJoCo's import:
+/// ≈ 0.25 s of CPU) is paid once per thread of a run, not once per grasp.
+/// A worker loads each model afresh (its `load` replaces the last model
+/// and all its data), so a reused one steps as a new one does.
+static IDLE: Mutex<Vec<Worker>> = Mutex::new(Vec::new());
+
+/// At most this many idle workers are kept (the others stop).
+const MAX_IDLE: usize = 16;
+
+/// A worker of `python`: an idle one, else a new one.
+fn take(python: PathBuf) -> Result<Worker, Error> {
+    let mut idle = IDLE.lock().unwrap_or_else(|e| e.into_inner());
+    match idle.iter().position(|w| w.python == python) {
+        Some(i) => Ok(idle.swap_remove(i)),
+        None => {
+            drop(idle);
+            Worker::start(python)
+        }
+    }
+}
+
+/// A worker lent to one model's worlds (the root and its forks), idle
+/// again when the last of them is dropped, unless a request failed.
+struct Lease(Option<Worker>);
+
+impl Lease {
+    fn worker(&mut self) -> &mut Worker {
+        // Some until the lease is dropped.
+        self.0
+            .as_mut()
+            .expect("a lease holds its worker until dropped")
+    }
+}
+
+impl Drop for Lease {
+    fn drop(&mut self) {
+        if let Some(w) = self.0.take().filter(|w| w.healthy) {
+            let mut idle = IDLE.lock().unwrap_or_else(|e| e.into_inner());
+            if idle.len() < MAX_IDLE {
+                idle.push(w);
+            }
+        }
+    }
+}
+
 /// No Python, or no MuJoCo in it: exit 2, saying how to install it.
 fn missing(python: &std::path::Path, why: &str) -> Error {
     Error::input(
@@ -193,7 +243,7 @@ pub struct MujocoSettings {
 
 /// One MuJoCo data (a world) in a worker; forks share the worker.
 pub(crate) struct MjWorld {
-    worker: Arc<Mutex<Worker>>,
+    worker: Arc<Mutex<Lease>>,
     data: u64,
     state: State,
     gravity: Vector3<f64>,
@@ -246,11 +296,12 @@ fn parse<T: for<'de> Deserialize<'de>>(v: Value, what: &str) -> Result<T, Error>
 }
 
 impl MjWorld {
-    /// Load the exported model `xml` in a new worker, at its keyframe
+    /// Load the exported model `xml` in a worker (an idle one of the same
+    /// Python, else a new one), at its keyframe
     /// `open` (the object held), with the hand's joints `joints` read in
     /// this order.
     pub fn load(xml: &str, joints: &[String], opts: &SimOptions) -> Result<MjWorld, Error> {
-        let mut worker = Worker::start(python(opts))?;
+        let mut worker = take(python(opts))?;
         let reply = worker
             .call(&json!({"op": "load", "xml": xml, "joints": joints}))
             .map_err(|e| match e {
@@ -272,7 +323,7 @@ impl MjWorld {
             .chain(joints.iter().cloned())
             .collect();
         Ok(MjWorld {
-            worker: Arc::new(Mutex::new(worker)),
+            worker: Arc::new(Mutex::new(Lease(Some(worker)))),
             data: 0,
             state: l.state,
             gravity: Vector3::zeros(),
@@ -287,6 +338,7 @@ impl MjWorld {
         self.worker
             .lock()
             .unwrap_or_else(|e| e.into_inner())
+            .worker()
             .call(&req)
     }
 }

@@ -4,13 +4,16 @@
 # confirmation), SHARDS (default 10), FROM (first shard, default 0). Each
 # shard writes scripts/results/decisive_study/seed$SEED/shard-K (resumed if
 # started); commit each as it finishes, so a long run survives an
-# interruption. CPU-hours: `time` of each shard in shard-K/time.txt.
+# interruption. CPU-hours: `time` of each shard in time-K.txt.
+# SCRIPT=scripts/decisive_study_mujoco.rhai runs the MuJoCo conditions'
+# rerun instead (into scripts/results/decisive_study_mujoco/seed$SEED).
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 SEED=${SEED:?set SEED}
 SHARDS=${SHARDS:-10}
 HANDOPT=${HANDOPT:-target/release/handopt}
-out=scripts/results/decisive_study/seed$SEED
+SCRIPT=${SCRIPT:-scripts/decisive_study.rhai}
+out=scripts/results/$(basename "$SCRIPT" .rhai)/seed$SEED
 mkdir -p "$out"
 for ((k = ${FROM:-0}; k < SHARDS; k++)); do
     dir="$out/shard-$k"
@@ -18,7 +21,7 @@ for ((k = ${FROM:-0}; k < SHARDS; k++)); do
     if [ -f "$dir/manifest.json" ]; then
         args=(run --resume "$dir")
     else
-        args=(run scripts/decisive_study.rhai --seed "$SEED" --shard "$k/$SHARDS" --out "$dir")
+        args=(run "$SCRIPT" --seed "$SEED" --shard "$k/$SHARDS" --out "$dir")
     fi
     /usr/bin/time -f "shard $k/$SHARDS: %e s wall, %U s user, %S s system" -o "$out/time-$k.txt" \
         "$HANDOPT" "${args[@]}"

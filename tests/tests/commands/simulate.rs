@@ -1615,6 +1615,46 @@ fn assert_couplings_kept(r: &Value) {
     }
 }
 
+/// A MuJoCo worker serves one model after another (its Python's start is
+/// paid once per thread of a run): a reused worker steps as a new one, to
+/// the byte. The Python is spelled uniquely (`bin/../bin/python`), so the
+/// first run starts a worker of its own, which the next two reuse.
+#[test]
+#[ignore = "needs MuJoCo: tests/mujoco/run.sh runs it (CI)"]
+fn mujoco_a_reused_worker_steps_as_a_new_one() {
+    let py = std::env::var("HANDOPT_MUJOCO_PYTHON")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|_| repo().join("target/mujoco-venv/bin/python"));
+    let bin = py.parent().unwrap();
+    let unique = bin
+        .join("..")
+        .join(bin.file_name().unwrap())
+        .join(py.file_name().unwrap());
+    let unique = unique.to_str().unwrap();
+    let hand = path("hands/anthropomorphic16.toml");
+    let design = path("hands/designs/article_table4.toml");
+    let run = |grasp: &str| {
+        let args = [
+            &hand[..],
+            "--design",
+            &design,
+            "--grasp",
+            grasp,
+            "--python",
+            unique,
+            "--resist",
+        ];
+        let (code, doc, err) = sim_in("mujoco", &args);
+        assert_eq!(code, 0, "{err}");
+        doc
+    };
+    let first = run("oblique");
+    let other = run("pinch");
+    let again = run("oblique");
+    assert_eq!(first, again);
+    assert_ne!(first["results"], other["results"]);
+}
+
 /// The Table III design's pinch closing in MuJoCo wedges the side of the
 /// ring finger's middle phalanx against the held sphere: a contact force
 /// of thousands of newtons whose line passes through the ring joints' axes
