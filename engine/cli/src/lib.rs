@@ -67,7 +67,11 @@ static ERR_IS_STDERR: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicB
 /// progress bars may draw when stderr is a terminal.
 pub fn main_with_args(args: &[String]) -> i32 {
     ERR_IS_STDERR.store(true, std::sync::atomic::Ordering::SeqCst);
-    run(args, &mut std::io::stdout(), &mut std::io::stderr())
+    let code = run(args, &mut std::io::stdout(), &mut std::io::stderr());
+    // The MuJoCo workers kept for reuse stop with the command, waited for,
+    // so that their CPU is the command's (`time`, a cluster's accounting).
+    handopt_sim::mujoco::stop_idle_workers();
+    code
 }
 
 /// Draw a progress bar: `err` is the process's stderr and a terminal.

@@ -192,6 +192,13 @@ fn take(python: PathBuf) -> Result<Worker, Error> {
     }
 }
 
+/// Stop every idle worker (each killed and waited for): the binary calls
+/// it before it exits, so that no worker outlives its command.
+pub fn stop_idle_workers() {
+    let idle = std::mem::take(&mut *IDLE.lock().unwrap_or_else(|e| e.into_inner()));
+    drop(idle);
+}
+
 /// A worker lent to one model's worlds (the root and its forks), idle
 /// again when the last of them is dropped, unless a request failed.
 struct Lease(Option<Worker>);
