@@ -185,21 +185,7 @@ pub fn export(
                 .a("angle", "radian")
                 .a("autolimits", "true"),
         )
-        .child(
-            El::new("option")
-                .a("timestep", format!("{}", opts.dt_s))
-                .a("gravity", "0 0 0")
-                .a("cone", "elliptic")
-                // MuJoCo's friction is a soft constraint: a released
-                // grasp creeps (the Table IV power grasp 6 mm in 10 s,
-                // never at rest) unless the no-slip pass removes it
-                // (0.6 mm, at rest in 1 s).
-                .a("iterations", opts.mujoco_iterations.to_string())
-                .a(
-                    "noslip_iterations",
-                    opts.mujoco_noslip_iterations.to_string(),
-                ),
-        )
+        .child(solver_options(opts))
         .child(stiff_defaults(&params, opts.dt_s)?);
     if !asset.children.is_empty() {
         model = model.child(asset);
@@ -217,16 +203,7 @@ pub fn export(
         model = model.child(equality);
     }
     if let Some(o) = &object {
-        let mut qpos: Vec<f64> = order.iter().map(|&k| start[k]).collect();
-        let c = o.center();
-        let q =
-            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(object_axes(o)));
-        qpos.extend([c.x, c.y, c.z, q.w, q.i, q.j, q.k]);
-        let mut key = El::new("key").a("name", "open").a("qpos", nums(&qpos));
-        if !ctrl.is_empty() {
-            key = key.a("ctrl", nums(&ctrl));
-        }
-        model = model.child(El::new("keyframe").child(key));
+        model = model.child(keyframe(o, &order, &start, &ctrl));
     }
     let mut w = Writer::new_with_indent(Vec::new(), b' ', 2);
     model
@@ -236,6 +213,35 @@ pub fn export(
     let mut text = String::from_utf8(w.into_inner()).expect("UTF-8 names");
     text.push('\n');
     Ok(text)
+}
+
+/// The step and MuJoCo's solver. MuJoCo's friction is a soft constraint:
+/// a released grasp creeps (the Table IV power grasp 6 mm in 10 s, never at
+/// rest) unless the no-slip pass removes it (0.6 mm, at rest in 1 s).
+fn solver_options(opts: &SimOptions) -> El {
+    El::new("option")
+        .a("timestep", format!("{}", opts.dt_s))
+        .a("gravity", "0 0 0")
+        .a("cone", "elliptic")
+        .a("iterations", opts.mujoco_iterations.to_string())
+        .a(
+            "noslip_iterations",
+            opts.mujoco_noslip_iterations.to_string(),
+        )
+}
+
+/// The keyframe `open`: the hand's start posture in MuJoCo's qpos order
+/// (`order`), the object at its planned pose, the actuators' controls.
+fn keyframe(o: &Object, order: &[usize], start: &[f64], ctrl: &[f64]) -> El {
+    let mut qpos: Vec<f64> = order.iter().map(|&k| start[k]).collect();
+    let c = o.center();
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(object_axes(o)));
+    qpos.extend([c.x, c.y, c.z, q.w, q.i, q.j, q.k]);
+    let mut key = El::new("key").a("name", "open").a("qpos", nums(&qpos));
+    if !ctrl.is_empty() {
+        key = key.a("ctrl", nums(ctrl));
+    }
+    El::new("keyframe").child(key)
 }
 
 /// Where an export starts: the start posture, each servo's target, the
