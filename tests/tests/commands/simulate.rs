@@ -1660,7 +1660,7 @@ fn mujoco_a_reused_worker_steps_as_a_new_one() {
 /// of thousands of newtons whose line passes through the ring joints' axes
 /// (no tendon sets it), reported as locked; rapier's closing of the same
 /// grasp has no locked contact, and no other closing of either design in
-/// either engine has one.
+/// either engine has one; no held object touches the palm.
 #[test]
 #[ignore = "needs MuJoCo: tests/mujoco/run.sh runs it (CI)"]
 fn mujoco_a_phalanx_wedged_against_the_held_object_is_reported_locked() {
@@ -1684,6 +1684,14 @@ fn mujoco_a_phalanx_wedged_against_the_held_object_is_reported_locked() {
             } else {
                 assert!(locked.is_empty(), "{engine} {g}: {locked:?}");
             }
+            // Held, the object is fixed, as the palm is: no engine pairs
+            // them (MuJoCo's twin is a mocap body, rapier's a fixed one).
+            let palm = r["closing"]["contacts"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|c| c["link"] == "palm");
+            assert!(!palm, "{engine} {g}: a held object touches the palm");
         }
     }
 }
