@@ -207,8 +207,10 @@ enum HandCommand {
         /// Design file (TOML or JSON table of parameter = value).
         #[arg(long)]
         design: Option<PathBuf>,
-        /// Add this grasp's object (free body held by the weld `hold`) and
-        /// the keyframe `open` (the closing's start posture and tendon forces).
+        /// Add this grasp's object (a free body kept by the weld `hold`, and
+        /// its fixed twin `object_fixture`, which the links touch while it is
+        /// held: docs/physics.md, "The model") and the keyframe `open` (the
+        /// closing's start posture and tendon forces).
         #[arg(long)]
         grasp: Option<String>,
         /// Each tendon's force in the keyframe, N.
