@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Beside the MuJoCo rerun's verdicts (docs/physics.md, "The decisive
 study"): how often each engine's release rests, how many MuJoCo closings
-locked a contact, whether the two engines rank the same designs alike, and
-the rows without the locked closings (for a second `physics-stats` run).
+locked a contact, whether the two engines rank the same designs alike,
+the spring stiffness of the grasps that rest and that do not, and the rows
+without the locked closings (for a second `physics-stats` run).
 
     python3 scripts/results/decisive_study_mujoco/engines.py \
         scripts/results/decisive_study scripts/results/decisive_study_mujoco
@@ -104,6 +105,19 @@ def main(study, rerun):
                     continue
                 lo, hi = interval(x, y, rng)
                 print(f"| {ra} | {mj} | {g} | {len(both)} | {r:+.2f} | [{lo:+.2f}, {hi:+.2f}] |")
+        print("\n| condition | grasp | mean k, rested | mean k, not rested | ρ(k, mean resistance) of the rested |")
+        print("|---|---|---:|---:|---:|")
+        for rows, conds in [(old, ["rapier_force", "rapier_stroke"]), (new, ["mujoco_force", "mujoco_stroke"])]:
+            for c in conds:
+                for g in GRASPS:
+                    mine = [r for r in rows if r["condition"] == c and r["grasp"] == g and r["arm"] == "step2"]
+                    yes = [r for r in mine if r["rested"] == "true"]
+                    no = [r for r in mine if r["rested"] != "true"]
+                    k = lambda rs: [float(r["k_spring_nm_per_rad"]) for r in rs]
+                    mean = lambda x: f"{sum(x) / len(x):.4f}" if x else "—"
+                    r = spearman(k(yes), [float(r["resist_mean"]) for r in yes]) if len(yes) > 2 else None
+                    rho = "—" if r is None else f"{r:+.2f}"
+                    print(f"| {c} | {g} | {mean(k(yes))} | {mean(k(no))} | {rho} |")
         print()
         with open(new_path / "rows_without_locked.csv", "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(new[0].keys()), lineterminator="\n")
