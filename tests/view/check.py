@@ -39,6 +39,19 @@ def expect(t, d, dom):
     return frames
 
 
+def expect_gws(t, d, dom, simulated):
+    """The wrench space drawn: the planned one's primitive wrenches, or (with
+    ?gws=sim, at the last frame) the last phase's force-weighted ones."""
+    g = d["grasps"][0]
+    if simulated:
+        last = g["sim"]["phases"][-1]
+        assert t["gws"] == last["name"], (dom, t["gws"])
+        assert t["gws_points"] == len(last["gws_force"]) == len(last["gws_torque"]), (dom, t["gws_points"])
+    else:
+        assert t["gws"] == "planned", (dom, t["gws"])
+        assert t["gws_points"] == len(g["gws_force"]) > 0, (dom, t["gws_points"])
+
+
 def png_pixels(path):
     """(width, height, rows of RGB(A) bytes) of an 8-bit PNG."""
     b = path.read_bytes()
@@ -97,6 +110,20 @@ plain, sim = data("plain.html"), data("sim.html")
 expect(hook("plain.dom"), plain, "plain.dom")
 n = expect(hook("sim.dom"), sim, "sim.dom")
 assert n > 2, f"the simulated grasp has {n} frames: no trajectory"
+expect_gws(hook("sim.dom"), sim, "sim.dom", simulated=False)
+gws = hook("gws.dom")
+expect(gws, sim, "gws.dom")
+expect_gws(gws, sim, "gws.dom", simulated=True)
+assert gws["gws_points"] > 0, "the power grasp's release has contacts: its wrench space has points"
+# Its force parts: each contact's cone edges scaled by the engine's normal
+# force, f_n √(1 + μ²) long (μ 0.8 here), contact by contact.
+run = json.loads((out / "sim.json").read_text())["results"][0]
+release = sim["grasps"][0]["sim"]["phases"][-1]
+edges = len(release["gws_force"]) // len(run["release"]["contacts"])
+for i, c in enumerate(run["release"]["contacts"]):
+    want = c["normal_force"] * (1 + run["mu"] ** 2) ** 0.5
+    for e in release["gws_force"][edges * i : edges * (i + 1)]:
+        assert abs(sum(x * x for x in e) ** 0.5 - want) < 1e-5, (c["link"], e, want)
 play = hook("play.dom")
 expect(play, sim, "play.dom")
 assert play["at_last_frame"] and play["frame"] == n - 1, play

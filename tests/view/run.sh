@@ -36,6 +36,7 @@ chrome --virtual-time-budget=10000 --dump-dom "$(page plain.html)" > "$out/plain
 chrome --virtual-time-budget=10000 --screenshot="$out/plain.png" "$(page plain.html)?grasp=power" >/dev/null
 chrome --virtual-time-budget=10000 --dump-dom "$(page sim.html)" > "$out/sim.dom"
 chrome --virtual-time-budget=60000 --dump-dom "$(page 'sim.html?play')" > "$out/play.dom"
+chrome --virtual-time-budget=10000 --dump-dom "$(page 'sim.html?gws=sim')" > "$out/gws.dom"
 chrome --virtual-time-budget=10000 --screenshot="$out/sim.png" "$(page sim.html)" >/dev/null
 # Firefox (ESR, Debian's) plays the same page under Xvfb: it cannot dump
 # its DOM, so the page also puts its hook in the window title (`?title`),

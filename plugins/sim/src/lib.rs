@@ -662,8 +662,20 @@ pub fn weighted_wrench_points(
     design: &Design,
     result: &SimResult,
 ) -> Result<(Vec<[f64; 6]>, f64), Error> {
-    let gs = hand.grasp_system(&result.grasp, design)?;
-    let contacts = &result.last().contacts;
+    wrench_points_of(hand, design, &result.grasp, &result.last().contacts)
+}
+
+/// The force-weighted wrench points of a grasp's simulated `contacts` (each
+/// cone edge scaled by its contact's normal force, torques ÷ ρ: the
+/// wrench space the phase's `q_eps` scores; none without contacts) and
+/// the grasp's torque scale ρ.
+pub fn wrench_points_of(
+    hand: &TomlHand,
+    design: &Design,
+    grasp: &str,
+    contacts: &[SimContact],
+) -> Result<(Vec<[f64; 6]>, f64), Error> {
+    let gs = hand.grasp_system(grasp, design)?;
     if contacts.is_empty() {
         return Ok((Vec::new(), gs.torque_scale));
     }

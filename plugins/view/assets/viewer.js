@@ -15,7 +15,7 @@
     normal: 0x1f4fbf, model: 0x2b8a3e, engine: 0xe8590c, fixture: 0x7b2cbf,
     cone: 0xd62728, slip: 0xd62728, compliance: 0xf08c00, cap: 0x2b8a3e, diverged: 0x868e96,
   };
-  const show = { frames: false, axes: false, cones: true, model: true, engine: true, resist: true };
+  const show = { frames: false, axes: false, cones: true, model: true, engine: true, resist: true, simGws: params.get("gws") === "sim" };
   const state = { grasp: 0, phase: 0, frame: 0, playing: false, played: 0 };
 
   // --- the three views: the scene and the two wrench-space hulls --------
@@ -275,13 +275,27 @@
     frameCamera(v, box, new THREE.Vector3(1.2, -1.5, 1.0));
     render(v);
   }
-  function buildGws(g) {
-    hull(gwsF, g.gws_force, 0x1f77b4, g.q_eps);
-    hull(gwsT, g.gws_torque, 0x9467bd, g.q_eps);
-    const n = g.gws_force.length;
-    $("gws-force-cap").textContent = `Grasp wrench space: forces (N), ${n} primitive wrenches`;
+  // The planned wrench space (unit normal forces: what Q_eps scores), or
+  // with "simulated wrench space" on, that of a simulated phase's end (its
+  // contacts' cones scaled by their normal forces: what the phase's
+  // force-weighted q_eps scores).
+  function buildGws(g, ph) {
+    const w = ph || g;
+    hull(gwsF, w.gws_force, 0x1f77b4, w.q_eps);
+    hull(gwsT, w.gws_torque, 0x9467bd, w.q_eps);
+    current.gws = ph ? ph.name : "planned";
+    const n = w.gws_force.length;
+    current.gwsPoints = n;
+    const what = ph ? `the ${ph.name}'s end in ${g.sim.engine}, force-weighted` : "planned";
+    $("gws-force-cap").textContent = `Grasp wrench space (${what}): forces (N), ${n} primitive wrenches`;
     $("gws-torque-cap").textContent = `Torques ÷ ρ = ${(g.torque_scale_m * 1e3).toFixed(1)} mm (N)`;
-    $("gws-note").innerHTML = `Red sphere: Q<sub>ε</sub> = ${g.q_eps.toPrecision(4)}, the radius of the largest 6-D ball inside the hull, drawn in both projections; unit normal force per contact, μ = ${g.mu}. Axes: x red, y green, z blue.`;
+    const weights = ph ? "each contact's cone scaled by its normal force in the engine" : "unit normal force per contact";
+    const none = ph && !n ? " No contact at the phase's end: nothing to draw." : "";
+    $("gws-note").innerHTML = `Red sphere: Q<sub>ε</sub> = ${w.q_eps.toPrecision(4)}, the radius of the largest 6-D ball inside the hull, drawn in both projections; ${weights}, μ = ${g.mu}. Axes: x red, y green, z blue.${none}`;
+  }
+  function gwsFor(pi) {
+    const ph = show.simGws && current.g.sim ? phases()[pi] : null;
+    if ((ph ? ph.name : "planned") !== current.gws) buildGws(current.g, ph);
   }
 
   // --- frames -----------------------------------------------------------------
@@ -317,6 +331,7 @@
       }
     }
     if (show.resist && pi === phases().length - 1 && fi === ph.frames.length - 1) resistArrows(f);
+    gwsFor(pi);
     $("slider").max = String(seq.length - 1);
     $("slider").value = String(k);
     $("clock").textContent = `${ph.name} t = ${f.t.toFixed(3)} s (frame ${fi + 1}/${ph.frames.length})`;
@@ -407,6 +422,7 @@
     }
     head("Show");
     const toggles = [["cones", "friction cones"], ["model", "model forces"], ["engine", "engine forces"], ["resist", "resistance"], ["frames", "link frames"], ["axes", "joint axes"]];
+    if (current.g.sim) toggles.push(["simGws", "simulated wrench space"]);
     for (const [k, t] of toggles) {
       const l = document.createElement("label");
       const c = document.createElement("input");
@@ -477,6 +493,8 @@
       contacts: count("contact"),
       frames: allFrames().length,
       frame: state.frame,
+      gws: current.gws,
+      gws_points: current.gwsPoints,
       at_last_frame: state.frame === lastFrameIndex(),
       played: state.played,
       errors: window.handoptErrors.slice(),

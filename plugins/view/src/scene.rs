@@ -129,7 +129,13 @@ pub struct PhaseView {
     pub name: &'static str,
     pub status: String,
     pub time_s: f64,
+    /// Q_eps of the phase's end, force-weighted (the JSON's `q_eps`).
     pub q_eps: f64,
+    /// The wrench space it scores: the primitive wrenches of the engine's
+    /// contacts at the phase's end, each scaled by its normal force (force
+    /// parts, N; torque parts ÷ ρ, N); empty without contacts.
+    pub gws_force: Vec<[f64; 3]>,
+    pub gws_torque: Vec<[f64; 3]>,
     pub frames: Vec<FrameView>,
 }
 
@@ -242,7 +248,7 @@ fn grasp_view(
         model_forces,
         gws_force: part(0),
         gws_torque: part(3),
-        sim: sim.map(|s| sim_view(hand, s)),
+        sim: sim.map(|s| sim_view(hand, design, s)).transpose()?,
     })
 }
 
@@ -329,10 +335,10 @@ fn object_view(o: &Object) -> ObjectView {
     }
 }
 
-fn sim_view(hand: &TomlHand, s: &SimRun) -> SimView {
-    let mut phases = vec![phase_view(hand, "closing", &s.closing)];
+fn sim_view(hand: &TomlHand, design: &Design, s: &SimRun) -> Result<SimView, Error> {
+    let mut phases = vec![phase_view(hand, design, &s.grasp, "closing", &s.closing)?];
     if let Some(r) = &s.release {
-        phases.push(phase_view(hand, "release", r));
+        phases.push(phase_view(hand, design, &s.grasp, "release", r)?);
     }
     let resist = s.resist.as_ref().and_then(|r| r.as_ref()).map(|r| {
         r.directions
@@ -344,7 +350,7 @@ fn sim_view(hand: &TomlHand, s: &SimRun) -> SimView {
             })
             .collect()
     });
-    SimView {
+    Ok(SimView {
         engine: s.settings.engine.clone(),
         status: s.status.clone(),
         held: s.held,
@@ -352,21 +358,35 @@ fn sim_view(hand: &TomlHand, s: &SimRun) -> SimView {
         phases,
         resist,
         resist_reason: s.resist_reason.clone(),
-    }
+    })
 }
 
-fn phase_view(hand: &TomlHand, name: &'static str, p: &SimPhase) -> PhaseView {
+fn phase_view(
+    hand: &TomlHand,
+    design: &Design,
+    grasp: &str,
+    name: &'static str,
+    p: &SimPhase,
+) -> Result<PhaseView, Error> {
     let frames = match &p.trajectory {
         Some(t) => t.iter().map(|f| frame_view(hand, f)).collect(),
         None => vec![frame_view(hand, &p.end())],
     };
-    PhaseView {
+    let (w, _) = handopt_sim::wrench_points_of(hand, design, grasp, &p.contacts)?;
+    let part = |k: usize| -> Vec<[f64; 3]> {
+        w.iter()
+            .map(|r| std::array::from_fn(|j| round(r[k + j], 6)))
+            .collect()
+    };
+    Ok(PhaseView {
         name,
         status: p.status.clone(),
         time_s: p.time_s,
         q_eps: p.q_eps,
+        gws_force: part(0),
+        gws_torque: part(3),
         frames,
-    }
+    })
 }
 
 fn frame_view(hand: &TomlHand, f: &Frame) -> FrameView {

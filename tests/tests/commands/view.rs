@@ -167,6 +167,9 @@ fn check_grasps(file: &str, d: &Value, forces: bool) {
     }
 }
 
+/// A simulation's phases on the page: every frame, the phase's end equal to
+/// the JSON's, the links where `hand frames` puts them, the fixture in the
+/// closing only, and the phase's force-weighted wrench space.
 #[test]
 fn a_simulation_plays_back_with_the_engines_own_numbers() {
     let file = path(BOX);
@@ -226,6 +229,25 @@ fn a_simulation_plays_back_with_the_engines_own_numbers() {
         }
         // The fixture carries the object in the closing only.
         assert_eq!(last["fixture"].is_null(), k == 1, "{phase}");
+        // The phase's wrench space: each contact's cone edges scaled by its
+        // normal force (every force part f_n √(1 + μ²) long), contact by
+        // contact; its Q_eps is the JSON's force-weighted one.
+        let gws = p["gws_force"].as_array().unwrap();
+        assert_eq!(p["gws_torque"].as_array().unwrap().len(), gws.len());
+        assert!(
+            !contacts.is_empty() && gws.len().is_multiple_of(contacts.len()),
+            "{phase}"
+        );
+        let edges = gws.len() / contacts.len();
+        let mu = num(&r["mu"]);
+        for (i, c) in contacts.iter().enumerate() {
+            let want = num(&c["normal_force"]) * (1.0 + mu * mu).sqrt();
+            for e in &gws[edges * i..edges * (i + 1)] {
+                let len = (0..3).map(|k| num(&e[k]).powi(2)).sum::<f64>().sqrt();
+                assert!((len - want).abs() < 1e-5, "{phase}: {len} against {want}");
+            }
+        }
+        assert_eq!(num(&p["q_eps"]), num(&r[phase]["q_eps"]));
     }
 }
 
