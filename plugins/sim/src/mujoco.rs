@@ -308,17 +308,24 @@ impl MjWorld {
     /// `open` (the object held), with the hand's joints `joints` read in
     /// this order.
     pub fn load(xml: &str, joints: &[String], opts: &SimOptions) -> Result<MjWorld, Error> {
+        let request = json!({"op": "load", "xml": xml, "joints": joints});
         let mut worker = take(python(opts))?;
-        let reply = worker
-            .call(&json!({"op": "load", "xml": xml, "joints": joints}))
-            .map_err(|e| match e {
-                // The Python and MuJoCo run; the exported model is what
-                // MuJoCo would not compile.
-                Error::Failed(why) if worker.answered => Error::Failed(format!(
-                    "MuJoCo refused the exported model (a defect of the export; {why})"
-                )),
-                e => e,
-            })?;
+        let reused = worker.answered;
+        let mut got = worker.call(&request);
+        if got.is_err() && reused && !worker.healthy {
+            // An idle worker that died while it waited (killed from
+            // outside): a new one, as if none had been idle.
+            worker = Worker::start(python(opts))?;
+            got = worker.call(&request);
+        }
+        let reply = got.map_err(|e| match e {
+            // The worker replied (it runs, with MuJoCo): the exported model
+            // is what MuJoCo would not compile.
+            Error::Failed(why) if worker.answered && worker.healthy => Error::Failed(format!(
+                "MuJoCo refused the exported model (a defect of the export; {why})"
+            )),
+            e => e,
+        })?;
         let l: Loaded = parse(reply, "load")?;
         if l.timestep != opts.dt_s {
             return Err(Error::Failed(format!(

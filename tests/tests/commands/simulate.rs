@@ -1618,7 +1618,8 @@ fn assert_couplings_kept(r: &Value) {
 /// A MuJoCo worker serves one model after another (its Python's start is
 /// paid once per thread of a run): a reused worker steps as a new one, to
 /// the byte. The Python is spelled uniquely (`bin/../bin/python`), so the
-/// first run starts a worker of its own, which the next two reuse.
+/// first run starts a worker of its own, which the next two reuse; killed
+/// while idle, it is replaced.
 #[test]
 #[ignore = "needs MuJoCo: tests/mujoco/run.sh runs it (CI)"]
 fn mujoco_a_reused_worker_steps_as_a_new_one() {
@@ -1653,6 +1654,25 @@ fn mujoco_a_reused_worker_steps_as_a_new_one() {
     let again = run("oblique");
     assert_eq!(first, again);
     assert_ne!(first["results"], other["results"]);
+    // An idle worker killed while it waits is replaced by a new one (found
+    // by its command line in /proc; killed by the shell's builtin `kill`).
+    let idle: Vec<String> = std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(|e| {
+            let pid = e.ok()?.file_name().into_string().ok()?;
+            let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).ok()?;
+            cmd.starts_with(format!("{unique}\0").as_bytes())
+                .then_some(pid)
+        })
+        .collect();
+    assert_eq!(idle.len(), 1, "one idle worker of {unique}: {idle:?}");
+    let killed = std::process::Command::new("sh")
+        .args(["-c", &format!("kill {}", idle[0])])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    assert_eq!(run("oblique"), first);
 }
 
 /// The Table III design's pinch closing in MuJoCo wedges the side of the
